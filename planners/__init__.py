@@ -4,7 +4,7 @@ Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription`
 :mod:`~planners.objectives` / :mod:`~planners.objectives_ball` /
 :mod:`~planners.objectives_volume` (costs), :mod:`~planners.solve` (solvers → Trajectory),
 :mod:`~planners.initial_guess`, :mod:`~planners.baseline` (paper-faithful derivatives),
-:mod:`~planners.margins` (per-node ball radii of a plan).
+:mod:`~planners.margins` (the robot a plan was made for; margins: :mod:`rfp_sim.margins`).
 """
 
 from planners.api import plan as plan

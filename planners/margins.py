@@ -1,14 +1,7 @@
-r"""The robot a plan was made for; per-node margins live in :mod:`rfp_sim.plan_margins`.
-
-``NodeMargins``, ``node_margins`` and ``node_torques`` are imported here for the planner's
-callers (``rfp-sim margins``, the tests).
-"""
+r"""The robot a plan was made for (from its metadata); margins live in :mod:`rfp_sim.margins`."""
 
 from __future__ import annotations
 
-from rfp_sim.plan_margins import NodeMargins as NodeMargins
-from rfp_sim.plan_margins import node_margins as node_margins
-from rfp_sim.plan_margins import node_torques as node_torques
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 

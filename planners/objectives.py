@@ -3,7 +3,8 @@ r"""The objectives g_A … g_F of the paper (eqs. 14–19), as minimised CasADi 
 Each builder adds what it needs to the :class:`~planners.transcription.Transcription` (extra
 variables, epigraph rows) and returns an :class:`ObjectiveTerm`: the ``cost`` that the solver
 *minimises* and the paper's ``value`` (a maximised quantity is reported with its own sign).
-Node torques :math:`\bar\tau_k` are τ_k for k < M and the holding torque g(q_M) at k = M.
+Node torques :math:`\bar\tau_k` are τ_k for k < M and the holding torque g(q_M) at k = M
+(:mod:`rfp_sim.margins`).
 
 .. math::
 

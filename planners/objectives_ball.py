@@ -27,6 +27,7 @@ import numpy as np
 from planners.ball_rows import active_columns, node_rows, squared_norms
 from planners.objectives import ObjectiveTerm
 from planners.transcription import TrajectoryVariables, Transcription, torque_limits
+from rfp_sim.margins import stack_node_torques
 from rfp_sim.polytope import largest_ball
 
 #: Smoothing of the row norms, ‖a‖ ≈ √(‖a‖² + ε²) ≥ ‖a‖ (conservative) [m, or m⁴ for pinv].
@@ -49,7 +50,7 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
 
     def initial(guess: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         q = guess["q"].T  # (M, n)
-        node_tau = np.vstack([guess["tau"].T, [robot.gravity_torques(q[-1])]])
+        node_tau = stack_node_torques(guess["tau"].T, q[-1], robot)
         jac = np.stack([robot.ee_jacobian(qk) for qk in q])  # (M, m, n)
         r = largest_ball(jac, node_tau if residual else None, tau_min, tau_max,
                          problem.polytope).radius_n

@@ -33,8 +33,7 @@ Variables (M = N + 1 mesh points, h = T / N): :math:`q_k, v_k` for k = 1..M and
 * the arm can hold its final rest pose: :math:`\tau_{min} \le g(q_M) \le \tau_{max}`.
 
 **Node torques.** τ_M does not exist; objectives that sum over all M nodes (g_B, g_E, g_F)
-use :math:`\bar\tau_M = g(q_M) = h(q_M, 0)`, the torque that holds the final rest state
-(v_M = 0), which is also what a tracking controller applies once the plan has ended.
+use :math:`\bar\tau_M = g(q_M)`, the convention of :mod:`rfp_sim.margins` (``node_tau``).
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ import rerun.blueprint as rrb
 
 from rfp_sim.errors import PolytopeError
 from rfp_sim.fileio import atomic_path
-from rfp_sim.plan_margins import node_margins
+from rfp_sim.margins import plan_margins
 from rfp_sim.polytope import residual_force_polytope
 from rfp_sim.polytope.halfspaces import convex_hull
 from rfp_sim.robot import Robot
@@ -183,11 +183,11 @@ def _log_run(stream: rr.RecordingStream, robot: Robot, run: RunRecord, frame_rat
     _scalars(stream, f"{name}/margin/f_ext", t, np.linalg.norm(log.f_ext, axis=1))
     if traj is not None:
         for method in ("exact", "pinv"):
-            planned = node_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
+            planned = plan_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
             path = f"{name}/margin/planned_{method}"
             stream.log(path, rr.SeriesPoints(names=f"planned {method}", marker_sizes=4),
                        static=True)
-            _scalars(stream, path, planned.t - traj.t[0], planned.radius_n)
+            _scalars(stream, path, planned.t - traj.t[0], planned.margin_n)
     _scalars(stream, f"{name}/tracking/joint_rad", t, log.err_joint_rad)
     _scalars(stream, f"{name}/tracking/ee_m", t, log.err_ee_m)
     lim = robot.limits

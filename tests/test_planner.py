@@ -9,7 +9,7 @@ import pytest
 from oracles import lp_radius
 
 from planners import plan
-from planners.margins import node_torques
+from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
 
 OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE")

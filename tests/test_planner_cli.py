@@ -36,8 +36,8 @@ def test_plan_and_margins_cli(tmp_path, capsys):
     assert traj.num_nodes == 7 and traj.meta["polytope"] == "exact"
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
-    assert len(margins["radius_n"]) == 7
-    assert sum(margins["radius_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
+    assert len(margins["margin_n"]) == 7
+    assert sum(margins["margin_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
 
 
 def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
@@ -54,7 +54,7 @@ def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
                                atol=1e-8)
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
-    assert sum(margins["radius_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
+    assert sum(margins["margin_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
     with pytest.raises(SystemExit):
         main(["plan", "--objective", "gA", "--integrator", "rk4", "--out", str(out)])
     assert "invalid choice: 'rk4'" in capsys.readouterr().err
@@ -167,7 +167,7 @@ def test_sqp_converges(lwr, objective, hessian):
 
 def test_gf_converges_and_beats_ge_on_its_cone(lwr):
     """g_F maximises the cone ∩ residual-polytope volume: larger than g_E's on that cone."""
-    from planners.margins import node_torques
+    from rfp_sim.margins import node_torques
     from rfp_sim.polytope.volume import cone_volume
 
     cone = Cone.from_angle(0.0, 30.0)

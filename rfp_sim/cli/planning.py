@@ -1,4 +1,4 @@
-"""``rfp-sim plan`` (trajectory optimisation) and ``rfp-sim margins`` (per-node ball radii).
+"""``rfp-sim plan`` (trajectory optimisation) and ``rfp-sim margins`` (per-node margins).
 
 ``plan`` exits 0 and writes ``--out`` atomically on success. A solve that does not converge
 prints the solver status and exits 2 without writing, unless ``--keep-failed`` (then the last
@@ -69,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--verbose", action="store_true", help="live progress even without a TTY")
     p.set_defaults(func=_plan)
 
-    p = sub.add_parser("margins", help="largest-ball radius of a plan at each node (§7.2)")
+    p = sub.add_parser("margins", help="margin (largest-ball radius) of a plan at each node (§7.2)")
     p.add_argument("file", metavar="FILE", help="trajectory .npz")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -127,25 +127,26 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _margins(args: argparse.Namespace) -> int:
-    from planners.margins import node_margins, robot_for
+    from planners.margins import robot_for
+    from rfp_sim.margins import plan_margins
     from rfp_sim.trajectory import Trajectory
 
     traj = Trajectory.load(args.file)
     robot = robot_for(traj)
     traj.check_robot(robot, source=args.file)
-    margins = node_margins(traj, robot, args.polytope)
+    margins = plan_margins(traj, robot, args.polytope)
     if args.json:
         print(json.dumps({
             "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
             "payload_kg": traj.meta.get("payload_kg", 0.0), "polytope": args.polytope,
-            "t": margins.t.tolist(), "radius_n": margins.radius_n.tolist(),
-            "direction": margins.direction.tolist(), "mean_radius_n": margins.mean_n,
-            "min_radius_n": margins.min_n, "failed": traj.failed}))
+            "t": margins.t.tolist(), "margin_n": margins.margin_n.tolist(),
+            "direction": margins.direction.tolist(), "mean_margin_n": margins.mean_n,
+            "min_margin_n": margins.min_n, "failed": traj.failed}))
         return 0
     print(f"{args.file}: {traj.meta.get('objective')} on {robot.name}, residual force "
-          f"polytope ({args.polytope}), largest ball at each node")
-    print(f"{'node':>4} {'t [s]':>7} {'radius [N]':>11}  worst direction")
-    for k, (t, r, d) in enumerate(zip(margins.t, margins.radius_n, margins.direction,
+          f"polytope ({args.polytope}), margin (largest ball) at each node")
+    print(f"{'node':>4} {'t [s]':>7} {'margin [N]':>11}  worst direction")
+    for k, (t, r, d) in enumerate(zip(margins.t, margins.margin_n, margins.direction,
                                       strict=True)):
         print(f"{k + 1:4d} {t:7.3f} {r:11.2f}  {np.round(d, 3).tolist()}")
     print(f"mean {margins.mean_n:.2f} N, min {margins.min_n:.2f} N")

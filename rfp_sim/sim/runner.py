@@ -40,11 +40,11 @@ import pinocchio as pin
 from controllers.base import Controller
 from controllers.saturation import TorqueSaturation
 from rfp_sim.errors import SimulationError
+from rfp_sim.margins import StateMargins, state_margins
 from rfp_sim.robot import Robot
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.log import SimLog
-from rfp_sim.sim.margins import Margins, state_margins
 from rfp_sim.trajectory import Trajectory
 
 #: A hook gets the step index and the live MjData; it may read or change the data.
@@ -206,14 +206,14 @@ def _assemble(robot: Robot, saturation: TorqueSaturation, dt: float, steps: int,
         margins = state_margins(robot, jac[:, :, :robot.nq], tau_nom, f_ext)
     else:
         nan = np.full(done, np.nan)
-        margins = Margins(nan, nan.copy(), np.zeros(done, dtype=bool))
+        margins = StateMargins(nan, nan.copy(), np.zeros(done, dtype=bool))
     return SimLog(
         t=t[s], q=q, v=v, q_ref=q_ref, v_ref=v_ref, a_ref=a_ref, tau_cmd=tau_cmd,
         tau_applied=saturation.clip(tau_cmd), saturated=saturation.flags(tau_cmd),
         tau_nominal=tau_nom, f_ext=f_ext, ee_planned=ee_planned, ee_actual=ee,
         err_joint_rad=np.linalg.norm(q_ref - q, axis=1),
         err_ee_m=np.linalg.norm(ee_planned - ee, axis=1),
-        margin_exact_n=margins.exact_n, margin_pinv_n=margins.pinv_n,
+        margin_exact_n=margins.margin_exact_n, margin_pinv_n=margins.margin_pinv_n,
         inside_exact=margins.inside_exact, dt_s=dt, steps_planned=steps, steps_completed=done,
         diverged=bool(reason), divergence_reason=reason,
     )

@@ -1,0 +1,97 @@
+r"""Margins: largest-ball radii of the residual force polytope, of a plan and of logged states.
+
+The **margin** [N] of a state is the radius of the largest EE-centred ball inside the residual
+force polytope :math:`P'(q, \tau)`: the magnitude of the largest force from *any* direction
+the arm can resist within its torque limits while it needs τ for its own motion (paper §5.1;
+the closed forms of :mod:`rfp_sim.polytope`).
+
+**Node torques** (the one convention of the project). A plan on M nodes has torques
+:math:`\tau_1..\tau_{M-1}`; at the last node the torque is the holding torque of the final
+rest pose, :math:`\bar\tau_M = g(q_M) = h(q_M, 0)` (v_M = 0), which is also what a tracking
+controller applies once the plan has ended. :func:`node_torques` builds
+:math:`\bar\tau = [\tau_1, .., \tau_{M-1}, g(q_M)]`; the planner's symbolic node torques
+(:mod:`planners.transcription`) follow the same rule.
+
+* :func:`plan_margins` — per node of a planned trajectory (the evaluation of the paper's §7.2),
+  with the robot's physical torque limits (not a planning ``torque_scale``). Used by
+  ``rfp-sim margins``, the planner tests and the recordings' planned-margin points.
+* :func:`state_margins` — per logged simulator state, built on the **required torque**
+  :math:`\tau_{req} = M(q)\,a_{ref} + h(q, v)` of the plant: the torque this state needs to
+  follow the reference, before feedback and before any disturbance. Not τ_cmd: under a force f
+  the controller already commands about :math:`\tau_{req} - J^\top f`, so a polytope built on
+  τ_cmd would count f twice. ``inside_exact`` (f ∈ A(q, τ_req)) says whether computed torque
+  can balance f within the limits, i.e. it predicts saturation.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from rfp_sim.polytope import admissible, largest_ball
+from rfp_sim.robot import Robot
+from rfp_sim.trajectory import Trajectory
+
+
+class NodeMargins(NamedTuple):
+    """Margins at the M nodes: ``t`` (M,) [s], ``margin_n`` (M,) [N], worst ``direction``
+    (M, m), unit."""
+
+    t: np.ndarray
+    margin_n: np.ndarray
+    direction: np.ndarray
+
+    @property
+    def mean_n(self) -> float:
+        """Mean over the nodes [N]."""
+        return float(np.mean(self.margin_n))
+
+    @property
+    def min_n(self) -> float:
+        """Smallest node margin [N]."""
+        return float(np.min(self.margin_n))
+
+
+class StateMargins(NamedTuple):
+    """Each (K,): margins [N] of both methods and whether the force is admissible (exact)."""
+
+    margin_exact_n: np.ndarray
+    margin_pinv_n: np.ndarray
+    inside_exact: np.ndarray
+
+
+def stack_node_torques(tau: np.ndarray, q_end: np.ndarray, robot: Robot) -> np.ndarray:
+    """τ̄ (M, n) [N m] from the plan's τ (M−1, n) and the final configuration q_M (n,)."""
+    return np.vstack([tau, robot.gravity_torques(q_end)[None, :]])
+
+
+def node_torques(traj: Trajectory, robot: Robot) -> np.ndarray:
+    """τ̄ (M, n) [N m]: τ_1..τ_{M−1} of the plan, then g(q_M)."""
+    return stack_node_torques(traj.tau, traj.q[-1], robot)
+
+
+def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
+                 residual: bool = True) -> NodeMargins:
+    """Margin of P'(q_k, τ̄_k) (or of P(q_k) with ``residual=False``) at every node."""
+    traj.check_robot(robot)
+    jac = np.stack([robot.ee_jacobian(q) for q in traj.q])  # (M, m, n)
+    tau = node_torques(traj, robot) if residual else None
+    ball = largest_ball(jac, tau, robot.limits.tau_min, robot.limits.tau_max, method)
+    return NodeMargins(traj.t.copy(), np.asarray(ball.radius_n), np.asarray(ball.direction))
+
+
+def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
+                  f_world: np.ndarray) -> StateMargins:
+    """Margins of K states: jac_full (K, 3, n) EE point Jacobians, τ_req (K, n) [N m],
+    f_world (K, 3) [N]; one ``largest_ball`` call per method."""
+    lim = robot.limits
+    axes = list(robot.task_axes)
+    J = jac_full[:, axes, :]  # (K, m, n)
+    if J.shape[0] == 0:
+        empty = np.zeros(0)
+        return StateMargins(empty, empty.copy(), np.zeros(0, dtype=bool))
+    exact = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "exact").radius_n
+    pinv = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "pinv").radius_n
+    inside = admissible(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes])
+    return StateMargins(np.asarray(exact), np.asarray(pinv), np.asarray(inside))

@@ -1,57 +1,15 @@
-r"""Symbolic half-space rows of the residual force polytope, for the g_D/g_E epigraph and g_F.
+"""Joints whose EE Jacobian column is not identically zero: the columns that enter the rows.
 
-Every row has the form :math:`a \cdot f \le b` with an (unnormalised) normal a and offset b;
-the origin-centred ball of radius s fits iff :math:`s \lVert a \rVert \le b` for all rows
-(DESIGN.md §3). The planners impose it (:mod:`planners.objectives_ball`) as
-
-.. math:: s \sqrt{\lVert a \rVert^2 + \epsilon^2} - b \le 0, \qquad s \ge 0,
-
-linear in s and, for ``exact``, in τ; the tiny ε keeps it differentiable where a column of J
-vanishes (e.g. the LWR's joint 5 column at q_6 = 0) and can only make the radius smaller.
-(A squared form :math:`s^2 \lVert a \rVert^2 \le b^2` avoids the root too, but adds concave
-curvature :math:`-b^2` in τ; it was slightly worse for IPOPT.)
-
-``exact`` — the 2n rows :math:`\pm J_i^\top f \le b` with :math:`b = \tau_i - \tau_{min,i}`,
-:math:`\tau_{max,i} - \tau_i`. ``pinv`` — the zonotope :math:`J^{+T}(\tau - T)` by hyperplane
-shifting, written **without a symbolic pseudo-inverse**: with :math:`A = (J J^\top)^{-1}` the
-generators are :math:`g_k = \rho_k A J_k` (:math:`\rho_k` the half-width of joint k's box) and
-
-.. math::
-
-    g_i \times g_j \parallel n_{ij} = (J J^\top)(J_i \times J_j), \qquad
-    n_{ij} \cdot g_k = \rho_k D_{ijk}, \qquad
-    n_{ij} \cdot c = \textstyle\sum_k D_{ijk} (\tau_k - \tau_{mid,k}),
-
-with :math:`D_{ijk} = (J_i \times J_j) \cdot J_k` (from :math:`(Aa) \times (Ab) = \det A \,
-A^{-\top} (a \times b)`). The support rows are
-:math:`\pm n_{ij} \cdot f \le \pm n_{ij} \cdot c + \sum_k \rho_k |D_{ijk}|`. The absolute value
-is smoothed as :math:`\sqrt{D^2 + \epsilon^2} - \epsilon \le |D|`, which can only *under*-state
-the offset (a conservative radius, by at most :math:`\sum_k \rho_k \epsilon / \lVert n \rVert`).
-Only m = 3 is supported (the whiteboard task).
-
-Structurally zero columns of J (the EE on a joint's axis, like the LWR's joint 7) constrain
-nothing and are dropped (found by evaluating J at random configurations).
+The symbolic rows themselves are :mod:`rfp_sim.polytope.symbolic_rows`. A structurally zero
+column (the EE on a joint's axis, like the LWR's joint 7) constrains nothing; it is found by
+evaluating J at random configurations and dropped.
 """
 
 from __future__ import annotations
 
-from itertools import combinations
-from typing import NamedTuple
-
-import casadi as cs
 import numpy as np
 
 from rfp_sim.robot import Robot
-
-#: Smoothing of |D| in the pinv rows [m³].
-ABS_EPS = 1e-6
-
-
-class Rows(NamedTuple):
-    """Rows a·f <= b of one node: normals A (K, m) SX and offsets b (K,) SX."""
-
-    A: cs.SX
-    b: cs.SX
 
 
 def active_columns(robot: Robot, samples: int = 8, seed: int = 0) -> tuple[int, ...]:
@@ -64,50 +22,3 @@ def active_columns(robot: Robot, samples: int = 8, seed: int = 0) -> tuple[int, 
         jac = robot.ee_jacobian(rng.uniform(lo, hi))
         norms = np.maximum(norms, np.linalg.norm(jac, axis=0))
     return tuple(int(i) for i in np.flatnonzero(norms > 1e-9))
-
-
-def _smooth_abs(x: cs.SX) -> cs.SX:
-    return cs.sqrt(x * x + ABS_EPS**2) - ABS_EPS
-
-
-def exact_rows(J: cs.SX, tau: cs.SX, tau_min: np.ndarray, tau_max: np.ndarray,
-               columns: tuple[int, ...]) -> Rows:
-    """Admissible-set rows ±J_iᵀ f <= (τ_i − τ_min,i, τ_max,i − τ_i) for the given columns."""
-    cols = list(columns)
-    Jt = J[:, cols].T  # (n', m)
-    A = cs.vertcat(Jt, -Jt)
-    b = cs.vertcat(tau[cols] - tau_min[cols], tau_max[cols] - tau[cols])
-    return Rows(A, b)
-
-
-def pinv_rows(J: cs.SX, tau: cs.SX, tau_min: np.ndarray, tau_max: np.ndarray,
-              columns: tuple[int, ...]) -> Rows:
-    """Hyperplane-shifting rows of the pinv zonotope, free of a symbolic pseudo-inverse."""
-    if J.shape[0] != 3:
-        raise ValueError("pinv rows are implemented for 3-D task spaces only")
-    rho = 0.5 * (tau_max - tau_min)  # (n,)
-    centre_tau = tau - 0.5 * (tau_max + tau_min)  # (n,)
-    gram = cs.mtimes(J, J.T)  # (3, 3)
-    normals, offsets = [], []
-    for i, j in combinations(columns, 2):
-        cross = cs.cross(J[:, i], J[:, j])
-        normal = cs.mtimes(gram, cross)  # (3,)
-        triple = [cs.dot(cross, J[:, k]) for k in columns]  # D_ijk
-        shift = sum(d * centre_tau[k] for d, k in zip(triple, columns, strict=True))
-        spread = sum(rho[k] * _smooth_abs(d)
-                     for d, k in zip(triple, columns, strict=True) if k not in (i, j))
-        normals += [normal.T, -normal.T]
-        offsets += [spread + shift, spread - shift]
-    return Rows(cs.vertcat(*normals), cs.vertcat(*offsets))
-
-
-def node_rows(method: str, J: cs.SX, tau: cs.SX, tau_min: np.ndarray, tau_max: np.ndarray,
-              columns: tuple[int, ...]) -> Rows:
-    """Rows of the residual force polytope P'(q, τ) by ``method`` (``exact`` or ``pinv``)."""
-    builder = exact_rows if method == "exact" else pinv_rows
-    return builder(J, tau, tau_min, tau_max, columns)
-
-
-def squared_norms(A: cs.SX) -> cs.SX:
-    """‖a_i‖² of each row, (K,)."""
-    return cs.sum2(A * A)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.objectives import ObjectiveTerm
+from planners.term import ObjectiveTerm
 from planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope import HPolytope, largest_ball_lp

@@ -34,30 +34,13 @@ g_D/g_E are in :mod:`planners.objectives_ball`, g_F in :mod:`planners.objectives
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-
 import casadi as cs
 import numpy as np
 
+from planners.objectives_ball import g_d, g_e
+from planners.objectives_volume import g_f
+from planners.term import ObjectiveTerm
 from planners.transcription import TrajectoryVariables, Transcription, torque_limits
-
-
-@dataclass
-class ObjectiveTerm:
-    """Minimised ``cost`` (SX, or built on MX by ``mx_cost``) and the paper's ``value``.
-
-    ``initial`` fills extra variable blocks from a guess of the trajectory blocks;
-    ``limited_memory`` asks the solver for an L-BFGS Hessian (objectives through callbacks).
-    """
-
-    cost: cs.SX | None
-    value: cs.SX | None
-    sense: str  # "min" or "max": value = cost (min) or value = −cost (max)
-    initial: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]] = field(
-        default=lambda guess: {})
-    mx_cost: Callable[[cs.MX], cs.MX] | None = None
-    limited_memory: bool = False
 
 
 def _max(value: cs.SX) -> ObjectiveTerm:
@@ -95,9 +78,6 @@ def g_c(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
 
 def build_objective(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
     """The term for ``nlp.problem.objective`` (fast, exact-derivative formulations)."""
-    from planners.objectives_ball import g_d, g_e
-    from planners.objectives_volume import g_f
-
     builders = {"gA": g_a, "gB": g_b, "gB_sym": g_b_sym, "gC": g_c, "gD": g_d, "gE": g_e,
                 "gF": g_f}
     term = builders[nlp.problem.objective](nlp, var)

@@ -1,7 +1,7 @@
 r"""g_D and g_E (eqs. 17–18): Σ of largest-ball radii, exact derivatives by an epigraph.
 
 One extra variable :math:`s_k \ge 0` per node k = 1..M bounds the radius of node k's
-polytope from below through the rows of :mod:`planners.ball_rows`:
+polytope from below through the rows of :mod:`rfp_sim.polytope.symbolic_rows`:
 
 .. math::
 
@@ -24,11 +24,12 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.ball_rows import active_columns, node_rows, squared_norms
-from planners.objectives import ObjectiveTerm
+from planners.ball_rows import active_columns
+from planners.term import ObjectiveTerm
 from planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.margins import stack_node_torques
 from rfp_sim.polytope import largest_ball
+from rfp_sim.polytope.symbolic_rows import residual_rows, squared_norms
 
 #: Smoothing of the row norms, ‖a‖ ≈ √(‖a‖² + ε²) ≥ ‖a‖ (conservative) [m, or m⁴ for pinv].
 NORM_EPS = 1e-6
@@ -44,7 +45,7 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
     zero = cs.SX.zeros(robot.nq)
     for k in range(M):
         tau_k = var.node_tau[:, k] if residual else zero
-        A, b = node_rows(problem.polytope, var.jacobians[k], tau_k, tau_min, tau_max, columns)
+        A, b = residual_rows(problem.polytope, var.jacobians[k], tau_k, tau_min, tau_max, columns)
         norms = cs.sqrt(squared_norms(A) + NORM_EPS**2)
         nlp.add_constraint(f"ball_{k}", (radius[0, k] * norms - b) / tau_ref, -np.inf, 0.0)
 

@@ -9,10 +9,10 @@ of the H-rep rows (A, b) of one node. Its exact gradient comes from
     \frac{\partial V}{\partial b_i} = \frac{S_i}{\lVert a_i \rVert}, \qquad
     \frac{\partial V}{\partial a_i} = -\frac{S_i \bar f_i}{\lVert a_i \rVert}
 
-and CasADi chains it through the symbolic rows of :mod:`planners.ball_rows`, i.e. through
-:math:`A = [J^\top; -J^\top]`, :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]` for ``exact``
-(or the pinv zonotope rows). The cone rows (constant, b = 0) are stacked inside the callback;
-their gradient is not needed. The interior point for qhull is taken on the cone axis
+and CasADi chains it through the symbolic rows of :mod:`rfp_sim.polytope.symbolic_rows`,
+i.e. through :math:`A = [J^\top; -J^\top]`, :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]`
+for ``exact`` (or the pinv zonotope rows). The cone rows (constant, b = 0) are stacked inside
+the callback; their gradient is not needed. The interior point for qhull is taken on the cone axis
 (:func:`~rfp_sim.polytope.hpolytope.ray_interior_points`, no LP) and passed to
 :func:`~rfp_sim.polytope.volume.volume_gradient`, which falls back to its Chebyshev LP.
 
@@ -31,12 +31,13 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.ball_rows import active_columns, node_rows
-from planners.objectives import ObjectiveTerm
+from planners.ball_rows import active_columns
+from planners.term import ObjectiveTerm
 from planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope.cone import Cone
 from rfp_sim.polytope.halfspaces import ray_interior_points
+from rfp_sim.polytope.symbolic_rows import residual_rows
 from rfp_sim.polytope.volume import volume_gradient
 
 #: Step of the forward differences of the exact gradient that give the Hessian block of V.
@@ -145,7 +146,7 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
     spec = problem.cone
     cone = Cone.from_angle(spec.direction_deg, spec.half_angle_deg, int(spec.planes))
     x = nlp.x
-    rows = [node_rows(problem.polytope, var.jacobians[k], var.node_tau[:, k], tau_min, tau_max,
+    rows = [residual_rows(problem.polytope, var.jacobians[k], var.node_tau[:, k], tau_min, tau_max,
                       columns) for k in range(problem.num_points)]
     row_fn = cs.Function("cone_rows", [x], [r for pair in rows for r in pair])
     counter: dict = {}

@@ -36,10 +36,11 @@ import casadi as cs
 import numpy as np
 
 from planners.initial_guess import board_path_guess, warm_start_guess
-from planners.objectives import ObjectiveTerm, build_objective
+from planners.objectives import build_objective
 from planners.problem import PlanningProblem
 from planners.progress import ProgressPrinter
 from planners.sqp_hessian import ConvexifiedHessian
+from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.robot import Robot

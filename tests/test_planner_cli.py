@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from planners import plan
-from planners.ball_rows import active_columns, pinv_rows, squared_norms
+from planners.ball_rows import active_columns
 from planners.baseline import pipeline_radius
 from planners.initial_guess import IkSolver
 from planners.objectives_volume import VolumeCallback
@@ -18,6 +18,7 @@ from planners.problem import ProblemError, Task
 from rfp_sim.cli import main
 from rfp_sim.polytope import largest_ball, largest_ball_lp
 from rfp_sim.polytope.cone import Cone
+from rfp_sim.polytope.symbolic_rows import pinv_rows, squared_norms
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 

@@ -30,10 +30,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rfp_sim.polytope.zonotope import PARALLEL_RTOL
+
 #: A point takes the minors path when det(J Jᵀ) > GRAM_RTOL · (trace(J Jᵀ)/m)^m.
 GRAM_RTOL = 1e-9
-#: Pairs with ‖w_p‖ <= PARALLEL_RTOL · ‖J_i‖‖J_j‖ (parallel columns) give no facet.
-PARALLEL_RTOL = 1e-12
 
 
 class MinorsBall(NamedTuple):

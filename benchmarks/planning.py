@@ -14,11 +14,11 @@ import argparse
 import json
 import time
 
-from planners import plan
+from planners import OBJECTIVES, plan
 from rfp_sim.errors import PlanningFailed
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.robot import Robot
 
-OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE", "gF")
 #: Paper, Table 1 (Knitro, i7-6700K, no payload, interior point) [s], for reference.
 PAPER_IP_SECONDS = {"gA": 0.07, "gB": 0.08, "gC": 0.11, "gD": 150.46, "gE": 261.66,
                     "gF": 384.28}
@@ -50,27 +50,28 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="N = 4 and small iteration caps")
     args = parser.parse_args()
-    nodes = 4 if args.quick else 10
+    intervals = 4 if args.quick else 10
     caps = {"ipopt": 500, "sqp": 100 if args.quick else 1000, "gF": 200,
             "paper": 40 if args.quick else 300}
     rows = []
     for payload in (0.0, 2.0):
-        robot = Robot.load("kuka_lwr4", payload=payload)
+        robot = Robot.load(DEFAULT_ROBOT, payload=payload)
         for solver, hessian in (("ipopt", "exact"), ("sqp", "exact"), ("sqp", "limited-memory")):
             for objective in OBJECTIVES:
                 cap = caps["gF"] if objective == "gF" else caps[solver]
-                row = _run(robot, objective, nodes=nodes, solver=solver, hessian=hessian,
+                row = _run(robot, objective, intervals=intervals, solver=solver, hessian=hessian,
                            max_iter=cap)
-                rows.append({"payload_kg": payload, "nodes": nodes, "hessian": hessian, **row})
-    robot = Robot.load("kuka_lwr4")
-    paper = [{"payload_kg": 0.0, "nodes": nodes,
-              **_run(robot, obj, nodes=nodes, baseline="paper", max_iter=caps["paper"])}
+                rows.append({"payload_kg": payload, "intervals": intervals, "hessian": hessian,
+                             **row})
+    robot = Robot.load(DEFAULT_ROBOT)
+    paper = [{"payload_kg": 0.0, "intervals": intervals,
+              **_run(robot, obj, intervals=intervals, baseline="paper", max_iter=caps["paper"])}
              for obj in ("gD", "gE")]
     fast = next(r for r in rows if r["objective"] == "gE" and r["solver"] == "ipopt"
                 and r["payload_kg"] == 0.0 and r["hessian"] == "exact")
     slow = next(r for r in paper if r["objective"] == "gE")
     result = {
-        "robot": "kuka_lwr4", "nodes": nodes, "quick": args.quick, "rows": rows,
+        "robot": DEFAULT_ROBOT, "intervals": intervals, "quick": args.quick, "rows": rows,
         "paper_faithful": paper,
         "gE_speedup_vs_paper_faithful": (slow["solve_s"] / fast["solve_s"]
                                          if slow["solve_s"] and fast["solve_s"] else None),

@@ -24,6 +24,7 @@ import numpy as np
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.recording import RunRecord, write_recording
 from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, simulate
@@ -57,7 +58,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--robot", default="kuka_lwr4")
+    parser.add_argument("--robot", default=DEFAULT_ROBOT)
     args = parser.parse_args()
 
     robot = Robot.load(args.robot)

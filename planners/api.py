@@ -15,24 +15,32 @@ from __future__ import annotations
 
 import os
 
-from planners.problem import ConeSpec, PlanningProblem, ProblemError, Task
+from planners.problem import (
+    DEFAULT_END_ST_M,
+    DEFAULT_START_ST_M,
+    ConeSpec,
+    PlanningProblem,
+    ProblemError,
+    Task,
+)
 from planners.solve import solve
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
 
 def plan(
-    robot: Robot | str = "kuka_lwr4",
+    robot: Robot | str = DEFAULT_ROBOT,
     objective: str = "gA",
     *,
-    nodes: int = 10,
+    intervals: int = 10,
     duration_s: float = 1.0,
     solver: str = "ipopt",
     hessian: str = "exact",
     polytope: str = "exact",
     payload_kg: float | None = None,
-    start_st_m: tuple[float, float] = (-0.25, 0.0),
-    end_st_m: tuple[float, float] = (0.25, 0.0),
+    start_st_m: tuple[float, float] = DEFAULT_START_ST_M,
+    end_st_m: tuple[float, float] = DEFAULT_END_ST_M,
     cone_direction_deg: float = 0.0,
     cone_half_angle_deg: float = 30.0,
     cone_planes: int = 8,
@@ -62,7 +70,7 @@ def plan(
         raise ProblemError(f"robot {robot.name!r} has no whiteboard (task space of dimension "
                            f"{robot.task_dim}); the planner needs the 3-D whiteboard task")
     problem = PlanningProblem(
-        robot=robot.name, payload_kg=carried, objective=objective, nodes=nodes,
+        robot=robot.name, payload_kg=carried, objective=objective, intervals=intervals,
         duration_s=duration_s, task=Task(board, start_st_m, end_st_m),
         polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes),
         velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,

@@ -20,8 +20,10 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.polytope import METHODS
 from rfp_sim.scene import Whiteboard
+from rfp_sim.trajectory import INTEGRATORS
 
 #: Objective names: eqs. (14)–(19) of the paper plus ``gB_sym``, the corrected eq. (15).
 OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE", "gF")
@@ -31,9 +33,9 @@ SOLVERS = ("ipopt", "sqp")
 #: Hessian of the Lagrangian: exact (CasADi AD) or L-BFGS with 10 pairs (the paper's setup).
 HESSIANS = ("exact", "limited-memory")
 BASELINES = (None, "paper")
-#: Kinematic defect: the paper's explicit Euler, or the update that is exact for a constant
-#: acceleration on each interval (see :mod:`planners.transcription`).
-INTEGRATORS = ("euler", "trapezoidal")
+#: Default task: p_I and p_F in whiteboard coordinates (s, t) [m].
+DEFAULT_START_ST_M = (-0.25, 0.0)
+DEFAULT_END_ST_M = (0.25, 0.0)
 
 
 class ProblemError(RfpSimError):
@@ -56,8 +58,8 @@ class Task:
     """EE task on the whiteboard R: start and end in board coordinates (s, t) [m]."""
 
     whiteboard: Whiteboard = field(default_factory=Whiteboard)
-    start_st_m: tuple[float, float] = (-0.25, 0.0)
-    end_st_m: tuple[float, float] = (0.25, 0.0)
+    start_st_m: tuple[float, float] = DEFAULT_START_ST_M
+    end_st_m: tuple[float, float] = DEFAULT_END_ST_M
 
     def __post_init__(self) -> None:
         board = self.whiteboard
@@ -112,7 +114,7 @@ class ConeSpec:
 class PlanningProblem:
     r"""A complete description of one trajectory optimisation (paper §6, DESIGN.md §4).
 
-    ``nodes`` is the number of segments N (M = N + 1 mesh points), ``duration_s`` the horizon
+    ``intervals`` is the number of intervals N (M = N + 1 nodes), ``duration_s`` the horizon
     T [s]. ``velocity_scale`` and ``torque_scale`` shrink the model's |v| and τ limits (1 = the
     MJCF limits). ``polytope`` selects ``exact`` or ``pinv`` for g_D–g_F; ``baseline="paper"``
     selects the paper's finite-difference derivative setup (:mod:`planners.baseline`, always
@@ -127,10 +129,10 @@ class PlanningProblem:
     objective value excludes it.
     """
 
-    robot: str = "kuka_lwr4"
+    robot: str = DEFAULT_ROBOT
     payload_kg: float = 0.0
     objective: str = "gA"
-    nodes: int = 10
+    intervals: int = 10
     duration_s: float = 1.0
     task: Task = field(default_factory=Task)
     polytope: str = "exact"
@@ -157,8 +159,8 @@ class PlanningProblem:
         if self.baseline == "paper" and self.objective not in POLYTOPE_OBJECTIVES:
             raise ProblemError(f"baseline 'paper' applies to {', '.join(POLYTOPE_OBJECTIVES)}; "
                                f"objective {self.objective!r} has exact derivatives already")
-        if int(self.nodes) != self.nodes or self.nodes < 2:
-            raise ProblemError(f"nodes (segments N) must be an integer >= 2, got {self.nodes!r}")
+        if int(self.intervals) != self.intervals or self.intervals < 2:
+            raise ProblemError(f"intervals N must be an integer >= 2, got {self.intervals!r}")
         _positive(self.duration_s, "duration_s")
         for name in ("velocity_scale", "torque_scale"):
             _positive(getattr(self, name), name)
@@ -170,19 +172,19 @@ class PlanningProblem:
 
     @property
     def num_points(self) -> int:
-        """M = N + 1 mesh points."""
-        return int(self.nodes) + 1
+        """M = N + 1 nodes."""
+        return int(self.intervals) + 1
 
     @property
     def step_s(self) -> float:
         """h = T / N [s]."""
-        return self.duration_s / self.nodes
+        return self.duration_s / self.intervals
 
     def to_meta(self) -> dict:
         """JSON-ready description for a trajectory's ``meta``."""
         return {
             "robot": self.robot, "payload_kg": self.payload_kg, "objective": self.objective,
-            "nodes": int(self.nodes), "duration_s": self.duration_s,
+            "intervals": int(self.intervals), "duration_s": self.duration_s,
             "polytope": self.polytope if self.objective in POLYTOPE_OBJECTIVES else None,
             "cone": asdict(self.cone) if self.objective == "gF" else None,
             "task": self.task.to_meta(), "velocity_scale": self.velocity_scale,

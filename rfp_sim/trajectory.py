@@ -50,7 +50,9 @@ if TYPE_CHECKING:
     from rfp_sim.robot import Robot
 
 FORMAT_VERSION = 1
-#: Transcriptions whose motion :meth:`Trajectory.sample` knows how to reproduce.
+#: Transcriptions (kinematic defects) whose motion :meth:`Trajectory.sample` reproduces: the
+#: paper's explicit Euler, or the update that is exact for a constant acceleration on each
+#: interval (see :mod:`planners.transcription`). The planner accepts exactly these.
 INTEGRATORS = ("euler", "trapezoidal")
 
 

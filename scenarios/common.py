@@ -31,7 +31,7 @@ from rfp_sim.sim import RunSummary, SimConfig, SimLog, simulate, summarize
 from rfp_sim.trajectory import Trajectory
 
 EXIT_DIVERGED = 3
-PLAN_NODES, PLAN_DURATION_S = 10, 1.0
+PLAN_INTERVALS, PLAN_DURATION_S = 10, 1.0
 #: Plans made on the fly are tracked, so they use the transcription whose motion the
 #: simulator reproduces with the planned torques (see :mod:`planners.transcription`), with a
 #: small tie-break toward smooth motion (``PlanningProblem.smoothing``).
@@ -84,7 +84,7 @@ def plan_cached(robot: Robot, objective: str, *, use_cache: bool = True) -> Traj
     import rfp_sim
 
     key = {"robot": robot.name, "source": robot.source, "objective": objective,
-           "nodes": PLAN_NODES, "duration_s": PLAN_DURATION_S,
+           "intervals": PLAN_INTERVALS, "duration_s": PLAN_DURATION_S,
            "integrator": PLAN_INTEGRATOR, "smoothing": PLAN_SMOOTHING,
            "payload_kg": robot.payload.mass_kg if robot.payload else 0.0,
            "version": getattr(rfp_sim, "__version__", "0")}
@@ -100,7 +100,7 @@ def plan_cached(robot: Robot, objective: str, *, use_cache: bool = True) -> Traj
     except ImportError as e:
         raise RfpSimError("planners.plan is not available in this installation; "
                           "pass --traj FILE instead") from e
-    traj = plan(robot, objective=objective, nodes=PLAN_NODES, duration_s=PLAN_DURATION_S,
+    traj = plan(robot, objective=objective, intervals=PLAN_INTERVALS, duration_s=PLAN_DURATION_S,
                 integrator=PLAN_INTEGRATOR, smoothing=PLAN_SMOOTHING)
     if use_cache:
         traj.save(path)

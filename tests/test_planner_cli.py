@@ -30,7 +30,7 @@ def lwr() -> Robot:
 
 def test_plan_and_margins_cli(tmp_path, capsys):
     out = tmp_path / "ge.npz"
-    assert main(["plan", "--objective", "gE", "--nodes", "6", "--out", str(out), "--json"]) == 0
+    assert main(["plan", "--objective", "gE", "--intervals", "6", "--out", str(out), "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
     assert meta["objective"] == "gE" and meta["status"] == "Solve_Succeeded"
     traj = Trajectory.load(out)
@@ -45,7 +45,7 @@ def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
     """--integrator trapezoidal: q_{k+1} − q_k = h (v_k + v_{k+1})/2 at every node; the
     smoothing term leaves the reported objective equal to the sum of the margins."""
     out = tmp_path / "ge.npz"
-    assert main(["plan", "--objective", "gE", "--nodes", "6", "--integrator", "trapezoidal",
+    assert main(["plan", "--objective", "gE", "--intervals", "6", "--integrator", "trapezoidal",
                  "--smoothing", "0.1", "--out", str(out), "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
     assert meta["integrator"] == "trapezoidal" and meta["smoothing"] == 0.1
@@ -69,7 +69,7 @@ def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
 ])
 def test_infeasible_requests_exit_nonzero_and_write_nothing(tmp_path, capsys, args):
     out = tmp_path / "never.npz"
-    assert main(["plan", "--objective", "gA", "--nodes", "6", "--out", str(out), *args]) != 0
+    assert main(["plan", "--objective", "gA", "--intervals", "6", "--out", str(out), *args]) != 0
     err = capsys.readouterr().err
     assert "status" in err and "Infeasible" in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
@@ -77,7 +77,7 @@ def test_infeasible_requests_exit_nonzero_and_write_nothing(tmp_path, capsys, ar
 
 def test_keep_failed_writes_a_marked_trajectory(tmp_path):
     out = tmp_path / "failed.npz"
-    code = main(["plan", "--objective", "gA", "--nodes", "4", "--torque-scale", "0.05",
+    code = main(["plan", "--objective", "gA", "--intervals", "4", "--torque-scale", "0.05",
                  "--keep-failed", "--out", str(out)])
     assert code != 0 and Trajectory.load(out).failed
 
@@ -98,8 +98,8 @@ def test_default_targets_are_reachable(robot_name, payload):
 
 
 def test_warm_start_reproduces_the_plan(lwr):
-    first = plan(lwr, "gA", nodes=6)
-    again = plan(lwr, "gA", nodes=6, warm_start=first)
+    first = plan(lwr, "gA", intervals=6)
+    again = plan(lwr, "gA", intervals=6, warm_start=first)
     assert again.meta["iterations"] < first.meta["iterations"]
     assert again.meta["objective_value"] == pytest.approx(first.meta["objective_value"],
                                                           rel=1e-6)
@@ -147,7 +147,7 @@ def test_volume_callback_gradient_matches_finite_differences(lwr):
 
 
 def test_ge_with_pinv_converges(lwr):
-    traj = plan(lwr, "gE", nodes=6, polytope="pinv")
+    traj = plan(lwr, "gE", intervals=6, polytope="pinv")
     assert traj.meta["success"] and traj.meta["polytope"] == "pinv"
 
 
@@ -159,10 +159,10 @@ def test_sqp_converges(lwr, objective, hessian):
     With the exact (convexified) Hessian gE crawls (see the planner report); with L-BFGS, the
     paper's setup, it converges.
     """
-    traj = plan(lwr, objective, nodes=4, solver="sqp", hessian=hessian, max_iter=3000)
+    traj = plan(lwr, objective, intervals=4, solver="sqp", hessian=hessian, max_iter=3000)
     assert traj.meta["success"] and traj.meta["max_constraint_violation"] < 1e-7
     assert traj.meta["hessian"] == hessian
-    ipopt = plan(lwr, objective, nodes=4)
+    ipopt = plan(lwr, objective, intervals=4)
     assert traj.meta["objective_value"] == pytest.approx(ipopt.meta["objective_value"], rel=0.05)
 
 
@@ -176,7 +176,7 @@ def test_gf_converges_and_beats_ge_on_its_cone(lwr):
     cols = list(active_columns(lwr))
     totals = {}
     for obj in ("gE", "gF"):
-        traj = plan(lwr, obj, nodes=4)
+        traj = plan(lwr, obj, intervals=4)
         assert traj.meta["success"], traj.meta["status"]
         jac = np.stack([lwr.ee_jacobian(q)[:, cols] for q in traj.q])
         tau = node_torques(traj, lwr)[:, cols]
@@ -188,7 +188,7 @@ def test_gf_converges_and_beats_ge_on_its_cone(lwr):
 def test_verbose_progress_reports_the_papers_objective(tmp_path, capsys):
     """One line per iteration; the last objective is the reported value (Σ radii [N])."""
     out = tmp_path / "ge.npz"
-    assert main(["plan", "--objective", "gE", "--nodes", "6", "--verbose", "--json",
+    assert main(["plan", "--objective", "gE", "--intervals", "6", "--verbose", "--json",
                  "--out", str(out)]) == 0
     captured = capsys.readouterr()
     meta = json.loads(captured.out)

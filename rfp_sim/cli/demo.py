@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from rfp_sim.robot import Robot
     from rfp_sim.trajectory import Trajectory
 
-OBJECTIVES = ("gA", "gE")
+DEMO_OBJECTIVES = ("gA", "gE")
 SIDES_DEG = (0.0, 90.0, 180.0, 270.0)
 
 
@@ -46,7 +46,7 @@ def _demo(args: argparse.Namespace) -> int:
 
     robot = Robot.load(args.robot, payload=args.payload)
     runs, plans = [], {}
-    for objective in OBJECTIVES:
+    for objective in DEMO_OBJECTIVES:
         print(f"planning {objective} on {robot.name} ...", flush=True)
         traj = plans[objective] = plan_cached(robot, objective, use_cache=not args.no_cache)
         log = simulate(robot, traj, make_controller(_controller_options(robot.source), robot),

@@ -20,7 +20,14 @@ from rfp_sim.scene import Whiteboard
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from planners.problem import HESSIANS, INTEGRATORS, OBJECTIVES, SOLVERS
+    from planners.problem import (
+        DEFAULT_END_ST_M,
+        DEFAULT_START_ST_M,
+        HESSIANS,
+        INTEGRATORS,
+        OBJECTIVES,
+        SOLVERS,
+    )
     from rfp_sim.polytope import METHODS
 
     p = sub.add_parser("plan", help="optimise a whiteboard trajectory (paper §6)")
@@ -31,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--solver", default="ipopt", choices=SOLVERS)
     p.add_argument("--hessian", default="exact", choices=HESSIANS,
                    help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
-    p.add_argument("--nodes", type=int, default=10, metavar="N", help="segments (default 10)")
+    p.add_argument("--intervals", type=int, default=10, metavar="N",
+                   help="N intervals, N + 1 nodes (default 10)")
     p.add_argument("--duration", type=float, default=1.0, metavar="S", help="T [s] (default 1)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
@@ -42,9 +50,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--baseline", choices=("paper",), default=None,
                    help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
     p.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
-    p.add_argument("--start", type=float, nargs=2, default=(-0.25, 0.0), metavar=("S", "T"),
+    p.add_argument("--start", type=float, nargs=2, default=DEFAULT_START_ST_M, metavar=("S", "T"),
                    help="p_I in whiteboard coordinates [m] (default -0.25 0)")
-    p.add_argument("--end", type=float, nargs=2, default=(0.25, 0.0), metavar=("S", "T"),
+    p.add_argument("--end", type=float, nargs=2, default=DEFAULT_END_ST_M, metavar=("S", "T"),
                    help="p_F in whiteboard coordinates [m] (default 0.25 0)")
     p.add_argument("--board-center", type=float, nargs=3, metavar=("X", "Y", "Z"),
                    help="whiteboard centre [m] (default 0.55 0 0.45)")
@@ -96,7 +104,7 @@ def _plan(args: argparse.Namespace) -> int:
     robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
     try:
-        traj = plan(robot, args.objective, nodes=args.nodes, duration_s=args.duration,
+        traj = plan(robot, args.objective, intervals=args.intervals, duration_s=args.duration,
                     solver=args.solver, hessian=args.hessian, polytope=args.polytope,
                     start_st_m=tuple(args.start), end_st_m=tuple(args.end),
                     cone_direction_deg=args.direction,

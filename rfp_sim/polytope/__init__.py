@@ -8,6 +8,7 @@ from rfp_sim.polytope.ball import largest_ball_lp as largest_ball_lp
 from rfp_sim.polytope.cone import DEFAULT_PLANES as DEFAULT_PLANES
 from rfp_sim.polytope.cone import Cone as Cone
 from rfp_sim.polytope.cone import cone_intersection as cone_intersection
+from rfp_sim.polytope.directional import directional_margin as directional_margin
 from rfp_sim.polytope.errors import DegeneratePolytopeError as DegeneratePolytopeError
 from rfp_sim.polytope.errors import QhullError as QhullError
 from rfp_sim.polytope.errors import UnboundedPolytopeError as UnboundedPolytopeError

@@ -79,9 +79,24 @@ def well_posed_gram(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return gram, np.linalg.det(gram) > GRAM_RTOL * scale
 
 
-def minors_ball(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
-                tau_max: np.ndarray) -> MinorsBall:
-    """Batched pinv ball; J (M, m, n), tau (M, n), limits (n,). Inputs already validated."""
+class MinorsRows(NamedTuple):
+    """Facet normals u_p = J Jᵀ w_p (M, P, m), Σ_k r_k|w_p·J_k| (M, P), w_p·Jδ (M, P), which
+    pairs are facets (M, P), and which points were well-posed (M,).
+
+    The rows are :math:`u_p \\cdot f \\le` ``spread + shift`` and
+    :math:`-u_p \\cdot f \\le` ``spread - shift`` (u_p not normalised).
+    """
+
+    normals: np.ndarray
+    spread: np.ndarray
+    shift: np.ndarray
+    facet: np.ndarray
+    ok: np.ndarray
+
+
+def minors_rows(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
+                tau_max: np.ndarray) -> MinorsRows:
+    """Batched pinv facet rows; J (M, m, n), tau (M, n), limits (n,). Inputs already validated."""
     gram, ok = well_posed_gram(J)  # (M, m, m), (M,)
     half_range = 0.5 * (tau_max - tau_min)  # (n,)
     delta = tau - 0.5 * (tau_max + tau_min)  # (M, n)
@@ -89,8 +104,14 @@ def minors_ball(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
     spread = np.abs(w @ J) @ half_range  # (M, P)
     shift = np.einsum("mpi,mi->mp", w, np.einsum("mij,mj->mi", J, delta))  # (M, P)
     u = w @ gram  # (M, P, m): JJᵀ w_p (gram is symmetric)
+    return MinorsRows(u, spread, shift, _norm(w) > PARALLEL_RTOL * w_scale, ok)
+
+
+def minors_ball(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
+                tau_max: np.ndarray) -> MinorsBall:
+    """Batched pinv ball; J (M, m, n), tau (M, n), limits (n,). Inputs already validated."""
+    u, spread, shift, facet, ok = minors_rows(J, tau, tau_min, tau_max)
     u_norm = _norm(u)  # (M, P)
-    facet = _norm(w) > PARALLEL_RTOL * w_scale
     with np.errstate(divide="ignore", invalid="ignore"):
         value = np.where(facet, (spread - np.abs(shift)) / u_norm, np.inf)  # (M, P)
     worst = np.argmin(value, axis=-1)[:, None]  # (M, 1)

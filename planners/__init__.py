@@ -8,6 +8,7 @@ Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription`
 """
 
 from planners.api import plan as plan
+from planners.api import planning_problem as planning_problem
 from planners.problem import OBJECTIVES as OBJECTIVES
 from planners.problem import ConeSpec as ConeSpec
 from planners.problem import PlanningProblem as PlanningProblem

@@ -14,6 +14,7 @@ iterate, marked failed, is ``.stats["trajectory"]``) when the solver does not co
 from __future__ import annotations
 
 import os
+from typing import Any
 
 from planners.problem import ConeSpec, PlanningProblem, ProblemError, Task
 from planners.solve import solve
@@ -21,7 +22,7 @@ from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
 
-def plan(
+def planning_problem(
     robot: Robot | str = "kuka_lwr4",
     objective: str = "gA",
     *,
@@ -39,13 +40,11 @@ def plan(
     velocity_scale: float = 1.0,
     torque_scale: float = 1.0,
     baseline: str | None = None,
-    warm_start: Trajectory | str | os.PathLike[str] | None = None,
     max_iter: int = 500,
     integrator: str = "euler",
     smoothing: float = 0.0,
-    progress: bool = False,
-) -> Trajectory:
-    """Plan one trajectory on the robot's whiteboard (see :class:`PlanningProblem`).
+) -> tuple[Robot, PlanningProblem]:
+    """The robot and the :class:`PlanningProblem` on its whiteboard that :func:`plan` solves.
 
     ``robot`` is a loaded :class:`Robot` (its payload and whiteboard are used; ``payload_kg``
     must then be None or equal) or a model name (loaded with ``payload_kg``, default 0).
@@ -68,6 +67,24 @@ def plan(
         velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
         smoothing=smoothing)
+    return robot, problem
+
+
+def plan(
+    robot: Robot | str = "kuka_lwr4",
+    objective: str = "gA",
+    *,
+    warm_start: Trajectory | str | os.PathLike[str] | None = None,
+    progress: bool = False,
+    **options: Any,
+) -> Trajectory:
+    """Plan one trajectory on the robot's whiteboard.
+
+    ``options`` are the keywords of :func:`planning_problem` (``nodes``, ``duration_s``,
+    ``solver``, ``integrator``, ...). ``warm_start`` is a trajectory (or its file) to start
+    the solver from; ``progress`` prints the iterations.
+    """
+    robot, problem = planning_problem(robot, objective, **options)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
         warm_start = Trajectory.load(warm_start, robot=robot)
     return solve(problem, robot, warm_start=warm_start, progress=progress)

@@ -6,12 +6,15 @@ A reader never sees a half-written file, and a failed write leaves the old file 
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
+
+import numpy as np
 
 #: Permissions of a finished file (``mkstemp`` creates its temporary file as 0o600).
 FILE_MODE = 0o644
@@ -46,7 +49,24 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
     return Path(path)
 
 
+def json_ready(obj: object) -> object:
+    """``obj`` with only JSON types: arrays and tuples as lists, NumPy scalars as Python
+    numbers, non-finite floats as None (JSON has no NaN or infinity); dicts and lists recursed.
+    """
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, np.generic):
+        return json_ready(obj.item())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_ready(v) for v in obj]
+    return obj
+
+
 def write_json_atomic(path: str | os.PathLike[str], obj: object) -> Path:
-    """Write ``obj`` as indented JSON, atomically."""
-    data = (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode()
+    """Write ``obj`` as indented JSON (through :func:`json_ready`), atomically."""
+    data = (json.dumps(json_ready(obj), indent=2, allow_nan=False) + "\n").encode()
     return write_atomic(path, lambda f: f.write(data))

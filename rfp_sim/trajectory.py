@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from rfp_sim.errors import TrajectoryError
-from rfp_sim.fileio import write_atomic
+from rfp_sim.fileio import json_ready, write_atomic
 
 if TYPE_CHECKING:
     from rfp_sim.robot import Robot
@@ -162,7 +162,7 @@ class Trajectory:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the ``.npz`` file atomically (temporary file, then rename)."""
         meta = {"format_version": FORMAT_VERSION, **self.meta}
-        meta_json = json.dumps(meta, allow_nan=False, default=_json_default)
+        meta_json = json.dumps(json_ready(meta), allow_nan=False)
 
         def write(f: io.BufferedIOBase) -> None:
             np.savez(f, t=self.t, q=self.q, v=self.v, tau=self.tau, meta=np.array(meta_json))
@@ -240,10 +240,3 @@ def _validate_arrays(t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarra
     if np.any(np.diff(t) <= 0):
         raise TrajectoryError(f"{source}: t must be strictly increasing")
 
-
-def _json_default(obj: object) -> object:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot store {type(obj).__name__} in trajectory metadata")

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 from rfp_sim.disturbances import Disturbance, Impulse
-from scenarios.common import add_direction_options, direction_arg
+from scenarios.options import add_direction_options, direction_arg
 
 NAME = "impulse"
 HELP = "track a plan while the paper's Gaussian impulse pushes the end-effector"
@@ -29,6 +29,6 @@ def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
 
 
 if __name__ == "__main__":
-    from scenarios.common import main
+    from scenarios.run import main
 
     sys.exit(main(sys.modules[__name__]))

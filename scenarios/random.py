@@ -40,6 +40,6 @@ def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
 
 
 if __name__ == "__main__":
-    from scenarios.common import main
+    from scenarios.run import main
 
     sys.exit(main(sys.modules[__name__]))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from trajfixtures import min_jerk
 
-import planners
+import planners.cache
 from rfp_sim.cli import main
 from rfp_sim.robot import Robot
 
@@ -108,7 +108,7 @@ def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
     def no_planning(*args, **kwargs):
         raise AssertionError("the cached plans should have been used")
 
-    monkeypatch.setattr(planners, "plan", no_planning)
+    monkeypatch.setattr(planners.cache, "solve", no_planning)
     os.remove(tmp_path / "demo.rrd")
     assert main(["demo", "--metrics", "demo.json"]) == 0
     body = json.loads((tmp_path / "demo.json").read_text())

@@ -15,7 +15,7 @@ from rfp_sim.disturbances import Impulse, Noise, RandomPushes, Step
 from rfp_sim.errors import SimulationError
 from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, StepHooks, simulate, summarize
-from scenarios.common import PLAN_INTEGRATOR, PLAN_SMOOTHING
+from scenarios.inputs import PLAN_INTEGRATOR, PLAN_SMOOTHING
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def robot() -> Robot:
 @pytest.fixture(scope="module")
 def planned(robot):
     """Planned once per module: g_A and g_E, N = 10, T = 1 s, with the paper's Euler and with
-    the trapezoidal transcription the scenarios use (``scenarios.common``)."""
+    the trapezoidal transcription the scenarios use (``scenarios.inputs``)."""
     plans = {obj: planners.plan(robot, objective=obj, nodes=10, duration_s=1.0)
              for obj in ("gA", "gE")}
     for obj in ("gA", "gE"):

@@ -1,9 +1,9 @@
 """``rfp-sim demo``: plan g_A and g_E on the default arm, push both with the paper's impulse.
 
-Plans (or reuses the plans cached in ``~/.cache/rfp-sim/plans``) torque minimisation g_A and
-the residual-force-polytope ball g_E (N = 10, T = 1 s) on ``kuka_lwr4``, tracks each in MuJoCo
-under the 350 N impulse of §7.3, writes ``demo.rrd`` (both runs side by side) and prints the
-two runs' summaries next to each other, then the same impulse from each side of the robot
+Plans (or reuses the plans in the plan cache, :mod:`planners.cache`) torque minimisation g_A
+and the residual-force-polytope ball g_E (N = 10, T = 1 s) on ``kuka_lwr4``, tracks each in
+MuJoCo under the 350 N impulse of §7.3, writes ``demo.rrd`` (both runs side by side) and prints
+the two runs' summaries next to each other, then the same impulse from each side of the robot
 (0°, 90°, 180°, 270°; not recorded): share of steps with a saturated joint and time outside
 the exact admissible set.
 """
@@ -13,12 +13,11 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from rfp_sim.disturbances import Impulse
 from rfp_sim.models import DEFAULT_ROBOT
-from rfp_sim.sim import SimConfig, simulate
 
 if TYPE_CHECKING:
     from rfp_sim.robot import Robot
+    from rfp_sim.sim import RunSummary, SimLog
     from rfp_sim.trajectory import Trajectory
 
 OBJECTIVES = ("gA", "gE")
@@ -42,44 +41,44 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _demo(args: argparse.Namespace) -> int:
     from rfp_sim.robot import Robot
-    from scenarios.common import make_controller, plan_cached, write_outputs
+    from scenarios.inputs import tracking_plan
+    from scenarios.outputs import Run, write_outputs
 
     robot = Robot.load(args.robot, payload=args.payload)
     runs, plans = [], {}
     for objective in OBJECTIVES:
         print(f"planning {objective} on {robot.name} ...", flush=True)
-        traj = plans[objective] = plan_cached(robot, objective, use_cache=not args.no_cache)
-        log = simulate(robot, traj, make_controller(_controller_options(robot.source), robot),
-                       Impulse(args.direction, args.peak), SimConfig())
-        runs.append((objective, log, traj))
+        traj = plans[objective] = tracking_plan(robot, objective, use_cache=not args.no_cache)
+        runs.append(Run(objective, _push(robot, traj, args.direction, args.peak), traj))
     context = {"scenario": "demo", "robot": robot.name, "payload_kg": args.payload,
                "impulse_peak_n": args.peak, "direction_deg": args.direction}
-    code = write_outputs(args, robot, runs, context)
+    code = write_outputs(robot, runs, context, metrics=args.metrics, rrd=args.rrd)
     print(_sides_table(robot, plans, args.peak))
     print(f"wrote {args.rrd} — open it with: rerun {args.rrd}")
     return code
 
 
-def _controller_options(robot_name: str) -> argparse.Namespace:
-    """The scenarios' default controller: computed torque, 50 rad/s, ζ = 1, with ∫e."""
-    return argparse.Namespace(robot=robot_name, unknown_payload=False, bandwidth=50.0,
-                              damping=1.0, no_integral=False)
+def _push(robot: Robot, traj: Trajectory, side_deg: float, peak_n: float) -> SimLog:
+    """Track ``traj`` with the default controller under the impulse from ``side_deg``."""
+    from controllers import default_controller
+    from rfp_sim.disturbances import Impulse
+    from rfp_sim.sim import SimConfig, simulate
+
+    return simulate(robot, traj, default_controller(robot), Impulse(side_deg, peak_n),
+                    SimConfig())
 
 
 def _sides_table(robot: Robot, plans: dict[str, Trajectory], peak_n: float) -> str:
     """The impulse from each side: % steps saturated / time outside the admissible set [s]."""
-    from scenarios.common import make_controller
+    from rfp_sim.sim import summarize
 
     lines = [f"\n{peak_n:g} N impulse from each side: % of steps with a saturated joint, "
              "time outside the exact admissible set [s]",
              f"{'from':<14}" + "".join(f"{name:>20}" for name in plans)]
     for side in SIDES_DEG:
-        cells = []
-        for traj in plans.values():
-            log = simulate(robot, traj, make_controller(_controller_options(robot.source), robot),
-                           Impulse(side, peak_n), SimConfig())
-            saturated = 100.0 * float(log.saturated.any(axis=1).mean())
-            outside = float((~log.inside_exact).sum() * log.dt_s)
-            cells.append(f"{saturated:9.1f}% {outside:7.3f} s")
+        summaries: list[RunSummary] = [summarize(_push(robot, traj, side, peak_n))
+                                       for traj in plans.values()]
+        cells = [f"{s.saturated_any_pct:9.1f}% {s.time_outside_exact_s:7.3f} s"
+                 for s in summaries]
         lines.append(f"{side:5.0f}°{'':8}" + "".join(f"{c:>20}" for c in cells))
     return "\n".join(lines)

@@ -15,6 +15,7 @@ import sys
 import numpy as np
 
 from rfp_sim.errors import PlanningFailed, RfpSimError
+from rfp_sim.fileio import json_ready
 from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.scene import Whiteboard
 
@@ -114,7 +115,7 @@ def _plan(args: argparse.Namespace) -> int:
     traj.save(args.out)
     meta = traj.meta
     if args.json:
-        print(json.dumps(meta, default=_plain))
+        print(json.dumps(json_ready(meta)))
         return 0
     evals = ", ".join(f"{k} {v}" for k, v in meta["n_evals"].items())
     print(f"{meta['objective']} on {meta['robot']} (payload {meta['payload_kg']:g} kg, "
@@ -151,8 +152,3 @@ def _margins(args: argparse.Namespace) -> int:
     print(f"mean {margins.mean_n:.2f} N, min {margins.min_n:.2f} N")
     return 0
 
-
-def _plain(obj: object) -> object:
-    if isinstance(obj, np.ndarray | np.generic):
-        return obj.tolist()
-    raise TypeError(f"cannot print {type(obj).__name__} as JSON")

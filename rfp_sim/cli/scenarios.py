@@ -4,17 +4,24 @@ from __future__ import annotations
 
 import argparse
 import importlib
+from types import ModuleType
 
 SCENARIOS = ("impulse", "directional", "random")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from scenarios import common
+    from scenarios.options import build_parser
 
     p = sub.add_parser("scenario", help="track a plan in MuJoCo under a disturbance")
     names = p.add_subparsers(dest="scenario", metavar="NAME", required=True)
     for name in SCENARIOS:
         module = importlib.import_module(f"scenarios.{name}")
         sp = names.add_parser(name, help=module.HELP, description=module.HELP)
-        common.build_parser(module, sp)
-        sp.set_defaults(func=lambda args, m=module: common.run(args, m))
+        build_parser(module, sp)
+        sp.set_defaults(func=lambda args, m=module: _run(args, m))
+
+
+def _run(args: argparse.Namespace, scenario: ModuleType) -> int:
+    from scenarios.run import run
+
+    return run(args, scenario)

@@ -23,6 +23,7 @@ class RunSummary:
     max_err_ee_m: float | None
     rms_err_ee_m: float | None
     saturated_pct: list[float]  # per joint, % of steps
+    saturated_any_pct: float  # % of steps with at least one joint saturated
     min_margin_exact_n: float | None
     min_margin_pinv_n: float | None
     max_f_ext_n: float | None
@@ -42,6 +43,7 @@ def summarize(log: SimLog) -> RunSummary:
     f_norm = np.linalg.norm(log.f_ext, axis=1)  # (K,)
     n = log.q.shape[1]
     sat = 100.0 * log.saturated.mean(axis=0) if log.steps_completed else np.zeros(n)
+    sat_any = 100.0 * float(log.saturated.any(axis=1).mean()) if log.steps_completed else 0.0
     return RunSummary(
         steps_planned=log.steps_planned,
         steps_completed=log.steps_completed,
@@ -53,6 +55,7 @@ def summarize(log: SimLog) -> RunSummary:
         max_err_ee_m=_stat(log.err_ee_m, np.max),
         rms_err_ee_m=_stat(log.err_ee_m, lambda x: np.sqrt(np.mean(x * x))),
         saturated_pct=[float(x) for x in sat],
+        saturated_any_pct=sat_any,
         min_margin_exact_n=_stat(log.margin_exact_n, np.min),
         min_margin_pinv_n=_stat(log.margin_pinv_n, np.min),
         max_f_ext_n=_stat(f_norm, np.max),

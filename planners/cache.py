@@ -1,0 +1,92 @@
+"""A best-effort on-disk cache of plans, keyed on the planning problem.
+
+:func:`cached_plan` builds the :class:`~planners.problem.PlanningProblem` that
+:func:`planners.plan` would solve and hashes all of its fields (``dataclasses.asdict``, so a
+field added to the problem is part of the key without touching this module), together with
+the composed model (its MJCF text, payload and scene parts included) and the package version.
+A plan is reused only when all of them match.
+
+The cache never fails a run: an entry that does not load (truncated, corrupt, for another
+robot) is planned again and replaced, and a cache folder that cannot be read or written
+(read-only, a file in the way) is skipped with one warning on stderr per folder.
+Entries live in ``$XDG_CACHE_HOME/rfp-sim/plans`` (default ``~/.cache/rfp-sim/plans``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from planners.api import planning_problem
+from planners.problem import PlanningProblem
+from planners.solve import solve
+from rfp_sim import __version__
+from rfp_sim.errors import RfpSimError
+from rfp_sim.fileio import json_ready
+from rfp_sim.robot import Robot
+from rfp_sim.trajectory import Trajectory
+
+_warned: set[Path] = set()  # folders already reported as unusable in this process
+
+
+def cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/rfp-sim/plans`` or ``~/.cache/rfp-sim/plans``."""
+    root = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(root) / "rfp-sim" / "plans"
+
+
+def cache_key(robot: Robot, problem: PlanningProblem) -> str:
+    """Hex digest of every field of ``problem``, the composed model and the package version."""
+    key = {"problem": json_ready(dataclasses.asdict(problem)),
+           "model_sha256": hashlib.sha256(robot.composed.xml.encode()).hexdigest(),
+           "source": robot.source, "version": __version__}
+    return hashlib.sha256(json.dumps(key, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def cache_path(robot: Robot, problem: PlanningProblem, folder: Path | None = None) -> Path:
+    """Where the plan of ``problem`` on ``robot`` is cached."""
+    digest = cache_key(robot, problem)[:16]
+    return (folder or cache_dir()) / f"{robot.name}-{problem.objective}-{digest}.npz"
+
+
+def _warn(folder: Path, what: str, err: BaseException) -> None:
+    if folder not in _warned:
+        _warned.add(folder)
+        print(f"rfp-sim: warning: plan cache {folder} {what} ({err}); planning without it",
+              file=sys.stderr)
+
+
+def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
+                **plan_kwargs: Any) -> Trajectory:
+    """:func:`planners.plan` ``(robot, objective, **plan_kwargs)``, reusing a cached plan.
+
+    With ``use_cache=False`` it plans and neither reads nor writes the cache. A
+    ``warm_start`` changes where the solver starts, not the problem, so a call with one
+    always plans (and does not store its result).
+    """
+    warm_start = plan_kwargs.pop("warm_start", None)
+    progress = bool(plan_kwargs.pop("progress", False))
+    robot, problem = planning_problem(robot, objective, **plan_kwargs)
+    if warm_start is not None and not isinstance(warm_start, Trajectory):
+        warm_start = Trajectory.load(warm_start, robot=robot)
+    if not use_cache or warm_start is not None:
+        return solve(problem, robot, warm_start=warm_start, progress=progress)
+    path = cache_path(robot, problem)
+    try:
+        if path.is_file():
+            return Trajectory.load(path, robot=robot)
+    except RfpSimError:
+        pass  # a broken or stale entry: plan again and replace it below
+    except OSError as e:
+        _warn(path.parent, "cannot be read", e)
+    traj = solve(problem, robot, progress=progress)
+    try:
+        traj.save(path)
+    except OSError as e:
+        _warn(path.parent, "cannot be written", e)
+    return traj

@@ -1,0 +1,58 @@
+"""Command-line options shared by the scenarios, and the parser of one scenario.
+
+A scenario module defines ``NAME``, ``HELP``, ``add_options(parser)`` and
+``make_disturbance(args, rng, duration_s) -> Disturbance``; :func:`build_parser` adds the
+options every scenario has (input plan, robot, controller, outputs) to the scenario's own.
+"""
+
+from __future__ import annotations
+
+import argparse
+from types import ModuleType
+
+from rfp_sim.models import DEFAULT_ROBOT
+
+
+def add_common_options(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--traj", metavar="FILE", help="planned trajectory .npz to track")
+    src.add_argument("--objective", default=None,
+                     help="plan on the fly with this objective (gA..gF; default gE)")
+    p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot (default {DEFAULT_ROBOT})")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                   help="payload mass at the EE [kg] (default 0)")
+    p.add_argument("--unknown-payload", action="store_true",
+                   help="the controller's model leaves the payload out")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
+    p.add_argument("--metrics", metavar="FILE.json", help="write the summary as JSON")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated time [s] (default: the trajectory's)")
+    p.add_argument("--bandwidth", type=float, default=50.0, metavar="RAD_S",
+                   help="controller bandwidth [rad/s] (default 50)")
+    p.add_argument("--damping", type=float, default=1.0, help="damping ratio (default 1)")
+    p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
+    p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
+
+
+def add_direction_options(p: argparse.ArgumentParser) -> None:
+    """``--direction DEG`` (the side a push comes from) or ``--direction-vector X Y Z``."""
+    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+                   help="side the push comes from, about +z: 0 front, 90 left (default 0)")
+    p.add_argument("--direction-vector", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="force direction as a vector (overrides --direction)")
+
+
+def direction_arg(args: argparse.Namespace) -> float | list[float]:
+    """The direction the options of :func:`add_direction_options` name: vector or angle."""
+    return args.direction_vector if args.direction_vector else args.direction
+
+
+def build_parser(scenario: ModuleType, parser: argparse.ArgumentParser | None = None
+                 ) -> argparse.ArgumentParser:
+    """The parser of ``python -m scenarios.<name>`` (or ``parser``, filled in)."""
+    p = parser or argparse.ArgumentParser(prog=f"python -m scenarios.{scenario.NAME}",
+                                          description=scenario.HELP)
+    add_common_options(p)
+    scenario.add_options(p)
+    return p

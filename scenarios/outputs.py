@@ -1,0 +1,61 @@
+"""A scenario's results: the printed table, the metrics JSON, the recording, the exit code.
+
+Exit codes: 0 success, :data:`EXIT_BAD_INPUT` (2) for an
+:class:`~rfp_sim.errors.RfpSimError`, :data:`EXIT_DIVERGED` (3) when a simulation diverged —
+then the metrics (``"diverged": true``, steps completed) and the partial recording are still
+written.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
+
+from rfp_sim.fileio import write_json_atomic
+from rfp_sim.robot import Robot
+from rfp_sim.sim import SimLog, summarize
+from rfp_sim.trajectory import Trajectory
+from scenarios.report import format_table
+
+EXIT_BAD_INPUT, EXIT_DIVERGED = 2, 3
+
+
+class Run(NamedTuple):
+    """One simulated run: its column name, its log and the plan it tracked."""
+
+    name: str
+    log: SimLog
+    traj: Trajectory
+
+
+def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, object], *,
+                  metrics: str | os.PathLike[str] | None = None,
+                  rrd: str | os.PathLike[str] | None = None) -> int:
+    """Print the table, write ``metrics`` and ``rrd``, report divergence; the exit code.
+
+    The metrics JSON is ``context`` plus the one run's summary, or ``context`` and
+    ``"runs": {name: summary}`` for several runs.
+    """
+    from rfp_sim.recording import RunRecord, write_recording
+
+    summaries = {run.name: summarize(run.log) for run in runs}
+    print(format_table(summaries))
+    if metrics:
+        if len(runs) == 1:
+            body = {**context, **summaries[runs[0].name].to_dict()}
+        else:
+            body = {**context, "runs": {n: s.to_dict() for n, s in summaries.items()}}
+        write_json_atomic(metrics, body)
+    if rrd:
+        write_recording(rrd, robot, [RunRecord(*run) for run in runs])
+    diverged = [run for run in runs if run.log.diverged]
+    files = ", ".join(str(x) for x in (metrics, rrd) if x)
+    for name, log, _ in diverged:
+        kept = (f"partial results written to {files}, marked diverged" if files else
+                "the summary above covers the steps before it; --metrics/--rrd write them")
+        print(f"error: run {name!r} diverged at t = {log.duration_s:.3f} s after "
+              f"{log.steps_completed} of {log.steps_planned} steps: {log.divergence_reason}; "
+              f"{kept}", file=sys.stderr)
+    return EXIT_DIVERGED if diverged else 0

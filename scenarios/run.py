@@ -1,0 +1,43 @@
+"""One scenario from parsed options to exit code; the entry point of
+``python -m scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from types import ModuleType
+
+import numpy as np
+
+from rfp_sim.errors import RfpSimError
+from rfp_sim.sim import SimConfig, simulate
+from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
+from scenarios.options import build_parser
+from scenarios.outputs import EXIT_BAD_INPUT, Run, write_outputs
+
+
+def run(args: argparse.Namespace, scenario: ModuleType) -> int:
+    """Load or plan, simulate under the scenario's disturbance, report."""
+    robot, traj = load_inputs(args)
+    controller = make_controller(args, robot)
+    config = SimConfig(duration_s=args.duration)
+    rng = np.random.default_rng(args.seed)
+    duration = args.duration if args.duration is not None else traj.duration
+    disturbance = scenario.make_disturbance(args, rng, duration)
+    log = simulate(robot, traj, controller, disturbance, config)
+    context = {"scenario": scenario.NAME, "robot": robot.name, "payload_kg": args.payload,
+               "trajectory": args.traj or f"planned:{args.objective or DEFAULT_OBJECTIVE}",
+               "objective": traj.meta.get("objective"), "seed": args.seed}
+    return write_outputs(robot, [Run(scenario.NAME, log, traj)], context,
+                         metrics=args.metrics, rrd=args.rrd)
+
+
+def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m scenarios.<name>``."""
+    args = build_parser(scenario).parse_args(argv)
+    try:
+        return run(args, scenario)
+    except RfpSimError as e:
+        print(f"{scenario.NAME}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT

@@ -1,0 +1,93 @@
+"""The plan cache: reuse on the same problem only, corrupt entries replaced, unusable folders
+skipped with one warning. The solver is replaced by a counter returning a hand-made plan, so
+these tests check the cache's logic, not the planner."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from trajfixtures import min_jerk
+
+import planners.cache as cache
+from rfp_sim.robot import Robot
+
+
+@pytest.fixture(scope="module")
+def lwr() -> Robot:
+    return Robot.load("kuka_lwr4")
+
+
+@pytest.fixture
+def solves(monkeypatch, tmp_path, lwr) -> list:
+    """Every problem the (fake) solver was asked to solve, in order; cache in ``tmp_path``."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setattr(cache, "_warned", set())
+    calls: list = []
+
+    def fake_solve(problem, robot, *, warm_start=None, progress=False):
+        calls.append(problem)
+        return min_jerk(robot)
+
+    monkeypatch.setattr(cache, "solve", fake_solve)
+    return calls
+
+
+def test_same_problem_is_reused_and_a_changed_field_is_not(solves, lwr):
+    first = cache.cached_plan(lwr, "gA", smoothing=0.1)
+    again = cache.cached_plan(lwr, "gA", smoothing=0.1)
+    assert len(solves) == 1
+    np.testing.assert_array_equal(again.q, first.q)
+    np.testing.assert_array_equal(again.tau, first.tau)
+    cache.cached_plan(lwr, "gA", smoothing=0.2)      # any field of the problem is in the key
+    cache.cached_plan(lwr, "gA", smoothing=0.1, use_cache=False)  # asked to plan again
+    assert [p.smoothing for p in solves] == [0.1, 0.2, 0.1]
+    assert len(list(cache.cache_dir().glob("*.npz"))) == 2
+
+
+def test_other_payload_is_another_entry(solves, lwr):
+    cache.cached_plan(lwr, "gA")
+    cache.cached_plan(Robot.load("kuka_lwr4", payload=2.0), "gA")
+    assert len(solves) == 2
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated"])
+def test_corrupt_entry_is_replaced(solves, lwr, damage):
+    cache.cached_plan(lwr, "gA")
+    (path,) = cache.cache_dir().glob("*.npz")
+    data = path.read_bytes()
+    path.write_bytes(b"not an npz" if damage == "garbage" else data[: len(data) // 3])
+    traj = cache.cached_plan(lwr, "gA")
+    assert len(solves) == 2
+    assert path.read_bytes() == data  # the same plan written again, loadable
+    cache.cached_plan(lwr, "gA")
+    assert len(solves) == 2
+    assert traj.nq == lwr.nq
+
+
+def _two_plans_warn_once(solves, lwr, capsys) -> None:
+    cache.cached_plan(lwr, "gA")
+    cache.cached_plan(lwr, "gE")
+    assert len(solves) == 2
+    err = capsys.readouterr().err
+    assert err.count("warning: plan cache") == 1 and "planning without it" in err
+
+
+def test_file_in_place_of_the_cache_folder_warns_once_and_plans(solves, lwr, tmp_path,
+                                                                 monkeypatch, capsys):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("x")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    _two_plans_warn_once(solves, lwr, capsys)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes to read-only folders")
+def test_read_only_cache_folder_warns_once_and_plans(solves, lwr, capsys):
+    folder = cache.cache_dir()
+    folder.mkdir(parents=True)
+    folder.chmod(0o555)
+    try:
+        _two_plans_warn_once(solves, lwr, capsys)
+    finally:
+        folder.chmod(0o755)

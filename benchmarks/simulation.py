@@ -1,7 +1,7 @@
 """Real-time factor of a 1 s, 1 kHz closed-loop run, layer by layer.
 
 (a) bare ``mj_step`` in a Python loop; (b) the runner with the computed-torque controller
-(margins off); (c) + per-step margins (Jacobian and nominal torque in the loop, batched exact
+(margins off); (c) + per-step margins (Jacobian and required torque in the loop, batched exact
 and pinv balls and admissibility after it); (d) + the paper's impulse and a Rerun recording
 written to disk. Each is the best of ``--repeat`` runs after warm-ups (one-time costs such as
 Rerun's first ``send_columns`` in a process are excluded); ``cost_vs_a`` is time / time(a).

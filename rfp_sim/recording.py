@@ -131,10 +131,10 @@ def _faces(vertices: np.ndarray) -> np.ndarray:
 
 
 def _mesh_frame(robot: Robot, log: SimLog, k: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Vertices (V, 3) [N] and outward triangles (F, 3) of A(q_k, τ_nom,k); None if none."""
+    """Vertices (V, 3) [N] and outward triangles (F, 3) of A(q_k, τ_req,k); None if none."""
     lim = robot.limits
     try:
-        poly = residual_force_polytope(robot.ee_jacobian(log.q[k]), log.tau_nominal[k],
+        poly = residual_force_polytope(robot.ee_jacobian(log.q[k]), log.tau_required[k],
                                        lim.tau_min, lim.tau_max, "exact")
         # f = 0 is strictly inside when the margin is positive: no Chebyshev LP needed
         inside = log.margin_exact_n[k] > 1e-6

@@ -134,13 +134,13 @@ def test_control_period_holds_torque(robot):
 
 
 def test_margins_are_the_exact_formula_of_the_current_state(robot):
-    """Spot checks with Pinocchio: τ_nom = ID(q, v, a_ref), r = min_i slack_i / ‖J_i‖."""
+    """Spot checks with Pinocchio: τ_req = ID(q, v, a_ref), r = min_i slack_i / ‖J_i‖."""
     traj = min_jerk(robot)
     log = simulate(robot, traj, _controller(robot), Impulse(45.0, 200.0))
     lim = robot.limits
     for k in (0, 250, 500, 999):
         tau = robot.inverse_dynamics(log.q[k], log.v[k], log.a_ref[k])
-        np.testing.assert_allclose(log.tau_nominal[k], tau, atol=1e-8)
+        np.testing.assert_allclose(log.tau_required[k], tau, atol=1e-8)
         J = robot.ee_jacobian(log.q[k])
         slack = np.minimum(tau - lim.tau_min, lim.tau_max - tau)
         radius = np.min(slack / np.linalg.norm(J, axis=0))

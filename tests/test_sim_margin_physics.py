@@ -1,6 +1,6 @@
 """Physics agrees with the margin: the largest-ball radius is the force the arm can hold.
 
-Holding a configuration (v = 0, τ_nominal = g(q)), a sustained force along the worst direction
+Holding a configuration (v = 0, τ_required = g(q)), a sustained force along the worst direction
 of the ``exact`` set, ramped in over 0.3 s, is held without saturating any joint at 0.9× the
 radius and saturates at least one joint at 1.1× (f is the force of the environment on the EE,
 so the joints must supply g − Jᵀf). Computed torque with integral action brings the error back

@@ -19,7 +19,7 @@ class SimConfig:
     means the trajectory's duration. The run counts as diverged when a joint speed exceeds
     ``runaway_speed_factor`` × its v_max (or ``runaway_speed_rad_s`` where v_max is infinite),
     besides NaN and MuJoCo's instability warnings; ``check_every`` steps is how often the
-    (vectorised) speed check runs. ``compute_margins`` False skips the Jacobians, nominal
+    (vectorised) speed check runs. ``compute_margins`` False skips the Jacobians, required
     torques and margins (their arrays are then NaN / False) — for benchmarks and long runs.
     ``integrator_consistent_reference`` gives the controller v_ref half a step early, matching
     MuJoCo's semi-implicit Euler (see :mod:`rfp_sim.sim.runner`).

@@ -25,15 +25,15 @@ class SimLog:
     tau_cmd: np.ndarray  # (K, n) [N·m] controller output
     tau_applied: np.ndarray  # (K, n) [N·m] after saturation
     saturated: np.ndarray  # (K, n) bool
-    tau_nominal: np.ndarray  # (K, n) [N·m] M(q) a_ref + h(q, v) of the plant: margin torque
+    tau_required: np.ndarray  # (K, n) [N·m] M(q) a_ref + h(q, v) of the plant: margin torque
     f_ext: np.ndarray  # (K, 3) [N] force of the environment on the EE point, world frame
     ee_planned: np.ndarray  # (K, 3) [m] FK(q_ref)
     ee_actual: np.ndarray  # (K, 3) [m] EE site position
     err_joint_rad: np.ndarray  # (K,) ‖q_ref − q‖ [rad]
     err_ee_m: np.ndarray  # (K,) ‖ee_planned − ee_actual‖ [m]
-    margin_exact_n: np.ndarray  # (K,) largest-ball radius of A(q, τ_nominal) [N]
+    margin_exact_n: np.ndarray  # (K,) largest-ball radius of A(q, τ_required) [N]
     margin_pinv_n: np.ndarray  # (K,) same for the pinv zonotope [N]
-    inside_exact: np.ndarray  # (K,) bool: f_ext (task axes) ∈ A(q, τ_nominal)
+    inside_exact: np.ndarray  # (K,) bool: f_ext (task axes) ∈ A(q, τ_required)
     dt_s: float
     steps_planned: int
     steps_completed: int

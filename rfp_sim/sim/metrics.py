@@ -27,7 +27,7 @@ class RunSummary:
     min_margin_pinv_n: float | None
     max_f_ext_n: float | None
     impulse_ns: float  # ∫|f| dt [N·s]
-    time_outside_exact_s: float  # time with f_ext outside A(q, τ_nominal) [s]
+    time_outside_exact_s: float  # time with f_ext outside A(q, τ_required) [s]
 
     def to_dict(self) -> dict:
         return asdict(self)

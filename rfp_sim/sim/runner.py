@@ -7,7 +7,7 @@ Each physics step k (t_k = k·dt) is split dm_control-style around the control c
    ``check_every`` steps, and a MuJoCo reset is located by the jump of its clock);
 2. every ``control_every`` steps, τ_cmd = controller(q, v, reference(t_k)), clipped into
    ``ctrl`` (held in between);
-3. the EE point Jacobian (``mj_jacSite``) and :math:`\tau_{nom} = M(q)\,a_{ref} + h(q, v)`
+3. the EE point Jacobian (``mj_jacSite``) and :math:`\tau_{req} = M(q)\,a_{ref} + h(q, v)`
    (``mj_mulM`` + ``qfrc_bias``) are stored for the margins;
 4. the disturbance f(t_k) [N] is applied at the EE site **point** with ``mj_applyFT`` into
    ``qfrc_applied`` (:math:`J_{site}^T f`, not at the body's centre of mass);
@@ -195,22 +195,22 @@ def simulate(robot: Robot, trajectory: Trajectory, controller: Controller,
 
 def _assemble(robot: Robot, saturation: TorqueSaturation, dt: float, steps: int, done: int,
               reason: str,
-              t, q, v, q_ref, v_ref, a_ref, tau_cmd, tau_nom, f_ext, ee, jac,
+              t, q, v, q_ref, v_ref, a_ref, tau_cmd, tau_req, f_ext, ee, jac,
               with_margins: bool = True) -> SimLog:
     """Truncate to the completed steps and add the batched, derived arrays."""
     s = slice(0, done)
-    q, v, tau_cmd, tau_nom, ee, jac = q[s], v[s], tau_cmd[s], tau_nom[s], ee[s], jac[s]
+    q, v, tau_cmd, tau_req, ee, jac = q[s], v[s], tau_cmd[s], tau_req[s], ee[s], jac[s]
     q_ref, v_ref, a_ref, f_ext = q_ref[s], v_ref[s], a_ref[s], f_ext[s]
     ee_planned = _planned_ee(robot, q_ref)
     if with_margins:
-        margins = state_margins(robot, jac[:, :, :robot.nq], tau_nom, f_ext)
+        margins = state_margins(robot, jac[:, :, :robot.nq], tau_req, f_ext)
     else:
         nan = np.full(done, np.nan)
         margins = Margins(nan, nan.copy(), np.zeros(done, dtype=bool))
     return SimLog(
         t=t[s], q=q, v=v, q_ref=q_ref, v_ref=v_ref, a_ref=a_ref, tau_cmd=tau_cmd,
         tau_applied=saturation.clip(tau_cmd), saturated=saturation.flags(tau_cmd),
-        tau_nominal=tau_nom, f_ext=f_ext, ee_planned=ee_planned, ee_actual=ee,
+        tau_required=tau_req, f_ext=f_ext, ee_planned=ee_planned, ee_actual=ee,
         err_joint_rad=np.linalg.norm(q_ref - q, axis=1),
         err_ee_m=np.linalg.norm(ee_planned - ee, axis=1),
         margin_exact_n=margins.exact_n, margin_pinv_n=margins.pinv_n,

@@ -1,9 +1,14 @@
-"""Joint-space torque controllers for the closed loop: computed torque, feedforward + PD."""
+"""Joint-space torque controllers for the closed loop: computed torque, feedforward + PD.
 
-from controllers.base import Controller as Controller
-from controllers.base import ControlOutput as ControlOutput
+Each implements the simulator's :class:`rfp_sim.sim.controller.Controller` protocol (re-exported
+here with :class:`~rfp_sim.sim.controller.ControlOutput`) through :class:`TorqueController`.
+"""
+
+from controllers.base import TorqueController as TorqueController
 from controllers.computed_torque import ComputedTorque as ComputedTorque
 from controllers.feedforward_pd import FeedforwardPD as FeedforwardPD
 from controllers.gains import PDGains as PDGains
 from controllers.gains import design_gains as design_gains
 from controllers.saturation import TorqueSaturation as TorqueSaturation
+from rfp_sim.sim.controller import Controller as Controller
+from rfp_sim.sim.controller import ControlOutput as ControlOutput

@@ -1,36 +1,31 @@
-r"""The controller interface: a joint-torque law plus saturation to the actuator limits.
+r"""A base for joint-torque controllers that implements :class:`rfp_sim.sim.controller.Controller`.
 
-A :class:`Controller` maps the measured state and the reference to an unsaturated command
+A :class:`TorqueController` maps the measured state and the reference to an unsaturated command
 τ_cmd [N·m]; its :class:`~controllers.saturation.TorqueSaturation` clips it to the limits,
 
 .. math:: \tau_{applied} = \mathrm{clip}(\tau_{cmd}, \tau_{min}, \tau_{max})
 
 and flags each joint whose command was outside. Calling the controller returns all three as a
-:class:`ControlOutput`. The simulation loop calls :meth:`Controller.command` on the hot path and
-clips into MuJoCo's ``ctrl`` itself (same result, fewer temporaries).
+:class:`~rfp_sim.sim.controller.ControlOutput`. The simulation loop calls
+:meth:`TorqueController.command` on the hot path and clips into MuJoCo's ``ctrl`` itself (same
+result, fewer temporaries).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from controllers.saturation import TorqueSaturation
+from rfp_sim.sim.controller import ControlOutput
+
 if TYPE_CHECKING:
-    from controllers.saturation import TorqueSaturation
     from rfp_sim.trajectory import Reference
 
 
-class ControlOutput(NamedTuple):
-    """One control step: each (n,), torques [N·m]."""
-
-    tau_cmd: np.ndarray  # what the control law asks for
-    tau_applied: np.ndarray  # clipped to the actuator limits
-    saturated: np.ndarray  # bool, True where tau_cmd was outside the limits
-
-
-class Controller(ABC):
+class TorqueController(ABC):
     """A joint-space torque controller with actuator saturation."""
 
     def __init__(self, saturation: TorqueSaturation) -> None:

@@ -24,13 +24,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers.base import Controller
+from controllers.base import TorqueController
 from controllers.gains import PDGains
 from controllers.saturation import TorqueSaturation
 from rfp_sim.robot import Robot
 
 
-class ComputedTorque(Controller):
+class ComputedTorque(TorqueController):
     """Inverse dynamics of ``model`` plus PD acceleration feedback; gains [1/s²], [1/s]."""
 
     def __init__(self, model: Robot, gains: PDGains,

@@ -13,14 +13,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers.base import Controller
+from controllers.base import TorqueController
 from controllers.gains import PDGains
 from controllers.saturation import TorqueSaturation
 from rfp_sim.errors import RfpSimError
 from rfp_sim.robot import Robot
 
 
-class FeedforwardPD(Controller):
+class FeedforwardPD(TorqueController):
     """τ_ff(reference) from ``model`` plus PD; gains [N·m/rad], [N·m·s/rad]."""
 
     def __init__(self, model: Robot, gains: PDGains,

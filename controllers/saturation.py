@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import ControlOutput
 from rfp_sim.errors import RfpSimError
+from rfp_sim.sim.controller import ControlOutput
 
 
 @dataclass(frozen=True, eq=False)

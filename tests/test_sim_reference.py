@@ -38,7 +38,9 @@ class Table(Disturbance):
         self.forces = forces  # (K, 3) [N]
 
     def force_world(self, t: np.ndarray) -> np.ndarray:
-        return self.forces[np.rint(np.asarray(t) / 1e-3).astype(int)]
+        rows = np.rint(np.asarray(t) / 1e-3).astype(int)
+        return np.where((rows < len(self.forces))[:, None],
+                        self.forces[np.minimum(rows, len(self.forces) - 1)], 0.0)
 
 
 def _digest(a: np.ndarray) -> str:

@@ -51,7 +51,7 @@ class SimLog:
                 if isinstance(getattr(self, f.name), np.ndarray)}
 
     def equal(self, other: SimLog) -> bool:
-        """Bit-for-bit equality of every array and flag."""
+        """Equality of every array (NaN equal to NaN, as in runs without margins) and flag."""
         a, b = asdict(self), asdict(other)
-        return all(np.array_equal(a[k], b[k]) if isinstance(a[k], np.ndarray) else a[k] == b[k]
-                   for k in a)
+        return all(np.array_equal(a[k], b[k], equal_nan=True) if isinstance(a[k], np.ndarray)
+                   else a[k] == b[k] for k in a)

@@ -1,0 +1,55 @@
+r"""What the closed loop needs from a controller: a joint-torque law and its torque limits.
+
+The simulator depends on this protocol only; :mod:`controllers` implements it. Each control
+step the loop calls :meth:`Controller.command` for the unsaturated τ_cmd [N·m] and applies
+
+.. math:: \tau_{applied} = \min(\max(\tau_{cmd}, \tau_{min}), \tau_{max})
+
+with the controller's :attr:`Controller.saturation` limits (a command exactly on a limit is not
+saturated: the actuator delivers it). :class:`ControlOutput` is the triple one control step
+yields.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+
+class ControlOutput(NamedTuple):
+    """One control step: each (n,), torques [N·m]."""
+
+    tau_cmd: np.ndarray  # what the control law asks for
+    tau_applied: np.ndarray  # clipped to the actuator limits
+    saturated: np.ndarray  # bool, True where tau_cmd was outside the limits
+
+
+class TorqueLimits(Protocol):
+    """Lower and upper joint-torque limits, each (n,) [N·m]."""
+
+    @property
+    def tau_min(self) -> np.ndarray: ...
+
+    @property
+    def tau_max(self) -> np.ndarray: ...
+
+
+class Controller(Protocol):
+    """A joint-space torque law with the limits its commands are clipped to."""
+
+    @property
+    def saturation(self) -> TorqueLimits:
+        """The limits τ_cmd is clipped to before it reaches the actuators."""
+        ...
+
+    def command(self, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
+                a_ref: np.ndarray) -> np.ndarray:
+        """Unsaturated τ_cmd (n,) [N·m] from state q [rad], v [rad/s] and the reference
+        q_ref [rad], v_ref [rad/s], a_ref [rad/s²], each (n,)."""
+        ...
+
+    def reset(self, control_period_s: float = 1e-3) -> None:
+        """Forget internal state (integrators, filters) before a run; ``command`` will then be
+        called every ``control_period_s`` [s]."""
+        ...

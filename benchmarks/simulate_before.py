@@ -13,31 +13,38 @@ from collections.abc import Callable
 from pathlib import Path
 
 BEFORE = "0eaab57"
+_PATH = "rfp_sim/sim/runner.py"
 _ROOT = Path(__file__).resolve().parents[1]
+#: Names changed since ``BEFORE`` in the code the old loop calls.
+_RENAMED = (("tau_nominal=", "tau_required="), ("margins.exact_n", "margins.margin_exact_n"),
+            ("margins.pinv_n", "margins.margin_pinv_n"))
 
 
 def load() -> Callable[..., object] | None:
     """The old ``simulate`` function, or None if the old source cannot be read or run."""
     try:
-        source = subprocess.run(["git", "-C", str(_ROOT), "show", f"{BEFORE}:rfp_sim/sim/runner.py"],
+        source = subprocess.run(["git", "-C", str(_ROOT), "show", f"{BEFORE}:{_PATH}"],
                                 check=True, capture_output=True, text=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
     from rfp_sim import sim
     from rfp_sim.errors import SimulationError
+    from rfp_sim.margins import StateMargins, state_margins
     from rfp_sim.robot import Robot
     from rfp_sim.trajectory import Trajectory
 
     keep = [line for line in source.splitlines()
             if not line.startswith(("from controllers", "from rfp_sim"))]
-    code = "\n".join(keep).replace("tau_nominal=", "tau_required=")
+    code = "\n".join(keep)
+    for old, new in _RENAMED:
+        code = code.replace(old, new)
     names: dict[str, object] = {
         "__name__": "simulate_before", "Controller": object, "TorqueSaturation": object,
         "SimulationError": SimulationError, "Robot": Robot, "SimConfig": sim.SimConfig,
         "DivergenceMonitor": sim.DivergenceMonitor, "SimLog": sim.SimLog,
-        "Margins": sim.Margins, "state_margins": sim.state_margins, "Trajectory": Trajectory}
+        "Margins": StateMargins, "state_margins": state_margins, "Trajectory": Trajectory}
     try:
-        exec(compile(code, f"{BEFORE}:rfp_sim/sim/runner.py", "exec"), names)  # noqa: S102
+        exec(compile(code, f"{BEFORE}:{_PATH}", "exec"), names)
     except (ImportError, NameError, SyntaxError):
         return None
     fn = names.get("simulate")

@@ -14,11 +14,11 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from rfp_sim.margins import StateMargins, state_margins
 from rfp_sim.robot import Robot
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import TorqueLimits
 from rfp_sim.sim.log import SimLog
-from rfp_sim.sim.margins import Margins, state_margins
 from rfp_sim.trajectory import Trajectory
 
 
@@ -103,7 +103,7 @@ class RunBuffers:
             margins = state_margins(robot, jac[:, :, :robot.nq], tau_req, f_ext)
         else:
             nan = np.full(done, np.nan)
-            margins = Margins(nan, nan.copy(), np.zeros(done, dtype=bool))
+            margins = StateMargins(nan, nan.copy(), np.zeros(done, dtype=bool))
         lo, hi = self.tau_lo, self.tau_hi
         return SimLog(
             t=self.t[s], q=q.copy(), v=v.copy(), q_ref=q_ref, v_ref=v_ref, a_ref=a_ref,
@@ -112,7 +112,7 @@ class RunBuffers:
             tau_required=tau_req, f_ext=f_ext.copy(), ee_planned=ee_planned, ee_actual=ee.copy(),
             err_joint_rad=np.linalg.norm(q_ref - q, axis=1),
             err_ee_m=np.linalg.norm(ee_planned - ee, axis=1),
-            margin_exact_n=margins.exact_n, margin_pinv_n=margins.pinv_n,
+            margin_exact_n=margins.margin_exact_n, margin_pinv_n=margins.margin_pinv_n,
             inside_exact=margins.inside_exact, dt_s=dt, steps_planned=steps_planned,
             steps_completed=done, diverged=self.diverged, divergence_reason=self.reason,
         )

@@ -6,6 +6,7 @@ here with :class:`~rfp_sim.sim.controller.ControlOutput`) through :class:`Torque
 
 from controllers.base import TorqueController as TorqueController
 from controllers.computed_torque import ComputedTorque as ComputedTorque
+from controllers.defaults import default_controller as default_controller
 from controllers.feedforward_pd import FeedforwardPD as FeedforwardPD
 from controllers.gains import PDGains as PDGains
 from controllers.gains import design_gains as design_gains

@@ -49,8 +49,9 @@ def planning_problem(
     torque_scale: float = 1.0,
     baseline: str | None = None,
     max_iter: int = 500,
-    integrator: str = "euler",
+    integrator: str = "trapezoidal",
     smoothing: float = 0.0,
+    one_sided: bool | None = None,
 ) -> tuple[Robot, PlanningProblem]:
     """The robot and the :class:`PlanningProblem` on its whiteboard that :func:`plan` solves.
 
@@ -74,7 +75,7 @@ def planning_problem(
         polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes),
         velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
-        smoothing=smoothing)
+        smoothing=smoothing, one_sided=one_sided)
     return robot, problem
 
 

@@ -11,9 +11,11 @@ polytope from below through the rows of :mod:`rfp_sim.polytope.symbolic_rows`:
 
 At an optimum every :math:`s_k` equals :math:`\min_r b_{k,r} / \lVert a_{k,r} \rVert` (up to
 the ε = :data:`NORM_EPS` smoothing, relative ε²/2‖a‖² < 1e-10 on binding rows), the radius [N] of
-DESIGN.md §3: smooth, exact, no min() inside the objective. g_D uses the force polytope
-P(q_k) (τ = 0), g_E the residual force polytope P'(q_k, τ̄_k). s_k ≥ 0 loses nothing: a
-feasible plan keeps τ̄_k within its limits, so every radius is ≥ 0.
+:mod:`rfp_sim.polytope.ball`: smooth, exact, no min() inside the objective. g_D uses the force
+polytope P(q_k) (τ = 0), g_E the residual force polytope P'(q_k, τ̄_k) — with one-sided
+margins (:attr:`~planners.problem.PlanningProblem.one_sided_margins`) s_k is bounded by the
+rows of both sides of node k, so it is the smaller of the motion's margins there. s_k ≥ 0
+loses nothing: a feasible plan keeps τ̄_k within its limits, so every radius is ≥ 0.
 
 Rows are divided by :math:`\tau_{ref}` (the largest torque limit) so that their values are
 O(1) for the solver; this changes no solution.
@@ -43,11 +45,16 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
     tau_ref = float(np.max(np.maximum(np.abs(tau_min), np.abs(tau_max))))
     radius = nlp.add_variable("ball_radius", (1, M), 0.0, np.inf)
     zero = cs.SX.zeros(robot.nq)
+    sides = [var.node_tau] if not residual else [var.node_tau] + (
+        [var.before_tau] if var.before_tau is not None else [])
     for k in range(M):
-        tau_k = var.node_tau[:, k] if residual else zero
-        A, b = residual_rows(problem.polytope, var.jacobians[k], tau_k, tau_min, tau_max, columns)
-        norms = cs.sqrt(squared_norms(A) + NORM_EPS**2)
-        nlp.add_constraint(f"ball_{k}", (radius[0, k] * norms - b) / tau_ref, -np.inf, 0.0)
+        for side, torques in enumerate(sides):
+            tau_k = torques[:, k] if residual else zero
+            A, b = residual_rows(problem.polytope, var.jacobians[k], tau_k, tau_min, tau_max,
+                                 columns)
+            norms = cs.sqrt(squared_norms(A) + NORM_EPS**2)
+            nlp.add_constraint(f"ball_{k}_{side}", (radius[0, k] * norms - b) / tau_ref,
+                               -np.inf, 0.0)
 
     def initial(guess: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         q = guess["q"].T  # (M, n)
@@ -55,6 +62,13 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
         jac = np.stack([robot.ee_jacobian(qk) for qk in q])  # (M, m, n)
         r = largest_ball(jac, node_tau if residual else None, tau_min, tau_max,
                          problem.polytope).radius_n
+        if residual and var.before_tau is not None:  # the smaller of both sides
+            acc = np.diff(guess["v"].T, axis=0) / problem.step_s  # (M-1, n)
+            before = np.vstack([robot.gravity_torques(q[0])] + [
+                robot.inverse_dynamics(q[k], guess["v"][:, k], acc[k - 1])
+                for k in range(1, len(q))])
+            r = np.minimum(r, largest_ball(jac, before, tau_min, tau_max,
+                                           problem.polytope).radius_n)
         return {"ball_radius": np.clip(np.nan_to_num(r, nan=0.0, posinf=0.0), 0.0, None)
                 [None, :] * 0.99}
 

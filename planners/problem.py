@@ -119,8 +119,11 @@ class PlanningProblem:
     MJCF limits). ``polytope`` selects ``exact`` or ``pinv`` for g_D–g_F; ``baseline="paper"``
     selects the paper's finite-difference derivative setup (:mod:`planners.baseline`, always
     L-BFGS); ``hessian="limited-memory"`` asks for L-BFGS with the fast objectives too.
-    ``integrator`` selects the kinematic defect (``euler``, the paper's; ``trapezoidal``, whose
-    plan is a motion the simulator can track with exactly the planned torques at the nodes).
+    ``integrator`` selects the kinematic defect (``trapezoidal``, the default, whose plan is a
+    motion the simulator can track with exactly the planned torques at the nodes; ``euler``,
+    the paper's scheme). ``one_sided`` (None: on for trapezoidal plans) makes g_E and g_F
+    count the motion's torque on both sides of each node, where a trapezoidal plan's
+    acceleration jumps, so that the planned margin is the one the simulation meets.
     ``smoothing`` w adds :math:`w \sum_k h \lVert a_k \rVert^2` to the minimised cost, in
     the objective's units per rad²/s³ (0, the paper's problem, by default). The ball
     objectives are flat in the motion of joints whose columns hardly bound the ball (the
@@ -144,12 +147,18 @@ class PlanningProblem:
     baseline: str | None = None
     max_iter: int = 500
     tol: float = 1e-6
-    integrator: str = "euler"
+    integrator: str = "trapezoidal"
     smoothing: float = 0.0
+    one_sided: bool | None = None
 
     def __post_init__(self) -> None:
         _choice(self.objective, OBJECTIVES, "objective")
         _choice(self.integrator, INTEGRATORS, "integrator")
+        _choice(self.one_sided, (None, True, False), "one_sided")
+        if self.one_sided and self.integrator != "trapezoidal":
+            raise ProblemError("one_sided margins apply to trapezoidal plans (an Euler plan's "
+                               "node torque is not the torque of a motion); use "
+                               "integrator='trapezoidal' or one_sided=False")
         if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
             raise ProblemError(f"smoothing must be >= 0, got {self.smoothing!r}")
         _choice(self.polytope, METHODS, "polytope method")
@@ -176,6 +185,14 @@ class PlanningProblem:
         return int(self.intervals) + 1
 
     @property
+    def one_sided_margins(self) -> bool:
+        """Whether g_E / g_F use the motion's torque on both sides of each node (``one_sided``;
+        None, the default, means yes for trapezoidal plans)."""
+        if self.one_sided is None:
+            return self.integrator == "trapezoidal"
+        return bool(self.one_sided)
+
+    @property
     def step_s(self) -> float:
         """h = T / N [s]."""
         return self.duration_s / self.intervals
@@ -192,4 +209,5 @@ class PlanningProblem:
             "hessian": "limited-memory" if self.baseline else self.hessian,
             "baseline": self.baseline, "max_iter": int(self.max_iter), "tol": self.tol,
             "integrator": self.integrator, "smoothing": self.smoothing,
+            "one_sided": self.one_sided_margins if self.objective in ("gE", "gF") else None,
         }

@@ -32,6 +32,12 @@ Variables (M = N + 1 mesh points, h = T / N): :math:`q_k, v_k` for k = 1..M and
   variable bounds;
 * the arm can hold its final rest pose: :math:`\tau_{min} \le g(q_M) \le \tau_{max}`.
 
+**One-sided torques.** With ``trapezoidal`` the acceleration, and so the torque of the
+motion, jumps at every node: just after node k it is τ_k, just before it
+:math:`M(q_k) a_{k-1} + h(q_k, v_k)` (g(q_1) at the first node, the rest before the start).
+When :attr:`~planners.problem.PlanningProblem.one_sided_margins` holds, these are
+``before_tau`` and g_E / g_F use both sides (:mod:`rfp_sim.margins` reports both).
+
 **Node torques.** τ_M does not exist; objectives that sum over all M nodes (g_B, g_E, g_F)
 use :math:`\bar\tau_M = g(q_M)`, the convention of :mod:`rfp_sim.margins` (``node_tau``).
 """
@@ -158,6 +164,9 @@ class TrajectoryVariables:
     tau: cs.SX
     node_tau: cs.SX  # (n, M): τ_1..τ_{M-1}, then g(q_M)
     jacobians: tuple[cs.SX, ...]  # M × (m, n) EE linear Jacobians
+    #: (n, M) torque of the motion just before each node, or None unless the problem asks
+    #: for one-sided margins: g(q_1), then M(q_k) a_{k-1} + h(q_k, v_k)
+    before_tau: cs.SX | None = None
 
 
 def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, TrajectoryVariables]:
@@ -203,9 +212,14 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
 
     hold = dyn.bias_forces(q[:, -1], zero)  # g(q_M): holding torque of the rest pose
     nlp.add_constraint("hold_final", hold, tau_lo, tau_hi)
+    before = None
+    if problem.one_sided_margins:  # the acceleration jumps at each node of a trapezoidal plan
+        before = cs.horzcat(dyn.bias_forces(q[:, 0], zero), *[
+            dyn.inverse_dynamics(q[:, k], v[:, k], (v[:, k] - v[:, k - 1]) / h)
+            for k in range(1, M)])
     variables = TrajectoryVariables(
         q=q, v=v, tau=tau, node_tau=cs.horzcat(tau, hold),
-        jacobians=tuple(dyn.ee_jacobian(q[:, k]) for k in range(M)))
+        jacobians=tuple(dyn.ee_jacobian(q[:, k]) for k in range(M)), before_tau=before)
     return nlp, variables
 
 

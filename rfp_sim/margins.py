@@ -15,6 +15,16 @@ controller applies once the plan has ended. :func:`node_torques` builds
 * :func:`plan_margins` — per node of a planned trajectory (the evaluation of the paper's §7.2),
   with the robot's physical torque limits (not a planning ``torque_scale``). Used by
   ``rfp-sim margins``, the planner tests and the recordings' planned-margin points.
+  It also reports the margins **along the motion**
+  :meth:`~rfp_sim.trajectory.Trajectory.sample` reproduces, with torque
+  :math:`\tau(t) = M(q)\,a + h(q, v)` of that motion: at each node both one-sided values
+  (``margin_before_n`` with the acceleration of the interval that ends there, g(q_1) at the
+  first node where the arm rests before the start; ``margin_after_n`` with the interval that
+  starts there, g(q_M) at the last) — a trapezoidal plan's acceleration jumps at every node —
+  and the minimum and time-mean over the whole motion, the rest poses at both ends included.
+  The minimum is found on a grid of :data:`GRID_POINTS` per interval refined by a bounded
+  scalar search around each interval's smallest grid value; the mean is Simpson's rule on
+  that grid.
 * :func:`state_margins` — per logged simulator state, built on the **required torque**
   :math:`\tau_{req} = M(q)\,a_{ref} + h(q, v)` of the plant: the torque this state needs to
   follow the reference, before feedback and before any disturbance. Not τ_cmd: under a force f
@@ -28,19 +38,29 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from rfp_sim.polytope import admissible, largest_ball
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
+#: Grid points per interval (odd, for Simpson's rule) of the margins along the motion.
+GRID_POINTS = 17
+
 
 class NodeMargins(NamedTuple):
-    """Margins at the M nodes: ``t`` (M,) [s], ``margin_n`` (M,) [N], worst ``direction``
-    (M, m), unit."""
+    """Margins of a plan [N]: at the node torques τ̄_k ``margin_n`` (M,) with unit worst
+    ``direction`` (M, m); along the motion, both one-sided values at each node (M,) and the
+    minimum (at ``motion_min_t_s`` [s]) and time-mean over the motion."""
 
     t: np.ndarray
     margin_n: np.ndarray
     direction: np.ndarray
+    margin_before_n: np.ndarray
+    margin_after_n: np.ndarray
+    motion_min_n: float
+    motion_min_t_s: float
+    motion_mean_n: float
 
     @property
     def mean_n(self) -> float:
@@ -73,12 +93,49 @@ def node_torques(traj: Trajectory, robot: Robot) -> np.ndarray:
 
 def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
                  residual: bool = True) -> NodeMargins:
-    """Margin of P'(q_k, τ̄_k) (or of P(q_k) with ``residual=False``) at every node."""
+    """Margins of P'(q, τ) (of P(q) with ``residual=False``) at the nodes and along the
+    motion (module docstring)."""
     traj.check_robot(robot)
+    lim = robot.limits
     jac = np.stack([robot.ee_jacobian(q) for q in traj.q])  # (M, m, n)
     tau = node_torques(traj, robot) if residual else None
-    ball = largest_ball(jac, tau, robot.limits.tau_min, robot.limits.tau_max, method)
-    return NodeMargins(traj.t.copy(), np.asarray(ball.radius_n), np.asarray(ball.direction))
+    ball = largest_ball(jac, tau, lim.tau_min, lim.tau_max, method)
+
+    def margin(t: np.ndarray, side: str) -> np.ndarray:  # along the motion, (K,) [N]
+        ref = traj.sample(np.asarray(t, float).ravel(), side)
+        J = np.stack([robot.ee_jacobian(q) for q in ref.q])
+        torque = np.stack([robot.inverse_dynamics(*x) for x in zip(*ref, strict=True)])
+        return np.asarray(largest_ball(J, torque if residual else None, lim.tau_min,
+                                       lim.tau_max, method).radius_n)
+
+    t = traj.t
+    rest_start = float(margin(t[:1], "left")[0])  # at rest before t_1: g(q_1)
+    rest_end = float(largest_ball(jac[-1], tau[-1] if residual else None, lim.tau_min,
+                                  lim.tau_max, method).radius_n)
+    s = np.linspace(0.0, 1.0, GRID_POINTS)
+    grid = t[:-1, None] + s[None, :] * np.diff(t)[:, None]  # (M-1, S) [s]
+    values = np.concatenate([margin(grid[:, :1], "right")[:, None],
+                             margin(grid[:, 1:], "left").reshape(len(grid), -1)], axis=1)
+    before = np.concatenate([[rest_start], values[:, -1]])
+    after = np.concatenate([values[:, 0], [rest_end]])
+    best_t, best = float(t[0]), rest_start
+    if rest_end < best:
+        best_t, best = float(t[-1]), rest_end
+    for j, row in enumerate(values):
+        i = int(np.argmin(row))
+        if row[i] < best:
+            best_t, best = float(grid[j, i]), float(row[i])
+        lo, hi = grid[j, max(i - 1, 0)], grid[j, min(i + 1, GRID_POINTS - 1)]
+        found = minimize_scalar(lambda x: float(margin(np.array([x]), "left")[0]),
+                                bounds=(lo, hi), method="bounded",
+                                options={"xatol": 1e-10 * (1.0 + abs(hi))})
+        if found.fun < best:
+            best_t, best = float(found.x), float(found.fun)
+    h = np.diff(t)[:, None]
+    simpson = (values[:, :-1:2] + 4.0 * values[:, 1::2] + values[:, 2::2]).sum(axis=1)
+    mean = float(np.sum(h[:, 0] * simpson / (3.0 * (GRID_POINTS - 1))) / traj.duration)
+    return NodeMargins(t.copy(), np.asarray(ball.radius_n), np.asarray(ball.direction),
+                       before, after, best, best_t, mean)
 
 
 def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,

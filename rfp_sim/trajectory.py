@@ -109,24 +109,31 @@ class Trajectory:
         return str(self.meta.get("integrator", "euler"))
 
     # ------------------------------------------------------------------ sampling
-    def sample(self, t: float | np.ndarray) -> Reference:
-        """Reference at time(s) ``t`` [s], the motion of :attr:`integrator` (module docstring)."""
+    def sample(self, t: float | np.ndarray, side: str = "right") -> Reference:
+        """Reference at time(s) ``t`` [s], the motion of :attr:`integrator` (module docstring).
+
+        At a node the acceleration may jump (trapezoidal plans): ``side="right"`` gives the
+        value of the interval that starts there, ``"left"`` the limit from the interval that
+        ends there (at t_1 the rest before the start: v = a = 0).
+        """
+        if side not in ("right", "left"):
+            raise TrajectoryError(f"side must be 'right' or 'left', got {side!r}")
         t_arr = np.asarray(t, dtype=float)
         scalar = t_arr.ndim == 0
         ts = np.atleast_1d(t_arr)
         if not np.all(np.isfinite(ts)):
             raise TrajectoryError("sample times must be finite")
         nodes = self.t
-        k = np.clip(np.searchsorted(nodes, ts, side="right") - 1, 0, len(nodes) - 2)
+        k = np.clip(np.searchsorted(nodes, ts, side=side) - 1, 0, len(nodes) - 2)
         h = (nodes[k + 1] - nodes[k])[:, None]  # (K, 1)
         s = np.clip((ts - nodes[k]) / h[:, 0], 0.0, 1.0)[:, None]
         if self.integrator == "trapezoidal":
             q, dq, ddq = self._constant_acceleration(k, s * h, h)
         else:
             q, dq, ddq = self._hermite(k, s, h)
-        outside = (ts < nodes[0]) | (ts > nodes[-1])
+        outside = ((ts <= nodes[0]) if side == "left" else (ts < nodes[0])) | (ts > nodes[-1])
         if np.any(outside):
-            before = ts < nodes[0]
+            before = ts <= nodes[0]
             q[before], q[outside & ~before] = self.q[0], self.q[-1]
             dq[outside] = 0.0
             ddq[outside] = 0.0

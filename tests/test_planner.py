@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 from oracles import lp_radius
 
+from controllers import default_controller
 from planners import plan
 from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
+from rfp_sim.sim import simulate
 
 OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE")
-#: Also planned with the trapezoidal kinematic defect (and the scenarios' smoothing).
-TRAPEZOIDAL = ("gA-trapezoidal", "gE-trapezoidal")
+#: Also planned with the paper's explicit Euler (the default is trapezoidal) and smoothing.
+EULER = ("gA-euler", "gE-euler")
 
 
 @pytest.fixture(scope="module")
@@ -26,8 +28,9 @@ def robots() -> dict[float, Robot]:
 def plans(robots) -> dict[tuple[str, float], object]:
     plans = {(obj, kg): plan(robot, obj) for kg, robot in robots.items() for obj in OBJECTIVES}
     for kg, robot in robots.items():
-        for name in TRAPEZOIDAL:
-            plans[(name, kg)] = plan(robot, name.split("-")[0], integrator="trapezoidal",
+        plans[("gF", kg)] = plan(robot, "gF")
+        for name in EULER:
+            plans[(name, kg)] = plan(robot, name.split("-")[0], integrator="euler",
                                      smoothing=0.1)
     return plans
 
@@ -37,7 +40,7 @@ def _qpos_index(robot: Robot) -> np.ndarray:
     return np.array([m.jnt_qposadr[m.joint(name).id] for name in robot.mj_joint_names])
 
 
-@pytest.mark.parametrize("objective", OBJECTIVES + TRAPEZOIDAL)
+@pytest.mark.parametrize("objective", OBJECTIVES + EULER)
 def test_every_objective_converges_with_ipopt(plans, objective):
     for kg in (0.0, 2.0):
         meta = plans[(objective, kg)].meta
@@ -46,7 +49,7 @@ def test_every_objective_converges_with_ipopt(plans, objective):
         assert meta["max_constraint_violation"] < 1e-7
 
 
-@pytest.mark.parametrize("objective", OBJECTIVES + TRAPEZOIDAL)
+@pytest.mark.parametrize("objective", OBJECTIVES + EULER)
 def test_mujoco_reintegration_task_and_bounds(plans, robots, objective):
     for kg, robot in robots.items():
         traj = plans[(objective, kg)]
@@ -97,26 +100,33 @@ def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
             means[obj] = float(np.mean(radii))
         for obj in ("gA", "gB", "gC", "gD"):
             assert means["gE"] >= means[obj], (kg, means)
-        trap = {}
-        for obj in TRAPEZOIDAL:  # the same claim with the trapezoidal transcription
+        euler = {}
+        for obj in EULER:  # the same claim with the paper's explicit Euler
             traj = plans[(obj, kg)]
-            trap[obj] = float(np.mean([
+            euler[obj] = float(np.mean([
                 lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
                 for q, tau in zip(traj.q, node_torques(traj, robot), strict=True)]))
-        assert trap["gE-trapezoidal"] >= trap["gA-trapezoidal"], (kg, trap)
+        assert euler["gE-euler"] >= euler["gA-euler"], (kg, euler)
 
 
-@pytest.mark.parametrize("name", ["gE", "gE-trapezoidal"])
+@pytest.mark.parametrize("name", ["gE", "gE-euler"])
 def test_ge_objective_value_is_the_sum_of_lp_radii(plans, robots, name):
-    """The epigraph variables equal the closed-form radii at the optimum (the reported value
-    leaves the smoothing penalty out)."""
+    """The epigraph variables equal the LP radii at the optimum (the reported value leaves the
+    smoothing penalty out). A trapezoidal plan's acceleration jumps at each node: its g_E
+    counts the smaller radius of the motion's torques just before and just after the node
+    (inverse dynamics with a_{k-1} and a_k; g(q_1) and g(q_M) at rest)."""
     robot = robots[0.0]
     traj = plans[(name, 0.0)]
     lim = robot.limits
-    taus = node_torques(traj, robot)
-    radii = [lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
-             for q, tau in zip(traj.q, taus, strict=True)]
-    assert traj.meta["objective_value"] == pytest.approx(sum(radii), rel=1e-6)
+    taus = [node_torques(traj, robot)]
+    if traj.integrator == "trapezoidal":
+        acc = np.diff(traj.v, axis=0) / np.diff(traj.t)[:, None]
+        taus.append([robot.gravity_torques(traj.q[0])] + [
+            robot.inverse_dynamics(traj.q[k], traj.v[k], acc[k - 1])
+            for k in range(1, traj.num_nodes)])
+    radii = np.min([[lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
+                     for q, tau in zip(traj.q, side, strict=True)] for side in taus], axis=0)
+    assert traj.meta["objective_value"] == pytest.approx(float(np.sum(radii)), rel=1e-6)
 
 
 def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):
@@ -126,3 +136,16 @@ def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):
     corrected = plans[("gB_sym", 0.0)].tau / lim.tau_max
     assert as_written.mean() < corrected.mean()
     assert np.abs(as_written).mean() > 3 * np.abs(corrected).mean()
+
+
+@pytest.mark.parametrize("kg", [0.0, 2.0])
+def test_default_plans_are_tracked_without_saturation(plans, robots, kg):
+    """Every objective's plan with the default (trapezoidal) transcription: computed torque
+    follows it in MuJoCo without a push and no joint's torque saturates."""
+    robot = robots[kg]
+    for obj in (*OBJECTIVES, "gF"):
+        traj = plans[(obj, kg)]
+        assert traj.integrator == "trapezoidal"
+        log = simulate(robot, traj, default_controller(robot))
+        assert not log.diverged and log.steps_completed == 1000, obj
+        assert not log.saturated.any(), (obj, log.saturated.mean())

@@ -37,16 +37,19 @@ def test_plan_and_margins_cli(tmp_path, capsys):
     assert traj.num_nodes == 7 and traj.meta["polytope"] == "exact"
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
-    assert len(margins["margin_n"]) == 7
-    assert sum(margins["margin_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
+    assert len(margins["margin_n"]) == 7 and margins["integrator"] == "trapezoidal"
+    # the default trapezoidal plan bounds both one-sided margins at every node
+    sides = np.minimum(margins["margin_before_n"], margins["margin_after_n"])
+    assert float(np.sum(sides)) == pytest.approx(meta["objective_value"], rel=1e-6)
+    assert margins["motion_min_margin_n"] == pytest.approx(float(np.min(sides)), rel=1e-3)
 
 
 def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
-    """--integrator trapezoidal: q_{k+1} − q_k = h (v_k + v_{k+1})/2 at every node; the
-    smoothing term leaves the reported objective equal to the sum of the margins."""
+    """--integrator trapezoidal --no-one-sided: q_{k+1} − q_k = h (v_k + v_{k+1})/2 at every
+    node; the smoothing term leaves the reported objective equal to the sum of the margins."""
     out = tmp_path / "ge.npz"
     assert main(["plan", "--objective", "gE", "--intervals", "6", "--integrator", "trapezoidal",
-                 "--smoothing", "0.1", "--out", str(out), "--json"]) == 0
+                 "--no-one-sided", "--smoothing", "0.1", "--out", str(out), "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
     assert meta["integrator"] == "trapezoidal" and meta["smoothing"] == 0.1
     traj = Trajectory.load(out)

@@ -27,8 +27,8 @@ def robot() -> Robot:
 def planned(robot):
     """Planned once per module: g_A and g_E, N = 10, T = 1 s, with the paper's Euler and with
     the trapezoidal transcription the scenarios use (``scenarios.inputs``)."""
-    plans = {obj: planners.plan(robot, objective=obj, intervals=10, duration_s=1.0)
-             for obj in ("gA", "gE")}
+    plans = {obj: planners.plan(robot, objective=obj, intervals=10, duration_s=1.0,
+                                integrator="euler") for obj in ("gA", "gE")}
     for obj in ("gA", "gE"):
         plans[f"{obj}-trapezoidal"] = planners.plan(
             robot, objective=obj, intervals=10, duration_s=1.0, integrator=PLAN_INTEGRATOR,

@@ -64,10 +64,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--torque-scale", type=float, default=1.0, metavar="F",
                    help="fraction of the model's torque limits (default 1)")
     p.add_argument("--max-iter", type=int, default=500)
-    p.add_argument("--integrator", default="euler", choices=INTEGRATORS,
-                   help="kinematic defect: euler (the paper's) or trapezoidal (exact for "
-                        "constant acceleration; the simulator then needs exactly the planned "
-                        "torques at the nodes)")
+    p.add_argument("--integrator", default="trapezoidal", choices=INTEGRATORS,
+                   help="kinematic defect: trapezoidal (default; exact for constant "
+                        "acceleration, so the simulator needs exactly the planned torques at "
+                        "the nodes) or euler (the paper's explicit Euler scheme)")
+    p.add_argument("--one-sided", action=argparse.BooleanOptionalAction, default=None,
+                   help="gE/gF: count the motion's torque on both sides of each node, where a "
+                        "trapezoidal plan's acceleration jumps (default: on for trapezoidal)")
     p.add_argument("--smoothing", type=float, default=0.0, metavar="W",
                    help="add W·Σ h‖a_k‖² to the cost: picks a smooth motion where the "
                         "objective is flat (default 0, the paper's problem)")
@@ -113,6 +116,7 @@ def _plan(args: argparse.Namespace) -> int:
                     velocity_scale=args.velocity_scale, torque_scale=args.torque_scale,
                     baseline=args.baseline, warm_start=args.warm_start,
                     max_iter=args.max_iter, integrator=args.integrator,
+                    one_sided=args.one_sided,
                     smoothing=args.smoothing, progress=progress)
     except PlanningFailed as e:
         failed = e.stats.get("trajectory")
@@ -148,16 +152,26 @@ def _margins(args: argparse.Namespace) -> int:
         print(json.dumps({
             "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
             "payload_kg": traj.meta.get("payload_kg", 0.0), "polytope": args.polytope,
-            "t": margins.t.tolist(), "margin_n": margins.margin_n.tolist(),
+            "integrator": traj.integrator, "t": margins.t.tolist(),
+            "margin_n": margins.margin_n.tolist(),
+            "margin_before_n": margins.margin_before_n.tolist(),
+            "margin_after_n": margins.margin_after_n.tolist(),
             "direction": margins.direction.tolist(), "mean_margin_n": margins.mean_n,
-            "min_margin_n": margins.min_n, "failed": traj.failed}))
+            "min_margin_n": margins.min_n, "motion_min_margin_n": margins.motion_min_n,
+            "motion_min_t_s": margins.motion_min_t_s,
+            "motion_mean_margin_n": margins.motion_mean_n, "failed": traj.failed}))
         return 0
-    print(f"{args.file}: {traj.meta.get('objective')} on {robot.name}, residual force "
-          f"polytope ({args.polytope}), margin (largest ball) at each node")
-    print(f"{'node':>4} {'t [s]':>7} {'margin [N]':>11}  worst direction")
-    for k, (t, r, d) in enumerate(zip(margins.t, margins.margin_n, margins.direction,
-                                      strict=True)):
-        print(f"{k + 1:4d} {t:7.3f} {r:11.2f}  {np.round(d, 3).tolist()}")
-    print(f"mean {margins.mean_n:.2f} N, min {margins.min_n:.2f} N")
+    print(f"{args.file}: {traj.meta.get('objective')} on {robot.name} ({traj.integrator}), "
+          f"residual force polytope ({args.polytope}); margin (largest ball) at each node at "
+          "the planned node torque, and along the motion just before and just after the node")
+    print(f"{'node':>4} {'t [s]':>7} {'margin [N]':>11} {'before [N]':>11} {'after [N]':>10}"
+          "  worst direction")
+    for k, (t, r, b, a, d) in enumerate(zip(margins.t, margins.margin_n,
+                                             margins.margin_before_n, margins.margin_after_n,
+                                             margins.direction, strict=True)):
+        print(f"{k + 1:4d} {t:7.3f} {r:11.2f} {b:11.2f} {a:10.2f}  {np.round(d, 3).tolist()}")
+    print(f"nodes: mean {margins.mean_n:.2f} N, min {margins.min_n:.2f} N; along the motion: "
+          f"mean {margins.motion_mean_n:.2f} N, min {margins.motion_min_n:.2f} N at "
+          f"t = {margins.motion_min_t_s:.4f} s")
     return 0
 

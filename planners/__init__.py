@@ -9,8 +9,8 @@ Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription`
 
 from planners.api import plan as plan
 from planners.api import planning_problem as planning_problem
+from planners.cone_spec import ConeSpec as ConeSpec
 from planners.problem import OBJECTIVES as OBJECTIVES
-from planners.problem import ConeSpec as ConeSpec
 from planners.problem import PlanningProblem as PlanningProblem
 from planners.problem import ProblemError as ProblemError
 from planners.problem import Task as Task

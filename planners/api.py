@@ -14,6 +14,7 @@ iterate, marked failed, is ``.stats["trajectory"]``) when the solver does not co
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from typing import Any
 
 from planners.problem import (
@@ -43,6 +44,7 @@ def planning_problem(
     start_st_m: tuple[float, float] = DEFAULT_START_ST_M,
     end_st_m: tuple[float, float] = DEFAULT_END_ST_M,
     cone_direction_deg: float = 0.0,
+    cone_vectors: Sequence[float] | Sequence[Sequence[float]] | None = None,
     cone_half_angle_deg: float = 30.0,
     cone_planes: int = 8,
     velocity_scale: float = 1.0,
@@ -57,7 +59,9 @@ def planning_problem(
 
     ``robot`` is a loaded :class:`Robot` (its payload and whiteboard are used; ``payload_kg``
     must then be None or equal) or a model name (loaded with ``payload_kg``, default 0).
-    Start/end are whiteboard coordinates (s, t) [m]; the cone parameters apply to g_F.
+    Start/end are whiteboard coordinates (s, t) [m]; the cone parameters apply to g_F: a push
+    from ``cone_direction_deg``, or ``cone_vectors`` — one 3-D force vector, or one per node
+    (N + 1 of them) for a time-varying cone (:mod:`planners.cone_spec`).
     """
     if not isinstance(robot, Robot):
         robot = Robot.load(robot, payload=payload_kg or 0.0)
@@ -72,7 +76,8 @@ def planning_problem(
     problem = PlanningProblem(
         robot=robot.name, payload_kg=carried, objective=objective, intervals=intervals,
         duration_s=duration_s, task=Task(board, start_st_m, end_st_m),
-        polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes),
+        polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes,
+                                          () if cone_vectors is None else cone_vectors),
         velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
         smoothing=smoothing, one_sided=one_sided)

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from planners.cone_spec import ConeSpec
 from rfp_sim.errors import RfpSimError
 from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.polytope import METHODS
@@ -92,25 +93,6 @@ class Task:
 
 
 @dataclass(frozen=True)
-class ConeSpec:
-    """Cone of expected forces for g_F: a push *from* ``direction_deg`` (see
-    :mod:`rfp_sim.directions`), half-angle [deg] and number of planes k (inscribed)."""
-
-    direction_deg: float = 0.0
-    half_angle_deg: float = 30.0
-    planes: int = 8
-
-    def __post_init__(self) -> None:
-        if not np.isfinite(self.direction_deg):
-            raise ProblemError(f"cone direction must be finite, got {self.direction_deg!r}")
-        if not 0.0 < self.half_angle_deg < 90.0:
-            raise ProblemError(f"cone half-angle must lie in (0, 90) deg, got "
-                               f"{self.half_angle_deg!r}")
-        if int(self.planes) < 3:
-            raise ProblemError(f"cone needs at least 3 planes, got {self.planes!r}")
-
-
-@dataclass(frozen=True)
 class PlanningProblem:
     r"""A complete description of one trajectory optimisation (paper §6, DESIGN.md §4).
 
@@ -175,6 +157,8 @@ class PlanningProblem:
             _positive(getattr(self, name), name)
         if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise ProblemError(f"payload_kg must be a non-negative mass, got {self.payload_kg!r}")
+        if self.objective == "gF":
+            self.cone.axes(self.num_points)  # a per-node cone must have M vectors
         if int(self.max_iter) < 1:
             raise ProblemError(f"max_iter must be >= 1, got {self.max_iter!r}")
         _positive(self.tol, "tol")

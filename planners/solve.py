@@ -36,6 +36,7 @@ import casadi as cs
 import numpy as np
 
 from planners.initial_guess import board_path_guess, warm_start_guess
+from planners.mx_hessian import mx_hessian_lagrangian
 from planners.objectives import build_objective
 from planners.problem import PlanningProblem
 from planners.progress import ProgressPrinter
@@ -68,7 +69,7 @@ def _counts(raw: dict) -> dict:
 
 
 def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
-                    progress: ProgressPrinter | None) -> dict:
+                    progress: ProgressPrinter | None, nlp_mx: dict | None = None) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False}
     if progress is not None:
@@ -81,6 +82,8 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
                          acceptable_tol=1e-3, acceptable_iter=5, acceptable_dual_inf_tol=1e10,
                          acceptable_constr_viol_tol=1e-9, acceptable_obj_change_tol=1e-5)
         opts["ipopt"] = ipopt
+        if nlp_mx is not None and "hessian_approximation" not in ipopt:
+            opts["hess_lag"] = mx_hessian_lagrangian(nlp.x, nlp.g, nlp_mx["x"], nlp_mx["f"])
         return opts
     opts.update(qpsol="daqp", max_iter=int(problem.max_iter), print_header=False,
                 print_iteration=False, print_status=False, tol_pr=1e-10,
@@ -136,8 +139,10 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
                if progress else None)
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
     try:
-        opts = _solver_options(nlp, term, scale, printer)  # keeps its callbacks alive
-        solver = cs.nlpsol("planner", plugin, _nlp_dict(nlp, term, scale), opts)
+        nlp_dict = _nlp_dict(nlp, term, scale)
+        opts = _solver_options(nlp, term, scale, printer,  # keeps its callbacks alive
+                               nlp_dict if term.mx_cost is not None else None)
+        solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
         build_s = time.perf_counter() - start
         solve_start = time.perf_counter()
         sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)

@@ -45,6 +45,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
                    help="gF: side the expected push comes from, about +z (0 = front)")
+    p.add_argument("--direction-vector", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="gF: expected force as a 3-D vector (overrides --direction)")
+    p.add_argument("--direction-vector-end", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="gF: with --direction-vector, a cone that turns from that vector to "
+                        "this one over the motion (one direction per node)")
+    p.add_argument("--direction-file", metavar="FILE",
+                   help="gF: text file of N + 1 rows 'x y z', the force direction at each node")
     p.add_argument("--half-angle", type=float, default=30.0, metavar="DEG",
                    help="gF: cone half-angle (default 30)")
     p.add_argument("--cone-planes", type=int, default=8, metavar="K", help="gF (default 8)")
@@ -99,6 +106,31 @@ def _board(args: argparse.Namespace) -> Whiteboard | bool:
     return Whiteboard(**kwargs)
 
 
+def _cone_vectors(args: argparse.Namespace) -> np.ndarray | None:
+    """The g_F force directions of ``--direction-vector[-end]`` / ``--direction-file``."""
+    from planners.cone_spec import swept_vectors
+
+    if args.direction_file is not None:
+        if args.direction_vector is not None:
+            raise RfpSimError("give --direction-file or --direction-vector, not both")
+        try:
+            rows = np.loadtxt(args.direction_file, ndmin=2)
+        except (OSError, ValueError) as e:
+            raise RfpSimError(f"--direction-file {args.direction_file}: cannot read N + 1 rows "
+                              f"of 'x y z' ({e})") from None
+        if rows.shape != (args.intervals + 1, 3):
+            raise RfpSimError(f"--direction-file {args.direction_file}: expected "
+                              f"{args.intervals + 1} rows of 3 numbers (one per node), got "
+                              f"shape {rows.shape}")
+        return rows
+    if args.direction_vector_end is not None:
+        if args.direction_vector is None:
+            raise RfpSimError("--direction-vector-end needs --direction-vector (the start)")
+        return np.asarray(swept_vectors(args.direction_vector, args.direction_vector_end,
+                                        args.intervals + 1))
+    return None if args.direction_vector is None else np.asarray(args.direction_vector)
+
+
 def _plan(args: argparse.Namespace) -> int:
     from planners import plan
     from rfp_sim.robot import Robot
@@ -107,11 +139,12 @@ def _plan(args: argparse.Namespace) -> int:
         raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
     robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
+    cone_vectors = _cone_vectors(args)
     try:
         traj = plan(robot, args.objective, intervals=args.intervals, duration_s=args.duration,
                     solver=args.solver, hessian=args.hessian, polytope=args.polytope,
                     start_st_m=tuple(args.start), end_st_m=tuple(args.end),
-                    cone_direction_deg=args.direction,
+                    cone_direction_deg=args.direction, cone_vectors=cone_vectors,
                     cone_half_angle_deg=args.half_angle, cone_planes=args.cone_planes,
                     velocity_scale=args.velocity_scale, torque_scale=args.torque_scale,
                     baseline=args.baseline, warm_start=args.warm_start,

@@ -82,9 +82,8 @@ def build_objective(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTe
                 "gF": g_f}
     term = builders[nlp.problem.objective](nlp, var)
     weight = nlp.problem.smoothing
-    if weight > 0.0:  # tie-break toward smooth motion; ``value`` stays the paper's
+    if weight > 0.0:  # tie-break toward smooth motion, added after scaling (planners.solve)
         h = nlp.problem.step_s
         accel = (var.v[:, 1:] - var.v[:, :-1]) / h  # (n, M-1) [rad/s²]
-        penalty = weight * h * cs.sumsqr(accel)
-        term.cost = penalty if term.cost is None else term.cost + penalty
+        term.penalty = weight * h * cs.sumsqr(accel)
     return term

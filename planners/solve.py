@@ -19,9 +19,16 @@ Solvers (paper §7.1):
   with 10 pairs, positive definite by construction, the paper's setting) converges for g_A
   and g_E. Objectives through callbacks (g_F, the baseline) always use L-BFGS with SQP.
 
-The cost is multiplied by :math:`\sigma = M / |f(x_0)|` (the cost at the initial guess), so
-each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for g_C). This
-changes no solution; ``objective_value`` in the metadata is the paper's unscaled value.
+The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial
+guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for
+g_C), and only then is the smoothing tie-break :math:`w \sum_k h \lVert a_k \rVert^2` added:
+
+.. math:: F(x) = \sigma f(x) + w \textstyle\sum_k h \lVert a_k \rVert^2
+
+so that one weight w means the same for every objective (unscaled, g_C's ~1e-7 would be
+swamped by the penalty, ~1 at w = 0.1); the penalty is further reduced where the scaled
+objective's gradient at the guess is weaker than its own (``_balance_penalty``).
+``objective_value`` in the metadata is the paper's unscaled value f, without the penalty.
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
@@ -93,26 +100,48 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
         opts["hessian_approximation"] = "limited-memory"
         opts["lbfgs_memory"] = 10
     else:
-        opts["hess_lag"] = ConvexifiedHessian(nlp.x, scale * term.cost, nlp.g,
+        opts["hess_lag"] = ConvexifiedHessian(nlp.x, _sx_cost(term, scale), nlp.g,
                                               nlp.lbg == nlp.ubg)
     return opts
 
 
-def _nlp_dict(nlp: Transcription, term: ObjectiveTerm, scale: float) -> dict:
+def _sx_cost(term: ObjectiveTerm, scale: float, *, penalty: bool = True) -> cs.SX:
+    """σ·cost (+ the smoothing penalty), the SX part of the minimised F."""
+    cost = scale * term.cost if term.cost is not None else cs.SX(0)
+    return cost + term.penalty if penalty and term.penalty is not None else cost
+
+
+def _nlp_dict(nlp: Transcription, term: ObjectiveTerm, scale: float, *,
+              penalty: bool = True) -> dict:
     x, g = nlp.x, nlp.g
     if term.mx_cost is None:
-        return {"x": x, "f": scale * term.cost, "g": g}
+        return {"x": x, "f": _sx_cost(term, scale, penalty=penalty), "g": g}
     x_mx = cs.MX.sym("x", x.shape[0])
     g_mx = cs.Function("constraints", [x], [g])(x_mx)
-    f_mx = term.mx_cost(x_mx)
-    if term.cost is not None:
-        f_mx = f_mx + cs.Function("cost_sx", [x], [term.cost])(x_mx)
-    return {"x": x_mx, "f": scale * f_mx, "g": g_mx}
+    f_mx = scale * term.mx_cost(x_mx) + cs.Function(
+        "cost_sx", [x], [_sx_cost(term, scale, penalty=penalty)])(x_mx)
+    return {"x": x_mx, "f": f_mx, "g": g_mx}
 
 
-def _cost_at(nlp: Transcription, term: ObjectiveTerm, x0: np.ndarray) -> float:
-    nlp_dict = _nlp_dict(nlp, term, 1.0)
-    return float(cs.Function("f0", [nlp_dict["x"]], [nlp_dict["f"]])(x0))
+def _balance_penalty(nlp: Transcription, term: ObjectiveTerm, x0: np.ndarray,
+                     scale: float) -> None:
+    """Multiply the penalty by min(1, ‖∇(σf)(x_0)‖ / ‖∇p(x_0)‖): at the initial guess the
+    tie-break of weight w pulls at most w times as hard as the scaled objective (an objective
+    that is flat there relative to its value, like g_C, is not swamped)."""
+    nlp_dict = _nlp_dict(nlp, term, scale, penalty=False)
+    grad_f = cs.Function("grad_f0", [nlp_dict["x"]], [cs.gradient(nlp_dict["f"],
+                                                                 nlp_dict["x"])])(x0)
+    grad_p = cs.Function("grad_p0", [nlp.x], [cs.gradient(term.penalty, nlp.x)])(x0)
+    norm_f, norm_p = float(cs.norm_2(grad_f)), float(cs.norm_2(grad_p))
+    if np.isfinite(norm_f) and norm_f > 0.0 and norm_p > 0.0:
+        term.penalty = term.penalty * min(1.0, norm_f / norm_p)
+
+
+def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray, *,
+             penalty: bool = False) -> float:
+    """The unscaled cost at the solver's x, without the penalty unless asked."""
+    nlp_dict = _nlp_dict(nlp, term, 1.0, penalty=penalty)
+    return float(cs.Function("f0", [nlp_dict["x"]], [nlp_dict["f"]])(x))
 
 
 def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | None = None,
@@ -132,6 +161,8 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     x0 = nlp.pack(guess)
     f0 = _cost_at(nlp, term, x0)
     scale = problem.num_points / abs(f0) if np.isfinite(f0) and abs(f0) > 1e-12 else 1.0
+    if term.penalty is not None:
+        _balance_penalty(nlp, term, x0, scale)
     lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
     to_value = (1.0 if term.sense == "min" else -1.0) / scale  # solver's f -> paper's units
     printer = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
@@ -152,11 +183,9 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     raw = solver.stats()
     x = np.asarray(sol["x"]).ravel()
     violation = nlp.constraint_violation(x)
-    if problem.smoothing > 0.0 and term.value is not None:  # the paper's value, no penalty
-        value = float(cs.Function("value", [nlp.x], [term.value])(x))
-    else:
-        value = float(sol["f"]) / scale
-        value = value if term.sense == "min" else -value
+    # the paper's value, without the penalty
+    value = float(sol["f"]) / scale if term.penalty is None else _cost_at(nlp, term, x)
+    value = value if term.sense == "min" else -value
     status = str(raw.get("return_status", "unknown"))
     success = bool(raw.get("success", False)) and violation <= FEASIBILITY_TOL
     stats = {

@@ -14,7 +14,9 @@ class ObjectiveTerm:
     """Minimised ``cost`` (SX, or built on MX by ``mx_cost``) and the paper's ``value``.
 
     ``initial`` fills extra variable blocks from a guess of the trajectory blocks;
-    ``limited_memory`` asks the solver for an L-BFGS Hessian (objectives through callbacks).
+    ``limited_memory`` asks the solver for an L-BFGS Hessian (objectives through callbacks);
+    ``penalty`` is the smoothing tie-break, added by the solver *after* the cost is scaled
+    (:mod:`planners.solve`).
     """
 
     cost: cs.SX | None
@@ -24,3 +26,4 @@ class ObjectiveTerm:
         default=lambda guess: {})
     mx_cost: Callable[[cs.MX], cs.MX] | None = None
     limited_memory: bool = False
+    penalty: cs.SX | None = None

@@ -36,7 +36,9 @@ Variables (M = N + 1 mesh points, h = T / N): :math:`q_k, v_k` for k = 1..M and
 motion, jumps at every node: just after node k it is τ_k, just before it
 :math:`M(q_k) a_{k-1} + h(q_k, v_k)` (g(q_1) at the first node, the rest before the start).
 When :attr:`~planners.problem.PlanningProblem.one_sided_margins` holds, these are
-``before_tau`` and g_E / g_F use both sides (:mod:`rfp_sim.margins` reports both).
+``before_tau``; they and the torque at the middle of each interval are kept within the
+torque limits like τ_k, and g_E / g_F use both sides
+(:mod:`rfp_sim.margins` reports both).
 
 **Node torques.** τ_M does not exist; objectives that sum over all M nodes (g_B, g_E, g_F)
 use :math:`\bar\tau_M = g(q_M)`, the convention of :mod:`rfp_sim.margins` (``node_tau``).
@@ -217,6 +219,15 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
         before = cs.horzcat(dyn.bias_forces(q[:, 0], zero), *[
             dyn.inverse_dynamics(q[:, k], v[:, k], (v[:, k] - v[:, k - 1]) / h)
             for k in range(1, M)])
+        # the motion's torque just before each node stays within the limits too (just after
+        # node k it is τ_k, bounded as a variable)
+        nlp.add_constraint("tau_before", before[:, 1:], np.tile(tau_lo, M - 1),
+                           np.tile(tau_hi, M - 1))  # column-major: node by node
+        middle = cs.horzcat(*[  # and at the middle of each interval (q quadratic, a = a_k)
+            dyn.inverse_dynamics(q[:, k] + 0.25 * h * (v[:, k] + 0.5 * (v[:, k] + v[:, k + 1])),
+                                 0.5 * (v[:, k] + v[:, k + 1]), (v[:, k + 1] - v[:, k]) / h)
+            for k in range(M - 1)])
+        nlp.add_constraint("tau_middle", middle, np.tile(tau_lo, M - 1), np.tile(tau_hi, M - 1))
     variables = TrajectoryVariables(
         q=q, v=v, tau=tau, node_tau=cs.horzcat(tau, hold),
         jacobians=tuple(dyn.ee_jacobian(q[:, k]) for k in range(M)), before_tau=before)

@@ -138,14 +138,18 @@ def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):
     assert np.abs(as_written).mean() > 3 * np.abs(corrected).mean()
 
 
-@pytest.mark.parametrize("kg", [0.0, 2.0])
-def test_default_plans_are_tracked_without_saturation(plans, robots, kg):
+@pytest.mark.parametrize("objective", [
+    *(o for o in OBJECTIVES if o != "gB"), "gF",
+    pytest.param("gB", marks=pytest.mark.xfail(strict=True, reason="eq. 15 as written drives "
+                                               "the torques onto their limits; feedback then "
+                                               "saturates (7.7 % of joint-steps with 2 kg)")),
+])
+def test_default_plans_are_tracked_without_saturation(plans, robots, objective):
     """Every objective's plan with the default (trapezoidal) transcription: computed torque
     follows it in MuJoCo without a push and no joint's torque saturates."""
-    robot = robots[kg]
-    for obj in (*OBJECTIVES, "gF"):
-        traj = plans[(obj, kg)]
+    for kg, robot in robots.items():
+        traj = plans[(objective, kg)]
         assert traj.integrator == "trapezoidal"
         log = simulate(robot, traj, default_controller(robot))
-        assert not log.diverged and log.steps_completed == 1000, obj
-        assert not log.saturated.any(), (obj, log.saturated.mean())
+        assert not log.diverged and log.steps_completed == 1000, kg
+        assert not log.saturated.any(), (kg, log.saturated.mean())

@@ -6,6 +6,16 @@ and reports solve seconds, iterations, function and gradient evaluations; then g
 in the paper-faithful mode (finite-difference gradients of the V-rep → qhull → LP pipeline,
 L-BFGS) and the ratio of its solve time to the exact-derivative g_E. Failed solves are
 reported with their status, not hidden. ``--quick`` uses N = 4 and smaller iteration caps.
+
+**g_F over the direction grid** (:func:`gf_direction_grid`; ``--gf-grid`` runs only it): the
+cone from every side 0:360:45 and from above and below, both polytope methods, both
+integrators, with and without the 2 kg payload, N = 10 (one-sided volumes off, so that the
+integrators compare on the same objective). Per plan: solve status, seconds (wall and CPU of
+the process), iterations, and the volume [N³] of the residual polytope within the expected cone
+C and within the reversed cone −C, summed over the nodes. ``specialisation`` pairs opposite
+directions d, −d: the g_F(d) plan's volume in C(d) against the g_F(−d) plan's volume in
+C(d). If the g_F(d) plan is the better one at its own cone while it still holds more in −C
+than in C, the imbalance is the objective's (the physics), not a local optimum.
 """
 
 from __future__ import annotations
@@ -13,6 +23,9 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
 
 from planners import OBJECTIVES, plan
 from rfp_sim.errors import PlanningFailed
@@ -45,11 +58,97 @@ def _run(robot: Robot, objective: str, **kwargs) -> dict:
     }
 
 
+#: g_F grid: sides the push comes from [deg], then force vectors from above and below.
+GF_DIRECTIONS: tuple[tuple[str, object], ...] = (
+    *((f"from {a:g} deg", float(a)) for a in range(0, 360, 45)),
+    ("down (0, 0, -1)", (0.0, 0.0, -1.0)), ("up (0, 0, 1)", (0.0, 0.0, 1.0)))
+
+
+def _gf_row(task: tuple) -> dict:
+    """One g_F plan of the grid and its expected / reversed cone volumes."""
+    from planners.ball_rows import active_columns
+    from rfp_sim.margins import node_torques
+    from rfp_sim.polytope import Cone, cone_volume
+
+    label, direction, method, integrator, payload, intervals = task
+    robot = Robot.load(DEFAULT_ROBOT, payload=payload)
+    kwargs = ({"cone_direction_deg": direction} if isinstance(direction, float)
+              else {"cone_vectors": direction})
+    cpu, wall = time.process_time(), time.perf_counter()
+    try:
+        traj = plan(robot, "gF", intervals=intervals, polytope=method, integrator=integrator,
+                    one_sided=False, **kwargs)
+        meta = traj.meta
+    except PlanningFailed as e:
+        traj, meta = None, {k: v for k, v in e.stats.items() if k != "trajectory"}
+    row = {"direction": label, "polytope": method, "integrator": integrator,
+           "payload_kg": payload, "status": meta.get("status"),
+           "success": bool(meta.get("success")), "solve_s": meta.get("solve_time_s"),
+           "wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu,
+           "iterations": meta.get("iterations"), "objective_value": meta.get("objective_value")}
+    if traj is not None:
+        from planners.cone_spec import ConeSpec
+
+        axis = ConeSpec(**({"direction_deg": direction} if isinstance(direction, float)
+                           else {"vectors": direction})).axes(1)[0]
+        cols = list(active_columns(robot))
+        lim = robot.limits
+        jac = np.stack([robot.ee_jacobian(q)[:, cols] for q in traj.q])
+        tau = node_torques(traj, robot)[:, cols]
+        for key, sign in (("expected_volume", 1.0), ("reversed_volume", -1.0)):
+            row[key] = float(np.sum(cone_volume(jac, tau, lim.tau_min[cols], lim.tau_max[cols],
+                                                Cone.from_vector(sign * axis, 30.0), method)))
+    return row
+
+
+def gf_direction_grid(intervals: int, workers: int = 2) -> dict:
+    """Every direction × method × integrator × payload (module docstring)."""
+    tasks = [(label, d, method, integ, kg, intervals) for label, d in GF_DIRECTIONS
+             for method in ("exact", "pinv") for integ in ("trapezoidal", "euler")
+             for kg in (0.0, 2.0)]
+    with ProcessPoolExecutor(workers) as pool:
+        rows = list(pool.map(_gf_row, tasks))
+    opposite = {f"from {a:g} deg": f"from {(a + 180) % 360:g} deg" for a in range(0, 360, 45)}
+    opposite.update({"down (0, 0, -1)": "up (0, 0, 1)", "up (0, 0, 1)": "down (0, 0, -1)"})
+    index = {(r["direction"], r["polytope"], r["integrator"], r["payload_kg"]): r for r in rows}
+    pairs = []
+    for r in rows:
+        other = index[(opposite[r["direction"]], r["polytope"], r["integrator"], r["payload_kg"])]
+        if "expected_volume" in r and "reversed_volume" in other:
+            pairs.append({
+                "direction": r["direction"], "polytope": r["polytope"],
+                "integrator": r["integrator"], "payload_kg": r["payload_kg"],
+                "own_plan_in_own_cone": r["expected_volume"],
+                "opposite_plan_in_this_cone": other["reversed_volume"],
+                "own_plan_in_reversed_cone": r["reversed_volume"],
+                "own_plan_is_best_at_its_cone": r["expected_volume"] >= other["reversed_volume"],
+                "expected_over_reversed": r["expected_volume"] / r["reversed_volume"]})
+    done = [r for r in rows if r["success"]]
+    return {
+        "intervals": intervals, "rows": rows, "specialisation": pairs,
+        "converged": f"{len(done)}/{len(rows)}",
+        "median_solve_s": float(np.median([r["solve_s"] for r in done])) if done else None,
+        "max_solve_s": float(max(r["solve_s"] for r in done)) if done else None,
+        "own_plan_best_at_own_cone": f"{sum(p['own_plan_is_best_at_its_cone'] for p in pairs)}"
+                                     f"/{len(pairs)}",
+        "expected_exceeds_reversed": f"{sum(p['expected_over_reversed'] > 1 for p in pairs)}"
+                                     f"/{len(pairs)}",
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="N = 4 and small iteration caps")
+    parser.add_argument("--gf-grid", action="store_true",
+                        help="only the g_F direction grid (N = 10)")
+    parser.add_argument("--workers", type=int, default=2, help="processes for the g_F grid")
     args = parser.parse_args()
+    if args.gf_grid:
+        grid = gf_direction_grid(10, args.workers)
+        print(json.dumps(grid) if args.json else json.dumps(
+            {k: v for k, v in grid.items() if k not in ("rows", "specialisation")}, indent=1))
+        return
     intervals = 4 if args.quick else 10
     caps = {"ipopt": 500, "sqp": 100 if args.quick else 1000, "gF": 200,
             "paper": 40 if args.quick else 300}
@@ -77,6 +176,7 @@ def main() -> None:
                                          if slow["solve_s"] and fast["solve_s"] else None),
         "gE_paper_faithful_converged": slow["success"],
         "paper_table1_interior_point_s": PAPER_IP_SECONDS,
+        "gF_direction_grid": gf_direction_grid(10, args.workers),
     }
     if args.json:
         print(json.dumps(result))

@@ -4,13 +4,31 @@ Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription`
 :mod:`~planners.objectives` / :mod:`~planners.objectives_ball` /
 :mod:`~planners.objectives_volume` (costs), :mod:`~planners.solve` (solvers → Trajectory),
 :mod:`~planners.initial_guess`, :mod:`~planners.baseline` (paper-faithful derivatives),
-:mod:`~planners.margins` (the robot a plan was made for; margins: :mod:`rfp_sim.margins`).
+:mod:`~planners.cache` (plans reused across runs), :mod:`~planners.margins` (the robot a plan
+was made for; margins: :mod:`rfp_sim.margins`).
+
+``planners.plan`` and ``planners.planning_problem`` (:mod:`planners.api`) are imported on first
+use, so that the problem's names (``planners.problem``) load without CasADi.
 """
 
-from planners.api import plan as plan
-from planners.api import planning_problem as planning_problem
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from planners.problem import OBJECTIVES as OBJECTIVES
 from planners.problem import ConeSpec as ConeSpec
 from planners.problem import PlanningProblem as PlanningProblem
 from planners.problem import ProblemError as ProblemError
 from planners.problem import Task as Task
+
+if TYPE_CHECKING:
+    from planners.api import plan as plan
+    from planners.api import planning_problem as planning_problem
+
+
+def __getattr__(name: str) -> object:
+    if name in ("plan", "planning_problem"):
+        from planners import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'planners' has no attribute {name!r}")

@@ -2,7 +2,7 @@ r"""Symbolic half-space rows of the residual force polytope, for the g_D/g_E epi
 
 Every row has the form :math:`a \cdot f \le b` with an (unnormalised) normal a and offset b;
 the origin-centred ball of radius s fits iff :math:`s \lVert a \rVert \le b` for all rows
-(DESIGN.md §3). The planners impose it (:mod:`planners.objectives_ball`) as
+(docs/design.md §3). The planners impose it (:mod:`planners.objectives_ball`) as
 
 .. math:: s \sqrt{\lVert a \rVert^2 + \epsilon^2} - b \le 0, \qquad s \ge 0,
 

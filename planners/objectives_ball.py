@@ -11,7 +11,7 @@ polytope from below through the rows of :mod:`planners.ball_rows`:
 
 At an optimum every :math:`s_k` equals :math:`\min_r b_{k,r} / \lVert a_{k,r} \rVert` (up to
 the ε = :data:`NORM_EPS` smoothing, relative ε²/2‖a‖² < 1e-10 on binding rows), the radius [N] of
-DESIGN.md §3: smooth, exact, no min() inside the objective. g_D uses the force polytope
+docs/design.md §3: smooth, exact, no min() inside the objective. g_D uses the force polytope
 P(q_k) (τ = 0), g_E the residual force polytope P'(q_k, τ̄_k). s_k ≥ 0 loses nothing: a
 feasible plan keeps τ̄_k within its limits, so every radius is ≥ 0.
 

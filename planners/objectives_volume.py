@@ -13,14 +13,14 @@ and CasADi chains it through the symbolic rows of :mod:`planners.ball_rows`, i.e
 :math:`A = [J^\top; -J^\top]`, :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]` for ``exact``
 (or the pinv zonotope rows). The cone rows (constant, b = 0) are stacked inside the callback;
 their gradient is not needed. The interior point for qhull is taken on the cone axis
-(:func:`~rfp_sim.polytope.hpolytope.ray_interior_points`, no LP) and passed to
+(:func:`~rfp_sim.polytope.halfspaces.ray_interior_points`, no LP) and passed to
 :func:`~rfp_sim.polytope.volume.volume_gradient`, which falls back to its Chebyshev LP.
 
 **Hessian.** The Lagrangian Hessian stays exact for the constraints (CasADi AD) and for the
 symbolic rows; only the block :math:`\nabla^2_{(A,b)} V` is formed by forward differences of the
 exact gradient (step :data:`FD_HESSIAN_STEP`). An L-BFGS Hessian of the whole Lagrangian (the
-paper's setup) also approximates the dynamics' curvature and needed > 500 iterations here;
-with this split IPOPT converges in ~50 iterations (≈ 12 s for N = 10).
+paper's setup, ``hessian="limited-memory"``) would also approximate the dynamics' curvature,
+which the exact constraint Hessian gives.
 
 The cone is :meth:`rfp_sim.polytope.Cone.from_angle` (a push *from* ``direction_deg``), inscribed,
 with k planes. An empty or flat intersection has volume 0 and gradient 0.

@@ -5,7 +5,7 @@ This module only *describes* a problem (rockit style): :mod:`planners.transcript
 frozen dataclass of plain numbers and names, so a problem can be stored in a trajectory's
 ``meta`` and compared.
 
-Task (paper §6.2.1, DESIGN.md §4): the EE point starts at :math:`p_I` and ends at
+Task (paper §6.2.1, docs/design.md §4): the EE point starts at :math:`p_I` and ends at
 :math:`p_F`, both given in the whiteboard's in-plane coordinates (s, t) [m], so they lie on its
 plane by construction; at every node it stays on the rectangle R. Defaults
 :math:`p_I = R(-0.25, 0)` and :math:`p_F = R(0.25, 0)`: on the default board, (0.55, ∓0.25,
@@ -110,7 +110,7 @@ class ConeSpec:
 
 @dataclass(frozen=True)
 class PlanningProblem:
-    r"""A complete description of one trajectory optimisation (paper §6, DESIGN.md §4).
+    r"""A complete description of one trajectory optimisation (paper §6, docs/design.md §4).
 
     ``nodes`` is the number of segments N (M = N + 1 mesh points), ``duration_s`` the horizon
     T [s]. ``velocity_scale`` and ``torque_scale`` shrink the model's |v| and τ limits (1 = the

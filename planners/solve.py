@@ -182,7 +182,7 @@ def term_counts(term: ObjectiveTerm) -> dict:
 
 def to_trajectory(nlp: Transcription, x: np.ndarray, problem: PlanningProblem, robot: Robot,
                   stats: dict, *, failed: bool) -> Trajectory:
-    """A :class:`Trajectory` with the metadata of DESIGN.md §6."""
+    """A :class:`Trajectory` with the metadata of docs/design.md §6."""
     blocks = nlp.unpack(x)
     meta = {
         **problem.to_meta(), "robot": robot.name, "joint_names": list(robot.joint_names),

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import butter, sosfilt
 
 from rfp_sim.directions import force_direction_from_angle, unit_vector
 from rfp_sim.errors import RfpSimError
@@ -179,6 +178,8 @@ class Noise(Disturbance):
     def draw(cls, rng: np.random.Generator, *, std_n: float, cutoff_hz: float, duration_s: float,
              sample_rate_hz: float = 1000.0) -> Noise:
         """Filtered white noise over [0, duration_s], std ``std_n`` [N] per axis."""
+        from scipy.signal import butter, sosfilt
+
         if not (0 < cutoff_hz < sample_rate_hz / 2):
             raise RfpSimError(f"noise cutoff must be in (0, {sample_rate_hz / 2}) Hz, "
                               f"got {cutoff_hz}")

@@ -2,7 +2,9 @@
 
 One MJCF is the single source of truth. This module resolves a robot name or path, checks that
 the model is something all three views (MuJoCo, Pinocchio, adam) read the same way, and composes
-it with the scene parts of :mod:`rfp_sim.scene` using ``dm_control.mjcf``.
+it with the scene parts of :mod:`rfp_sim.scene` using ``dm_control.mjcf``. MuJoCo and
+dm_control are imported when a model is composed, so that naming models (``DEFAULT_ROBOT``,
+:func:`bundled_robots`) costs no more than NumPy — the command line builds its parsers from them.
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from rfp_sim.errors import (
@@ -26,8 +28,9 @@ from rfp_sim.errors import (
 )
 from rfp_sim.scene import Payload, Whiteboard
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
-from dm_control import mjcf
+if TYPE_CHECKING:
+    import mujoco
+    from dm_control import mjcf
 
 DEFAULT_ROBOT = "kuka_lwr4"
 EE_FRAME_BODY = "rfp_ee_frame"
@@ -102,6 +105,8 @@ def _check_inertials(root: mjcf.RootElement, path: Path) -> None:
 
 
 def _check_compiled(model: mujoco.MjModel, path: Path, ee_site: str) -> None:
+    import mujoco
+
     names = {mujoco.mjtJoint.mjJNT_SLIDE: "slide", mujoco.mjtJoint.mjJNT_BALL: "ball",
              mujoco.mjtJoint.mjJNT_FREE: "free"}
     for j in range(model.njnt):
@@ -175,6 +180,11 @@ def compose(
     drops the joint of a jointed body placed directly under ``<worldbody>``). The whiteboard is
     added only for a 3-D task space; ``ComposedModel.whiteboard`` says which one was.
     """
+    import mujoco
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
+    from dm_control import mjcf
+
     path = resolve_model_path(robot)
     _check_xml(path)
     try:

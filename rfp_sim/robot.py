@@ -7,7 +7,7 @@
     robot.ee_jacobian(q)          # (m, n) linear Jacobian at the EE point, world axes
     robot.casadi.mass_matrix      # casadi.Function q -> M(q)
 
-Sign convention (DESIGN.md §2): M(q) v̇ + h(q, v) = τ + J(q)ᵀ f, with f the force the
+Sign convention (docs/design.md §2): M(q) v̇ + h(q, v) = τ + J(q)ᵀ f, with f the force the
 environment exerts on the EE.
 """
 
@@ -137,7 +137,7 @@ class Robot:
 
     @cached_property
     def casadi(self) -> CasadiDynamics:
-        """CasADi functions of this model (built on first use: 0.1–0.4 s for the bundled arms)."""
+        """CasADi functions of this model (built on first use, then kept)."""
         return CasadiDynamics.from_mujoco(
             self.mj_model, self.mj_joint_names, self.composed.ee_frame_body, self.task_axes
         )

@@ -1,6 +1,6 @@
 r"""Planned trajectories: the ``.npz`` file format and the smooth reference sampler.
 
-File (DESIGN.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
+File (docs/design.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
 string ``meta`` (robot, payload, objective, polytope method, cone, task, solver, status,
 iterations, evaluation counts, solve time, objective value, max constraint violation, and the
 ``integrator`` of the transcription).

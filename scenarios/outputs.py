@@ -1,7 +1,7 @@
 """A scenario's results: the printed table, the metrics JSON, the recording, the exit code.
 
-Exit codes: 0 success, :data:`EXIT_BAD_INPUT` (2) for an
-:class:`~rfp_sim.errors.RfpSimError`, :data:`EXIT_DIVERGED` (3) when a simulation diverged —
+Exit codes: 0 success, 2 for bad input (an :class:`~rfp_sim.errors.RfpSimError`, see
+:data:`scenarios.run.EXIT_BAD_INPUT`), :data:`EXIT_DIVERGED` (3) when a simulation diverged —
 then the metrics (``"diverged": true``, steps completed) and the partial recording are still
 written.
 """
@@ -19,7 +19,7 @@ from rfp_sim.sim import SimLog, summarize
 from rfp_sim.trajectory import Trajectory
 from scenarios.report import format_table
 
-EXIT_BAD_INPUT, EXIT_DIVERGED = 2, 3
+EXIT_DIVERGED = 3
 
 
 class Run(NamedTuple):

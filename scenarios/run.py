@@ -1,5 +1,9 @@
 """One scenario from parsed options to exit code; the entry point of
-``python -m scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``."""
+``python -m scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``.
+
+The simulator, controllers and planners are imported by :func:`run`, after the options are
+parsed, so ``--help`` and a bad option answer at once.
+"""
 
 from __future__ import annotations
 
@@ -11,14 +15,18 @@ from types import ModuleType
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
-from rfp_sim.sim import SimConfig, simulate
-from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
 from scenarios.options import build_parser
-from scenarios.outputs import EXIT_BAD_INPUT, Run, write_outputs
+
+#: Exit code of bad input (an :class:`~rfp_sim.errors.RfpSimError`); see :mod:`scenarios.outputs`.
+EXIT_BAD_INPUT = 2
 
 
 def run(args: argparse.Namespace, scenario: ModuleType) -> int:
     """Load or plan, simulate under the scenario's disturbance, report."""
+    from rfp_sim.sim import SimConfig, simulate
+    from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
+    from scenarios.outputs import Run, write_outputs
+
     robot, traj = load_inputs(args)
     controller = make_controller(args, robot)
     config = SimConfig(duration_s=args.duration)

@@ -77,7 +77,7 @@ def test_exact_inside_pinv(m, n, seed):
 def test_residual_ball_inside_force_polytope(m, n, seed, method):
     """Symmetric limits, τ inside: the residual ball lies in the force polytope P(q).
 
-    (The sets themselves are not nested: with DESIGN.md §3's box [τ_min − τ, τ_max − τ] the
+    (The sets themselves are not nested: with docs/design.md §3's box [τ_min − τ, τ_max − τ] the
     residual polytope is the force polytope's box shifted by τ, see the test below.)
     """
     J, _, _, hi = random_case(m, n, seed)

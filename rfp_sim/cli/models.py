@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
 from rfp_sim.models import DEFAULT_ROBOT, bundled_robots
-from rfp_sim.robot import Robot
+
+if TYPE_CHECKING:
+    from rfp_sim.robot import Robot
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,6 +58,8 @@ def robot_info(robot: Robot) -> dict:
 def _info(args: argparse.Namespace) -> int:
     if not np.isfinite(args.payload) or args.payload < 0:
         raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
+    from rfp_sim.robot import Robot
+
     robot = Robot.load(args.robot, ee_site=args.ee_site, payload=args.payload)
     info = robot_info(robot)
     if args.json:

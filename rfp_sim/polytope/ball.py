@@ -12,7 +12,7 @@ normals. ``r * direction`` lies on the hyperplane of the minimising row (on the 
 r >= 0). r < 0 means τ is already outside its limits; it is never clamped.
 
 Zero-norm rows — a zero column of J, or one negligible against the largest (relative
-:data:`~rfp_sim.polytope.hpolytope.ZERO_ROW_RTOL`, e.g. a joint axis through the EE point):
+:data:`~rfp_sim.polytope.halfspaces.ZERO_ROW_RTOL`, e.g. a joint axis through the EE point):
 ignored when b >= 0; when b < 0 no force can fix the violation and the radius is ``-inf``. If
 no row constrains (J = 0, exact) the radius is ``+inf``. For an infinite radius ``direction``
 is the zero vector.
@@ -23,7 +23,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import linprog
 
 from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope._validation import check_inputs, check_method
@@ -86,6 +85,8 @@ def largest_ball(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray,
 def halfspace_ball_lp(A: np.ndarray, b: np.ndarray) -> Ball:
     """LP twin of :func:`halfspace_ball` for one H-rep: max r s.t. r‖a_i‖ <= b_i by HiGHS; the
     active row gives the direction."""
+    from scipy.optimize import linprog
+
     norms, used = row_norms(A)  # (K,)
     m = A.shape[1]
     if np.any(b[~used] < 0.0):

@@ -1,4 +1,4 @@
-"""Joint force, force and residual force polytopes (DESIGN.md §3), both methods, batched.
+"""Joint force, force and residual force polytopes (docs/design.md §3), both methods, batched.
 
 Sign convention: f [N] is the force the environment exerts on the end-effector, so the joints
 must supply :math:`\\tau - J^T f` and the residual torque box is

@@ -4,19 +4,20 @@ Negligible rows — :math:`\\lVert a_i \\rVert \\le` ``ZERO_ROW_RTOL`` :math:`\\
 \\rVert` — count as zero rows everywhere (see :mod:`rfp_sim.polytope.hpolytope`): this module
 holds that one rule (:func:`row_norms`), the Chebyshev-ball LP, LP-free interior points on a
 ray, and the qhull calls, whose failures are raised as :class:`QhullError` (no joggling).
+SciPy is imported by the LP and qhull calls, so the closed forms load with NumPy alone.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, HalfspaceIntersection
-from scipy.spatial import QhullError as ScipyQhullError
 
 from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope.errors import QhullError, UnboundedPolytopeError
+
+if TYPE_CHECKING:
+    from scipy.spatial import ConvexHull
 
 #: Interior (Chebyshev) radius below ``FLAT_RTOL`` × the set's scale counts as flat
 #: (:meth:`HPolytope._flat_tol`); an interior point on a ray needs slack above it.
@@ -60,6 +61,8 @@ def chebyshev_ball(A: np.ndarray, b: np.ndarray) -> ChebyshevBall | None:
         \\max_{x, r \\ge 0} r \\quad \\text{s.t.} \\quad
         a_i \\cdot x + r \\lVert a_i \\rVert \\le b_i
     """
+    from scipy.optimize import linprog
+
     A_used, b_used, empty = rows_in_use(A, b)
     m = A.shape[1]
     if empty:
@@ -114,6 +117,9 @@ def ray_interior_points(A: np.ndarray, b: np.ndarray,
 
 def halfspace_vertices(A: np.ndarray, b: np.ndarray, interior: np.ndarray) -> np.ndarray:
     """Vertices (V, m) of a bounded ``A f <= b`` around a strictly interior point (qhull)."""
+    from scipy.spatial import HalfspaceIntersection
+    from scipy.spatial import QhullError as ScipyQhullError
+
     A_used, b_used, _ = rows_in_use(A, b)
     halfspaces = np.hstack([A_used, -b_used[:, None]])  # qhull form: a·x + c <= 0
     try:
@@ -131,6 +137,9 @@ def halfspace_vertices(A: np.ndarray, b: np.ndarray, interior: np.ndarray) -> np
 
 def convex_hull(points: np.ndarray) -> ConvexHull:
     """scipy ConvexHull with qhull failures turned into :class:`QhullError`."""
+    from scipy.spatial import ConvexHull
+    from scipy.spatial import QhullError as ScipyQhullError
+
     try:
         return ConvexHull(points)
     except ScipyQhullError as e:

@@ -95,7 +95,7 @@ def cone_volume(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray, tau_
     J (m, n), tau (n,) → float; J (M, m, n), tau (M, n) → (M,). 0 for empty or flat sets,
     inf if unbounded (exact set of a rank-deficient J whose null space meets the cone). The
     qhull interior points are found on the cone axis for the whole batch at once, without an
-    LP (:func:`~rfp_sim.polytope.hpolytope.ray_interior_points`); the Chebyshev LP is the
+    LP (:func:`~rfp_sim.polytope.halfspaces.ray_interior_points`); the Chebyshev LP is the
     fallback when τ lies on or beyond a limit and the apex is not interior. Before qhull, rows
     that cannot cut the pyramid C ∩ {d·f ≤ h(d)} ⊇ C ∩ P (h the pinv zonotope's support along
     the axis d, an upper bound for both methods) are dropped: the same set, fewer halfspaces.
@@ -141,9 +141,9 @@ def volume_gradient(A: np.ndarray, b: np.ndarray,
 
     Each boundary simplex of the qhull hull is assigned to the row whose plane it lies on
     (the first one among duplicates); negligible rows (see
-    :func:`~rfp_sim.polytope.hpolytope.row_norms`) get zero. ``interior_point`` (m,), a
+    :func:`~rfp_sim.polytope.halfspaces.row_norms`) get zero. ``interior_point`` (m,), a
     strictly interior point the caller knows
-    (e.g. on the cone axis from :func:`~rfp_sim.polytope.hpolytope.ray_interior_points`),
+    (e.g. on the cone axis from :func:`~rfp_sim.polytope.halfspaces.ray_interior_points`),
     skips the Chebyshev LP; a point that is not strictly inside raises
     :class:`~rfp_sim.errors.PolytopeError`. Without it, empty or flat sets return zeros (V is
     not differentiable there). An unbounded set raises

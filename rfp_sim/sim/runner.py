@@ -13,7 +13,8 @@ Each physics step k (t_k = k·dt) is split dm_control-style around the control c
    ``qfrc_applied`` (:math:`J_{site}^T f`, not at the body's centre of mass);
 5. before-step hooks, ``mj_step2`` (integration), after-step hooks.
 
-The reference is the trajectory's cubic-Hermite sampler (:meth:`Trajectory.sample`), evaluated
+The reference is the trajectory's sampler (:meth:`Trajectory.sample`: cubic Hermite for an
+explicit-Euler plan, constant acceleration per interval for a trapezoidal one), evaluated
 for all steps up front, and the disturbance likewise (disturbances depend on time only).
 Margins, saturation flags and the planned EE path are computed for all steps after the loop,
 in batches. A divergence ends the run early; the log keeps the steps before it.
@@ -23,7 +24,7 @@ then :math:`q_{k+1} = q_k + \Delta t\,v_{k+1}`: positions live on the grid t_k a
 in effect, half a step earlier (a staggered, leapfrog grid). The controller therefore compares
 v_k with :math:`v_{ref}(t_k - \Delta t/2)` (and q_k with q_ref(t_k), using a_ref(t_k)), which
 makes the discrete closed loop follow the reference to second order in Δt; comparing with
-v_ref(t_k) leaves an error ~ Δt·a·K_d/K_p (3.7 mrad on a planned g_A at 1 ms, 50 rad/s).
+v_ref(t_k) leaves an error of order Δt·a·K_d/K_p.
 The log's ``v_ref`` is the reference at t_k. ``SimConfig.integrator_consistent_reference``
 False turns the shift off.
 """

@@ -151,8 +151,18 @@ def summary_rows(s: RunSummary) -> list[tuple[str, object]]:
              ("min margin pinv [N]", s.min_margin_pinv_n),
              ("max |f_ext| [N]", s.max_f_ext_n),
              ("impulse [N s]", s.impulse_ns),
-             ("time outside exact set [s]", s.time_outside_exact_s)]
+             ("time outside exact set [s]", s.time_outside_exact_s),
+             ("peak |τ_cmd| / limit", _peak_cell(s.peak_tau_cmd_ratio)),
+             ("peak |τ_applied| / limit", _peak_cell(s.peak_tau_applied_ratio))]
     return rows
+
+
+def _peak_cell(ratios: list[float] | None) -> str | None:
+    """The largest per-joint ratio and its joint (1-based), e.g. ``1.31 (j1)``."""
+    if not ratios:
+        return None
+    joint = int(np.argmax(ratios))
+    return f"{ratios[joint]:.3g} (j{joint + 1})"
 
 
 def format_table(summaries: Mapping[str, RunSummary]) -> str:
@@ -184,7 +194,7 @@ def write_outputs(args: argparse.Namespace, robot: Robot,
     """Print the table, write metrics and recording, report divergence; the exit code."""
     from rfp_sim.recording import RunRecord, write_recording
 
-    summaries = {name: summarize(log) for name, log, _ in runs}
+    summaries = {name: summarize(log, robot.limits) for name, log, _ in runs}
     print(format_table(summaries))
     if args.metrics:
         if len(runs) == 1:

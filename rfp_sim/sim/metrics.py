@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rfp_sim.sim.log import SimLog
+from rfp_sim.static_torques import torque_ratio
+
+if TYPE_CHECKING:
+    from rfp_sim.robot import Limits
 
 
 @dataclass(frozen=True)
@@ -28,6 +33,10 @@ class RunSummary:
     max_f_ext_n: float | None
     impulse_ns: float  # ∫|f| dt [N·s]
     time_outside_exact_s: float  # time with f_ext outside A(q, τ_nominal) [s]
+    # per joint, max over steps of |τ| normalised by the limits (±1 on them; τ/τ_lim for
+    # symmetric limits, see rfp_sim.static_torques.torque_ratio); None without limits or steps
+    peak_tau_applied_ratio: list[float] | None = None
+    peak_tau_cmd_ratio: list[float] | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -37,8 +46,16 @@ def _stat(values: np.ndarray, fn) -> float | None:
     return float(fn(values)) if values.size else None
 
 
-def summarize(log: SimLog) -> RunSummary:
-    """Max/RMS tracking errors, saturation share per joint, margins, force and admissibility."""
+def _peak_ratio(tau: np.ndarray, limits: Limits | None) -> list[float] | None:
+    if limits is None or tau.shape[0] == 0:
+        return None
+    ratio = np.abs(torque_ratio(tau, limits.tau_min, limits.tau_max))  # (K, n)
+    return [float(x) for x in ratio.max(axis=0)]
+
+
+def summarize(log: SimLog, limits: Limits | None = None) -> RunSummary:
+    """Max/RMS tracking errors, saturation share per joint, margins, force and admissibility;
+    with the robot's ``limits`` also the peak |τ_applied| and |τ_cmd| per joint over them."""
     f_norm = np.linalg.norm(log.f_ext, axis=1)  # (K,)
     n = log.q.shape[1]
     sat = 100.0 * log.saturated.mean(axis=0) if log.steps_completed else np.zeros(n)
@@ -58,4 +75,6 @@ def summarize(log: SimLog) -> RunSummary:
         max_f_ext_n=_stat(f_norm, np.max),
         impulse_ns=float(f_norm.sum() * log.dt_s),
         time_outside_exact_s=float((~log.inside_exact).sum() * log.dt_s),
+        peak_tau_applied_ratio=_peak_ratio(log.tau_applied, limits),
+        peak_tau_cmd_ratio=_peak_ratio(log.tau_cmd, limits),
     )

@@ -87,16 +87,24 @@ def test_cli_prints_the_check(setup, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--width", "0"], "--width must be a positive number"),
-    (["--impulse", "nan"], "--impulse must be a finite number"),
-    (["--direction-vector", "0", "0", "0"], "--direction-vector"),
+    (["--width", "0"], "argument --width: must be a positive number"),
+    (["--impulse", "nan"], "argument --impulse: must be a finite number"),
 ])
-def test_cli_bad_input_exits_2(setup, tmp_path, capsys, argv, message):
+def test_cli_bad_number_exits_2(setup, tmp_path, capsys, argv, message):
     _, traj = setup
     path = traj.save(tmp_path / "mj.npz")
-    assert main(["torques", str(path), *argv]) == 2
+    with pytest.raises(SystemExit) as exit_info:
+        main(["torques", str(path), *argv])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_zero_direction_exits_2(setup, tmp_path, capsys):
+    _, traj = setup
+    path = traj.save(tmp_path / "mj.npz")
+    assert main(["torques", str(path), "--direction-vector", "0", "0", "0"]) == 2
     err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1
+    assert "--direction-vector" in err and err.count("\n") == 1
 
 
 def test_cli_missing_plan_exits_2(tmp_path, capsys):

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from typing import TYPE_CHECKING
 
+from rfp_sim.cli import argtypes
 from rfp_sim.errors import RfpSimError
 
 if TYPE_CHECKING:
@@ -27,45 +27,36 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("torques", help="static joint torques of a plan under a force (eq. 2)")
     p.add_argument("file", metavar="PLAN", help="trajectory .npz")
     profile = p.add_mutually_exclusive_group()
-    profile.add_argument("--impulse", type=float, default=None, metavar="PEAK_N",
+    profile.add_argument("--impulse", type=argtypes.finite, default=None, metavar="PEAK_N",
                          help="Gaussian impulse of this peak [N] (the default profile, 350 N)")
-    profile.add_argument("--constant", type=float, default=None, metavar="N",
+    profile.add_argument("--constant", type=argtypes.finite, default=None, metavar="N",
                          help="a constant force of this magnitude [N] at every node")
-    p.add_argument("--center", type=float, default=0.5, metavar="S",
+    p.add_argument("--center", type=argtypes.finite, default=0.5, metavar="S",
                    help="impulse centre [s] from the plan's start (default 0.5)")
-    p.add_argument("--width", type=float, default=0.02, metavar="S2",
+    p.add_argument("--width", type=argtypes.positive, default=0.02, metavar="S2",
                    help="impulse width w of exp(-(t - c)^2 / w) [s^2] (default 0.02)")
-    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--direction", type=argtypes.angle_deg, default=0.0, metavar="DEG",
                    help="side the push comes from, about +z: 0 front, 90 left (default 0)")
-    p.add_argument("--direction-vector", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="force direction as a vector (overrides --direction)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_torques)
-
-
-def _finite(name: str, value: float, *, positive: bool = False) -> float:
-    if not math.isfinite(value) or (positive and value <= 0):
-        kind = "a positive" if positive else "a finite"
-        raise RfpSimError(f"{name} must be {kind} number, got {value}")
-    return value
 
 
 def _disturbance(args: argparse.Namespace) -> tuple[Disturbance, np.ndarray, dict]:
     """The force profile of the options, its unit direction (3,) and a description."""
     from rfp_sim.disturbances import Constant, Impulse, resolve_direction
 
-    direction = args.direction_vector if args.direction_vector else \
-        _finite("--direction", args.direction)
+    direction = args.direction_vector if args.direction_vector else args.direction
     try:
         unit = resolve_direction(direction)
     except RfpSimError as e:
         raise RfpSimError(f"--direction-vector: {e}") from e
     if args.constant is not None:
-        magnitude = _finite("--constant", args.constant)
+        magnitude = args.constant
         return Constant(unit, magnitude), unit, {"profile": "constant", "magnitude_n": magnitude}
-    peak = 350.0 if args.impulse is None else _finite("--impulse", args.impulse)
-    center = _finite("--center", args.center)
-    width = _finite("--width", args.width, positive=True)
+    peak = 350.0 if args.impulse is None else args.impulse
+    center, width = args.center, args.width
     impulse = Impulse(unit, peak, center, width)
     return impulse, unit, {"profile": "impulse", "peak_n": peak, "center_s": center,
                      "width_s2": width, "impulse_ns": impulse.impulse_ns}

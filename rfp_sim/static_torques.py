@@ -27,7 +27,7 @@ import numpy as np
 
 from rfp_sim.disturbances import Disturbance
 from rfp_sim.errors import RfpSimError
-from rfp_sim.plan_margins import node_torques
+from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 

@@ -6,7 +6,7 @@ point when the joints supply (dynamics :math:`M\dot v + h = \tau + J^T f`)
 .. math:: \tau^{static}_k = \bar\tau_k - J_k^T f(t_k)
 
 at each node k, with :math:`\bar\tau_k` the node torque (the plan's τ_k, and the holding torque
-g(q_M) at the last node — :func:`~rfp_sim.plan_margins.node_torques`) and J_k the 3×n linear
+g(q_M) at the last node — :func:`~rfp_sim.margins.node_torques`) and J_k the 3×n linear
 Jacobian of the EE point at q_k in world axes. This is the check of the paper's §7.3 (Figs 9–10):
 static, node by node, no feedback and no deflection — the closed loop measures the rest.
 

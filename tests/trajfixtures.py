@@ -43,3 +43,22 @@ def hold(robot: Robot, q: np.ndarray, duration_s: float = 1.0) -> Trajectory:
 
 def write(traj: Trajectory, path: Path) -> Path:
     return traj.save(path)
+
+
+def bang_bang(robot: Robot, q_start: np.ndarray = Q_START, q_end: np.ndarray = Q_END, *,
+              intervals: int = 10, duration_s: float = 1.0) -> Trajectory:
+    """A trapezoidal plan: constant acceleration +a over the first half, −a over the second,
+    a = 4(q_end − q_start)/T², from rest to rest; τ_k = ID(q_k, v_k, a_k) at the nodes."""
+    h = duration_s / intervals
+    half = intervals // 2
+    accel = 4.0 * (q_end - q_start) / duration_s**2  # (n,)
+    a = np.vstack([np.tile(accel, (half, 1)), np.tile(-accel, (intervals - half, 1))])
+    q, v = [np.asarray(q_start, dtype=float)], [np.zeros_like(q_start, dtype=float)]
+    for k in range(intervals):
+        v.append(v[k] + h * a[k])
+        q.append(q[k] + 0.5 * h * (v[k] + v[k + 1]))
+    q_arr, v_arr = np.array(q), np.array(v)
+    tau = np.stack([robot.inverse_dynamics(q_arr[k], v_arr[k], a[k]) for k in range(intervals)])
+    meta = {"robot": robot.name, "joint_names": list(robot.joint_names),
+            "objective": "bang_bang_fixture", "integrator": "trapezoidal"}
+    return Trajectory(np.linspace(0.0, duration_s, intervals + 1), q_arr, v_arr, tau, meta)

@@ -1,0 +1,94 @@
+"""Margin validation: the bisected saturation onset in MuJoCo against the directional margins.
+
+Physics, not the code's own numbers: the closed loop runs in MuJoCo under a slowly ramped push
+(raised cosine over 150 ms) with a stiff computed-torque loop (ω = 200 rad/s, integral action),
+and the measured onset is compared with the largest-ball radius from
+:func:`~rfp_sim.polytope.largest_ball` (a different closed form from the directional margin
+the bisection starts from). On a held configuration the exact radius along the worst direction
+predicts the onset within 1 %; on a moving trapezoidal plan within 2 %. The pinv zonotope of the
+redundant arm promises more than the loop delivers; a soft loop under a fast ramp saturates
+well below the quasi-static prediction.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from trajfixtures import Q_START, bang_bang, hold
+
+from controllers import ComputedTorque, design_gains
+from rfp_sim.errors import RfpSimError
+from rfp_sim.polytope import largest_ball
+from rfp_sim.robot import Robot
+from rfp_sim.validation.onset import reference_at, saturation_onset
+from rfp_sim.validation.pushes import ImpulsePush, RampPush
+
+SLOW = RampPush(rise_s=0.15)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.load("kuka_lwr4")
+
+
+def _stiff(robot: Robot, bandwidth: float = 200.0) -> ComputedTorque:
+    return ComputedTorque(robot, design_gains(bandwidth, 1.0, robot.nq, integral=True))
+
+
+def _worst(robot: Robot, q: np.ndarray, tau: np.ndarray):
+    lim = robot.limits
+    return largest_ball(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max, "exact")
+
+
+def test_held_configuration_saturates_at_the_exact_radius(robot):
+    traj = hold(robot, Q_START, 1.0)
+    ball = _worst(robot, Q_START, robot.gravity_torques(Q_START))
+    res = saturation_onset(robot, traj, _stiff(robot), ball.direction, 0.4, push=SLOW)
+    assert res.onset_high_n <= 1.01 * res.onset_low_n  # bracketed to 1 %
+    assert abs(res.onset_n / ball.radius_n - 1.0) < 0.01
+    np.testing.assert_allclose(res.directional_margin_exact_n, ball.radius_n, rtol=1e-9)
+    assert res.relative_error("pinv") > 0.03  # the zonotope overestimates here
+    assert res.simulations <= 8  # started from the predicted bracket
+
+
+def test_moving_trapezoidal_plan_stiff_loop_slow_ramp(robot):
+    traj = bang_bang(robot)
+    t_star = 0.45  # between nodes: the planned torque is continuous there
+    ref = reference_at(traj, t_star)
+    ball = _worst(robot, ref.q, robot.inverse_dynamics(ref.q, ref.v, ref.a))
+    res = saturation_onset(robot, traj, _stiff(robot), ball.direction, t_star, push=SLOW)
+    assert abs(res.onset_n / ball.radius_n - 1.0) < 0.02
+
+
+def test_soft_loop_fast_ramp_saturates_below_the_prediction(robot):
+    """Feedback lag: ω = 30 rad/s under a 50 ms ramp overshoots the quasi-static torque."""
+    traj = bang_bang(robot)
+    ref = reference_at(traj, 0.45)
+    ball = _worst(robot, ref.q, robot.inverse_dynamics(ref.q, ref.v, ref.a))
+    res = saturation_onset(robot, traj, _stiff(robot, 30.0), ball.direction, 0.45,
+                           push=RampPush(rise_s=0.05))
+    assert res.onset_n < 0.98 * ball.radius_n
+
+
+def test_impulse_profile_and_left_side(robot):
+    """The paper's impulse shape brackets too; a node's left side uses the previous interval."""
+    traj = bang_bang(robot)
+    left, right = reference_at(traj, 0.5, "left"), reference_at(traj, 0.5, "right")
+    np.testing.assert_allclose(left.a, -right.a)  # +a before the middle node, −a after
+    res = saturation_onset(robot, traj, _stiff(robot), np.array([0.0, -1.0, 0.0]), 0.5,
+                           push=ImpulsePush(0.02), side="left")
+    assert res.onset_low_n < res.onset_high_n <= 1.01 * res.onset_low_n
+    assert res.side == "left"
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"t_s": 1.5}, "outside the plan"),
+    ({"side": "middle"}, "side must be one of right, left"),
+    ({"direction": np.zeros(3)}, "force direction must be a finite nonzero vector"),
+    ({"rtol": 0.0}, "rtol and bracket must lie in (0, 1)"),
+])
+def test_bad_input_names_the_problem(robot, kwargs, message):
+    traj = hold(robot, Q_START, 1.0)
+    args = {"direction": np.array([0.0, 0.0, -1.0]), "t_s": 0.5, **kwargs}
+    with pytest.raises(RfpSimError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        saturation_onset(robot, traj, _stiff(robot), **args)

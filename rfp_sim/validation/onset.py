@@ -15,14 +15,17 @@ torque jumps.
 The *measured* onset is the smallest magnitude F of a push F p(t) û (:mod:`.pushes`, peak at
 t*) for which the closed loop — ``simulate`` with the given controller, started on the
 reference at the last node at rest before the push (the plan's start, for a motion) and run
-until the push is over plus ``tail_s`` —
-commands a torque outside the limits at any step (or diverges). The bisection starts from the
+until the push is over plus ``tail_s`` — commands a torque outside the limits at any step (or
+diverges). The bisection starts from the
 bracket [s*(1 − b), s*(1 + b)], widens it geometrically until its lower end holds and its upper
 end saturates, and halves it until (hi − lo) ≤ ``rtol``·lo; ``onset_n`` is the bracket's midpoint.
 
 For a slow ramp and a stiff loop the feedback balances the push quasi-statically and the exact
 margin predicts the onset; a fast push, a soft loop or the pinv zonotope (which contains the
-exact set) do not, and the result says by how much.
+exact set) do not, and the result says by how much. On a moving plan the push stays near its
+peak for a while around t* while the margin changes, so the loop saturates where F p(t) first
+meets the margin along u — at most s*(t*), and below it where the margin falls near t* (the
+left and right sides of a node where the planned torque jumps).
 """
 
 from __future__ import annotations

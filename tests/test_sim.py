@@ -15,7 +15,7 @@ from rfp_sim.disturbances import Impulse, Noise, RandomPushes, Step
 from rfp_sim.errors import SimulationError
 from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, StepHooks, simulate, summarize
-from scenarios.common import PLAN_INTEGRATOR, PLAN_SMOOTHING
+from scenarios.inputs import PLAN_INTEGRATOR, PLAN_SMOOTHING
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def robot() -> Robot:
 @pytest.fixture(scope="module")
 def planned(robot):
     """Planned once per module: g_A and g_E, N = 10, T = 1 s, with the paper's Euler and with
-    the trapezoidal transcription the scenarios use (``scenarios.common``)."""
+    the trapezoidal transcription the scenarios use (``scenarios.inputs``)."""
     plans = {obj: planners.plan(robot, objective=obj, nodes=10, duration_s=1.0)
              for obj in ("gA", "gE")}
     for obj in ("gA", "gE"):
@@ -134,13 +134,13 @@ def test_control_period_holds_torque(robot):
 
 
 def test_margins_are_the_exact_formula_of_the_current_state(robot):
-    """Spot checks with Pinocchio: τ_nom = ID(q, v, a_ref), r = min_i slack_i / ‖J_i‖."""
+    """Spot checks with Pinocchio: τ_req = ID(q, v, a_ref), r = min_i slack_i / ‖J_i‖."""
     traj = min_jerk(robot)
     log = simulate(robot, traj, _controller(robot), Impulse(45.0, 200.0))
     lim = robot.limits
     for k in (0, 250, 500, 999):
         tau = robot.inverse_dynamics(log.q[k], log.v[k], log.a_ref[k])
-        np.testing.assert_allclose(log.tau_nominal[k], tau, atol=1e-8)
+        np.testing.assert_allclose(log.tau_required[k], tau, atol=1e-8)
         J = robot.ee_jacobian(log.q[k])
         slack = np.minimum(tau - lim.tau_min, lim.tau_max - tau)
         radius = np.min(slack / np.linalg.norm(J, axis=0))

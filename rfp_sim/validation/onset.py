@@ -35,12 +35,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers import Controller
 from rfp_sim.directions import unit_vector
 from rfp_sim.errors import RfpSimError
 from rfp_sim.polytope import directional_margin
 from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, simulate
+from rfp_sim.sim.controller import Controller
 from rfp_sim.trajectory import Reference, Trajectory
 from rfp_sim.validation.pushes import PushProfile, RampPush
 

@@ -40,7 +40,7 @@ def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, objec
     """
     from rfp_sim.recording import RunRecord, write_recording
 
-    summaries = {run.name: summarize(run.log) for run in runs}
+    summaries = {run.name: summarize(run.log, robot.limits) for run in runs}
     print(format_table(summaries))
     if metrics:
         if len(runs) == 1:

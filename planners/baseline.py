@@ -21,6 +21,8 @@ formulation is therefore conservative.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import casadi as cs
 import numpy as np
 
@@ -100,7 +102,7 @@ class PipelineCallback(cs.Callback):
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         return cs.Sparsity.dense(1)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         self.counter["pipeline_calls"] = self.counter.get("pipeline_calls", 0) + 1
         q = np.asarray(arg[0]).ravel()
         tau = np.asarray(arg[1]).ravel()
@@ -108,6 +110,7 @@ class PipelineCallback(cs.Callback):
         lo, hi = self.limits
         try:
             if self.kind == "gF":
+                assert self.cone is not None  # the constructor sets it for g_F
                 value = pipeline_volume(J, tau, lo, hi, self.method, self.cone)
             else:
                 value = pipeline_radius(J, tau if self.kind == "gE" else None, lo, hi,
@@ -133,7 +136,8 @@ def build_paper_objective(nlp: Transcription, var: TrajectoryVariables) -> Objec
 
     def mx_cost(x_mx: cs.MX) -> cs.MX:
         parts = args_fn(x_mx)
-        return -sum(cb(parts[2 * k], parts[2 * k + 1]) for k, cb in enumerate(callbacks))
+        return -sum((cb(parts[2 * k], parts[2 * k + 1]) for k, cb in enumerate(callbacks)),
+                    cs.MX(0))
 
     term = ObjectiveTerm(cost=None, value=None, sense="max", mx_cost=mx_cost,
                          limited_memory=True)

@@ -2,6 +2,8 @@ r"""The robot a plan was made for (from its metadata); margins live in :mod:`rfp
 
 from __future__ import annotations
 
+from typing import Any
+
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -12,7 +14,8 @@ def robot_for(traj: Trajectory) -> Robot:
 
     meta = traj.meta
     board = (meta.get("task") or {}).get("whiteboard")
-    whiteboard = Whiteboard(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in board.items()}) if board else True
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in (board or {}).items()}
+    whiteboard = Whiteboard(**fields) if board else True
     return Robot.load(meta.get("robot", "kuka_lwr4"), payload=float(meta.get("payload_kg", 0.0)),
                       whiteboard=whiteboard)

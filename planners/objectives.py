@@ -73,7 +73,7 @@ def g_c(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
     w2 = 1.0 / np.maximum(np.abs(tau_min), np.abs(tau_max)) ** 2  # diag(W²) (n,)
     W2 = cs.diag(cs.DM(w2))
     terms = [cs.sqrt(cs.det(cs.mtimes([J, W2, J.T]))) for J in var.jacobians]
-    return _max(sum(terms))
+    return _max(sum(terms, cs.SX(0)))
 
 
 def build_objective(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:

@@ -28,6 +28,8 @@ with k planes. An empty or flat intersection has volume 0 and gradient 0.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import casadi as cs
 import numpy as np
 
@@ -75,7 +77,7 @@ class VolumeCallback(cs.Callback):
         self.cone_rows = cone.halfspaces()
         self.axis = cone.axis
         self.counter = counter
-        self._jac = None
+        self._jac: _VolumeJacobian | None = None
         self.construct(name, {})
 
     def get_n_in(self) -> int:
@@ -90,7 +92,7 @@ class VolumeCallback(cs.Callback):
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         return cs.Sparsity.dense(1)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         self.counter["volume_f"] = self.counter.get("volume_f", 0) + 1
         volume, _, _ = _gradient(np.asarray(arg[0]), np.asarray(arg[1]).ravel(), self.cone_rows,
                                  self.axis)
@@ -99,9 +101,11 @@ class VolumeCallback(cs.Callback):
     def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> cs.Function:
-        self._jac = _VolumeJacobian(name, self, opts)
-        return self._jac
+    def get_jacobian(self, name: str, inames: Sequence[str], onames: Sequence[str],
+                     opts: Mapping[str, object]) -> cs.Function:
+        jac = _VolumeJacobian(name, self, dict(opts))
+        self._jac = jac  # CasADi keeps no reference; the callback must outlive its use
+        return jac
 
 
 class _VolumeJacobian(cs.Callback):
@@ -130,7 +134,7 @@ class _VolumeJacobian(cs.Callback):
         p = self.parent
         return cs.Sparsity.dense(1, p.rows * p.dim) if i == 0 else cs.Sparsity.dense(1, p.rows)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         p = self.parent
         p.counter["volume_grad"] = p.counter.get("volume_grad", 0) + 1
         _, dA, db = _gradient(np.asarray(arg[0]), np.asarray(arg[1]).ravel(), p.cone_rows,
@@ -156,7 +160,8 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
 
     def mx_cost(x_mx: cs.MX) -> cs.MX:
         parts = row_fn(x_mx)
-        total = sum(cb(parts[2 * k], parts[2 * k + 1]) for k, cb in enumerate(callbacks))
+        total = sum((cb(parts[2 * k], parts[2 * k + 1]) for k, cb in enumerate(callbacks)),
+                    cs.MX(0))
         return -total
 
     term = ObjectiveTerm(cost=None, value=None, sense="max", mx_cost=mx_cost,

@@ -9,6 +9,7 @@ solver's scaled cost times ``objective_factor``; a ``smoothing`` term, if any, i
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from typing import TextIO
 
 import casadi as cs
@@ -52,7 +53,7 @@ class ProgressPrinter(cs.Callback):
             return cs.Sparsity.dense(1)
         return cs.Sparsity(0, 0)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         names = [cs.nlpsol_out(i) for i in range(cs.nlpsol_n_out())]
         values = dict(zip(names, arg, strict=True))
         x = np.asarray(values["x"]).ravel()

@@ -90,6 +90,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
         opts["hessian_approximation"] = "limited-memory"
         opts["lbfgs_memory"] = 10
     else:
+        assert term.cost is not None  # an SX cost whenever there is no MX one
         opts["hess_lag"] = ConvexifiedHessian(nlp.x, scale * term.cost, nlp.g,
                                               nlp.lbg == nlp.ubg)
     return opts
@@ -98,6 +99,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
 def _nlp_dict(nlp: Transcription, term: ObjectiveTerm, scale: float) -> dict:
     x, g = nlp.x, nlp.g
     if term.mx_cost is None:
+        assert term.cost is not None  # an SX cost whenever there is no MX one
         return {"x": x, "f": scale * term.cost, "g": g}
     x_mx = cs.MX.sym("x", x.shape[0])
     g_mx = cs.Function("constraints", [x], [g])(x_mx)
@@ -157,12 +159,11 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     stats = {
         "status": status, "success": success,
         "iterations": int(raw.get("iter_count", -1)),
-        "n_evals": _counts(raw),
+        "n_evals": {**_counts(raw), **term_counts(term)},
         "solve_time_s": solve_s, "build_time_s": build_s,
         "objective_value": value, "objective_scale": scale,
         "max_constraint_violation": violation,
     }
-    stats["n_evals"].update(term_counts(term))
     traj = to_trajectory(nlp, x, problem, robot, stats, failed=not success)
     if not success:
         why = status if raw.get("success", False) is False else (

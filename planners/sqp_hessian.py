@@ -23,6 +23,8 @@ SQP converges superlinearly.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import casadi as cs
 import numpy as np
 
@@ -65,7 +67,7 @@ class ConvexifiedHessian(cs.Callback):
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         return cs.Sparsity.dense(self.nx, self.nx)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         x, lam_f, lam_g = arg[0], arg[2], arg[3]
         H = np.asarray(cs.DM(self._hess(x, lam_f, lam_g)))  # (nx, nx)
         A = np.asarray(cs.DM(self._jac_eq(x)))  # (n_eq, nx)

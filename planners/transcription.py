@@ -38,6 +38,7 @@ use :math:`\bar\tau_M = g(q_M)`, the convention of :mod:`rfp_sim.margins` (``nod
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import casadi as cs
@@ -88,8 +89,8 @@ class Transcription:
         self.blocks.append(block)
         return block.expr
 
-    def add_constraint(self, name: str, expr: cs.SX, lb: np.ndarray | float,
-                       ub: np.ndarray | float) -> None:
+    def add_constraint(self, name: str, expr: cs.SX, lb: np.ndarray | Sequence[float] | float,
+                       ub: np.ndarray | Sequence[float] | float) -> None:
         """Rows ``lb <= expr <= ub`` (expr flattened column-major)."""
         flat = cs.vec(expr)
         k = flat.shape[0]

@@ -10,7 +10,8 @@ or a vector (the force's own direction).
   :math:`f(t) = f_{peak}\exp(-(t - t_c)^2 / w)`, f_peak = 350 N, t_c = 0.5 s, w = 0.02 s²;
   impulse :math:`f_{peak}\sqrt{\pi w}` = 87.73 N·s.
 - :class:`Constant`, :class:`Step` (raised-cosine ramp of ``rise_s``, optional end).
-- :class:`RandomPushes` — half-sine pushes of random direction, magnitude, onset, duration.
+- :class:`RandomPushes` — half-sine pushes of random direction, peak, onset, duration; pushes
+  that overlap in time add up, so |f| can exceed the largest single peak.
 - :class:`Noise` — white noise through a 2nd-order Butterworth low-pass of ``cutoff_hz``,
   scaled to the requested standard deviation per axis, linearly interpolated in time.
 """
@@ -31,9 +32,9 @@ Direction = float | Sequence[float] | np.ndarray
 
 def resolve_direction(direction: Direction) -> np.ndarray:
     """Unit force direction (3,): an angle [deg] about +z, or a 3-vector."""
-    if np.ndim(direction) == 0:
-        return force_direction_from_angle(float(direction), dim=3)  # type: ignore[arg-type]
-    vec = unit_vector(direction, "force direction")
+    if isinstance(direction, int | float) or np.ndim(direction) == 0:
+        return force_direction_from_angle(float(np.asarray(direction)), dim=3)
+    vec = unit_vector(np.asarray(direction, dtype=float), "force direction")
     if vec.shape != (3,):
         raise RfpSimError(f"force direction must be an angle or a 3-vector, got {vec.tolist()}")
     return vec
@@ -133,7 +134,14 @@ class Step(Disturbance):
 
 @dataclass(frozen=True, eq=False)
 class RandomPushes(Disturbance):
-    """Half-sine pushes: onsets (P,) [s], durations (P,) [s], peaks (P,) [N], directions (P, 3)."""
+    r"""Half-sine pushes: onsets (P,) [s], durations (P,) [s], peaks (P,) [N], directions (P, 3).
+
+    .. math:: f(t) = \sum_p \hat f_p \sin(\pi (t - t_p)/d_p)\, u_p
+              \quad\text{for } t_p \le t \le t_p + d_p
+
+    Each push p reaches its own peak :math:`\hat f_p`; pushes that overlap in time add as
+    vectors, so |f(t)| is at most the sum of the peaks of the pushes active at t.
+    """
 
     onsets_s: np.ndarray
     durations_s: np.ndarray
@@ -142,16 +150,17 @@ class RandomPushes(Disturbance):
 
     @classmethod
     def draw(cls, rng: np.random.Generator, count: int, *, window_s: tuple[float, float],
-             peak_range_n: tuple[float, float] = (20.0, 150.0),
+             peak_per_push_n: tuple[float, float] = (20.0, 150.0),
              duration_range_s: tuple[float, float] = (0.05, 0.3),
              horizontal: bool = False) -> RandomPushes:
-        """``count`` pushes with onsets uniform in ``window_s``; directions uniform on the
-        sphere (or the horizontal circle)."""
+        """``count`` pushes with onsets uniform in ``window_s``, each push's peak uniform in
+        ``peak_per_push_n`` [N] and duration in ``duration_range_s`` [s]; directions uniform on
+        the sphere (or the horizontal circle). Overlapping pushes add up (see the class)."""
         if count < 0:
             raise RfpSimError(f"push count must be >= 0, got {count}")
         onsets = rng.uniform(*window_s, size=count)
         durations = rng.uniform(*duration_range_s, size=count)
-        peaks = rng.uniform(*peak_range_n, size=count)
+        peaks = rng.uniform(*peak_per_push_n, size=count)
         raw = rng.normal(size=(count, 3))
         if horizontal:
             raw[:, 2] = 0.0

@@ -33,13 +33,12 @@ Outside [t_1, t_M] the reference holds the end point with zero velocity and acce
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import IO, TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -166,7 +165,7 @@ class Trajectory:
         meta = {"format_version": FORMAT_VERSION, **self.meta}
         meta_json = json.dumps(json_ready(meta), allow_nan=False)
 
-        def write(f: io.BufferedIOBase) -> None:
+        def write(f: IO[bytes]) -> None:
             np.savez(f, t=self.t, q=self.q, v=self.v, tau=self.tau, meta=np.array(meta_json))
 
         return write_atomic(path, write)

@@ -16,7 +16,8 @@ HELP = "track a plan under random pushes and band-limited noise (deterministic p
 def add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pushes", type=int, default=3, help="number of pushes (default 3)")
     p.add_argument("--peak-range", type=float, nargs=2, default=(20.0, 150.0),
-                   metavar=("MIN", "MAX"), help="push peak range [N] (default 20 150)")
+                   metavar=("MIN", "MAX"),
+                   help="range of each push's peak [N]; overlapping pushes add (default 20 150)")
     p.add_argument("--push-duration", type=float, nargs=2, default=(0.05, 0.3),
                    metavar=("MIN", "MAX"), help="push duration range [s] (default 0.05 0.3)")
     p.add_argument("--horizontal", action="store_true", help="pushes in the horizontal plane")
@@ -29,7 +30,7 @@ def add_options(p: argparse.ArgumentParser) -> None:
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
                      duration_s: float) -> Disturbance:
     pushes = RandomPushes.draw(rng, args.pushes, window_s=(0.0, duration_s),
-                               peak_range_n=tuple(args.peak_range),
+                               peak_per_push_n=tuple(args.peak_range),
                                duration_range_s=tuple(args.push_duration),
                                horizontal=args.horizontal)
     if args.noise_std <= 0:

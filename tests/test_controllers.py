@@ -14,8 +14,8 @@ from rfp_sim.trajectory import Reference
 
 
 @pytest.fixture(scope="module")
-def robot() -> Robot:
-    return Robot.load("kuka_lwr4")
+def robot(lwr) -> Robot:
+    return lwr
 
 
 @pytest.mark.parametrize(("w", "z"), [(30.0, 1.0), (50.0, 0.7), (10.0, 1.5)])

@@ -44,7 +44,37 @@ def test_random_pushes_deterministic_per_seed():
     assert not np.array_equal(a, c)
     flat = RandomPushes.draw(np.random.default_rng(7), 4, window_s=(0.0, 1.0), horizontal=True)
     assert np.all(flat.force_world(T)[:, 2] == 0.0)
-    assert np.linalg.norm(a, axis=1).max() <= 150.0 + 1e-9
+
+
+@pytest.mark.parametrize("horizontal", [False, True])
+def test_random_pushes_peaks_per_push_and_overlaps_add(horizontal):
+    """Over many seeds: each push's peak lies in ``peak_per_push_n`` and a push alone reaches
+    it; where pushes overlap the force is their vector sum, bounded by the sum of their peaks
+    (so it may exceed the range's maximum)."""
+    low, high = 20.0, 150.0
+    exceeded = 0
+    for seed in range(200):
+        pushes = RandomPushes.draw(np.random.default_rng(seed), 3, window_s=(0.0, 1.0),
+                                   peak_per_push_n=(low, high), horizontal=horizontal)
+        assert np.all((pushes.peaks_n >= low) & (pushes.peaks_n <= high))
+        t = np.linspace(-0.1, 1.5, 3201)
+        f = pushes.force_world(t)  # (K, 3)
+        ends = pushes.onsets_s + pushes.durations_s
+        active = (t[:, None] >= pushes.onsets_s) & (t[:, None] <= ends)  # (K, P)
+        expected = sum(  # each push on its own, summed as vectors
+            np.where(active[:, p], pushes.peaks_n[p] * np.sin(
+                np.pi * (t - pushes.onsets_s[p]) / pushes.durations_s[p]), 0.0)[:, None]
+            * pushes.directions[p] for p in range(3))
+        np.testing.assert_allclose(f, expected, atol=1e-9)
+        bound = (active * pushes.peaks_n).sum(axis=1)  # (K,)
+        assert np.all(np.linalg.norm(f, axis=1) <= bound + 1e-9)
+        apex = pushes.onsets_s + 0.5 * pushes.durations_s  # each push's own peak time
+        for p in np.flatnonzero(~np.any((apex[:, None] >= pushes.onsets_s) & (apex[:, None] <= ends)
+                                        & ~np.eye(3, dtype=bool), axis=1)):
+            alone = np.linalg.norm(pushes.force_world(apex[p:p + 1]))
+            assert alone == pytest.approx(pushes.peaks_n[p], rel=1e-9)
+        exceeded += np.linalg.norm(f, axis=1).max() > high
+    assert exceeded > 0  # overlaps do exceed the largest single peak: documented, not capped
 
 
 def test_noise_is_band_limited_with_requested_std():

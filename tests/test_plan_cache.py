@@ -8,15 +8,9 @@ import os
 
 import numpy as np
 import pytest
-from trajfixtures import min_jerk
+from helpers.trajectories import min_jerk
 
 import planners.cache as cache
-from rfp_sim.robot import Robot
-
-
-@pytest.fixture(scope="module")
-def lwr() -> Robot:
-    return Robot.load("kuka_lwr4")
 
 
 @pytest.fixture
@@ -46,9 +40,9 @@ def test_same_problem_is_reused_and_a_changed_field_is_not(solves, lwr):
     assert len(list(cache.cache_dir().glob("*.npz"))) == 2
 
 
-def test_other_payload_is_another_entry(solves, lwr):
+def test_other_payload_is_another_entry(solves, lwr, lwr_payload):
     cache.cached_plan(lwr, "gA")
-    cache.cached_plan(Robot.load("kuka_lwr4", payload=2.0), "gA")
+    cache.cached_plan(lwr_payload, "gA")
     assert len(solves) == 2
 
 

@@ -6,11 +6,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from oracles import lp_radius
+from helpers.oracles import lp_radius
 
-from planners import plan
 from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
+from rfp_sim.trajectory import Trajectory
+from scenarios.inputs import PLAN_INTEGRATOR, PLAN_SMOOTHING
 
 OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE")
 #: Also planned with the trapezoidal kinematic defect (and the scenarios' smoothing).
@@ -18,18 +19,18 @@ TRAPEZOIDAL = ("gA-trapezoidal", "gE-trapezoidal")
 
 
 @pytest.fixture(scope="module")
-def robots() -> dict[float, Robot]:
-    return {0.0: Robot.load("kuka_lwr4"), 2.0: Robot.load("kuka_lwr4", payload=2.0)}
+def robots(lwr, lwr_payload) -> dict[float, Robot]:
+    return {0.0: lwr, 2.0: lwr_payload}
 
 
 @pytest.fixture(scope="module")
-def plans(robots) -> dict[tuple[str, float], object]:
-    plans = {(obj, kg): plan(robot, obj) for kg, robot in robots.items() for obj in OBJECTIVES}
+def planned(robots, plans) -> dict[tuple[str, float], Trajectory]:
+    out = {(obj, kg): plans(robot, obj) for kg, robot in robots.items() for obj in OBJECTIVES}
     for kg, robot in robots.items():
         for name in TRAPEZOIDAL:
-            plans[(name, kg)] = plan(robot, name.split("-")[0], integrator="trapezoidal",
-                                     smoothing=0.1)
-    return plans
+            out[(name, kg)] = plans(robot, name.split("-")[0], integrator=PLAN_INTEGRATOR,
+                                    smoothing=PLAN_SMOOTHING)
+    return out
 
 
 def _qpos_index(robot: Robot) -> np.ndarray:
@@ -38,18 +39,18 @@ def _qpos_index(robot: Robot) -> np.ndarray:
 
 
 @pytest.mark.parametrize("objective", OBJECTIVES + TRAPEZOIDAL)
-def test_every_objective_converges_with_ipopt(plans, objective):
+def test_every_objective_converges_with_ipopt(planned, objective):
     for kg in (0.0, 2.0):
-        meta = plans[(objective, kg)].meta
+        meta = planned[(objective, kg)].meta
         assert meta["success"] and not meta["failed"], meta["status"]
         assert meta["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         assert meta["max_constraint_violation"] < 1e-7
 
 
 @pytest.mark.parametrize("objective", OBJECTIVES + TRAPEZOIDAL)
-def test_mujoco_reintegration_task_and_bounds(plans, robots, objective):
+def test_mujoco_reintegration_task_and_bounds(planned, robots, objective):
     for kg, robot in robots.items():
-        traj = plans[(objective, kg)]
+        traj = planned[(objective, kg)]
         m, d = robot.mj_model, robot.new_data()
         idx = _qpos_index(robot)
         h = traj.t[1] - traj.t[0]
@@ -84,13 +85,13 @@ def test_mujoco_reintegration_task_and_bounds(plans, robots, objective):
         np.testing.assert_allclose(traj.v[[0, -1]], 0.0, atol=1e-9)
 
 
-def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
+def test_residual_ball_of_ge_beats_the_other_objectives(planned, robots):
     """Paper Fig. 7: the mean `exact` residual-ball radius of g_E is the largest."""
     for kg, robot in robots.items():
         lim = robot.limits
         means = {}
         for obj in ("gA", "gB", "gC", "gD", "gE"):
-            traj = plans[(obj, kg)]
+            traj = planned[(obj, kg)]
             taus = node_torques(traj, robot)
             radii = [lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
                      for q, tau in zip(traj.q, taus, strict=True)]
@@ -99,7 +100,7 @@ def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
             assert means["gE"] >= means[obj], (kg, means)
         trap = {}
         for obj in TRAPEZOIDAL:  # the same claim with the trapezoidal transcription
-            traj = plans[(obj, kg)]
+            traj = planned[(obj, kg)]
             trap[obj] = float(np.mean([
                 lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
                 for q, tau in zip(traj.q, node_torques(traj, robot), strict=True)]))
@@ -107,11 +108,11 @@ def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
 
 
 @pytest.mark.parametrize("name", ["gE", "gE-trapezoidal"])
-def test_ge_objective_value_is_the_sum_of_lp_radii(plans, robots, name):
+def test_ge_objective_value_is_the_sum_of_lp_radii(planned, robots, name):
     """The epigraph variables equal the closed-form radii at the optimum (the reported value
     leaves the smoothing penalty out)."""
     robot = robots[0.0]
-    traj = plans[(name, 0.0)]
+    traj = planned[(name, 0.0)]
     lim = robot.limits
     taus = node_torques(traj, robot)
     radii = [lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
@@ -119,10 +120,10 @@ def test_ge_objective_value_is_the_sum_of_lp_radii(plans, robots, name):
     assert traj.meta["objective_value"] == pytest.approx(sum(radii), rel=1e-6)
 
 
-def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):
+def test_gb_as_written_pushes_torques_to_the_negative_limits(planned, robots):
     """Eq. (15) maximises (τ_lim − τ)²: it spends torque toward −τ_lim; gB_sym does not."""
     lim = robots[0.0].limits
-    as_written = plans[("gB", 0.0)].tau / lim.tau_max
-    corrected = plans[("gB_sym", 0.0)].tau / lim.tau_max
+    as_written = planned[("gB", 0.0)].tau / lim.tau_max
+    corrected = planned[("gB_sym", 0.0)].tau / lim.tau_max
     assert as_written.mean() < corrected.mean()
     assert np.abs(as_written).mean() > 3 * np.abs(corrected).mean()

@@ -19,13 +19,7 @@ from rfp_sim.cli import main
 from rfp_sim.polytope import largest_ball, largest_ball_lp
 from rfp_sim.polytope.cone import Cone
 from rfp_sim.polytope.symbolic_rows import pinv_rows, squared_norms
-from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
-
-
-@pytest.fixture(scope="module")
-def lwr() -> Robot:
-    return Robot.load("kuka_lwr4")
 
 
 def test_plan_and_margins_cli(tmp_path, capsys):
@@ -89,8 +83,8 @@ def test_endpoint_outside_the_rectangle_is_refused():
 
 @pytest.mark.parametrize("robot_name", ["kuka_lwr4", "kuka_iiwa14"])
 @pytest.mark.parametrize("payload", [0.0, 2.0])
-def test_default_targets_are_reachable(robot_name, payload):
-    robot = Robot.load(robot_name, payload=payload)
+def test_default_targets_are_reachable(robot_of, robot_name, payload):
+    robot = robot_of(robot_name, payload)
     ik = IkSolver(robot)
     task = Task(robot.whiteboard)
     for p in (task.p_start_m, task.p_end_m):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers.polytope_cases import DIMS, JOINTS, SEEDS, random_case
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,24 +16,6 @@ from rfp_sim.polytope import (
     largest_ball_lp,
     residual_force_polytope,
 )
-
-DIMS = st.sampled_from([2, 3])
-JOINTS = st.sampled_from([3, 6, 7])
-SEEDS = st.integers(0, 2**32 - 1)
-
-
-def random_case(m: int, n: int, seed: int, inside: float = 0.9):
-    """J (m, n) ~ U(-0.8, 0.8) with cond < 1e3, asymmetric limits, tau inside ``inside``×box."""
-    rng = np.random.default_rng(seed)
-    while True:
-        J = rng.uniform(-0.8, 0.8, size=(m, n))
-        if np.linalg.cond(J) < 1e3:
-            break
-    tau_max = rng.uniform(20.0, 200.0, n)
-    tau_min = -tau_max * rng.uniform(0.5, 1.5, n)
-    mid, half = 0.5 * (tau_max + tau_min), 0.5 * (tau_max - tau_min)
-    tau = mid + inside * half * rng.uniform(-1.0, 1.0, n)
-    return J, tau, tau_min, tau_max
 
 
 @settings(max_examples=400, deadline=None)
@@ -162,12 +145,13 @@ def test_minors_formula_equals_spectral_zonotope(m, n, seed, inside):
     np.testing.assert_allclose(ball.direction, direction, atol=1e-6)
 
 
-def test_near_singular_points_take_the_spectral_path():
+def test_near_singular_points_take_the_spectral_path(lwr):
     """A rank-deficient J in a batch: flat zonotope, radius <= 0, the other points unchanged."""
     rng = np.random.default_rng(3)
     J = rng.uniform(-0.8, 0.8, size=(3, 3, 7))
     J[1, 2] = 0.5 * J[1, 0] - 2.0 * J[1, 1]  # rank 2
-    lim = np.array([176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
+    lim = lwr.limits.tau_max  # (7,) [N m]
+    np.testing.assert_array_equal(lwr.limits.tau_min, -lim)  # the LWR's limits are symmetric
     tau = 0.3 * lim * rng.uniform(-1, 1, size=(3, 7))
     batch = largest_ball(J, tau, -lim, lim, "pinv").radius_n
     assert batch[1] <= 1e-9

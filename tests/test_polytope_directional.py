@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers.polytope_cases import DIMS, JOINTS, SEEDS, random_case
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
-from test_polytope_ball import DIMS, JOINTS, SEEDS, random_case
 
 from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope import METHODS, directional_margin, largest_ball

@@ -23,16 +23,15 @@ from rfp_sim.polytope import (
     volume_gradient,
 )
 from rfp_sim.polytope.halfspaces import ray_interior_points
-from rfp_sim.robot import Robot
 
 Q = np.array([0.0, 0.4, 0.0, -1.6, 0.0, 0.8, 0.0])  # [rad]
 CONE = Cone.from_angle(0.0, 30.0)  # push from the front: axis (-1, 0, 0)
 
 
 @pytest.fixture(scope="module")
-def lwr():
+def lwr_case(lwr):
     """Real LWR4 Jacobian (3, 7) [m], gravity torque (7,) [N·m] and limits at Q."""
-    robot = Robot.load("kuka_lwr4")
+    robot = lwr
     J = robot.ee_jacobian(Q)
     norms = np.linalg.norm(J, axis=0)
     assert 0.0 < norms[6] < 1e-15 * norms.max()  # the case under test: tiny, not exactly zero
@@ -51,8 +50,8 @@ def sorted_rows(points: np.ndarray) -> np.ndarray:
     return points[np.lexsort(np.round(points, 6).T[::-1])]
 
 
-def test_vertices_match_six_columns_and_pycapacity(lwr):
-    J, tau, lo, hi = lwr
+def test_vertices_match_six_columns_and_pycapacity(lwr_case):
+    J, tau, lo, hi = lwr_case
     six = residual_force_polytope(J[:, :6], tau[:6], lo[:6], hi[:6]).vertices()
     assert len(six) >= 4
     for name, jac in variants(J).items():
@@ -68,8 +67,8 @@ def test_vertices_match_six_columns_and_pycapacity(lwr):
     np.testing.assert_allclose(sorted_rows(reference), sorted_rows(six), atol=1e-9)
 
 
-def test_cone_volume_equals_six_columns(lwr):
-    J, tau, lo, hi = lwr
+def test_cone_volume_equals_six_columns(lwr_case):
+    J, tau, lo, hi = lwr_case
     six = cone_volume(J[:, :6], tau[:6], lo[:6], hi[:6], CONE)
     assert six > 1e6  # [N³]; about 2.5e7 here
     for name, jac in variants(J).items():
@@ -81,16 +80,16 @@ def test_cone_volume_equals_six_columns(lwr):
                                rtol=1e-9)
 
 
-def test_ball_ignores_the_negligible_column(lwr):
-    J, tau, lo, hi = lwr
+def test_ball_ignores_the_negligible_column(lwr_case):
+    J, tau, lo, hi = lwr_case
     expected = np.min(np.minimum(tau - lo, hi - tau)[:6] / np.linalg.norm(J[:, :6], axis=0))
     for name, jac in variants(J).items():
         assert largest_ball(jac, tau, lo, hi).radius_n == pytest.approx(expected, rel=1e-12), name
         assert largest_ball_lp(jac, tau, lo, hi).radius_n == pytest.approx(expected, rel=1e-9)
 
 
-def test_violated_negligible_column_is_empty(lwr):
-    J, tau, lo, hi = lwr
+def test_violated_negligible_column_is_empty(lwr_case):
+    J, tau, lo, hi = lwr_case
     beyond = tau.copy()
     beyond[6] = hi[6] + 1.0  # joint 7 over its limit: no force can help it
     for name, jac in variants(J).items():
@@ -110,8 +109,8 @@ def stacked_rows(jac: np.ndarray, tau: np.ndarray, lo: np.ndarray, hi: np.ndarra
     return np.array(polytope.A), np.array(polytope.b)
 
 
-def test_volume_gradient_by_finite_differences(lwr):
-    J, tau, lo, hi = lwr
+def test_volume_gradient_by_finite_differences(lwr_case):
+    J, tau, lo, hi = lwr_case
     A, b = stacked_rows(J, tau, lo, hi)  # 14 residual rows (6 and 13 negligible) + 8 cone rows
     point, ok = ray_interior_points(A, b, CONE.axis)
     assert ok
@@ -143,8 +142,8 @@ def test_volume_gradient_by_finite_differences(lwr):
             assert grad.dV_dA[i, j] == pytest.approx(numeric, rel=1e-4, abs=1e-7 * grad.volume)
 
 
-def test_zero_and_tiny_column_agree(lwr):
-    J, tau, lo, hi = lwr
+def test_zero_and_tiny_column_agree(lwr_case):
+    J, tau, lo, hi = lwr_case
     results = {}
     for name, jac in variants(J).items():
         A, b = stacked_rows(jac, tau, lo, hi)
@@ -161,8 +160,8 @@ def test_zero_and_tiny_column_agree(lwr):
         np.testing.assert_allclose(grad.dV_dA, grad0.dV_dA, rtol=1e-7, atol=1e-4)
 
 
-def test_interior_point_must_be_strictly_inside(lwr):
-    J, tau, lo, hi = lwr
+def test_interior_point_must_be_strictly_inside(lwr_case):
+    J, tau, lo, hi = lwr_case
     A, b = stacked_rows(J, tau, lo, hi)
     with pytest.raises(PolytopeError, match="not strictly inside"):
         volume_gradient(A, b, interior_point=np.zeros(3))  # the cone's apex: on its planes
@@ -171,9 +170,9 @@ def test_interior_point_must_be_strictly_inside(lwr):
 
 
 @pytest.mark.parametrize("relative", [1e-13, 1e-11, 1e-10, 1e-8])
-def test_small_but_used_column_does_not_inflate_the_flat_tolerance(lwr, relative):
+def test_small_but_used_column_does_not_inflate_the_flat_tolerance(lwr_case, relative):
     """Above ZERO_ROW_RTOL the row is kept; its far plane (b/||a|| ~ 1e12 N) cuts nothing."""
-    J, tau, lo, hi = lwr
+    J, tau, lo, hi = lwr_case
     jac = J.copy()
     jac[:, 6] = [0.0, relative * np.linalg.norm(J, axis=0).max(), 0.0]
     polytope = residual_force_polytope(jac, tau, lo, hi)

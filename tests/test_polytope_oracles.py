@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers.polytope_cases import random_case
 from pycapacity.robot import force_polytope as pycapacity_force_polytope
 from scipy.spatial import ConvexHull
 
@@ -15,12 +16,8 @@ CASES = list(itertools.product([2, 3], [3, 6, 7], range(4)))
 
 
 def case(m: int, n: int, seed: int):
-    rng = np.random.default_rng(1000 + seed)
-    J = rng.uniform(-0.8, 0.8, size=(m, n))
-    tau_max = rng.uniform(20.0, 200.0, n)
-    tau_min = -tau_max * rng.uniform(0.5, 1.5, n)
-    tau = 0.5 * (tau_max + tau_min) + 0.4 * (tau_max - tau_min) * rng.uniform(-1, 1, n)
-    return J, tau, tau_min, tau_max
+    """Any J (no conditioning filter), τ within 0.8× the half-width of the box."""
+    return random_case(m, n, 1000 + seed, inside=0.8, max_cond=None)
 
 
 def same_point_sets(a: np.ndarray, b: np.ndarray, atol: float) -> None:

@@ -35,15 +35,16 @@ def test_box_volume_is_product_of_sides():
         assert polytope.volume() == pytest.approx(4.0 * 4.0 * 6.0)
 
 
-def lwr_case(seed: int):
+def lwr_case(lwr, seed: int):
+    """A random J (3, 7) with the LWR's torque limits and τ within half of them."""
     rng = np.random.default_rng(seed)
-    tau_max = np.array([176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
-    return rng.uniform(-0.8, 0.8, (3, 7)), 0.5 * tau_max * rng.uniform(-1, 1, 7), -tau_max, tau_max
+    lo, hi = lwr.limits.tau_min, lwr.limits.tau_max
+    return rng.uniform(-0.8, 0.8, (3, 7)), 0.5 * hi * rng.uniform(-1, 1, 7), lo, hi
 
 
 @pytest.mark.parametrize("method", ["exact", "pinv"])
-def test_cone_volume_grows_with_half_angle(method):
-    J, tau, lo, hi = lwr_case(3)
+def test_cone_volume_grows_with_half_angle(lwr, method):
+    J, tau, lo, hi = lwr_case(lwr, 3)
     volumes = [cone_volume(J, tau, lo, hi, Cone.from_angle(90.0, angle), method)
                for angle in (5, 15, 30, 45, 60, 80)]
     assert np.all(np.diff(volumes) > 0.0) and volumes[0] > 0.0
@@ -52,8 +53,8 @@ def test_cone_volume_grows_with_half_angle(method):
 
 
 @pytest.mark.parametrize(("method", "m"), [("exact", 3), ("pinv", 3), ("exact", 2)])
-def test_cone_volume_matches_monte_carlo(method, m):
-    J, tau, lo, hi = lwr_case(5)
+def test_cone_volume_matches_monte_carlo(lwr, method, m):
+    J, tau, lo, hi = lwr_case(lwr, 5)
     J = J[:m]
     axis = np.array([0.3, -0.5, 0.8])[:m]
     half_angle_deg = 35.0
@@ -74,10 +75,10 @@ def test_cone_volume_matches_monte_carlo(method, m):
     assert abs(exact_value - box_volume * fraction) < 3.0 * sigma + 2e-4 * exact_value
 
 
-def test_circumscribed_cone_contains_inscribed():
+def test_circumscribed_cone_contains_inscribed(lwr):
     inner = Cone.from_angle(45.0, 20.0, k=6)
     outer = Cone.from_angle(45.0, 20.0, k=6, circumscribed=True)
-    J, tau, lo, hi = lwr_case(7)
+    J, tau, lo, hi = lwr_case(lwr, 7)
     assert cone_volume(J, tau, lo, hi, inner) < cone_volume(J, tau, lo, hi, outer)
     np.testing.assert_allclose(Cone.from_angle(0.0, 10.0).axis, [-1.0, 0.0, 0.0])  # from the front
     A, b = inner.halfspaces()
@@ -121,13 +122,14 @@ def test_volume_gradient_redundant_row_is_zero():
 
 
 @pytest.mark.parametrize("method", ["exact", "pinv"])
-def test_cone_volume_row_pruning_keeps_the_set(method):
+def test_cone_volume_row_pruning_keeps_the_set(lwr, method):
     """cone_volume drops rows that cannot cut C ∩ P before qhull; the volume equals the
     plain H-rep intersection's (HPolytope.intersect + volume, every row kept)."""
     from rfp_sim.polytope import Cone, cone_intersection, cone_volume, residual_force_polytope
 
     rng = np.random.default_rng(11)
-    lim = np.array([176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0])
+    lim = lwr.limits.tau_max  # (7,) [N m]
+    np.testing.assert_array_equal(lwr.limits.tau_min, -lim)  # the LWR's limits are symmetric
     for _ in range(30):
         J = rng.uniform(-0.8, 0.8, size=(3, 7))
         tau = rng.uniform(-0.6, 0.6, size=7) * lim

@@ -7,13 +7,12 @@ from collections import defaultdict
 import numpy as np
 import pyarrow as pa
 import pytest
+from helpers.trajectories import min_jerk
 from rerun.chunk import RrdReader
-from trajfixtures import min_jerk
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse, Step
 from rfp_sim.recording import RunRecord, write_recording
-from rfp_sim.robot import Robot
 from rfp_sim.sim import simulate
 
 
@@ -40,8 +39,8 @@ def _read(path) -> tuple[dict, dict]:
 
 
 @pytest.fixture(scope="module")
-def runs():
-    robot = Robot.load("kuka_lwr4")
+def runs(lwr):
+    robot = lwr
     traj = min_jerk(robot)
     ctrl = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
     ok = simulate(robot, traj, ctrl, Impulse(0.0, 120.0))

@@ -20,9 +20,9 @@ CASES = [(name, payload) for name in bundled_robots() for payload in (0.0, 2.0)]
 
 
 @pytest.fixture(scope="module", params=CASES, ids=[f"{n}-{p:g}kg" for n, p in CASES])
-def robot_and_states(request):
+def robot_and_states(request, robot_of):
     name, payload = request.param
-    robot = Robot.load(name, payload=payload)
+    robot = robot_of(name, payload)
     rng = np.random.default_rng(1234)
     lim = robot.limits
     q = rng.uniform(lim.q_min, lim.q_max, size=(N_STATES, robot.nq))
@@ -106,9 +106,8 @@ def test_casadi_equals_pinocchio(robot_and_states):
                                    rtol=1e-8, atol=1e-7)
 
 
-def test_payload_in_all_three_views():
-    bare = Robot.load("kuka_lwr4")
-    loaded = Robot.load("kuka_lwr4", payload=2.0)
+def test_payload_in_all_three_views(lwr, lwr_payload):
+    bare, loaded = lwr, lwr_payload
     assert loaded.mass_kg == pytest.approx(bare.mass_kg + 2.0, abs=1e-12)
     # Pinocchio merges the fixed base into the universe; the moving bodies gain the payload
     gain = pin.computeTotalMass(loaded.pin_model) - pin.computeTotalMass(bare.pin_model)

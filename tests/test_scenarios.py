@@ -10,19 +10,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from trajfixtures import min_jerk
+from helpers.trajectories import min_jerk
 
 import planners.cache
 from rfp_sim.cli import main
-from rfp_sim.robot import Robot
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def traj_file(tmp_path_factory) -> Path:
+def traj_file(tmp_path_factory, lwr) -> Path:
     path = tmp_path_factory.mktemp("traj") / "min_jerk.npz"
-    return min_jerk(Robot.load("kuka_lwr4")).save(path)
+    return min_jerk(lwr).save(path)
 
 
 def test_python_m_impulse_writes_metrics(traj_file, tmp_path):

@@ -39,8 +39,8 @@ def test_default_whiteboard_geometry():
 
 @pytest.mark.parametrize("name", ["kuka_lwr4", "kuka_iiwa14"])
 @pytest.mark.parametrize("payload", [0.0, 2.0])
-def test_whiteboard_reachable(name, payload):
-    robot = Robot.load(name, payload=payload)
+def test_whiteboard_reachable(robot_of, name, payload):
+    robot = robot_of(name, payload)
     board = robot.whiteboard
     q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.6, 0.0])
     for target in [*board.corners, board.center]:
@@ -51,8 +51,8 @@ def test_whiteboard_reachable(name, payload):
         assert np.all(np.abs(robot.gravity_torques(q)) < 0.8 * robot.limits.tau_max)
 
 
-def test_whiteboard_geom_in_mujoco_matches_rectangle():
-    robot = Robot.load("kuka_lwr4")
+def test_whiteboard_geom_in_mujoco_matches_rectangle(lwr):
+    robot = lwr
     geom = robot.mj_model.geom("whiteboard")
     data = robot.new_data()
     mujoco.mj_forward(robot.mj_model, data)

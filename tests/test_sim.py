@@ -6,10 +6,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from oracles import lp_radius
-from trajfixtures import min_jerk
+from helpers.oracles import lp_radius
+from helpers.trajectories import min_jerk
 
-import planners
 from controllers import ComputedTorque, TorqueSaturation, design_gains
 from rfp_sim.disturbances import Impulse, Noise, RandomPushes, Step
 from rfp_sim.errors import SimulationError
@@ -19,21 +18,20 @@ from scenarios.inputs import PLAN_INTEGRATOR, PLAN_SMOOTHING
 
 
 @pytest.fixture(scope="module")
-def robot() -> Robot:
-    return Robot.load("kuka_lwr4")
+def robot(lwr) -> Robot:
+    return lwr
 
 
 @pytest.fixture(scope="module")
-def planned(robot):
-    """Planned once per module: g_A and g_E, N = 10, T = 1 s, with the paper's Euler and with
-    the trapezoidal transcription the scenarios use (``scenarios.inputs``)."""
-    plans = {obj: planners.plan(robot, objective=obj, intervals=10, duration_s=1.0)
-             for obj in ("gA", "gE")}
+def planned(robot, plans):
+    """g_A and g_E on the default task (N = 10, T = 1 s), with the paper's Euler and with
+    the trapezoidal transcription the scenarios use (``scenarios.inputs``); the session's
+    plans, shared with ``test_planner.py``."""
+    out = {obj: plans(robot, obj) for obj in ("gA", "gE")}
     for obj in ("gA", "gE"):
-        plans[f"{obj}-trapezoidal"] = planners.plan(
-            robot, objective=obj, intervals=10, duration_s=1.0, integrator=PLAN_INTEGRATOR,
-            smoothing=PLAN_SMOOTHING)
-    return plans
+        out[f"{obj}-trapezoidal"] = plans(robot, obj, integrator=PLAN_INTEGRATOR,
+                                          smoothing=PLAN_SMOOTHING)
+    return out
 
 
 def _controller(robot: Robot, **kw) -> ComputedTorque:
@@ -50,10 +48,10 @@ def test_undisturbed_tracking_of_planned_trajectory(robot, planned, objective):
     board = robot.whiteboard
     at_nodes = np.abs(board.plane_distance(log.ee_actual[::100]))  # t = 0, 0.1, ..., 0.9 s
     assert at_nodes.max() <= 1e-3
-    between = np.abs(board.plane_distance(log.ee_actual)).max()
-    print(f"\n{objective}: max joint error {log.err_joint_rad.max():.2e} rad, "
-          f"plane distance at nodes {at_nodes.max() * 1e3:.3f} mm, "
-          f"largest between nodes {between * 1e3:.3f} mm")
+    # between the nodes the plan itself may leave the plane (R binds only at the nodes); the
+    # simulated EE follows the planned path there too
+    off_plane = board.plane_distance(log.ee_actual) - board.plane_distance(log.ee_planned)
+    assert np.abs(off_plane).max() <= 1e-3
 
 
 @pytest.mark.parametrize("objective", ["gA-trapezoidal", "gE-trapezoidal"])
@@ -68,7 +66,6 @@ def test_trapezoidal_plans_keep_their_margins_in_the_loop(robot, planned, object
         step = round(float(traj.t[k]) / log.dt_s) + 1
         radius = lp_radius(robot.ee_jacobian(traj.q[k]), traj.tau[k], lim.tau_min, lim.tau_max)
         assert log.margin_exact_n[step] == pytest.approx(radius, abs=0.5)
-    print(f"\n{objective}: min simulated margin {log.margin_exact_n.min():.1f} N")
 
 
 def test_force_lands_at_the_ee_point(robot):

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from trajfixtures import hold, min_jerk
+from helpers.trajectories import hold, min_jerk
 
 from controllers import ComputedTorque, FeedforwardPD, design_gains
 from rfp_sim.disturbances import Constant, Disturbance, Impulse, Step
@@ -52,7 +52,7 @@ def _ct(robot: Robot) -> ComputedTorque:
     return ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
 
 
-def _run(name: str, lwr: Robot):
+def _run(name: str, lwr: Robot, robot_of):
     if name == "ge_impulse":
         traj = Trajectory.load(DATA / "sim_reference_ge.npz", robot=lwr)
         return simulate(lwr, traj, _ct(lwr), Impulse())
@@ -65,7 +65,7 @@ def _run(name: str, lwr: Robot):
         return simulate(lwr, mj, _ct(lwr), Step([0, 0, 1.0], 1e14, onset_s=0.3),
                         SimConfig(runaway_speed_factor=1e30))
     if name == "ffpd_payload_hold4ms":
-        plant = Robot.load("kuka_lwr4", payload=2.0)
+        plant = robot_of("kuka_lwr4", 2.0)
         gains = design_gains(30.0, 1.0, 7).scaled(np.diag(lwr.mass_matrix(mj.q[0])))
         return simulate(plant, min_jerk(plant), FeedforwardPD(lwr, gains), Impulse(90.0, 150.0),
                         SimConfig(control_period_s=0.004))
@@ -73,20 +73,15 @@ def _run(name: str, lwr: Robot):
         return simulate(lwr, mj, _ct(lwr), Impulse(45.0, 200.0),
                         SimConfig(compute_margins=False, integrator_consistent_reference=False))
     assert name == "planar_constant"
-    planar = Robot.load("planar_3dof")
+    planar = robot_of("planar_3dof")
     return simulate(planar, hold(planar, np.array([0.3, 0.6, -0.5])), _ct(planar),
                     Constant(180.0, 40.0), SimConfig(duration_s=0.5))
 
 
-@pytest.fixture(scope="module")
-def lwr() -> Robot:
-    return Robot.load("kuka_lwr4")
-
-
 @pytest.mark.parametrize("name", sorted(REFERENCE))
-def test_simulate_arrays_are_unchanged(name, lwr):
+def test_simulate_arrays_are_unchanged(name, lwr, robot_of):
     ref = REFERENCE[name]
-    log = _run(name, lwr)
+    log = _run(name, lwr, robot_of)
     assert (log.steps_completed, log.steps_planned, log.diverged, log.divergence_reason) == \
         (ref["steps_completed"], ref["steps_planned"], ref["diverged"], ref["divergence_reason"])
     arrays = log.arrays()

@@ -13,7 +13,7 @@ import json
 import mujoco
 import numpy as np
 import pytest
-from trajfixtures import min_jerk
+from helpers.trajectories import min_jerk
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.cli import main
@@ -24,8 +24,8 @@ from rfp_sim.static_torques import static_torques, torque_ratio
 
 
 @pytest.fixture(scope="module")
-def setup():
-    robot = Robot.load("kuka_lwr4")
+def setup(lwr):
+    robot = lwr
     return robot, min_jerk(robot)
 
 

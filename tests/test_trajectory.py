@@ -8,9 +8,9 @@ import re
 
 import numpy as np
 import pytest
+from helpers.oracles import mujoco_inverse_dynamics
 
 from rfp_sim.errors import TrajectoryError
-from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
 
@@ -83,11 +83,11 @@ def test_truncated_and_foreign_files(tmp_path):
         Trajectory.load(tmp_path / "missing.npz")
 
 
-def test_planned_for_another_robot(tmp_path):
+def test_planned_for_another_robot(tmp_path, lwr, iiwa):
     path = _plan().save(tmp_path / "plan.npz")
     with pytest.raises(TrajectoryError, match="planned for robot 'kuka_lwr4', not 'kuka_iiwa14'"):
-        Trajectory.load(path, robot=Robot.load("kuka_iiwa14"))
-    Trajectory.load(path, robot=Robot.load("kuka_lwr4"))  # the right robot passes
+        Trajectory.load(path, robot=iiwa)
+    Trajectory.load(path, robot=lwr)  # the right robot passes
 
 
 def test_unknown_integrator():
@@ -116,15 +116,17 @@ def test_sampler_hits_the_nodes_and_its_derivatives_are_consistent(integrator):
     assert not held.v.any() and not held.a.any()
 
 
-def test_trapezoidal_reference_reproduces_planned_torque_at_nodes():
-    """For a trapezoidal plan, ID of the reference at t_k equals the plan's τ_k exactly."""
-    robot = Robot.load("kuka_lwr4")
+def test_trapezoidal_reference_reproduces_planned_torque_at_nodes(lwr):
+    """For a trapezoidal plan the reference at t_k is the node's (q_k, v_k) with the
+    interval's constant acceleration, so its inverse dynamics (Pinocchio) is the τ_k that
+    MuJoCo's inverse dynamics gives for the plan."""
     traj = _plan("trapezoidal", seed=2)
-    tau = np.array([robot.inverse_dynamics(traj.q[k], traj.v[k],
-                                           (traj.v[k + 1] - traj.v[k]) / 0.1)
-                    for k in range(10)])
-    consistent = Trajectory(traj.t, traj.q, traj.v, tau, traj.meta)
-    ref = consistent.sample(consistent.t[:-1])  # a_ref is the interval's (right-continuous)
-    for k in range(10):
-        np.testing.assert_allclose(robot.inverse_dynamics(ref.q[k], ref.v[k], ref.a[k]),
-                                   consistent.tau[k], atol=1e-9)
+    accel = np.diff(traj.v, axis=0) / np.diff(traj.t)[:, None]  # (M−1, n), a_k = Δv / h
+    ref = traj.sample(traj.t[:-1])  # a_ref is the interval's (right-continuous)
+    np.testing.assert_allclose(ref.q, traj.q[:-1], atol=1e-12)
+    np.testing.assert_allclose(ref.v, traj.v[:-1], atol=1e-12)
+    np.testing.assert_allclose(ref.a, accel, atol=1e-9)
+    for k in range(len(accel)):
+        planned = mujoco_inverse_dynamics(lwr, traj.q[k], traj.v[k], accel[k])
+        np.testing.assert_allclose(lwr.inverse_dynamics(ref.q[k], ref.v[k], ref.a[k]), planned,
+                                   atol=1e-8)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from trajfixtures import Q_START, bang_bang, hold
+from helpers.trajectories import Q_START, bang_bang, hold
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
@@ -27,8 +27,8 @@ SLOW = RampPush(rise_s=0.15)
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return Robot.load("kuka_lwr4")
+def robot(lwr):
+    return lwr
 
 
 def _stiff(robot: Robot, bandwidth: float = 200.0) -> ComputedTorque:

@@ -89,7 +89,7 @@ def pinv_frame(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
     return frame_from_world(np.einsum("...i,...ij->...j", centre, to_world), generators @ to_world)
 
 
-def _require_single(J: object, name: str) -> None:
+def _require_single(J: np.ndarray, name: str) -> None:
     """Refuse batched input where a single polytope value is returned."""
     if np.ndim(J) != 2:
         raise PolytopeError(f"{name} takes one Jacobian J (m, n), got shape {np.shape(J)}; "

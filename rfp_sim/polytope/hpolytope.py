@@ -62,8 +62,8 @@ class HPolytope:
     def _chebyshev(self) -> ChebyshevBall | None:
         return chebyshev_ball(self.A, self.b)
 
-    def _flat_tol(self) -> float:
-        """Flat tolerance [units of f] from the Chebyshev ball (x_c, r) of a nonempty set.
+    def _flat_tol(self, ball: ChebyshevBall) -> float:
+        """Flat tolerance [units of f] from the Chebyshev ``ball`` (x_c, r) of a nonempty set.
 
         .. math:: \\text{FLAT\\_RTOL} \\, (1 + \\lVert x_c \\rVert + s_{(m+1)}), \\quad
                   s_i = (b_i - a_i \\cdot x_c) / \\lVert a_i \\rVert
@@ -73,7 +73,7 @@ class HPolytope:
         b_i / ||a_i|| huge for a tiny a_i — never inflate the tolerance.
         """
         A_used, b_used, _ = rows_in_use(self.A, self.b)
-        centre = self._chebyshev.centre
+        centre = ball.centre
         if len(b_used) == 0:
             return FLAT_RTOL
         slack = (b_used - A_used @ centre) / np.linalg.norm(A_used, axis=1)  # (K',)
@@ -87,7 +87,7 @@ class HPolytope:
     def is_flat(self) -> bool:
         """True when the set is nonempty but has no interior (radius below the flat tolerance)."""
         ball = self._chebyshev
-        return ball is not None and ball.radius <= self._flat_tol()
+        return ball is not None and ball.radius <= self._flat_tol(ball)
 
     def contains(self, points: np.ndarray, tol: float = 1e-9) -> bool | np.ndarray:
         """Whether ``points`` (m,) or (N, m) satisfy every row within distance ``tol``.
@@ -133,7 +133,7 @@ class HPolytope:
             return np.zeros((0, self.dim))
         if np.isinf(ball.radius):
             raise UnboundedPolytopeError("the polytope is unbounded (it holds any ball)")
-        if ball.radius <= self._flat_tol():
+        if ball.radius <= self._flat_tol(ball):
             raise DegeneratePolytopeError(
                 f"the polytope is flat (interior radius {ball.radius:.3g}); no qhull vertices")
         return halfspace_vertices(self.A, self.b, ball.centre)
@@ -162,7 +162,7 @@ class HPolytope:
     def volume(self) -> float:
         """Volume [N³] (m = 3), area [N²] (m = 2); 0 for empty or flat, inf if unbounded."""
         ball = self._chebyshev
-        if ball is None or ball.radius <= self._flat_tol():
+        if ball is None or ball.radius <= self._flat_tol(ball):
             return 0.0
         if np.isinf(ball.radius):
             return float("inf")

@@ -16,3 +16,18 @@ def lp_radius(J: np.ndarray, tau: np.ndarray, lo: np.ndarray, hi: np.ndarray) ->
                   method="highs")
     assert res.status == 0
     return float(res.x[0])
+
+
+def mujoco_inverse_dynamics(robot, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """τ = M(q) a + h(q, v) (n,) [N m] from MuJoCo's ``mj_inverse``, independent of Pinocchio
+    (the robot's own ``inverse_dynamics``)."""
+    import mujoco
+
+    model = robot.mj_model
+    data = mujoco.MjData(model)
+    joints = [model.joint(name) for name in robot.mj_joint_names]
+    qpos = np.array([j.qposadr[0] for j in joints])
+    dof = np.array([j.dofadr[0] for j in joints])
+    data.qpos[qpos], data.qvel[dof], data.qacc[dof] = q, v, a
+    mujoco.mj_inverse(model, data)
+    return data.qfrc_inverse[dof].copy()

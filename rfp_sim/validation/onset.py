@@ -13,12 +13,13 @@ limit from before t* — the acceleration of the previous interval at a node —
 torque jumps.
 
 The *measured* onset is the smallest magnitude F of a push F p(t) û (:mod:`.pushes`, peak at
-t*) for which the closed loop — ``simulate`` with the given controller, started on the
-reference at the last node at rest before the push (the plan's start, for a motion) and run
-until the push is over plus ``tail_s`` — commands a torque outside the limits at any step (or
-diverges). The bisection starts from the
-bracket [s*(1 − b), s*(1 + b)], widens it geometrically until its lower end holds and its upper
-end saturates, and halves it until (hi − lo) ≤ ``rtol``·lo; ``onset_n`` is the bracket's midpoint.
+t*) for which the closed loop — :class:`~rfp_sim.sim.ClosedLoop` with the given controller,
+started on the reference at the last node at rest before the push (the plan's start, for a
+motion) and run until the push is over plus ``tail_s`` — commands a torque outside the limits
+at any step (or diverges); a run stops at its first saturated step. The bisection starts from
+the bracket [s*(1 − b), s*(1 + b)], widens it geometrically until its lower end holds and its
+upper end saturates, and halves it until (hi − lo) ≤ ``rtol``·lo; ``onset_n`` is the bracket's
+midpoint.
 
 For a slow ramp and a stiff loop the feedback balances the push quasi-statically and the exact
 margin predicts the onset; a fast push, a soft loop or the pinv zonotope (which contains the
@@ -39,7 +40,7 @@ from rfp_sim.directions import unit_vector
 from rfp_sim.errors import RfpSimError
 from rfp_sim.polytope import directional_margin
 from rfp_sim.robot import Robot
-from rfp_sim.sim import SimConfig, simulate
+from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.trajectory import Reference, Trajectory
 from rfp_sim.validation.pushes import PushProfile, RampPush
@@ -105,6 +106,19 @@ def _window(traj: Trajectory, t_s: float, push: PushProfile,
     return part, t_s - start, t_s + after + tail_s - start
 
 
+def _saturates(loop: ClosedLoop, chunk: int = 25) -> bool:
+    """Run ``loop`` until a command leaves the limits (True), it diverges (True) or it ends."""
+    loop.reset()
+    lo, hi = loop.controller.saturation.tau_min, loop.controller.saturation.tau_max
+    while not loop.done:
+        k0 = loop.k
+        loop.step(steps=chunk)
+        tau = loop.current().tau_cmd[k0:loop.k]  # (chunk, n) commands of these steps
+        if np.any((tau < lo) | (tau > hi)):
+            return True
+    return loop.diverged
+
+
 def saturation_onset(robot: Robot, traj: Trajectory, controller: Controller,
                      direction: np.ndarray, t_s: float, *, push: PushProfile | None = None,
                      side: str = "right", rtol: float = 0.01, bracket: float = 0.05,
@@ -137,9 +151,9 @@ def saturation_onset(robot: Robot, traj: Trajectory, controller: Controller,
             raise RfpSimError(f"no 1 % bracket of the onset after {max_simulations} simulations "
                               f"(last bracket up to {magnitude_n:.4g} N)")
         runs += 1
-        log = simulate(robot, part, controller, push.disturbance(u, magnitude_n, center),
-                       run_config)
-        return bool(log.diverged or log.saturated.any())
+        loop = ClosedLoop(robot, part, controller, run_config,
+                          disturbance=push.disturbance(u, magnitude_n, center))
+        return _saturates(loop)
 
     lo, hi = exact * (1.0 - bracket), exact * (1.0 + bracket)
     if saturates(lo):  # widen downward; hi is then always a magnitude seen to saturate

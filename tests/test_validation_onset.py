@@ -75,6 +75,10 @@ def test_impulse_profile_and_left_side(robot):
     traj = bang_bang(robot)
     left, right = reference_at(traj, 0.5, "left"), reference_at(traj, 0.5, "right")
     np.testing.assert_allclose(left.a, -right.a)  # +a before the middle node, −a after
+    end_left, end_right = reference_at(traj, 1.0, "left"), reference_at(traj, 1.0, "right")
+    np.testing.assert_allclose(end_left.a, right.a)  # last interval decelerates
+    assert not end_right.a.any() and not end_right.v.any()  # at rest after the plan
+    np.testing.assert_allclose(end_right.q, traj.q[-1])
     res = saturation_onset(robot, traj, _stiff(robot), np.array([0.0, -1.0, 0.0]), 0.5,
                            push=ImpulsePush(0.02), side="left")
     assert res.onset_low_n < res.onset_high_n <= 1.01 * res.onset_low_n

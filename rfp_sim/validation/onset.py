@@ -73,13 +73,20 @@ class OnsetResult(NamedTuple):
 
 
 def reference_at(traj: Trajectory, t_s: float, side: str = "right") -> Reference:
-    """The plan's sampled motion at t* [s]; ``side="left"`` the limit from before t*."""
+    """The plan's sampled motion at t* [s]; ``side="left"`` the limit from before t*.
+
+    The right side of the last node is the rest the reference holds after the plan (v = a = 0,
+    the node-torque convention's g(q_M)); the left side of the first node is the first node.
+    """
     if side not in SIDES:
         raise RfpSimError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     if not (np.isfinite(t_s) and traj.t[0] <= t_s <= traj.t[-1]):
         raise RfpSimError(f"instant t* = {t_s} s lies outside the plan's "
                           f"[{traj.t[0]:g}, {traj.t[-1]:g}] s")
-    at = float(np.nextafter(t_s, -np.inf)) if side == "left" and t_s > traj.t[0] else t_s
+    if side == "left":
+        at = float(np.nextafter(t_s, -np.inf)) if t_s > traj.t[0] else t_s
+    else:
+        at = float(np.nextafter(t_s, np.inf)) if t_s == traj.t[-1] else t_s
     return traj.sample(at)
 
 

@@ -53,7 +53,7 @@ from rfp_sim.sim.log import SimLog
 from rfp_sim.trajectory import Trajectory
 
 #: Draws one episode's scripted disturbance from a seeded generator.
-DisturbanceDraw = Callable[[np.random.Generator], Disturbance]
+DisturbanceDraw = Callable[[np.random.Generator], Disturbance | None]
 
 
 class ClosedLoop:
@@ -82,6 +82,10 @@ class ClosedLoop:
             model.opt.timestep = self.config.dt_s
         self.model = model
         self.steps_planned = self.config.num_steps(trajectory.duration)
+        v_max, cfg = robot.limits.v_max, self.config
+        #: (n,) [rad/s]: a joint faster than this ends the run as diverged
+        self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
+                                          cfg.runaway_speed_rad_s)
         self.data = mujoco.MjData(model)
         self._buffers: RunBuffers | None = None
 
@@ -137,10 +141,7 @@ class ClosedLoop:
         data.qpos[:] = traj.q[0] if q0 is None else q0
         data.qvel[:] = traj.v[0] if v0 is None else v0
         self.controller.reset(dt * cfg.control_every)
-        v_max = robot.limits.v_max
-        bound = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
-                         cfg.runaway_speed_rad_s)
-        self._monitor = DivergenceMonitor(data, bound)
+        self._monitor = DivergenceMonitor(data, self.speed_bound_rad_s)
         self._buffers = RunBuffers.allocate(robot, model, data, traj, t, f_ext, cfg,
                                             self.controller.saturation)
         self.step(steps=0)  # step 1 of the initial state

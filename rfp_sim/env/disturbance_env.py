@@ -1,0 +1,181 @@
+"""``rfp_sim/Disturbance-v0``: one episode is one trajectory tracked by the controller.
+
+Each :meth:`DisturbanceEnv.step` runs ``action_period_s`` of the closed loop
+(:class:`~rfp_sim.sim.ClosedLoop`, the same loop as :func:`~rfp_sim.sim.simulate`) with the
+action held: an EE force or a residual joint torque (:mod:`rfp_sim.env.reward`), on top of the
+scripted disturbance. Observations: :mod:`rfp_sim.env.observation`.
+
+- **Termination** at the first failure of :class:`~rfp_sim.sim.failure.FailureCriteria`:
+  divergence, EE tracking error above ``max_err_ee_m``, or a joint saturated for
+  ``max_saturated_s`` in a row (``info["failure_reason"]`` says which; the step that detects
+  it still runs its whole action period). **Truncation** at the trajectory's end.
+- **Seeding**: ``reset(seed=s)`` seeds ``np_random``; each reset draws the scripted
+  disturbance's seed from it, so the same seed gives the same episode and successive resets
+  give new random pushes.
+- ``reset(options=...)`` takes any :class:`~rfp_sim.env.settings.EpisodeSettings` field (the
+  trajectory, objective, payload, controller gains, disturbance, ...) for this and later
+  episodes, and ``q0`` / ``v0`` for this episode's initial state; the spaces must not change.
+- ``metadata["render_fps"]`` is 1 / ``action_period_s``. ``record_dir`` writes a Rerun
+  recording ``episode_<n>.rrd`` of each finished episode.
+- Vectorised: ``gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs, vectorization_mode=
+  "sync" | "async", ...)``. Gymnasium's default autoreset is ``NEXT_STEP``: after a sub-env
+  terminates or truncates, the *next* ``step`` resets it (that call's action is ignored and
+  its reward is 0) and returns the first observation of the new episode.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from rfp_sim.env.observation import current_margins, observation_space, observe
+from rfp_sim.env.render import FrameRenderer, Viewer
+from rfp_sim.env.reward import ActionMap, reward_terms, total_reward
+from rfp_sim.env.settings import EpisodeSettings
+from rfp_sim.env.setup import build
+from rfp_sim.errors import RfpSimError
+from rfp_sim.sim.failure import Failure, FailureMonitor
+
+_SEED_HIGH = 2**63 - 1
+_EPISODE_ONLY = ("q0", "v0")
+
+
+class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
+    """Keywords: ``render_mode``, ``record_dir``, ``width``/``height`` of rendered frames, and
+    any :class:`~rfp_sim.env.settings.EpisodeSettings` field (see the module docstring)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012
+
+    def __init__(self, render_mode: str | None = None, *,
+                 record_dir: str | os.PathLike[str] | None = None, width: int = 480,
+                 height: int = 360, **settings: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise RfpSimError(f"unknown render_mode {render_mode!r}; valid modes: None, "
+                              f"{', '.join(self.metadata['render_modes'])}")
+        self.render_mode = render_mode
+        self.record_dir = None if record_dir is None else Path(record_dir)
+        self._size = (int(width), int(height))
+        self._frames: FrameRenderer | None = None
+        self._viewer: Viewer | None = None
+        self._episodes = 0
+        self._monitor: FailureMonitor | None = None
+        self._ended = True
+        self._configure(EpisodeSettings().replace(**settings))
+
+    def _configure(self, settings: EpisodeSettings) -> None:
+        parts = build(settings)
+        actions = ActionMap(settings, parts.robot)
+        obs_space = observation_space(parts.robot, parts.loop.speed_bound_rad_s)
+        if hasattr(self, "parts") and (actions.space != self.action_space
+                                       or obs_space != self.observation_space):
+            raise RfpSimError("reset options must keep the observation and action spaces "
+                              "(same robot and action mode); make a new environment instead")
+        self.settings, self.parts, self._actions = settings, parts, actions
+        self.action_space = actions.space
+        self.observation_space = self._obs_space = obs_space
+        self._steps_per_action = settings.control_steps_per_action * \
+            parts.loop.config.control_every
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / settings.action_period_s}
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        state = {k: options.pop(k) for k in _EPISODE_ONLY if k in options}
+        if options:
+            self._configure(self.settings.replace(**options))
+        loop = self.parts.loop
+        loop.reset(int(self.np_random.integers(_SEED_HIGH)), **state)
+        self._monitor = FailureMonitor(self.parts.criteria, loop.config.dt_s)
+        self._ended = False
+        self._f_last = np.zeros(3)
+        obs, info = self._observe(0, np.zeros(3), np.zeros(self.parts.robot.nq, dtype=bool))
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action: np.ndarray
+             ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._ended or self._monitor is None:
+            raise RfpSimError("the episode has ended; call reset() before step()")
+        a = self._actions.checked(action)
+        parts = self.parts
+        loop, run = parts.loop, parts.loop.current()
+        k0 = loop.k
+        loop.step(self._actions.force_world(a), self._actions.torque(a),
+                  steps=self._steps_per_action)
+        k1 = loop.k
+        err = np.linalg.norm(parts.ee_planned[k0:k1] - run.ee[k0:k1], axis=1)  # (B,) [m]
+        sat = np.asarray((run.tau_cmd[k0:k1] < run.tau_lo)
+                         | (run.tau_cmd[k0:k1] > run.tau_hi))  # (B, n)
+        failure = self._monitor.update(err, np.any(sat, axis=1))
+        if failure is None and loop.diverged:
+            failure = Failure(k1, f"diverged: {loop.divergence_reason}")
+        terminated = failure is not None
+        truncated = not terminated and k1 >= loop.steps_planned
+        self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
+        row = k1 if not loop.diverged else max(k1 - 1, 0)
+        obs, info = self._observe(row, self._f_last, np.any(sat, axis=0))
+        terms = reward_terms(self.settings, a, err, sat, terminated)
+        info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
+                    failure_step=failure.step if failure else -1,
+                    saturation_share=terms["saturation"],
+                    err_ee_max_m=float(err.max()) if err.size else 0.0)
+        if terminated or truncated:
+            self._ended = True
+            self._record()
+        if self.render_mode == "human":
+            self.render()
+        return obs, total_reward(self.settings, terms), terminated, truncated, info
+
+    def _observe(self, row: int, f_last: np.ndarray, saturated: np.ndarray | np.bool_
+                 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        loop, parts = self.parts.loop, self.parts
+        exact, pinv, inside = current_margins(loop, row, f_last)
+        obs = observe(self._obs_space, loop, row, parts.ee_planned, (exact, pinv), f_last)
+        run = loop.current()
+        info = {"t_s": float(run.t[row] - run.t[0]), "margin_exact_n": exact,
+                "margin_pinv_n": pinv, "inside_exact": inside, "saturated": np.array(saturated),
+                "err_ee_m": float(np.linalg.norm(parts.ee_planned[row] - run.ee[row])),
+                "err_joint_rad": float(np.linalg.norm(run.q_ref[row] - run.q[row])),
+                "f_ext_n": f_last.copy(), "diverged": loop.diverged}
+        return obs, info
+
+    def _record(self) -> None:
+        self._episodes += 1
+        if self.record_dir is None:
+            return
+        from rfp_sim.recording import RunRecord, write_recording
+
+        self.record_dir.mkdir(parents=True, exist_ok=True)
+        name = f"episode_{self._episodes:05d}"
+        write_recording(self.record_dir / f"{name}.rrd", self.parts.robot,
+                        [RunRecord(name, self.parts.loop.log(), self.parts.trajectory)])
+
+    # ------------------------------------------------------------------ pictures
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() without a render_mode does nothing; make the env "
+                                  "with render_mode='rgb_array' or 'human'")
+            return None
+        loop = self.parts.loop
+        if self.render_mode == "human":
+            if self._viewer is None:
+                self._viewer = Viewer(loop.model, loop.data)
+            self._viewer.render()
+            return None
+        if self._frames is None:
+            self._frames = FrameRenderer(loop.model, *self._size)
+        run = loop.current()
+        return self._frames.render(loop.data, run.ee[min(loop.k, run.observed)], self._f_last)
+
+    def close(self) -> None:
+        for handle in (self._frames, self._viewer):
+            if handle is not None:
+                handle.close()
+        self._frames = self._viewer = None

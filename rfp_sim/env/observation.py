@@ -1,0 +1,89 @@
+"""The environment's observation: a ``Dict`` of float32 boxes with finite bounds.
+
+==================  =======  ===============================================================
+key                 shape    value
+==================  =======  ===============================================================
+``q``, ``q_ref``    (n,)     joint positions, measured and planned [rad]
+``v``, ``v_ref``    (n,)     joint velocities, measured and planned [rad/s]
+``phase``           (1,)     t / T, the share of the trajectory's duration elapsed
+``ee_error_m``      (3,)     FK(q_ref) − p_EE, world axes [m]
+``margin_exact_n``  (1,)     largest-ball radius of the exact admissible set A(q, τ_req) [N]
+``margin_pinv_n``   (1,)     same for the paper's pinv zonotope [N]
+``f_ext_n``         (3,)     force on the EE during the last physics step, world axes [N]
+==================  =======  ===============================================================
+
+τ_req = M(q) a_ref + h(q, v) of the current state (:mod:`rfp_sim.margins`). Bounds: q within
+its joint range widened by π, v within the divergence speed bound (the loop stops beyond it),
+EE error within ±:data:`EE_ERROR_BOUND_M`, margins within ±:data:`MARGIN_BOUND_N` and forces
+within ±:data:`FORCE_BOUND_N`; values are clipped into the bounds (only a diverging or
+extreme state reaches them). ``gymnasium.wrappers.FlattenObservation`` gives a flat ``Box``
+in the key order above.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+
+from rfp_sim.margins import state_margins
+from rfp_sim.robot import Robot
+from rfp_sim.sim import ClosedLoop
+
+EE_ERROR_BOUND_M = 10.0
+MARGIN_BOUND_N = 1e5
+FORCE_BOUND_N = 1e6
+KEYS = ("q", "v", "q_ref", "v_ref", "phase", "ee_error_m", "margin_exact_n", "margin_pinv_n",
+        "f_ext_n")
+
+
+def _box(low: np.ndarray | float, high: np.ndarray | float, shape: tuple[int, ...]
+         ) -> gymnasium.spaces.Box:
+    return gymnasium.spaces.Box(np.broadcast_to(np.float32(low), shape).astype(np.float32),
+                                np.broadcast_to(np.float32(high), shape).astype(np.float32),
+                                shape=shape, dtype=np.float32)
+
+
+def observation_space(robot: Robot, speed_bound_rad_s: np.ndarray) -> gymnasium.spaces.Dict:
+    """The space of :func:`observe` for ``robot`` (n joints)."""
+    lim, n = robot.limits, robot.nq
+    q_lo = np.where(np.isfinite(lim.q_min), lim.q_min - np.pi, -4 * np.pi)
+    q_hi = np.where(np.isfinite(lim.q_max), lim.q_max + np.pi, 4 * np.pi)
+    v = np.asarray(speed_bound_rad_s, dtype=float)
+    boxes = {"q": _box(q_lo, q_hi, (n,)), "v": _box(-v, v, (n,)),
+             "q_ref": _box(q_lo, q_hi, (n,)), "v_ref": _box(-v, v, (n,)),
+             "phase": _box(0.0, 1.0, (1,)),
+             "ee_error_m": _box(-EE_ERROR_BOUND_M, EE_ERROR_BOUND_M, (3,)),
+             "margin_exact_n": _box(-MARGIN_BOUND_N, MARGIN_BOUND_N, (1,)),
+             "margin_pinv_n": _box(-MARGIN_BOUND_N, MARGIN_BOUND_N, (1,)),
+             "f_ext_n": _box(-FORCE_BOUND_N, FORCE_BOUND_N, (3,))}
+    return gymnasium.spaces.Dict({k: boxes[k] for k in KEYS})
+
+
+def current_margins(loop: ClosedLoop, row: int, f_world: np.ndarray
+                    ) -> tuple[float, float, bool]:
+    """Exact and pinv margins [N] of the state at ``row`` and whether ``f_world`` (3,) [N] is
+    in its exact admissible set."""
+    run, robot = loop.current(), loop.robot
+    rows = slice(row, row + 1)
+    m = state_margins(robot, run.jac[rows, :, :robot.nq], run.tau_required(rows),
+                      f_world[None, :])
+    return float(m.margin_exact_n[0]), float(m.margin_pinv_n[0]), bool(m.inside_exact[0])
+
+
+def observe(space: gymnasium.spaces.Dict, loop: ClosedLoop, row: int, ee_planned: np.ndarray,
+            margins: tuple[float, float], f_last: np.ndarray) -> dict[str, np.ndarray]:
+    """The observation of the state at ``row`` of the loop's buffers (see the table above)."""
+    run = loop.current()
+    duration = max(loop.steps_planned * loop.config.dt_s, 1e-12)
+    raw = {"q": run.q[row], "v": run.v[row], "q_ref": run.q_ref[row], "v_ref": run.v_ref[row],
+           "phase": np.array([min(row * loop.config.dt_s / duration, 1.0)]),
+           "ee_error_m": ee_planned[row] - run.ee[row],
+           "margin_exact_n": np.array([margins[0]]), "margin_pinv_n": np.array([margins[1]]),
+           "f_ext_n": f_last}
+    out = {}
+    for key in KEYS:
+        box = space[key]
+        assert isinstance(box, gymnasium.spaces.Box)
+        value = np.nan_to_num(np.asarray(raw[key], dtype=float), nan=0.0)
+        out[key] = np.clip(value, box.low, box.high).astype(np.float32)
+    return out

@@ -1,0 +1,96 @@
+r"""Actions and rewards of the two action modes.
+
+Action. ``force``: a ∈ [−1, 1]^m (m = the task dimension: 3, or 2 for a planar arm, on the
+task axes) is the EE force :math:`f = f_{max}\,a` [N], world axes, added to the scripted
+disturbance — an adversarial or learned disturbance. ``torque``: a ∈ [−1, 1]^n is a residual
+joint torque :math:`\tau_{res} = \rho\,\tau_{lim} \odot a` [N·m] with
+:math:`\tau_{lim} = \min(|\tau_{min}|, |\tau_{max}|)` and ρ = ``torque_fraction``, added to the
+controller's command before saturation — a learned robust correction.
+
+Reward of one environment step, from its physics steps k (each term in ``info["reward_terms"]``):
+
+.. math::
+    \text{tracking} = \overline{\lVert e_{EE,k} \rVert} / e_{fail}, \quad
+    \text{saturation} = \text{share of (step, joint) pairs saturated}, \quad
+    \text{effort} = \lVert a \rVert^2 / \dim a, \quad
+    \text{failure} = [\text{terminated}]
+
+.. math::
+    r = s\,(\text{tracking} + \text{saturation} + w_{fail}\,\text{failure})
+        - w_{effort}\,\text{effort}
+
+with s = +1 in ``force`` mode (the disturber is paid for pushing the robot off its plan, into
+saturation and failure, and pays for force) and s = −1 in ``torque`` mode (the corrector pays for
+all of them); e_fail = ``max_err_ee_m``, w_effort = ``effort_weight``, w_fail =
+``failure_weight``.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+
+from rfp_sim.env.settings import EpisodeSettings
+from rfp_sim.errors import RfpSimError
+from rfp_sim.robot import Robot
+
+
+class ActionError(RfpSimError):
+    """An action of the wrong shape or with non-finite entries."""
+
+
+class ActionMap:
+    """Scales actions of ``settings.action_mode`` for ``robot`` into a force or a torque."""
+
+    def __init__(self, settings: EpisodeSettings, robot: Robot) -> None:
+        self.mode = settings.action_mode
+        self.axes = list(robot.task_axes)
+        lim = robot.limits
+        if self.mode == "force":
+            self.scale = np.full(len(self.axes), float(settings.f_max_n))  # (m,) [N]
+        else:
+            limit = np.minimum(np.abs(lim.tau_min), np.abs(lim.tau_max))
+            self.scale = settings.torque_fraction * limit  # (n,) [N·m]
+        dim = self.scale.shape[0]
+        self.space = gymnasium.spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
+
+    def checked(self, action: object) -> np.ndarray:
+        """The action as float64 (dim,) in [−1, 1] (clipped), or an :class:`ActionError`."""
+        a = np.asarray(action, dtype=float)
+        if a.shape != self.space.shape:
+            raise ActionError(f"{self.mode} action must have shape {self.space.shape}, "
+                              f"got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ActionError(f"{self.mode} action must be finite, got {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def force_world(self, a: np.ndarray) -> np.ndarray | None:
+        """The EE force (3,) [N] of a ``force`` action (None in ``torque`` mode)."""
+        if self.mode != "force":
+            return None
+        f = np.zeros(3)
+        f[self.axes] = self.scale * a
+        return f
+
+    def torque(self, a: np.ndarray) -> np.ndarray | None:
+        """The residual joint torque (n,) [N·m] of a ``torque`` action (None in ``force``)."""
+        return self.scale * a if self.mode == "torque" else None
+
+
+def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
+                 saturated: np.ndarray, terminated: bool) -> dict[str, float]:
+    """The terms of one step: EE errors (B,) [m] and saturation flags (B, n) of its physics
+    steps, the checked action and whether the episode failed."""
+    tracking = float(np.mean(np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m))) \
+        / settings.max_err_ee_m if err_ee_m.size else 0.0
+    return {"tracking": tracking,
+            "saturation": float(saturated.mean()) if saturated.size else 0.0,
+            "effort": float(np.dot(a, a) / a.size),
+            "failure": float(terminated)}
+
+
+def total_reward(settings: EpisodeSettings, terms: dict[str, float]) -> float:
+    """r from its terms (module docstring)."""
+    sign = 1.0 if settings.action_mode == "force" else -1.0
+    pay = terms["tracking"] + terms["saturation"] + settings.failure_weight * terms["failure"]
+    return sign * pay - settings.effort_weight * terms["effort"]

@@ -1,0 +1,105 @@
+"""Everything one episode of the environment (or of a study) is made from, checked once.
+
+:class:`EpisodeSettings` names the plant, the plan, the controller, the timing, the scripted
+disturbance and the failure bounds; the environment's constructor and ``reset(options=...)``
+take its fields as keywords (:meth:`EpisodeSettings.replace` rejects unknown ones with the list
+of valid names). The trajectory is a ``.npz`` file, a :class:`~rfp_sim.trajectory.Trajectory`,
+or, when ``trajectory`` is None, the plan of ``objective`` on the robot (made once and cached on
+disk, :func:`scenarios.inputs.tracking_plan`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from rfp_sim.disturbance_specs import DisturbanceSpec, Value
+from rfp_sim.disturbances import Disturbance
+from rfp_sim.errors import RfpSimError
+from rfp_sim.models import DEFAULT_ROBOT
+from rfp_sim.trajectory import Trajectory
+
+ACTION_MODES = ("force", "torque")
+DEFAULT_OBJECTIVE = "gE"
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise RfpSimError(f"{name} must be a positive finite number, got {value!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeSettings:
+    """Inputs of one tracked episode (units in the names; see the module docstring)."""
+
+    trajectory: str | os.PathLike[str] | Trajectory | None = None
+    objective: str = DEFAULT_OBJECTIVE
+    robot: str = DEFAULT_ROBOT
+    payload_kg: float = 0.0
+    unknown_payload: bool = False  # the controller's model leaves the payload out
+    bandwidth_rad_s: float = 50.0
+    damping: float = 1.0
+    integral: bool = True
+    dt_s: float = 1e-3
+    control_period_s: float = 1e-3  # the computed-torque controller's period
+    action_period_s: float = 0.01  # one environment step (a whole number of control periods)
+    disturbance: Disturbance | DisturbanceSpec | str | None = None
+    disturbance_params: Mapping[str, Value] = field(default_factory=dict)
+    action_mode: str = "force"
+    f_max_n: float = 200.0  # force action scale: [-1, 1] -> [-f_max, f_max] per axis
+    torque_fraction: float = 0.2  # torque action scale: a share of each joint's limit
+    max_err_ee_m: float = 0.05  # failure: EE tracking error above this
+    max_saturated_s: float = 0.1  # failure: some joint saturated this long in a row
+    effort_weight: float = 0.1
+    failure_weight: float = 10.0
+    use_cache: bool = True
+
+    def __post_init__(self) -> None:
+        if self.action_mode not in ACTION_MODES:
+            raise RfpSimError(f"unknown action_mode {self.action_mode!r}; valid modes: "
+                              f"{', '.join(ACTION_MODES)}")
+        for name in ("dt_s", "control_period_s", "action_period_s", "f_max_n",
+                     "torque_fraction", "bandwidth_rad_s", "damping", "max_err_ee_m",
+                     "max_saturated_s"):
+            if name == "max_saturated_s" and self.max_saturated_s == math.inf:
+                continue
+            _positive(name, getattr(self, name))
+        if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
+            raise RfpSimError(f"payload_kg must be a mass >= 0 kg, got {self.payload_kg!r}")
+        if self.torque_fraction > 1:
+            raise RfpSimError(f"torque_fraction must be in (0, 1], got {self.torque_fraction}")
+        for name in ("effort_weight", "failure_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise RfpSimError(f"{name} must be a finite number >= 0, got {value!r}")
+        ratio = self.action_period_s / self.control_period_s
+        if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1) or round(ratio) < 1:
+            raise RfpSimError(f"action_period_s = {self.action_period_s} s must be a whole "
+                              f"multiple of control_period_s = {self.control_period_s} s")
+        if isinstance(self.disturbance, str):  # validate the name and parameters now
+            DisturbanceSpec(self.disturbance, self.disturbance_params)
+        elif self.disturbance_params:
+            raise RfpSimError("disturbance_params need a disturbance name (e.g. 'impulse')")
+
+    @property
+    def control_steps_per_action(self) -> int:
+        return round(self.action_period_s / self.control_period_s)
+
+    def spec(self) -> DisturbanceSpec | Disturbance | None:
+        """The scripted disturbance as a spec (named) or the object given."""
+        if isinstance(self.disturbance, str):
+            return DisturbanceSpec(self.disturbance, self.disturbance_params)
+        return self.disturbance
+
+    def replace(self, **changes: Any) -> EpisodeSettings:
+        """These settings with some fields changed; unknown names are an error."""
+        valid = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(valid))
+        if unknown:
+            raise RfpSimError(f"unknown setting {unknown[0]!r}; valid settings: "
+                              f"{', '.join(valid)}")
+        return dataclasses.replace(self, **changes)

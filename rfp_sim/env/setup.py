@@ -1,0 +1,90 @@
+"""Build the parts of an episode from :class:`~rfp_sim.env.settings.EpisodeSettings`.
+
+The plant, the controller's model, the trajectory and the :class:`~rfp_sim.sim.ClosedLoop`
+are made once per distinct setting and reused across episodes (loading a robot composes its
+MJCF and builds Pinocchio; planning takes a solve). Robots are kept per process in
+:func:`load_robot`'s cache, so study workers load each model once.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from rfp_sim.disturbance_specs import DisturbanceSpec
+from rfp_sim.disturbances import Disturbance
+from rfp_sim.env.settings import EpisodeSettings
+from rfp_sim.errors import RfpSimError
+from rfp_sim.robot import Robot
+from rfp_sim.sim import ClosedLoop, SimConfig
+from rfp_sim.sim.buffers import planned_ee
+from rfp_sim.sim.failure import FailureCriteria
+from rfp_sim.sim.loop import DisturbanceDraw
+from rfp_sim.trajectory import Trajectory
+
+
+@functools.lru_cache(maxsize=16)
+def load_robot(name: str, payload_kg: float) -> Robot:
+    """The robot ``name`` with a payload of ``payload_kg`` [kg] (0: none), cached."""
+    return Robot.load(name, payload=payload_kg if payload_kg > 0 else None)
+
+
+def load_trajectory(settings: EpisodeSettings, robot: Robot) -> Trajectory:
+    """The settings' trajectory: as given, from its file, or the cached plan of the objective."""
+    traj = settings.trajectory
+    if isinstance(traj, Trajectory):
+        traj.check_robot(robot)
+        return traj
+    if traj is not None:
+        if not os.path.isfile(traj):
+            raise RfpSimError(f"trajectory file {os.fspath(traj)!r} does not exist; give a .npz "
+                              "written by `rfp-sim plan`, or an objective to plan")
+        return Trajectory.load(traj, robot=robot)
+    from scenarios.inputs import tracking_plan
+
+    return tracking_plan(robot, settings.objective, use_cache=settings.use_cache)
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeParts:
+    """The built plant, plan, closed loop and failure bounds of a setting."""
+
+    robot: Robot
+    trajectory: Trajectory
+    loop: ClosedLoop
+    criteria: FailureCriteria
+    ee_planned: np.ndarray  # (K + 1, 3) [m] FK of the reference at every row of the loop
+
+
+def disturbance_draw(scripted: DisturbanceSpec | Disturbance | None,
+                     duration_s: float) -> Disturbance | DisturbanceDraw | None:
+    """What :class:`ClosedLoop` takes: the disturbance itself, or a seeded draw of a spec."""
+    if isinstance(scripted, DisturbanceSpec):
+        return functools.partial(_draw, scripted, duration_s)
+    return scripted
+
+
+def _draw(spec: DisturbanceSpec, duration_s: float,
+          rng: np.random.Generator) -> Disturbance | None:
+    return spec.draw(rng, duration_s)
+
+
+def build(settings: EpisodeSettings) -> EpisodeParts:
+    """Plant, plan, controller and loop of ``settings`` (see the module docstring)."""
+    from controllers import default_controller
+
+    robot = load_robot(settings.robot, float(settings.payload_kg))
+    traj = load_trajectory(settings, robot)
+    model = load_robot(settings.robot, 0.0) if settings.unknown_payload else None
+    controller = default_controller(robot, bandwidth_rad_s=settings.bandwidth_rad_s,
+                                    damping=settings.damping, integral=settings.integral,
+                                    model=model)
+    config = SimConfig(dt_s=settings.dt_s, control_period_s=settings.control_period_s)
+    loop = ClosedLoop(robot, traj, controller, config,
+                      disturbance=disturbance_draw(settings.spec(), traj.duration))
+    rows = traj.t[0] + config.dt_s * np.arange(loop.steps_planned + 1)
+    criteria = FailureCriteria(settings.max_err_ee_m, settings.max_saturated_s)
+    return EpisodeParts(robot, traj, loop, criteria, planned_ee(robot, traj.sample(rows).q))

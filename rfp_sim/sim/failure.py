@@ -1,0 +1,93 @@
+"""When a tracked run counts as failed: divergence, a tracking error or a saturation too long.
+
+One definition for the environment (which checks it block by block as it steps and terminates
+the episode) and the studies (which check a whole log): a run fails at the first step k where
+
+- the simulation diverged (NaN, MuJoCo's instability warnings, runaway joint speeds), or
+- the EE tracking error ‖FK(q_ref) − p_EE‖ exceeds ``max_err_ee_m`` [m], or
+- some joint has been saturated at every one of the last ``max_saturated_s`` [s] of steps.
+
+:class:`FailureMonitor` carries the length of the current saturated streak between blocks, so
+checking a log in one block or in many gives the same step and reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rfp_sim.errors import RfpSimError
+from rfp_sim.sim.log import SimLog
+
+
+@dataclass(frozen=True)
+class FailureCriteria:
+    """Bounds of a failed run: EE error [m] and continuous saturation [s] (inf: never)."""
+
+    max_err_ee_m: float = 0.05
+    max_saturated_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("max_err_ee_m", "max_saturated_s"):
+            value = getattr(self, name)
+            if math.isnan(value) or not value > 0:
+                raise RfpSimError(f"failure bound {name} must be positive, got {value}")
+
+
+@dataclass(frozen=True)
+class Failure:
+    """The first failed step (index into the log) and why."""
+
+    step: int
+    reason: str
+
+
+class FailureMonitor:
+    """Checks consecutive blocks of a run at ``dt_s`` [s] per step against ``criteria``."""
+
+    def __init__(self, criteria: FailureCriteria, dt_s: float) -> None:
+        self.criteria = criteria
+        self.dt_s = dt_s
+        limit = criteria.max_saturated_s / dt_s
+        self._streak_limit = math.inf if math.isinf(limit) else max(1, math.ceil(limit - 1e-9))
+        self._streak = 0  # saturated steps in a row before the current block
+        self._offset = 0  # steps already checked
+
+    def update(self, err_ee_m: np.ndarray, saturated_any: np.ndarray | np.bool_
+               ) -> Failure | None:
+        """Next block: EE errors (B,) [m] and whether any joint saturated (B,) at each step."""
+        offset, self._offset = self._offset, self._offset + len(err_ee_m)
+        first = len(err_ee_m)
+        reason = ""
+        too_far = np.flatnonzero(~(err_ee_m <= self.criteria.max_err_ee_m))  # NaN fails too
+        if too_far.size:
+            first = int(too_far[0])
+            reason = (f"EE tracking error {float(err_ee_m[first]) * 1e3:.3g} mm above "
+                      f"{self.criteria.max_err_ee_m * 1e3:.3g} mm")
+        sat = np.asarray(saturated_any, dtype=bool)
+        if math.isfinite(self._streak_limit) and sat.size:
+            run = _streaks(sat, self._streak)
+            long_enough = np.flatnonzero(run >= self._streak_limit)
+            if long_enough.size and long_enough[0] < first:
+                first = int(long_enough[0])
+                reason = (f"torque saturated for {self.criteria.max_saturated_s * 1e3:.3g} ms "
+                          f"in a row")
+            self._streak = int(run[-1])
+        return Failure(offset + first, reason) if reason else None
+
+    def check(self, log: SimLog) -> Failure | None:
+        """The first failure of a whole log (divergence last: it ends the log)."""
+        found = self.update(log.err_ee_m, np.any(log.saturated, axis=1))
+        if found is None and log.diverged:
+            return Failure(log.steps_completed, f"diverged: {log.divergence_reason}")
+        return found
+
+
+def _streaks(flags: np.ndarray, carry: int) -> np.ndarray:
+    """Length of the run of True ending at each index (B,), continuing ``carry`` before."""
+    idx = np.arange(flags.size)
+    last_false = np.maximum.accumulate(np.where(flags, -1, idx))  # (B,)
+    run = idx - last_false
+    return np.where(last_false < 0, run + carry, run)

@@ -60,7 +60,7 @@ def _constant(p: Mapping[str, Value], rng: np.random.Generator,
 def _random(p: Mapping[str, Value], rng: np.random.Generator, duration_s: float) -> Disturbance:
     pushes = RandomPushes.draw(
         rng, _whole(p, "pushes"), window_s=(0.0, duration_s),
-        peak_range_n=_ordered(p, "peak_min", "peak_max"),
+        peak_per_push_n=_ordered(p, "peak_min", "peak_max"),
         duration_range_s=_ordered(p, "push_min", "push_max"), horizontal=bool(p["horizontal"]))
     if _num(p, "noise_std") <= 0:
         return pushes

@@ -20,7 +20,8 @@ from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
 from rfp_sim.polytope import largest_ball
 from rfp_sim.robot import Robot
-from rfp_sim.validation.onset import reference_at, saturation_onset
+from rfp_sim.validation.instants import plan_instants, reference_at, worst_direction
+from rfp_sim.validation.onset import predicted_margins, saturation_onset
 from rfp_sim.validation.pushes import ImpulsePush, RampPush
 
 SLOW = RampPush(rise_s=0.15)
@@ -83,6 +84,24 @@ def test_impulse_profile_and_left_side(robot):
                            push=ImpulsePush(0.02), side="left")
     assert res.onset_low_n < res.onset_high_n <= 1.01 * res.onset_low_n
     assert res.side == "left"
+
+
+def test_instants_and_worst_direction(robot):
+    """Both sides of every node and each interval's middle; the worst direction's directional
+    margin is the largest-ball radius (two closed forms), also for a 2-D task space."""
+    traj = bang_bang(robot)
+    inst = plan_instants(traj)
+    assert len(inst) == 1 + 3 * (traj.num_nodes - 1)
+    assert inst[0] == (0.0, "right") and inst[-2:] == [(1.0, "left"), (1.0, "right")]
+    assert all(a.t_s <= b.t_s for a, b in zip(inst, inst[1:], strict=False))
+    planar = Robot.load("planar_3dof")
+    q = np.array([0.3, 0.6, -0.4])
+    ref = reference_at(hold(planar, q, 1.0), 0.5)
+    u = worst_direction(planar, ref)
+    ball = _worst(planar, q, planar.gravity_torques(q))
+    off_plane = [a for a in range(3) if a not in planar.task_axes]
+    assert np.isclose(np.linalg.norm(u), 1.0) and np.all(u[off_plane] == 0.0)
+    np.testing.assert_allclose(predicted_margins(planar, ref, u)[0], ball.radius_n, rtol=1e-9)
 
 
 @pytest.mark.parametrize("kwargs, message", [

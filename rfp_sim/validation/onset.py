@@ -43,9 +43,8 @@ from rfp_sim.robot import Robot
 from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.trajectory import Reference, Trajectory
+from rfp_sim.validation.instants import reference_at
 from rfp_sim.validation.pushes import PushProfile, RampPush
-
-SIDES = ("right", "left")
 
 
 class OnsetResult(NamedTuple):
@@ -70,24 +69,6 @@ class OnsetResult(NamedTuple):
         predicted = self.directional_margin_exact_n if method == "exact" else \
             self.directional_margin_pinv_n
         return predicted / self.onset_n - 1.0
-
-
-def reference_at(traj: Trajectory, t_s: float, side: str = "right") -> Reference:
-    """The plan's sampled motion at t* [s]; ``side="left"`` the limit from before t*.
-
-    The right side of the last node is the rest the reference holds after the plan (v = a = 0,
-    the node-torque convention's g(q_M)); the left side of the first node is the first node.
-    """
-    if side not in SIDES:
-        raise RfpSimError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
-    if not (np.isfinite(t_s) and traj.t[0] <= t_s <= traj.t[-1]):
-        raise RfpSimError(f"instant t* = {t_s} s lies outside the plan's "
-                          f"[{traj.t[0]:g}, {traj.t[-1]:g}] s")
-    if side == "left":
-        at = float(np.nextafter(t_s, -np.inf)) if t_s > traj.t[0] else t_s
-    else:
-        at = float(np.nextafter(t_s, np.inf)) if t_s == traj.t[-1] else t_s
-    return traj.sample(at)
 
 
 def predicted_margins(robot: Robot, ref: Reference, direction: np.ndarray) -> tuple[float, float]:

@@ -93,7 +93,7 @@ def test_instants_and_worst_direction(robot):
     inst = plan_instants(traj)
     assert len(inst) == 1 + 3 * (traj.num_nodes - 1)
     assert inst[0] == (0.0, "right") and inst[-2:] == [(1.0, "left"), (1.0, "right")]
-    assert all(a.t_s <= b.t_s for a, b in zip(inst, inst[1:], strict=False))
+    assert np.all(np.diff([i.t_s for i in inst]) >= 0)
     planar = Robot.load("planar_3dof")
     q = np.array([0.3, 0.6, -0.4])
     ref = reference_at(hold(planar, q, 1.0), 0.5)

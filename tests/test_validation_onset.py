@@ -86,7 +86,7 @@ def test_impulse_profile_and_left_side(robot):
     assert res.side == "left"
 
 
-def test_instants_and_worst_direction(robot):
+def test_instants_and_worst_direction(robot, planar):
     """Both sides of every node and each interval's middle; the worst direction's directional
     margin is the largest-ball radius (two closed forms), also for a 2-D task space."""
     traj = bang_bang(robot)
@@ -94,7 +94,6 @@ def test_instants_and_worst_direction(robot):
     assert len(inst) == 1 + 3 * (traj.num_nodes - 1)
     assert inst[0] == (0.0, "right") and inst[-2:] == [(1.0, "left"), (1.0, "right")]
     assert np.all(np.diff([i.t_s for i in inst]) >= 0)
-    planar = Robot.load("planar_3dof")
     q = np.array([0.3, 0.6, -0.4])
     ref = reference_at(hold(planar, q, 1.0), 0.5)
     u = worst_direction(planar, ref)

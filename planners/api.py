@@ -17,6 +17,7 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
+from planners.cone_spec import unit_rows
 from planners.problem import (
     DEFAULT_END_ST_M,
     DEFAULT_START_ST_M,
@@ -77,7 +78,7 @@ def planning_problem(
         robot=robot.name, payload_kg=carried, objective=objective, intervals=intervals,
         duration_s=duration_s, task=Task(board, start_st_m, end_st_m),
         polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes,
-                                          () if cone_vectors is None else cone_vectors),
+                                          unit_rows(cone_vectors)),
         velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
         smoothing=smoothing, one_sided=one_sided)

@@ -26,7 +26,13 @@ class ConeError(RfpSimError):
     """A cone of expected forces that cannot be built (bad angle, vector or count)."""
 
 
-def _unit_rows(vectors: object) -> tuple[tuple[float, float, float], ...]:
+Vectors = tuple[tuple[float, float, float], ...]
+
+
+def unit_rows(vectors: object) -> Vectors:
+    """One (3,) force vector or (K, 3) of them as K unit rows (empty for None or ())."""
+    if vectors is None:
+        return ()
     arr = np.asarray(vectors, dtype=float)
     arr = arr.reshape(1, -1) if arr.ndim == 1 and arr.size else arr
     if arr.size == 0:
@@ -37,7 +43,7 @@ def _unit_rows(vectors: object) -> tuple[tuple[float, float, float], ...]:
     norms = np.linalg.norm(arr, axis=1)
     if not np.all(np.isfinite(arr)) or np.any(norms < 1e-12):
         raise ConeError("cone vectors must be finite and nonzero")
-    return tuple(tuple(float(x) for x in row) for row in arr / norms[:, None])
+    return tuple((float(x), float(y), float(z)) for x, y, z in arr / norms[:, None])
 
 
 @dataclass(frozen=True)
@@ -49,7 +55,7 @@ class ConeSpec:
     direction_deg: float = 0.0
     half_angle_deg: float = 30.0
     planes: int = 8
-    vectors: tuple[tuple[float, float, float], ...] = ()
+    vectors: Vectors = ()
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.direction_deg):
@@ -59,7 +65,7 @@ class ConeSpec:
                             f"{self.half_angle_deg!r}")
         if int(self.planes) < 3:
             raise ConeError(f"cone needs at least 3 planes, got {self.planes!r}")
-        object.__setattr__(self, "vectors", _unit_rows(self.vectors))
+        object.__setattr__(self, "vectors", unit_rows(self.vectors))
 
     def axes(self, num_points: int) -> np.ndarray:
         """Unit force directions (M, 3), one per node."""
@@ -79,13 +85,12 @@ class ConeSpec:
                 for axis in self.axes(num_points)]
 
 
-def swept_vectors(start: Sequence[float], end: Sequence[float],
-                  num_points: int) -> tuple[tuple[float, float, float], ...]:
+def swept_vectors(start: Sequence[float], end: Sequence[float], num_points: int) -> Vectors:
     """M unit vectors from ``start`` to ``end`` (normalised linear interpolation)."""
-    d0, d1 = (np.asarray(v, dtype=float) for v in _unit_rows([start, end]))
+    d0, d1 = (np.asarray(v, dtype=float) for v in unit_rows([start, end]))
     s = np.linspace(0.0, 1.0, num_points)[:, None]
     path = (1.0 - s) * d0 + s * d1
     if np.min(np.linalg.norm(path, axis=1)) < 1e-6:
         raise ConeError("start and end cone vectors are opposite: the sweep between them "
                         "passes through zero; give an intermediate direction with a file")
-    return _unit_rows(path)
+    return unit_rows(path)

@@ -31,6 +31,8 @@ the volumes at the motion's torques just before and just after it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import casadi as cs
 import numpy as np
 
@@ -57,18 +59,20 @@ class NodeVolume:
         self.rows = K = len(b)
         self.cells: VolumeCells | None = None
         self._hessian: np.ndarray | None = None
-        self.volume, self.dV_dA, self.dV_db = 0.0, np.zeros(A.shape), np.zeros(K)
+        self.volume: float = 0.0
+        self.dV_dA, self.dV_db = np.zeros(A.shape), np.zeros(K)
         try:
             point, ok = ray_interior_points(self.A, self.b, cone.axis)
             if ok:
                 self.cells = volume_cells(self.A, self.b, point)
-                volume, dV_dA, dV_db = cell_gradient(self.A, self.b, self.cells)
+                v, dV_dA, dV_db = cell_gradient(self.A, self.b, self.cells)
+                volume = float(v)
             else:  # apex not interior: the Chebyshev LP finds a point; no Hessian
                 grad = volume_gradient(self.A, self.b)
                 volume, dV_dA, dV_db = grad.volume, grad.dV_dA, grad.dV_db
         except PolytopeError:  # unbounded / qhull failure at a wild iterate: no information
             return
-        self.volume, self.dV_dA, self.dV_db = float(volume), dV_dA[:K], dV_db[:K]
+        self.volume, self.dV_dA, self.dV_db = volume, dV_dA[:K], dV_db[:K]
 
     def hessian(self) -> np.ndarray:
         """(P, P) in x = (vec(A) column-major, b) of the node rows, P = 4K."""
@@ -111,16 +115,18 @@ class VolumeCallback(cs.Callback):
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         return cs.Sparsity.dense(1)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         self.counter["volume_f"] = self.counter.get("volume_f", 0) + 1
         return [cs.DM(self.derivatives(arg[0], arg[1]).volume)]
 
     def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> cs.Function:
-        self._jac = _VolumeJacobian(name, self, opts)
-        return self._jac
+    def get_jacobian(self, name: str, inames: Sequence[str], onames: Sequence[str],
+                     opts: Mapping[str, object]) -> cs.Function:
+        jac = _VolumeJacobian(name, self, dict(opts))
+        self._jac = jac  # CasADi keeps no reference; the callback must outlive its use
+        return jac
 
 
 class _VolumeJacobian(cs.Callback):
@@ -147,7 +153,7 @@ class _VolumeJacobian(cs.Callback):
         p = self.parent
         return cs.Sparsity.dense(1, p.rows * p.dim) if i == 0 else cs.Sparsity.dense(1, p.rows)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         p = self.parent
         p.counter["volume_grad"] = p.counter.get("volume_grad", 0) + 1
         d = p.derivatives(arg[0], arg[1])
@@ -156,8 +162,9 @@ class _VolumeJacobian(cs.Callback):
     def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> cs.Function:
-        self._hess = _VolumeHessian(name, self.parent, opts)
+    def get_jacobian(self, name: str, inames: Sequence[str], onames: Sequence[str],
+                     opts: Mapping[str, object]) -> cs.Function:
+        self._hess = _VolumeHessian(name, self.parent, dict(opts))
         return self._hess
 
 
@@ -190,7 +197,7 @@ class _VolumeHessian(cs.Callback):
             return cs.Sparsity(sizes[out], 1)
         return cs.Sparsity.dense(sizes[out], sizes[inp])
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         p = self.parent
         p.counter["volume_hess"] = p.counter.get("volume_hess", 0) + 1
         H = p.derivatives(arg[0], arg[1]).hessian()  # (P, P), x = (vec(A), b)
@@ -229,7 +236,9 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
 
     def mx_cost(x_mx: cs.MX) -> cs.MX:
         q, torques = q_fn(x_mx), torques_fn(x_mx)
-        total = sum(fn(q[:, i % M], torques[:, i]) for i, fn in enumerate(node_fns))
+        total = cs.MX(0)
+        for i, fn in enumerate(node_fns):
+            total += fn(q[:, i % M], torques[:, i])
         return -weight * total
 
     term = ObjectiveTerm(cost=None, value=None, sense="max", mx_cost=mx_cost,

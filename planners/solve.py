@@ -131,6 +131,7 @@ def _balance_penalty(nlp: Transcription, term: ObjectiveTerm, x0: np.ndarray,
     nlp_dict = _nlp_dict(nlp, term, scale, penalty=False)
     grad_f = cs.Function("grad_f0", [nlp_dict["x"]], [cs.gradient(nlp_dict["f"],
                                                                  nlp_dict["x"])])(x0)
+    assert term.penalty is not None
     grad_p = cs.Function("grad_p0", [nlp.x], [cs.gradient(term.penalty, nlp.x)])(x0)
     norm_f, norm_p = float(cs.norm_2(grad_f)), float(cs.norm_2(grad_p))
     if np.isfinite(norm_f) and norm_f > 0.0 and norm_p > 0.0:
@@ -191,12 +192,11 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     stats = {
         "status": status, "success": success,
         "iterations": int(raw.get("iter_count", -1)),
-        "n_evals": _counts(raw),
+        "n_evals": {**_counts(raw), **term_counts(term)},
         "solve_time_s": solve_s, "build_time_s": build_s,
         "objective_value": value, "objective_scale": scale,
         "max_constraint_violation": violation,
     }
-    stats["n_evals"].update(term_counts(term))
     traj = to_trajectory(nlp, x, problem, robot, stats, failed=not success)
     if not success:
         why = status if raw.get("success", False) is False else (
@@ -217,7 +217,7 @@ def term_counts(term: ObjectiveTerm) -> dict:
 
 def to_trajectory(nlp: Transcription, x: np.ndarray, problem: PlanningProblem, robot: Robot,
                   stats: dict, *, failed: bool) -> Trajectory:
-    """A :class:`Trajectory` with the metadata of DESIGN.md §6."""
+    """A :class:`Trajectory` with the metadata of docs/design.md §6."""
     blocks = nlp.unpack(x)
     meta = {
         **problem.to_meta(), "robot": robot.name, "joint_names": list(robot.joint_names),

@@ -110,7 +110,7 @@ def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
 
     t = traj.t
     rest_start = float(margin(t[:1], "left")[0])  # at rest before t_1: g(q_1)
-    rest_end = float(largest_ball(jac[-1], tau[-1] if residual else None, lim.tau_min,
+    rest_end = float(largest_ball(jac[-1], None if tau is None else tau[-1], lim.tau_min,
                                   lim.tau_max, method).radius_n)
     s = np.linspace(0.0, 1.0, GRID_POINTS)
     grid = t[:-1, None] + s[None, :] * np.diff(t)[:, None]  # (M-1, S) [s]

@@ -1,6 +1,6 @@
 r"""Planned trajectories: the ``.npz`` file format and the smooth reference sampler.
 
-File (DESIGN.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
+File (docs/design.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
 string ``meta`` (robot, payload, objective, polytope method, cone, task, solver, status,
 iterations, evaluation counts, solve time, objective value, max constraint violation, and the
 ``integrator`` of the transcription).
@@ -33,13 +33,12 @@ Outside [t_1, t_M] the reference holds the end point with zero velocity and acce
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import IO, TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -124,7 +123,8 @@ class Trajectory:
         if not np.all(np.isfinite(ts)):
             raise TrajectoryError("sample times must be finite")
         nodes = self.t
-        k = np.clip(np.searchsorted(nodes, ts, side=side) - 1, 0, len(nodes) - 2)
+        k = np.clip(np.searchsorted(nodes, ts, side="left" if side == "left" else "right") - 1,
+                    0, len(nodes) - 2)
         h = (nodes[k + 1] - nodes[k])[:, None]  # (K, 1)
         s = np.clip((ts - nodes[k]) / h[:, 0], 0.0, 1.0)[:, None]
         if self.integrator == "trapezoidal":
@@ -173,7 +173,7 @@ class Trajectory:
         meta = {"format_version": FORMAT_VERSION, **self.meta}
         meta_json = json.dumps(json_ready(meta), allow_nan=False)
 
-        def write(f: io.BufferedIOBase) -> None:
+        def write(f: IO[bytes]) -> None:
             np.savez(f, t=self.t, q=self.q, v=self.v, tau=self.tau, meta=np.array(meta_json))
 
         return write_atomic(path, write)

@@ -5,16 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners import plan
 from rfp_sim.margins import plan_margins
 from rfp_sim.polytope import largest_ball
-from rfp_sim.robot import Robot
 
 
 @pytest.fixture(scope="module")
-def ge_trapezoidal():
-    robot = Robot.load("kuka_lwr4", payload=2.0)
-    return robot, plan(robot, "gE", intervals=6, integrator="trapezoidal", one_sided=False)
+def ge_trapezoidal(lwr_payload, plans):
+    return lwr_payload, plans(lwr_payload, "gE", intervals=6, one_sided=False)
 
 
 def _dense_margins(robot, traj, ts):

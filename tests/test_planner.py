@@ -6,13 +6,13 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from oracles import lp_radius
+from helpers.oracles import lp_radius
 
 from controllers import default_controller
-from planners import plan
 from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
 from rfp_sim.sim import simulate
+from rfp_sim.trajectory import Trajectory
 
 OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE")
 #: Also planned with the paper's explicit Euler (the default is trapezoidal) and smoothing.
@@ -20,19 +20,19 @@ EULER = ("gA-euler", "gE-euler")
 
 
 @pytest.fixture(scope="module")
-def robots() -> dict[float, Robot]:
-    return {0.0: Robot.load("kuka_lwr4"), 2.0: Robot.load("kuka_lwr4", payload=2.0)}
+def robots(lwr, lwr_payload) -> dict[float, Robot]:
+    return {0.0: lwr, 2.0: lwr_payload}
 
 
 @pytest.fixture(scope="module")
-def plans(robots) -> dict[tuple[str, float], object]:
-    plans = {(obj, kg): plan(robot, obj) for kg, robot in robots.items() for obj in OBJECTIVES}
+def planned(robots, plans) -> dict[tuple[str, float], Trajectory]:
+    out = {(obj, kg): plans(robot, obj) for kg, robot in robots.items() for obj in OBJECTIVES}
     for kg, robot in robots.items():
-        plans[("gF", kg)] = plan(robot, "gF")
+        out[("gF", kg)] = plans(robot, "gF")
         for name in EULER:
-            plans[(name, kg)] = plan(robot, name.split("-")[0], integrator="euler",
-                                     smoothing=0.1)
-    return plans
+            out[(name, kg)] = plans(robot, name.split("-")[0], integrator="euler",
+                                    smoothing=0.1)
+    return out
 
 
 def _qpos_index(robot: Robot) -> np.ndarray:
@@ -41,18 +41,18 @@ def _qpos_index(robot: Robot) -> np.ndarray:
 
 
 @pytest.mark.parametrize("objective", OBJECTIVES + EULER)
-def test_every_objective_converges_with_ipopt(plans, objective):
+def test_every_objective_converges_with_ipopt(planned, objective):
     for kg in (0.0, 2.0):
-        meta = plans[(objective, kg)].meta
+        meta = planned[(objective, kg)].meta
         assert meta["success"] and not meta["failed"], meta["status"]
         assert meta["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         assert meta["max_constraint_violation"] < 1e-7
 
 
 @pytest.mark.parametrize("objective", OBJECTIVES + EULER)
-def test_mujoco_reintegration_task_and_bounds(plans, robots, objective):
+def test_mujoco_reintegration_task_and_bounds(planned, robots, objective):
     for kg, robot in robots.items():
-        traj = plans[(objective, kg)]
+        traj = planned[(objective, kg)]
         m, d = robot.mj_model, robot.new_data()
         idx = _qpos_index(robot)
         h = traj.t[1] - traj.t[0]
@@ -87,13 +87,13 @@ def test_mujoco_reintegration_task_and_bounds(plans, robots, objective):
         np.testing.assert_allclose(traj.v[[0, -1]], 0.0, atol=1e-9)
 
 
-def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
+def test_residual_ball_of_ge_beats_the_other_objectives(planned, robots):
     """Paper Fig. 7: the mean `exact` residual-ball radius of g_E is the largest."""
     for kg, robot in robots.items():
         lim = robot.limits
         means = {}
         for obj in ("gA", "gB", "gC", "gD", "gE"):
-            traj = plans[(obj, kg)]
+            traj = planned[(obj, kg)]
             taus = node_torques(traj, robot)
             radii = [lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
                      for q, tau in zip(traj.q, taus, strict=True)]
@@ -102,7 +102,7 @@ def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
             assert means["gE"] >= means[obj], (kg, means)
         euler = {}
         for obj in EULER:  # the same claim with the paper's explicit Euler
-            traj = plans[(obj, kg)]
+            traj = planned[(obj, kg)]
             euler[obj] = float(np.mean([
                 lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
                 for q, tau in zip(traj.q, node_torques(traj, robot), strict=True)]))
@@ -110,13 +110,13 @@ def test_residual_ball_of_ge_beats_the_other_objectives(plans, robots):
 
 
 @pytest.mark.parametrize("name", ["gE", "gE-euler"])
-def test_ge_objective_value_is_the_sum_of_lp_radii(plans, robots, name):
+def test_ge_objective_value_is_the_sum_of_lp_radii(planned, robots, name):
     """The epigraph variables equal the LP radii at the optimum (the reported value leaves the
     smoothing penalty out). A trapezoidal plan's acceleration jumps at each node: its g_E
     counts the smaller radius of the motion's torques just before and just after the node
     (inverse dynamics with a_{k-1} and a_k; g(q_1) and g(q_M) at rest)."""
     robot = robots[0.0]
-    traj = plans[(name, 0.0)]
+    traj = planned[(name, 0.0)]
     lim = robot.limits
     taus = [node_torques(traj, robot)]
     if traj.integrator == "trapezoidal":
@@ -129,11 +129,11 @@ def test_ge_objective_value_is_the_sum_of_lp_radii(plans, robots, name):
     assert traj.meta["objective_value"] == pytest.approx(float(np.sum(radii)), rel=1e-6)
 
 
-def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):
+def test_gb_as_written_pushes_torques_to_the_negative_limits(planned, robots):
     """Eq. (15) maximises (τ_lim − τ)²: it spends torque toward −τ_lim; gB_sym does not."""
     lim = robots[0.0].limits
-    as_written = plans[("gB", 0.0)].tau / lim.tau_max
-    corrected = plans[("gB_sym", 0.0)].tau / lim.tau_max
+    as_written = planned[("gB", 0.0)].tau / lim.tau_max
+    corrected = planned[("gB_sym", 0.0)].tau / lim.tau_max
     assert as_written.mean() < corrected.mean()
     assert np.abs(as_written).mean() > 3 * np.abs(corrected).mean()
 
@@ -144,11 +144,11 @@ def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):
                                                "the torques onto their limits; feedback then "
                                                "saturates (7.7 % of joint-steps with 2 kg)")),
 ])
-def test_default_plans_are_tracked_without_saturation(plans, robots, objective):
+def test_default_plans_are_tracked_without_saturation(planned, robots, objective):
     """Every objective's plan with the default (trapezoidal) transcription: computed torque
     follows it in MuJoCo without a push and no joint's torque saturates."""
     for kg, robot in robots.items():
-        traj = plans[(objective, kg)]
+        traj = planned[(objective, kg)]
         assert traj.integrator == "trapezoidal"
         log = simulate(robot, traj, default_controller(robot))
         assert not log.diverged and log.steps_completed == 1000, kg

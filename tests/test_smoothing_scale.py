@@ -4,17 +4,15 @@ objectives (g_C is ~1e-7): a smoothed plan keeps its objective's improvement ove
 from __future__ import annotations
 
 import pytest
-from objective_values import objective_value
+from helpers.objective_values import objective_value
 
 from planners import plan
-from rfp_sim.robot import Robot
 from scenarios.inputs import PLAN_SMOOTHING
 
 
 @pytest.fixture(scope="module")
-def setting():
-    robot = Robot.load("kuka_lwr4")
-    return robot, plan(robot, "gA", intervals=6)
+def setting(lwr):
+    return lwr, plan(lwr, "gA", intervals=6)
 
 
 @pytest.mark.parametrize("objective", [

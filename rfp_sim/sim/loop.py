@@ -28,10 +28,11 @@ then :math:`q_{k+1} = q_k + \Delta t\,v_{k+1}`: positions live on the grid t_k a
 in effect, half a step earlier (a staggered, leapfrog grid). The controller therefore compares
 v_k with :math:`v_{ref}(t_k - \Delta t/2)` (and q_k with q_ref(t_k), using a_ref(t_k)), which
 makes the discrete closed loop follow the reference to second order in Δt; comparing with
-v_ref(t_k) leaves an error ~ Δt·a·K_d/K_p (3.7 mrad on a planned g_A at 1 ms, 50 rad/s).
+v_ref(t_k) leaves an error of order Δt·a·K_d/K_p.
 The log's ``v_ref`` is the reference at t_k. ``SimConfig.integrator_consistent_reference``
 False turns the shift off. The reference is the trajectory's sampler
-(:meth:`rfp_sim.trajectory.Trajectory.sample`).
+(:meth:`rfp_sim.trajectory.Trajectory.sample`: cubic Hermite for an explicit-Euler plan,
+constant acceleration per interval for a trapezoidal one).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ from rfp_sim.sim.log import SimLog
 from rfp_sim.trajectory import Trajectory
 
 #: Draws one episode's scripted disturbance from a seeded generator.
-DisturbanceDraw = Callable[[np.random.Generator], Disturbance]
+DisturbanceDraw = Callable[[np.random.Generator], Disturbance | None]
 
 
 class ClosedLoop:
@@ -82,6 +83,10 @@ class ClosedLoop:
             model.opt.timestep = self.config.dt_s
         self.model = model
         self.steps_planned = self.config.num_steps(trajectory.duration)
+        v_max, cfg = robot.limits.v_max, self.config
+        #: (n,) [rad/s]: a joint faster than this ends the run as diverged
+        self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
+                                          cfg.runaway_speed_rad_s)
         self.data = mujoco.MjData(model)
         self._buffers: RunBuffers | None = None
 
@@ -137,10 +142,7 @@ class ClosedLoop:
         data.qpos[:] = traj.q[0] if q0 is None else q0
         data.qvel[:] = traj.v[0] if v0 is None else v0
         self.controller.reset(dt * cfg.control_every)
-        v_max = robot.limits.v_max
-        bound = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
-                         cfg.runaway_speed_rad_s)
-        self._monitor = DivergenceMonitor(data, bound)
+        self._monitor = DivergenceMonitor(data, self.speed_bound_rad_s)
         self._buffers = RunBuffers.allocate(robot, model, data, traj, t, f_ext, cfg,
                                             self.controller.saturation)
         self.step(steps=0)  # step 1 of the initial state

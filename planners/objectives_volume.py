@@ -24,9 +24,9 @@ finds one by its Chebyshev LP and the Hessian block is left zero. An empty, flat
 unbounded intersection has volume 0 and zero derivatives.
 
 **Cone.** :class:`~planners.cone_spec.ConeSpec`: one direction (an angle or a 3-D force vector)
-or one per node, C(t_k). **One-sided.** With
-:attr:`~planners.problem.PlanningProblem.one_sided_margins` each node counts the mean of
-the volumes at the motion's torques just before and just after it.
+or one per node, C(t_k). **One-sided.** With ``one_sided=True`` (explicitly: it doubles the
+qhull work, so it is not g_F's default) each node counts the mean of the volumes at the
+motion's torques just before and just after it.
 """
 
 from __future__ import annotations
@@ -215,7 +215,10 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
     columns = active_columns(robot)
     M = problem.num_points
     cones = problem.cone.cones(M)
-    sides = [var.node_tau] + ([var.before_tau] if var.before_tau is not None else [])
+    # both sides only when asked for (one_sided=True): they double the qhull work
+    sides = [var.node_tau]
+    if problem.one_sided is True and var.before_tau is not None:
+        sides.append(var.before_tau)
     # one small SX function of (q, τ) for the rows of every node and side, so that CasADi
     # differentiates it once; q_k and the node torques come from two functions of x
     q_sym, tau_sym = cs.SX.sym("q", robot.nq), cs.SX.sym("tau", robot.nq)

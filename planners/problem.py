@@ -103,9 +103,10 @@ class PlanningProblem:
     L-BFGS); ``hessian="limited-memory"`` asks for L-BFGS with the fast objectives too.
     ``integrator`` selects the kinematic defect (``trapezoidal``, the default, whose plan is a
     motion the simulator can track with exactly the planned torques at the nodes; ``euler``,
-    the paper's scheme). ``one_sided`` (None: on for trapezoidal plans) makes g_E and g_F
-    count the motion's torque on both sides of each node, where a trapezoidal plan's
-    acceleration jumps, so that the planned margin is the one the simulation meets.
+    the paper's scheme). ``one_sided`` (None: on for trapezoidal plans) bounds the motion's
+    torque on both sides of each node, where a trapezoidal plan's acceleration jumps, and
+    makes g_E count both sides, so that the planned margin is the one the simulation meets;
+    g_F counts both sides only with ``one_sided=True``.
     ``smoothing`` w adds :math:`w \sum_k h \lVert a_k \rVert^2` to the minimised cost, in
     the objective's units per rad²/s³ (0, the paper's problem, by default). The ball
     objectives are flat in the motion of joints whose columns hardly bound the ball (the
@@ -170,8 +171,8 @@ class PlanningProblem:
 
     @property
     def one_sided_margins(self) -> bool:
-        """Whether g_E / g_F use the motion's torque on both sides of each node (``one_sided``;
-        None, the default, means yes for trapezoidal plans)."""
+        """Whether the motion's torque on both sides of each node is bounded and g_E counts
+        both (``one_sided``; None, the default, means yes for trapezoidal plans)."""
         if self.one_sided is None:
             return self.integrator == "trapezoidal"
         return bool(self.one_sided)
@@ -193,5 +194,6 @@ class PlanningProblem:
             "hessian": "limited-memory" if self.baseline else self.hessian,
             "baseline": self.baseline, "max_iter": int(self.max_iter), "tol": self.tol,
             "integrator": self.integrator, "smoothing": self.smoothing,
-            "one_sided": self.one_sided_margins if self.objective in ("gE", "gF") else None,
+            "one_sided": (self.one_sided_margins if self.objective == "gE" else
+                          self.one_sided is True if self.objective == "gF" else None),
         }

@@ -76,8 +76,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "acceleration, so the simulator needs exactly the planned torques at "
                         "the nodes) or euler (the paper's explicit Euler scheme)")
     p.add_argument("--one-sided", action=argparse.BooleanOptionalAction, default=None,
-                   help="gE/gF: count the motion's torque on both sides of each node, where a "
-                        "trapezoidal plan's acceleration jumps (default: on for trapezoidal)")
+                   help="bound the motion's torque on both sides of each node, where a "
+                        "trapezoidal plan's acceleration jumps, and count both in gE (default "
+                        "on for trapezoidal); gF counts both sides only with --one-sided")
     p.add_argument("--smoothing", type=float, default=0.0, metavar="W",
                    help="add W·Σ h‖a_k‖² to the cost: picks a smooth motion where the "
                         "objective is flat (default 0, the paper's problem)")

@@ -1,11 +1,14 @@
 """Planner benchmark in the layout of the paper's Tables 1–2.
 
 ``python benchmarks/planning.py --json`` solves, on ``kuka_lwr4`` with N = 10, every objective
-× solver (IPOPT exact Hessian, SQP exact convexified Hessian, SQP L-BFGS) × payload (0, 2 kg)
-and reports solve seconds, iterations, function and gradient evaluations; then g_D and g_E
-in the paper-faithful mode (finite-difference gradients of the V-rep → qhull → LP pipeline,
-L-BFGS) and the ratio of its solve time to the exact-derivative g_E. Failed solves are
-reported with their status, not hidden. ``--quick`` uses N = 4 and smaller iteration caps.
+× solver (IPOPT, SQP: ``sqpmethod`` + daqp with the convexified exact Hessian, the default of
+``--solver sqp``) × payload (0, 2 kg) and reports solve seconds, iterations, function and
+gradient evaluations and each run's convergence status (``convergence``, ``all_converged``);
+``--sqp-lbfgs`` adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode
+(finite-difference gradients of the V-rep → qhull → LP pipeline, L-BFGS, its own stopping
+rule: :data:`planners.solve.PAPER_FAITHFUL_STOP`) and the ratio of its solve time to the
+exact-derivative g_E's, both measured in this run. Failed solves are reported with their
+status, not hidden. ``--quick`` uses N = 4 and smaller iteration caps.
 """
 
 from __future__ import annotations
@@ -45,36 +48,60 @@ def _run(robot: Robot, objective: str, **kwargs) -> dict:
     }
 
 
+def solver_rows(nodes: int, caps: dict, *, lbfgs: bool) -> list[dict]:
+    """Every objective × solver × payload; SQP with L-BFGS too when ``lbfgs``."""
+    configs = [("ipopt", "exact"), ("sqp", "exact")] + ([("sqp", "limited-memory")]
+                                                       if lbfgs else [])
+    rows = []
+    for payload in (0.0, 2.0):
+        robot = Robot.load("kuka_lwr4", payload=payload)
+        for solver, hessian in configs:
+            for objective in OBJECTIVES:
+                row = _run(robot, objective, nodes=nodes, solver=solver, hessian=hessian,
+                           max_iter=caps[solver])
+                rows.append({"payload_kg": payload, "nodes": nodes, "hessian": hessian, **row})
+    return rows
+
+
+def convergence_summary(rows: list[dict]) -> dict:
+    """``{"objective/solver[~]/payload kg": status}`` (``~`` marks L-BFGS) and whether all
+    converged."""
+    status = {f"{r['objective']}/{r['solver']}{'~' if r['hessian'] != 'exact' else ''}/"
+              f"{r['payload_kg']:g}kg": r["status"] if r["success"] else f"FAILED {r['status']}"
+              for r in rows}
+    return {"convergence": status, "all_converged": all(r["success"] for r in rows)}
+
+
+def paper_faithful_rows(nodes: int, cap: int) -> list[dict]:
+    """g_D and g_E without payload in the paper-faithful mode (IPOPT, L-BFGS)."""
+    robot = Robot.load("kuka_lwr4")
+    return [{"payload_kg": 0.0, "nodes": nodes,
+             **_run(robot, obj, nodes=nodes, baseline="paper", max_iter=cap)}
+            for obj in ("gD", "gE")]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="N = 4 and small iteration caps")
+    parser.add_argument("--sqp-lbfgs", action="store_true",
+                        help="also run SQP with the L-BFGS Hessian")
     args = parser.parse_args()
     nodes = 4 if args.quick else 10
-    caps = {"ipopt": 500, "sqp": 100 if args.quick else 1000, "gF": 200,
-            "paper": 40 if args.quick else 300}
-    rows = []
-    for payload in (0.0, 2.0):
-        robot = Robot.load("kuka_lwr4", payload=payload)
-        for solver, hessian in (("ipopt", "exact"), ("sqp", "exact"), ("sqp", "limited-memory")):
-            for objective in OBJECTIVES:
-                cap = caps["gF"] if objective == "gF" else caps[solver]
-                row = _run(robot, objective, nodes=nodes, solver=solver, hessian=hessian,
-                           max_iter=cap)
-                rows.append({"payload_kg": payload, "nodes": nodes, "hessian": hessian, **row})
-    robot = Robot.load("kuka_lwr4")
-    paper = [{"payload_kg": 0.0, "nodes": nodes,
-              **_run(robot, obj, nodes=nodes, baseline="paper", max_iter=caps["paper"])}
-             for obj in ("gD", "gE")]
+    caps = {"ipopt": 500, "sqp": 300 if args.quick else 3000,
+            "paper": 100 if args.quick else 1000}
+    rows = solver_rows(nodes, caps, lbfgs=args.sqp_lbfgs)
+    paper = paper_faithful_rows(nodes, caps["paper"])
     fast = next(r for r in rows if r["objective"] == "gE" and r["solver"] == "ipopt"
-                and r["payload_kg"] == 0.0 and r["hessian"] == "exact")
+                and r["payload_kg"] == 0.0)
     slow = next(r for r in paper if r["objective"] == "gE")
     result = {
         "robot": "kuka_lwr4", "nodes": nodes, "quick": args.quick, "rows": rows,
+        **convergence_summary(rows),
         "paper_faithful": paper,
-        "gE_speedup_vs_paper_faithful": (slow["solve_s"] / fast["solve_s"]
-                                         if slow["solve_s"] and fast["solve_s"] else None),
-        "gE_paper_faithful_converged": slow["success"],
+        "paper_faithful_converged": {r["objective"]: r["success"] for r in paper},
+        "gE_time_ratio_paper_faithful_over_exact": (
+            slow["solve_s"] / fast["solve_s"] if slow["solve_s"] and fast["solve_s"] else None),
         "paper_table1_interior_point_s": PAPER_IP_SECONDS,
     }
     if args.json:
@@ -88,7 +115,8 @@ def main() -> None:
         print(f"{r['payload_kg']:7.1f} {solver:>6} {r['objective']:>7} {r['status']!s:>28} "
               f"{r['solve_s'] or float('nan'):8.3f} {r['iterations'] or -1:5d} "
               f"{r['function_evals'] or -1:6d} {r['gradient_evals'] or -1:6d}")
-    print(f"gE speed-up vs paper-faithful: {result['gE_speedup_vs_paper_faithful']}")
+    print(f"all converged: {result['all_converged']}; gE time, paper-faithful / exact: "
+          f"{result['gE_time_ratio_paper_faithful_over_exact']}")
 
 
 if __name__ == "__main__":

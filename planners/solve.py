@@ -10,15 +10,22 @@ Solvers (paper §7.1):
   tolerance, those runs also stop ("Solved_To_Acceptable_Level") once the objective changes
   by less than 1e-5 (relative) over 5 iterations that are feasible to 1e-9. Live progress comes
   from :class:`~planners.progress.ProgressPrinter` when asked.
-* ``sqp`` — CasADi ``sqpmethod`` with the active-set QP solver ``daqp`` (qpOASES fails on this
-  problem). daqp needs a positive-definite Hessian: the exact Lagrangian Hessian is
-  convexified by :class:`~planners.sqp_hessian.ConvexifiedHessian` (CasADi's Gershgorin
-  ``regularize`` made the SQP crawl, its eigenvalue strategies abort). Convergence is still
-  slow — hundreds to thousands of iterations, the paper's §7.1 observation for active-set
-  methods — and g_E does not converge this way; ``hessian="limited-memory"`` (damped BFGS
-  with 10 pairs, positive definite by construction, the paper's setting) converges for g_A
-  and g_E. Objectives through callbacks (g_F, the baseline) always use L-BFGS with SQP.
-
+* ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
+  QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
+  Lagrangian Hessian made positive definite for daqp by
+  :class:`~planners.sqp_hessian.ConvexifiedHessian` (an augmented Lagrangian on the active
+  set plus an inertia-correcting δ I), for g_F too (its volume block by differences of the
+  exact gradient, as with IPOPT). The line search has no step bound, so where the model is
+  flat (g_D does not depend on τ) a full step can leave the region where it is valid and the
+  multipliers blow up; when the first attempt fails, the solve is repeated once from the
+  initial guess with δ ≥ :data:`~planners.sqp_hessian.RETRY_DELTA_MIN` (every step damped,
+  linear convergence), and the metadata's ``iterations`` and evaluation counts are the sums
+  of both attempts (``attempts`` = 2). daqp's primal tolerance is 1e-12 (its default, 1e-6, lets
+  the SQP stall at constraint violations of ~1e-6). The SQP stops when the constraint
+  violation is below 1e-10 and the Lagrangian gradient below ``tol`` (absolute, in the scaled
+  problem). ``hessian="limited-memory"`` uses CasADi's damped BFGS, reset to its diagonal
+  every 10 iterations (``lbfgs_memory``; the paper's history of 10); the paper-faithful
+  baseline always does.
 The cost is multiplied by :math:`\sigma = M / |f(x_0)|` (the cost at the initial guess), so
 each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for g_C). This
 changes no solution; ``objective_value`` in the metadata is the paper's unscaled value.
@@ -39,7 +46,7 @@ from planners.initial_guess import board_path_guess, warm_start_guess
 from planners.objectives import ObjectiveTerm, build_objective
 from planners.problem import PlanningProblem
 from planners.progress import ProgressPrinter
-from planners.sqp_hessian import ConvexifiedHessian
+from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.robot import Robot
@@ -66,7 +73,7 @@ def _counts(raw: dict) -> dict:
     return out
 
 
-def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
+def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                     progress: ProgressPrinter | None) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False}
@@ -83,14 +90,14 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
         return opts
     opts.update(qpsol="daqp", max_iter=int(problem.max_iter), print_header=False,
                 print_iteration=False, print_status=False, tol_pr=1e-10,
-                tol_du=max(problem.tol, 1e-8), qpsol_options={"error_on_fail": False})
-    if (term.limited_memory or term.mx_cost is not None  # no SX cost to convexify
-            or problem.hessian == "limited-memory"):
+                tol_du=max(problem.tol, 1e-8),
+                qpsol_options={"error_on_fail": False, "daqp": {"primal_tol": 1e-12}})
+    if term.limited_memory or problem.hessian == "limited-memory":
         opts["hessian_approximation"] = "limited-memory"
         opts["lbfgs_memory"] = 10
     else:
-        opts["hess_lag"] = ConvexifiedHessian(nlp.x, scale * term.cost, nlp.g,
-                                              nlp.lbg == nlp.ubg)
+        opts["hess_lag"] = ConvexifiedHessian(nlp_dict["x"], nlp_dict["f"], nlp_dict["g"],
+                                              nlp.lbg == nlp.ubg, nlp.lbx, nlp.ubx)
     return opts
 
 
@@ -135,17 +142,31 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
                if progress else None)
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
     try:
-        opts = _solver_options(nlp, term, scale, printer)  # keeps its callbacks alive
-        solver = cs.nlpsol("planner", plugin, _nlp_dict(nlp, term, scale), opts)
+        nlp_dict = _nlp_dict(nlp, term, scale)
+        opts = _solver_options(nlp, term, nlp_dict, printer)  # keeps its callbacks alive
+        solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
         build_s = time.perf_counter() - start
         solve_start = time.perf_counter()
         sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        raw = solver.stats()
+        x = np.asarray(sol["x"]).ravel()
+        violation = nlp.constraint_violation(x)
+        hessian = opts.get("hess_lag")
+        if isinstance(hessian, ConvexifiedHessian) and not (
+                raw.get("success", False) and violation <= FEASIBILITY_TOL):
+            first = raw  # second attempt from x0, δ ≥ RETRY_DELTA_MIN (module docstring)
+            hessian.delta_min = RETRY_DELTA_MIN
+            sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            raw = {**solver.stats()}
+            for key in ("iter_count", *(k for keys in _COUNT_KEYS.values() for k in keys)):
+                if key in raw and key in first:
+                    raw[key] = raw[key] + first[key]
+            raw["attempts"] = 2
+            x = np.asarray(sol["x"]).ravel()
+            violation = nlp.constraint_violation(x)
         solve_s = time.perf_counter() - solve_start
     except RuntimeError as e:
         raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
-    raw = solver.stats()
-    x = np.asarray(sol["x"]).ravel()
-    violation = nlp.constraint_violation(x)
     if problem.smoothing > 0.0 and term.value is not None:  # the paper's value, no penalty
         value = float(cs.Function("value", [nlp.x], [term.value])(x))
     else:
@@ -155,7 +176,7 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     success = bool(raw.get("success", False)) and violation <= FEASIBILITY_TOL
     stats = {
         "status": status, "success": success,
-        "iterations": int(raw.get("iter_count", -1)),
+        "iterations": int(raw.get("iter_count", -1)), "attempts": int(raw.get("attempts", 1)),
         "n_evals": _counts(raw),
         "solve_time_s": solve_s, "build_time_s": build_s,
         "objective_value": value, "objective_scale": scale,

@@ -2,48 +2,86 @@ r"""A positive-definite exact-Hessian model for ``sqpmethod`` + daqp (the active
 
 daqp solves *strictly convex* QPs only, but the Lagrangian Hessian
 :math:`\nabla^2_{xx} L = \lambda_f \nabla^2 f + \sum_i \lambda_i \nabla^2 g_i` of this problem
-is indefinite (it is positive definite only on the null space of the constraint Jacobian).
+is indefinite (it is positive definite at best on the null space of the active constraints).
 CasADi's ``convexify_strategy="regularize"`` adds a Gershgorin shift, which is so large here
-that the SQP converges linearly (thousands of iterations), and its eigenvalue strategies abort.
+that the SQP converges linearly, and its eigenvalue strategies cannot be used: their dense
+tridiagonalisation keeps the Householder coefficients in a fixed array of 100, and this
+Hessian is one coupled block of 100–250 variables.
 
-This module supplies ``hess_lag`` instead, the classical augmented-Lagrangian fix:
+This module supplies ``hess_lag`` instead, an augmented Lagrangian on the active set:
 
 .. math::
 
-    H = \nabla^2_{xx} L + \rho A_E^\top A_E + \delta I
+    H = \nabla^2_{xx} L + \rho \sum_{i \in \mathcal A}
+        \frac{\nabla g_i \nabla g_i^\top}{\lVert \nabla g_i \rVert^2}
+        + \rho \sum_{j \in \mathcal B} e_j e_j^\top + \delta I
 
-with :math:`A_E` the Jacobian of the equality rows (Euler defects, endpoints, board plane,
-v_1 = v_M = 0). On the QP's feasible set :math:`A_E d = -c_E`, so the added
-:math:`\tfrac12 \rho \lVert A_E d \rVert^2` is a constant and the QP step is the Newton step of
-the true Lagrangian; :math:`\rho A_E^\top A_E` makes H positive definite wherever the reduced
-Hessian is. :math:`\delta` (0, else 1e-8 growing ×10) is added only until a Cholesky
-factorisation succeeds, like IPOPT's inertia correction; near a local solution it is 0 and the
-SQP converges superlinearly.
+with :math:`\mathcal A` the equality rows (dynamics defects, endpoints, board plane,
+v_1 = v_M = 0) and the inequality rows whose multiplier is nonzero, and :math:`\mathcal B`
+the variables at a bound. On the QP's feasible set those rows' steps are fixed
+(:math:`A_E d = -c_E`; an active row or bound that stays active), so the added terms are
+constants and the QP step is the Newton step of the true Lagrangian; they make H positive
+definite wherever the reduced Hessian is, once ρ is large enough — :data:`RHO` (with 1e2 many
+iterates needed δ > 0 and the SQP stalled). Normalising the rows keeps the QP well
+conditioned: the rows' gradient norms differ widely (torque defects in N m against
+kinematic rows), and unnormalised, a ρ large enough for every row made daqp fail.
+:math:`\delta` is then 0, or, where the reduced Hessian is not positive definite (away from
+a local solution), the smallest :data:`DELTA_MIN` · :data:`DELTA_GROWTH`:sup:`j` for which a
+sparse LDLᵀ factorisation (CasADi's ``ldl``, AMD ordering — no BLAS, whose threads crawl on a
+loaded machine) has a positive D. δ is chosen
+afresh at every iterate: carrying the last δ over, as IPOPT does, kept a large δ from the
+first iterations for dozens of iterations.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import casadi as cs
 import numpy as np
 
-#: Weight ρ of the equality-row term (the rows and the variables are O(1) after scaling).
-RHO = 100.0
-DELTA_MIN, DELTA_MAX = 1e-8, 1e8
+#: A CasADi SX or MX expression (the stubs type the two apart; g_F's cost is MX).
+Symbolic = Any
+
+#: Weight ρ of the active rows (each normalised to unit gradient norm) and bounds.
+RHO = 1e4
+DELTA_MIN, DELTA_MAX, DELTA_GROWTH = 1e-8, 1e10, 4.0
+#: Smallest δ of the second attempt (:mod:`planners.solve`): every step damped, none huge.
+RETRY_DELTA_MIN = 1e-2
+#: A row is active when its multiplier exceeds this; a variable when this close to a bound.
+ACTIVE_TOL = 1e-9
 
 
 class ConvexifiedHessian(cs.Callback):
-    """``hess_lag`` for sqpmethod: (x, p, lam_f, lam_g) → H (nx, nx), dense, PD."""
+    """``hess_lag`` for sqpmethod: (x, p, lam_f, lam_g) → H (nx, nx), sparse, PD.
 
-    def __init__(self, x: cs.SX, f: cs.SX, g: cs.SX, equality: np.ndarray) -> None:
+    ``delta_history`` records δ at each call (for diagnostics).
+    """
+
+    def __init__(self, x: Symbolic, f: Symbolic, g: Symbolic, equality: np.ndarray,
+                 lbx: np.ndarray | None = None, ubx: np.ndarray | None = None,
+                 rho: float = RHO) -> None:
         cs.Callback.__init__(self)
         self.nx, self.ng = x.shape[0], g.shape[0]
-        lam_f, lam_g = cs.SX.sym("lam_f"), cs.SX.sym("lam_g", self.ng)
-        lagrangian = lam_f * f + cs.dot(lam_g, g)
-        hess = cs.hessian(lagrangian, x)[0]
-        eq_rows = g[np.flatnonzero(equality).tolist()]
-        self._hess = cs.Function("hess_exact", [x, lam_f, lam_g], [hess])
-        self._jac_eq = cs.Function("jac_eq", [x], [cs.jacobian(eq_rows, x)])
+        self.equality = np.asarray(equality, bool)
+        self.lbx = np.full(self.nx, -np.inf) if lbx is None else np.asarray(lbx, float)
+        self.ubx = np.full(self.nx, np.inf) if ubx is None else np.asarray(ubx, float)
+        sym = cs.MX.sym if isinstance(x, cs.MX) else cs.SX.sym
+        lam_f, lam_g = sym("lam_f"), sym("lam_g", self.ng)
+        w_g, w_x = sym("w_g", self.ng), sym("w_x", self.nx)
+        hess = cs.hessian(lam_f * f + cs.dot(lam_g, g), x)[0]
+        jac = cs.jacobian(g, x)
+        augmented = (hess + rho * cs.mtimes(jac.T, cs.mtimes(cs.diag(w_g), jac))
+                     + rho * cs.diag(w_x))
+        self._hess = cs.Function("hess_augmented", [x, lam_f, lam_g, w_g, w_x], [augmented])
+        self._row_norms2 = cs.Function("row_norms2", [x], [cs.sum2(jac**2)])
+        self._sp = self._hess.sparsity_out(0)
+        self._ldl = cs.Linsol("pd_test", "ldl", self._sp)
+        self._eye = cs.DM.eye(self.nx)
         self.delta = 0.0
+        self.delta_min = DELTA_MIN
+        self.delta_history: list[float] = []
         self.construct("convexified_hessian", {})
 
     def get_n_in(self) -> int:
@@ -63,22 +101,26 @@ class ConvexifiedHessian(cs.Callback):
                 cs.Sparsity.dense(self.ng)][i]
 
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
-        return cs.Sparsity.dense(self.nx, self.nx)
+        return self._sp
 
-    def eval(self, arg: list) -> list:
-        x, lam_f, lam_g = arg[0], arg[2], arg[3]
-        H = np.asarray(cs.DM(self._hess(x, lam_f, lam_g)))  # (nx, nx)
-        A = np.asarray(cs.DM(self._jac_eq(x)))  # (n_eq, nx)
-        H = 0.5 * (H + H.T) + RHO * A.T @ A
+    def _positive_definite(self, H: cs.DM) -> bool:
+        self._ldl.sfact(H)
+        self._ldl.nfact(H)
+        return self._ldl.neig(H) == 0 and self._ldl.rank(H) == self.nx
+
+    def eval(self, arg: Sequence[cs.DM]) -> list[cs.DM]:
+        x = np.asarray(arg[0]).ravel()
+        lam_g = np.asarray(arg[3]).ravel()
+        active = self.equality | (np.abs(lam_g) > ACTIVE_TOL)
+        norms2 = np.asarray(self._row_norms2(x)).ravel()
+        w_g = np.where(active, 1.0 / np.maximum(norms2, 1e-12), 0.0)  # unit-norm rows
+        w_x = ((x <= self.lbx + ACTIVE_TOL) | (x >= self.ubx - ACTIVE_TOL)).astype(float)
+        H = cs.DM(self._hess(x, arg[2], lam_g, w_g, w_x))
         delta = 0.0
-        eye = np.eye(self.nx)
-        while True:
-            try:
-                np.linalg.cholesky(H + delta * eye)
-                break
-            except np.linalg.LinAlgError:
-                delta = DELTA_MIN if delta == 0.0 else delta * 10.0
-                if delta > DELTA_MAX:
-                    break
+        if self.delta_min > DELTA_MIN or not self._positive_definite(H):
+            delta = self.delta_min
+            while delta < DELTA_MAX and not self._positive_definite(H + delta * self._eye):
+                delta *= DELTA_GROWTH
         self.delta = delta
-        return [cs.DM(H + delta * eye)]
+        self.delta_history.append(delta)
+        return [H + delta * self._eye if delta else H]

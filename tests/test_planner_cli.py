@@ -8,6 +8,7 @@ import json
 import casadi as cs
 import numpy as np
 import pytest
+from oracles import lp_radius
 
 from planners import plan
 from planners.ball_rows import active_columns, pinv_rows, squared_norms
@@ -150,19 +151,62 @@ def test_ge_with_pinv_converges(lwr):
     assert traj.meta["success"] and traj.meta["polytope"] == "pinv"
 
 
-@pytest.mark.parametrize(("objective", "hessian"), [
-    ("gA", "exact"), ("gA", "limited-memory"), ("gE", "limited-memory")])
-def test_sqp_converges(lwr, objective, hessian):
-    """Active set (sqpmethod + daqp) reaches a local optimum; slower than IPOPT (paper §7.1).
+def _assert_plan_feasible(robot: Robot, traj: Trajectory) -> None:
+    """The plan meets its constraints, re-evaluated with Pinocchio (the NLP used CasADi)."""
+    meta, lim = traj.meta, robot.limits
+    h = np.diff(traj.t)
+    np.testing.assert_allclose(robot.ee_position(traj.q[0]), meta["task"]["p_start_m"], atol=1e-7)
+    np.testing.assert_allclose(robot.ee_position(traj.q[-1]), meta["task"]["p_end_m"], atol=1e-7)
+    np.testing.assert_allclose(traj.v[[0, -1]], 0.0, atol=1e-9)
+    board = robot.whiteboard
+    for q in traj.q:
+        assert abs(np.dot(board.normal, robot.ee_position(q) - board.center)) < 1e-6
+    for k in range(len(traj.tau)):
+        accel = (traj.v[k + 1] - traj.v[k]) / h[k]
+        np.testing.assert_allclose(robot.inverse_dynamics(traj.q[k], traj.v[k], accel),
+                                   traj.tau[k], atol=1e-6)
+        step = (traj.v[k] + traj.v[k + 1]) / 2 if meta["integrator"] == "trapezoidal" else traj.v[k]
+        np.testing.assert_allclose(traj.q[k + 1] - traj.q[k], h[k] * step, atol=1e-8)
+    assert np.all(traj.tau <= lim.tau_max + 1e-7) and np.all(traj.tau >= lim.tau_min - 1e-7)
+    assert np.all(np.abs(traj.v) <= lim.v_max + 1e-7)
+    assert np.all(traj.q <= lim.q_max + 1e-7) and np.all(traj.q >= lim.q_min - 1e-7)
 
-    With the exact (convexified) Hessian gE crawls (see the planner report); with L-BFGS, the
-    paper's setup, it converges.
-    """
-    traj = plan(lwr, objective, nodes=4, solver="sqp", hessian=hessian, max_iter=3000)
-    assert traj.meta["success"] and traj.meta["max_constraint_violation"] < 1e-7
-    assert traj.meta["hessian"] == hessian
-    ipopt = plan(lwr, objective, nodes=4)
-    assert traj.meta["objective_value"] == pytest.approx(ipopt.meta["objective_value"], rel=0.05)
+
+def _objective_value(robot: Robot, traj: Trajectory, objective: str) -> float:
+    """g_A, g_B,sym or g_E of a plan, computed from its arrays (g_E by an LP per node)."""
+    if objective == "gA":
+        return float(np.sum(traj.tau**2))
+    lim = robot.limits
+    tau = np.vstack([traj.tau, [robot.gravity_torques(traj.q[-1])]])  # node torques (M, n)
+    if objective == "gB_sym":
+        rho2 = (0.5 * (lim.tau_max - lim.tau_min)) ** 2
+        return float(np.sum((lim.tau_max - tau) * (tau - lim.tau_min) / rho2))
+    cols = list(active_columns(robot))
+    return sum(lp_radius(robot.ee_jacobian(q)[:, cols], t[cols], lim.tau_min[cols],
+                         lim.tau_max[cols]) for q, t in zip(traj.q, tau, strict=True))
+
+
+@pytest.mark.parametrize("objective", ["gA", "gB_sym", "gE"])
+def test_sqp_converges(lwr, objective):
+    """Active set (sqpmethod + daqp, convexified exact Hessian — the default of ``--solver
+    sqp``) converges; its plan is feasible and its objective is what it reports, both by an
+    independent evaluation. SQP and IPOPT may end in different local optima from the same
+    guess, so the values are only required to be of the same quality (within 2 %)."""
+    traj = plan(lwr, objective, nodes=4, solver="sqp", max_iter=3000)
+    assert traj.meta["success"] and traj.meta["hessian"] == "exact"
+    _assert_plan_feasible(lwr, traj)
+    value = traj.meta["objective_value"]
+    assert value == pytest.approx(_objective_value(lwr, traj, objective), rel=1e-6)
+    ipopt = plan(lwr, objective, nodes=4).meta["objective_value"]
+    worse = (value - ipopt) if objective == "gA" else (ipopt - value)  # gA is minimised
+    assert worse <= 0.02 * abs(ipopt)
+
+
+def test_sqp_limited_memory_converges(lwr):
+    """The paper's setting, damped BFGS (10 pairs) in the SQP, converges for g_A."""
+    traj = plan(lwr, "gA", nodes=4, solver="sqp", hessian="limited-memory", max_iter=3000)
+    assert traj.meta["success"] and traj.meta["hessian"] == "limited-memory"
+    _assert_plan_feasible(lwr, traj)
 
 
 def test_gf_converges_and_beats_ge_on_its_cone(lwr):

@@ -17,11 +17,11 @@ import argparse
 import json
 import time
 
-from planners import plan
+from planners import OBJECTIVES, plan
 from rfp_sim.errors import PlanningFailed
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.robot import Robot
 
-OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE", "gF")
 #: Paper, Table 1 (Knitro, i7-6700K, no payload, interior point) [s], for reference.
 PAPER_IP_SECONDS = {"gA": 0.07, "gB": 0.08, "gC": 0.11, "gD": 150.46, "gE": 261.66,
                     "gF": 384.28}
@@ -48,18 +48,19 @@ def _run(robot: Robot, objective: str, **kwargs) -> dict:
     }
 
 
-def solver_rows(nodes: int, caps: dict, *, lbfgs: bool) -> list[dict]:
+def solver_rows(intervals: int, caps: dict, *, lbfgs: bool) -> list[dict]:
     """Every objective × solver × payload; SQP with L-BFGS too when ``lbfgs``."""
     configs = [("ipopt", "exact"), ("sqp", "exact")] + ([("sqp", "limited-memory")]
                                                        if lbfgs else [])
     rows = []
     for payload in (0.0, 2.0):
-        robot = Robot.load("kuka_lwr4", payload=payload)
+        robot = Robot.load(DEFAULT_ROBOT, payload=payload)
         for solver, hessian in configs:
             for objective in OBJECTIVES:
-                row = _run(robot, objective, nodes=nodes, solver=solver, hessian=hessian,
+                row = _run(robot, objective, intervals=intervals, solver=solver, hessian=hessian,
                            max_iter=caps[solver])
-                rows.append({"payload_kg": payload, "nodes": nodes, "hessian": hessian, **row})
+                rows.append({"payload_kg": payload, "intervals": intervals, "hessian": hessian,
+                             **row})
     return rows
 
 
@@ -72,11 +73,11 @@ def convergence_summary(rows: list[dict]) -> dict:
     return {"convergence": status, "all_converged": all(r["success"] for r in rows)}
 
 
-def paper_faithful_rows(nodes: int, cap: int) -> list[dict]:
+def paper_faithful_rows(intervals: int, cap: int) -> list[dict]:
     """g_D and g_E without payload in the paper-faithful mode (IPOPT, L-BFGS)."""
-    robot = Robot.load("kuka_lwr4")
-    return [{"payload_kg": 0.0, "nodes": nodes,
-             **_run(robot, obj, nodes=nodes, baseline="paper", max_iter=cap)}
+    robot = Robot.load(DEFAULT_ROBOT)
+    return [{"payload_kg": 0.0, "intervals": intervals,
+             **_run(robot, obj, intervals=intervals, baseline="paper", max_iter=cap)}
             for obj in ("gD", "gE")]
 
 
@@ -87,16 +88,16 @@ def main() -> None:
     parser.add_argument("--sqp-lbfgs", action="store_true",
                         help="also run SQP with the L-BFGS Hessian")
     args = parser.parse_args()
-    nodes = 4 if args.quick else 10
+    intervals = 4 if args.quick else 10
     caps = {"ipopt": 500, "sqp": 300 if args.quick else 3000,
             "paper": 100 if args.quick else 1000}
-    rows = solver_rows(nodes, caps, lbfgs=args.sqp_lbfgs)
-    paper = paper_faithful_rows(nodes, caps["paper"])
+    rows = solver_rows(intervals, caps, lbfgs=args.sqp_lbfgs)
+    paper = paper_faithful_rows(intervals, caps["paper"])
     fast = next(r for r in rows if r["objective"] == "gE" and r["solver"] == "ipopt"
                 and r["payload_kg"] == 0.0)
     slow = next(r for r in paper if r["objective"] == "gE")
     result = {
-        "robot": "kuka_lwr4", "nodes": nodes, "quick": args.quick, "rows": rows,
+        "robot": DEFAULT_ROBOT, "intervals": intervals, "quick": args.quick, "rows": rows,
         **convergence_summary(rows),
         "paper_faithful": paper,
         "paper_faithful_converged": {r["objective"]: r["success"] for r in paper},

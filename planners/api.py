@@ -14,38 +14,45 @@ iterate, marked failed, is ``.stats["trajectory"]``) when the solver does not co
 from __future__ import annotations
 
 import os
+from typing import Any
 
-from planners.problem import ConeSpec, PlanningProblem, ProblemError, Task
+from planners.problem import (
+    DEFAULT_END_ST_M,
+    DEFAULT_START_ST_M,
+    ConeSpec,
+    PlanningProblem,
+    ProblemError,
+    Task,
+)
 from planners.solve import solve
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
 
-def plan(
-    robot: Robot | str = "kuka_lwr4",
+def planning_problem(
+    robot: Robot | str = DEFAULT_ROBOT,
     objective: str = "gA",
     *,
-    nodes: int = 10,
+    intervals: int = 10,
     duration_s: float = 1.0,
     solver: str = "ipopt",
     hessian: str = "exact",
     polytope: str = "exact",
     payload_kg: float | None = None,
-    start_st_m: tuple[float, float] = (-0.25, 0.0),
-    end_st_m: tuple[float, float] = (0.25, 0.0),
+    start_st_m: tuple[float, float] = DEFAULT_START_ST_M,
+    end_st_m: tuple[float, float] = DEFAULT_END_ST_M,
     cone_direction_deg: float = 0.0,
     cone_half_angle_deg: float = 30.0,
     cone_planes: int = 8,
     velocity_scale: float = 1.0,
     torque_scale: float = 1.0,
     baseline: str | None = None,
-    warm_start: Trajectory | str | os.PathLike[str] | None = None,
     max_iter: int = 500,
     integrator: str = "euler",
     smoothing: float = 0.0,
-    progress: bool = False,
-) -> Trajectory:
-    """Plan one trajectory on the robot's whiteboard (see :class:`PlanningProblem`).
+) -> tuple[Robot, PlanningProblem]:
+    """The robot and the :class:`PlanningProblem` on its whiteboard that :func:`plan` solves.
 
     ``robot`` is a loaded :class:`Robot` (its payload and whiteboard are used; ``payload_kg``
     must then be None or equal) or a model name (loaded with ``payload_kg``, default 0).
@@ -62,12 +69,30 @@ def plan(
         raise ProblemError(f"robot {robot.name!r} has no whiteboard (task space of dimension "
                            f"{robot.task_dim}); the planner needs the 3-D whiteboard task")
     problem = PlanningProblem(
-        robot=robot.name, payload_kg=carried, objective=objective, nodes=nodes,
+        robot=robot.name, payload_kg=carried, objective=objective, intervals=intervals,
         duration_s=duration_s, task=Task(board, start_st_m, end_st_m),
         polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes),
         velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
         smoothing=smoothing)
+    return robot, problem
+
+
+def plan(
+    robot: Robot | str = DEFAULT_ROBOT,
+    objective: str = "gA",
+    *,
+    warm_start: Trajectory | str | os.PathLike[str] | None = None,
+    progress: bool = False,
+    **options: Any,
+) -> Trajectory:
+    """Plan one trajectory on the robot's whiteboard.
+
+    ``options`` are the keywords of :func:`planning_problem` (``intervals``, ``duration_s``,
+    ``solver``, ``integrator``, ...). ``warm_start`` is a trajectory (or its file) to start
+    the solver from; ``progress`` prints the iterations.
+    """
+    robot, problem = planning_problem(robot, objective, **options)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
         warm_start = Trajectory.load(warm_start, robot=robot)
     return solve(problem, robot, warm_start=warm_start, progress=progress)

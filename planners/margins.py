@@ -1,14 +1,9 @@
-r"""The robot a plan was made for; per-node margins live in :mod:`rfp_sim.plan_margins`.
-
-``NodeMargins``, ``node_margins`` and ``node_torques`` are imported here for the planner's
-callers (``rfp-sim margins``, the tests).
-"""
+r"""The robot a plan was made for (from its metadata); margins live in :mod:`rfp_sim.margins`."""
 
 from __future__ import annotations
 
-from rfp_sim.plan_margins import NodeMargins as NodeMargins
-from rfp_sim.plan_margins import node_margins as node_margins
-from rfp_sim.plan_margins import node_torques as node_torques
+from typing import Any
+
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -19,7 +14,8 @@ def robot_for(traj: Trajectory) -> Robot:
 
     meta = traj.meta
     board = (meta.get("task") or {}).get("whiteboard")
-    whiteboard = Whiteboard(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in board.items()}) if board else True
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
+                              for k, v in (board or {}).items()}
+    whiteboard = Whiteboard(**fields) if board else True
     return Robot.load(meta.get("robot", "kuka_lwr4"), payload=float(meta.get("payload_kg", 0.0)),
                       whiteboard=whiteboard)

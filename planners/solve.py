@@ -43,10 +43,11 @@ import casadi as cs
 import numpy as np
 
 from planners.initial_guess import board_path_guess, warm_start_guess
-from planners.objectives import ObjectiveTerm, build_objective
+from planners.objectives import build_objective
 from planners.problem import PlanningProblem
 from planners.progress import ProgressPrinter
 from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
+from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.robot import Robot
@@ -104,6 +105,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
 def _nlp_dict(nlp: Transcription, term: ObjectiveTerm, scale: float) -> dict:
     x, g = nlp.x, nlp.g
     if term.mx_cost is None:
+        assert term.cost is not None  # an SX cost whenever there is no MX one
         return {"x": x, "f": scale * term.cost, "g": g}
     x_mx = cs.MX.sym("x", x.shape[0])
     g_mx = cs.Function("constraints", [x], [g])(x_mx)
@@ -177,12 +179,11 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     stats = {
         "status": status, "success": success,
         "iterations": int(raw.get("iter_count", -1)), "attempts": int(raw.get("attempts", 1)),
-        "n_evals": _counts(raw),
+        "n_evals": {**_counts(raw), **term_counts(term)},
         "solve_time_s": solve_s, "build_time_s": build_s,
         "objective_value": value, "objective_scale": scale,
         "max_constraint_violation": violation,
     }
-    stats["n_evals"].update(term_counts(term))
     traj = to_trajectory(nlp, x, problem, robot, stats, failed=not success)
     if not success:
         why = status if raw.get("success", False) is False else (
@@ -203,7 +204,7 @@ def term_counts(term: ObjectiveTerm) -> dict:
 
 def to_trajectory(nlp: Transcription, x: np.ndarray, problem: PlanningProblem, robot: Robot,
                   stats: dict, *, failed: bool) -> Trajectory:
-    """A :class:`Trajectory` with the metadata of DESIGN.md §6."""
+    """A :class:`Trajectory` with the metadata of docs/design.md §6."""
     blocks = nlp.unpack(x)
     meta = {
         **problem.to_meta(), "robot": robot.name, "joint_names": list(robot.joint_names),

@@ -67,7 +67,7 @@ class ConvexifiedHessian(cs.Callback):
         self.equality = np.asarray(equality, bool)
         self.lbx = np.full(self.nx, -np.inf) if lbx is None else np.asarray(lbx, float)
         self.ubx = np.full(self.nx, np.inf) if ubx is None else np.asarray(ubx, float)
-        sym = cs.MX.sym if isinstance(x, cs.MX) else cs.SX.sym
+        sym: Any = cs.MX.sym if isinstance(x, cs.MX) else cs.SX.sym
         lam_f, lam_g = sym("lam_f"), sym("lam_g", self.ng)
         w_g, w_x = sym("w_g", self.ng), sym("w_x", self.nx)
         hess = cs.hessian(lam_f * f + cs.dot(lam_g, g), x)[0]

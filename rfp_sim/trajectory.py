@@ -1,6 +1,6 @@
 r"""Planned trajectories: the ``.npz`` file format and the smooth reference sampler.
 
-File (DESIGN.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
+File (docs/design.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
 string ``meta`` (robot, payload, objective, polytope method, cone, task, solver, status,
 iterations, evaluation counts, solve time, objective value, max constraint violation, and the
 ``integrator`` of the transcription).
@@ -33,24 +33,25 @@ Outside [t_1, t_M] the reference holds the end point with zero velocity and acce
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import IO, TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from rfp_sim.errors import TrajectoryError
-from rfp_sim.fileio import write_atomic
+from rfp_sim.fileio import json_ready, write_atomic
 
 if TYPE_CHECKING:
     from rfp_sim.robot import Robot
 
 FORMAT_VERSION = 1
-#: Transcriptions whose motion :meth:`Trajectory.sample` knows how to reproduce.
+#: Transcriptions (kinematic defects) whose motion :meth:`Trajectory.sample` reproduces: the
+#: paper's explicit Euler, or the update that is exact for a constant acceleration on each
+#: interval (see :mod:`planners.transcription`). The planner accepts exactly these.
 INTEGRATORS = ("euler", "trapezoidal")
 
 
@@ -162,9 +163,9 @@ class Trajectory:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the ``.npz`` file atomically (temporary file, then rename)."""
         meta = {"format_version": FORMAT_VERSION, **self.meta}
-        meta_json = json.dumps(meta, allow_nan=False, default=_json_default)
+        meta_json = json.dumps(json_ready(meta), allow_nan=False)
 
-        def write(f: io.BufferedIOBase) -> None:
+        def write(f: IO[bytes]) -> None:
             np.savez(f, t=self.t, q=self.q, v=self.v, tau=self.tau, meta=np.array(meta_json))
 
         return write_atomic(path, write)
@@ -240,10 +241,3 @@ def _validate_arrays(t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarra
     if np.any(np.diff(t) <= 0):
         raise TrajectoryError(f"{source}: t must be strictly increasing")
 
-
-def _json_default(obj: object) -> object:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot store {type(obj).__name__} in trajectory metadata")

@@ -1,4 +1,4 @@
-"""``rfp-sim plan`` (trajectory optimisation) and ``rfp-sim margins`` (per-node ball radii).
+"""``rfp-sim plan`` (trajectory optimisation) and ``rfp-sim margins`` (per-node margins).
 
 ``plan`` exits 0 and writes ``--out`` atomically on success. A solve that does not converge
 prints the solver status and exits 2 without writing, unless ``--keep-failed`` (then the last
@@ -15,12 +15,20 @@ import sys
 import numpy as np
 
 from rfp_sim.errors import PlanningFailed, RfpSimError
+from rfp_sim.fileio import json_ready
 from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.scene import Whiteboard
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from planners.problem import HESSIANS, INTEGRATORS, OBJECTIVES, SOLVERS
+    from planners.problem import (
+        DEFAULT_END_ST_M,
+        DEFAULT_START_ST_M,
+        HESSIANS,
+        INTEGRATORS,
+        OBJECTIVES,
+        SOLVERS,
+    )
     from rfp_sim.polytope import METHODS
 
     p = sub.add_parser("plan", help="optimise a whiteboard trajectory (paper §6)")
@@ -31,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--solver", default="ipopt", choices=SOLVERS)
     p.add_argument("--hessian", default="exact", choices=HESSIANS,
                    help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
-    p.add_argument("--nodes", type=int, default=10, metavar="N", help="segments (default 10)")
+    p.add_argument("--intervals", type=int, default=10, metavar="N",
+                   help="N intervals, N + 1 nodes (default 10)")
     p.add_argument("--duration", type=float, default=1.0, metavar="S", help="T [s] (default 1)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
@@ -42,9 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--baseline", choices=("paper",), default=None,
                    help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
     p.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
-    p.add_argument("--start", type=float, nargs=2, default=(-0.25, 0.0), metavar=("S", "T"),
+    p.add_argument("--start", type=float, nargs=2, default=DEFAULT_START_ST_M, metavar=("S", "T"),
                    help="p_I in whiteboard coordinates [m] (default -0.25 0)")
-    p.add_argument("--end", type=float, nargs=2, default=(0.25, 0.0), metavar=("S", "T"),
+    p.add_argument("--end", type=float, nargs=2, default=DEFAULT_END_ST_M, metavar=("S", "T"),
                    help="p_F in whiteboard coordinates [m] (default 0.25 0)")
     p.add_argument("--board-center", type=float, nargs=3, metavar=("X", "Y", "Z"),
                    help="whiteboard centre [m] (default 0.55 0 0.45)")
@@ -69,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--verbose", action="store_true", help="live progress even without a TTY")
     p.set_defaults(func=_plan)
 
-    p = sub.add_parser("margins", help="largest-ball radius of a plan at each node (§7.2)")
+    p = sub.add_parser("margins", help="margin (largest-ball radius) of a plan at each node (§7.2)")
     p.add_argument("file", metavar="FILE", help="trajectory .npz")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -96,7 +105,7 @@ def _plan(args: argparse.Namespace) -> int:
     robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
     try:
-        traj = plan(robot, args.objective, nodes=args.nodes, duration_s=args.duration,
+        traj = plan(robot, args.objective, intervals=args.intervals, duration_s=args.duration,
                     solver=args.solver, hessian=args.hessian, polytope=args.polytope,
                     start_st_m=tuple(args.start), end_st_m=tuple(args.end),
                     cone_direction_deg=args.direction,
@@ -114,7 +123,7 @@ def _plan(args: argparse.Namespace) -> int:
     traj.save(args.out)
     meta = traj.meta
     if args.json:
-        print(json.dumps(meta, default=_plain))
+        print(json.dumps(json_ready(meta)))
         return 0
     evals = ", ".join(f"{k} {v}" for k, v in meta["n_evals"].items())
     print(f"{meta['objective']} on {meta['robot']} (payload {meta['payload_kg']:g} kg, "
@@ -127,32 +136,28 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _margins(args: argparse.Namespace) -> int:
-    from planners.margins import node_margins, robot_for
+    from planners.margins import robot_for
+    from rfp_sim.margins import plan_margins
     from rfp_sim.trajectory import Trajectory
 
     traj = Trajectory.load(args.file)
     robot = robot_for(traj)
     traj.check_robot(robot, source=args.file)
-    margins = node_margins(traj, robot, args.polytope)
+    margins = plan_margins(traj, robot, args.polytope)
     if args.json:
         print(json.dumps({
             "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
             "payload_kg": traj.meta.get("payload_kg", 0.0), "polytope": args.polytope,
-            "t": margins.t.tolist(), "radius_n": margins.radius_n.tolist(),
-            "direction": margins.direction.tolist(), "mean_radius_n": margins.mean_n,
-            "min_radius_n": margins.min_n, "failed": traj.failed}))
+            "t": margins.t.tolist(), "margin_n": margins.margin_n.tolist(),
+            "direction": margins.direction.tolist(), "mean_margin_n": margins.mean_n,
+            "min_margin_n": margins.min_n, "failed": traj.failed}))
         return 0
     print(f"{args.file}: {traj.meta.get('objective')} on {robot.name}, residual force "
-          f"polytope ({args.polytope}), largest ball at each node")
-    print(f"{'node':>4} {'t [s]':>7} {'radius [N]':>11}  worst direction")
-    for k, (t, r, d) in enumerate(zip(margins.t, margins.radius_n, margins.direction,
+          f"polytope ({args.polytope}), margin (largest ball) at each node")
+    print(f"{'node':>4} {'t [s]':>7} {'margin [N]':>11}  worst direction")
+    for k, (t, r, d) in enumerate(zip(margins.t, margins.margin_n, margins.direction,
                                       strict=True)):
         print(f"{k + 1:4d} {t:7.3f} {r:11.2f}  {np.round(d, 3).tolist()}")
     print(f"mean {margins.mean_n:.2f} N, min {margins.min_n:.2f} N")
     return 0
 
-
-def _plain(obj: object) -> object:
-    if isinstance(obj, np.ndarray | np.generic):
-        return obj.tolist()
-    raise TypeError(f"cannot print {type(obj).__name__} as JSON")

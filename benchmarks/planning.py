@@ -5,10 +5,11 @@
 ``--solver sqp``) × payload (0, 2 kg) and reports solve seconds, iterations, function and
 gradient evaluations and each run's convergence status (``convergence``, ``all_converged``);
 ``--sqp-lbfgs`` adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode
-(finite-difference gradients of the V-rep → qhull → LP pipeline, L-BFGS, its own stopping
-rule: :data:`planners.solve.PAPER_FAITHFUL_STOP`) and the ratio of its solve time to the
-exact-derivative g_E's, both measured in this run. Failed solves are reported with their
-status, not hidden. ``--quick`` uses N = 4 and smaller iteration caps.
+(finite-difference gradients of the V-rep → qhull → LP pipeline, IPOPT with L-BFGS and the
+acceptable-level stop of :mod:`planners.solve`, ``--paper-max-iter`` iterations) and the
+ratio of its solve time to the exact-derivative g_E's (IPOPT), both measured in this run.
+Failed solves are reported with their status, not hidden. ``--quick`` uses N = 4 and smaller
+iteration caps.
 """
 
 from __future__ import annotations
@@ -87,10 +88,12 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="N = 4 and small iteration caps")
     parser.add_argument("--sqp-lbfgs", action="store_true",
                         help="also run SQP with the L-BFGS Hessian")
+    parser.add_argument("--paper-max-iter", type=int, default=1000,
+                        help="iteration cap of the paper-faithful runs")
     args = parser.parse_args()
     intervals = 4 if args.quick else 10
     caps = {"ipopt": 500, "sqp": 300 if args.quick else 3000,
-            "paper": 100 if args.quick else 1000}
+            "paper": 100 if args.quick else args.paper_max_iter}
     rows = solver_rows(intervals, caps, lbfgs=args.sqp_lbfgs)
     paper = paper_faithful_rows(intervals, caps["paper"])
     fast = next(r for r in rows if r["objective"] == "gE" and r["solver"] == "ipopt"

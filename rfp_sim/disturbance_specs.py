@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
@@ -138,7 +137,7 @@ class DisturbanceSpec:
         merged: dict[str, Value] = dict(defaults)
         for key, value in self.params.items():
             merged[key] = _checked(self.name, key, value)
-        object.__setattr__(self, "params", MappingProxyType(merged))
+        object.__setattr__(self, "params", merged)  # a plain dict: specs go to worker processes
 
     def with_params(self, **changes: Value) -> DisturbanceSpec:
         """The same disturbance with some parameters replaced."""

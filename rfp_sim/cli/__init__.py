@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from rfp_sim.errors import RfpSimError
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
-COMMAND_MODULES = ("models", "planning", "torques", "scenarios", "demo")
+COMMAND_MODULES = ("models", "planning", "torques", "scenarios", "demo", "study")
 
 
 def build_parser() -> argparse.ArgumentParser:

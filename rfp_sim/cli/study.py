@@ -1,0 +1,140 @@
+"""``rfp-sim study``: Monte Carlo disturbance studies (see :mod:`rfp_sim.study`).
+
+Heavy imports (MuJoCo, the planners, Dask) happen inside :func:`_run`, not when the parser is
+built. Errors in the options are one line ``rfp-sim study: error: ...`` and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import types
+from typing import NoReturn
+
+from rfp_sim.cli import argtypes
+
+MAX_EPISODES = 1_000_000
+MAX_SWEEP_VALUES = 100_000
+EXIT_INTERRUPTED = 130
+
+
+def key_value(text: str) -> tuple[str, float]:
+    """``KEY=VALUE`` with a finite number."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    return key, argtypes.finite(value)
+
+
+def sweep_axis(text: str) -> tuple[str, list[float]]:
+    """``KEY=START:STOP:STEP`` (STOP excluded, as in ``range``) or ``KEY=V1,V2,...``."""
+    key, sep, spec = text.partition("=")
+    if not sep or not key or not spec:
+        raise argparse.ArgumentTypeError(f"expected KEY=START:STOP:STEP or KEY=V1,V2,..., "
+                                         f"got {text!r}")
+    if ":" not in spec:
+        return key, [argtypes.finite(v) for v in spec.split(",")]
+    parts = spec.split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"sweep range must be START:STOP:STEP, got {spec!r}")
+    start, stop, step = (argtypes.finite(p) for p in parts)
+    if step == 0:
+        raise argparse.ArgumentTypeError(f"sweep {key}: STEP must not be 0")
+    count = math.ceil((stop - start) / step - 1e-9)
+    if count <= 0:
+        raise argparse.ArgumentTypeError(
+            f"sweep {key}={spec} is empty (STOP is excluded; e.g. {key}=100:501:50 "
+            "includes 500)")
+    if count > MAX_SWEEP_VALUES:
+        raise argparse.ArgumentTypeError(f"sweep {key}={spec} has {count} values; at most "
+                                         f"{MAX_SWEEP_VALUES}")
+    return key, [start + i * step for i in range(count)]
+
+
+def _one_line_error(self: argparse.ArgumentParser, message: str) -> NoReturn:
+    print(f"{self.prog}: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "study", help="Monte Carlo of plans under seeded disturbances (local or Dask)",
+        description="Run every plan under every disturbance setting and seed; write one row "
+        "per episode (Parquet, CSV), a summary JSON and plots into --out. Re-running the same "
+        "command resumes: only missing episodes run.")
+    p.error = types.MethodType(_one_line_error, p)  # type: ignore[method-assign]
+    src = p.add_argument_group("plans (one or both)")
+    src.add_argument("--traj", nargs="+", default=[], metavar="FILE", help="trajectory .npz files")
+    src.add_argument("--objective", nargs="+", default=[], metavar="NAME",
+                     help="objectives to plan (cached), e.g. gA gE")
+    p.add_argument("--robot", default=None, help="robot (default kuka_lwr4)")
+    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
+                   help="payload mass at the EE [kg] (default 0)")
+    p.add_argument("--unknown-payload", action="store_true",
+                   help="the controller's model leaves the payload out")
+    p.add_argument("--bandwidth", type=argtypes.positive, default=50.0, metavar="RAD_S",
+                   help="controller bandwidth [rad/s] (default 50)")
+    p.add_argument("--damping", type=argtypes.positive, default=1.0, help="damping (default 1)")
+    p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
+    p.add_argument("--disturbance", required=True, metavar="NAME",
+                   help="none, impulse, directional, constant, random or noise")
+    p.add_argument("--set", nargs="+", type=key_value, default=[], action="extend",
+                   metavar="KEY=VALUE", help="fixed disturbance parameters, e.g. peak=300")
+    p.add_argument("--sweep", nargs="+", type=sweep_axis, default=[], action="extend",
+                   metavar="KEY=START:STOP:STEP",
+                   help="sweep axes (STOP excluded) or KEY=V1,V2,...: a disturbance parameter "
+                   "or payload_kg, bandwidth_rad_s, damping, max_err_ee_m, max_saturated_s")
+    p.add_argument("--episodes", type=argtypes.count(MAX_EPISODES), default=1, metavar="N",
+                   help="seeded episodes per plan and setting (default 1)")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="root seed (default 0)")
+    p.add_argument("--max-error", type=argtypes.positive, default=0.05, metavar="M",
+                   help="failure: EE tracking error above this [m] (default 0.05)")
+    p.add_argument("--max-saturated", type=argtypes.positive, default=0.1, metavar="S",
+                   help="failure: a joint saturated this long in a row [s] (default 0.1)")
+    p.add_argument("--out", required=True, metavar="DIR", help="study directory")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=argtypes.count(1024), default=1, metavar="K",
+                       help="local worker processes (default 1)")
+    where.add_argument("--dask-local", type=argtypes.count(1024), metavar="K",
+                       help="run on a new Dask LocalCluster of K workers")
+    where.add_argument("--dask-scheduler", metavar="ADDR",
+                       help="run on the Dask scheduler at ADDR (tcp://HOST:8786)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from rfp_sim.study.runner import StudyInterrupted, backend_for, execute, make_spec
+
+    settings = {"payload_kg": args.payload, "unknown_payload": args.unknown_payload,
+                "bandwidth_rad_s": args.bandwidth, "damping": args.damping,
+                "integral": not args.no_integral, "max_err_ee_m": args.max_error,
+                "max_saturated_s": args.max_saturated, "use_cache": not args.no_cache}
+    if args.robot is not None:
+        settings["robot"] = args.robot
+    sweep = dict(args.sweep)
+    if len(sweep) != len(args.sweep):
+        raise_error("--sweep: a key is given twice")
+    spec = make_spec(trajectories=args.traj, objectives=args.objective,
+                     disturbance=args.disturbance, params=dict(args.set), sweep=sweep,
+                     episodes=args.episodes, seed=args.seed, **settings)
+    backend = backend_for(args.workers, args.dask_local, args.dask_scheduler)
+    try:
+        table = execute(spec, args.out, backend, quiet=args.quiet)
+    except StudyInterrupted as stop:
+        print(f"rfp-sim study: interrupted: {stop.finished} of {stop.total} episodes finished "
+              f"and written to {args.out}; run the same command to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not args.quiet:
+        failed = sum(bool(x) for x in table.column("failed").to_pylist())
+        print(f"{table.num_rows} episodes, {failed} failed; results in {args.out}",
+              file=sys.stderr)
+    return 0
+
+
+def raise_error(message: str) -> NoReturn:
+    from rfp_sim.errors import RfpSimError
+
+    raise RfpSimError(message)

@@ -1,0 +1,153 @@
+"""What a study runs: trajectories × settings (a sweep grid) × seeded episodes.
+
+A :class:`StudySpec` expands into :class:`~rfp_sim.study.episode.EpisodeTask` s in one fixed
+order — trajectory, then setting (the product of the sweep axes in the order given), then
+replicate r = 0 … episodes − 1. Episode seeds come from ``numpy.random.SeedSequence(seed,
+spawn_key=(setting, r))``: independent streams per setting and replicate, and the *same* pushes
+for every trajectory (a paired comparison of plans). So a task's result depends only on the
+task, never on which worker or backend ran it or in what order.
+
+A sweep key is a parameter of the disturbance (:mod:`rfp_sim.disturbance_specs`) or one of
+:data:`SWEEPABLE_SETTINGS` (controller gains, payload, failure bounds).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rfp_sim.disturbance_specs import DisturbanceSpec
+from rfp_sim.env.settings import EpisodeSettings
+from rfp_sim.errors import RfpSimError
+from rfp_sim.study.episode import EpisodeTask
+from rfp_sim.trajectory import Trajectory
+
+SWEEPABLE_SETTINGS = ("payload_kg", "bandwidth_rad_s", "damping", "max_err_ee_m",
+                      "max_saturated_s")
+MAX_EPISODES = 1_000_000
+
+
+def check_axes(disturbance: str, params: Mapping[str, float],
+               sweep: Mapping[str, Sequence[float]]) -> None:
+    """The disturbance name, its fixed parameters and the sweep keys and values are valid."""
+    base = DisturbanceSpec(disturbance, params)  # checks the name and the parameters
+    for key, value in base.params.items():
+        if isinstance(value, tuple):
+            raise RfpSimError(f"study parameter {key} must be a number (directions are "
+                              f"angles [deg]), got {value}")
+    for key, values in sweep.items():
+        if key not in SWEEPABLE_SETTINGS and key not in base.params:
+            valid = ", ".join([*base.params, *SWEEPABLE_SETTINGS])
+            raise RfpSimError(f"cannot sweep {key!r} for disturbance {disturbance!r}; "
+                              f"valid keys: {valid}")
+        if len(values) == 0:
+            raise RfpSimError(f"sweep {key} has no values (an empty range)")
+        for v in values:
+            if not np.isfinite(v):
+                raise RfpSimError(f"sweep {key} values must be finite, got {v}")
+        for v in (min(values), max(values)):
+            if key in SWEEPABLE_SETTINGS:
+                EpisodeSettings().replace(**{key: float(v)})  # the setting's own checks
+            else:
+                base.with_params(**{key: float(v)})
+
+
+def check_counts(episodes: int, seed: int) -> None:
+    """Episodes per setting in [1, MAX_EPISODES] and a seed >= 0."""
+    if not (isinstance(episodes, int) and 1 <= episodes <= MAX_EPISODES):
+        raise RfpSimError(f"episodes must be an integer from 1 to {MAX_EPISODES}, "
+                          f"got {episodes!r}")
+    if not (isinstance(seed, int) and seed >= 0):
+        raise RfpSimError(f"seed must be an integer >= 0, got {seed!r}")
+
+
+@dataclass(frozen=True)
+class TrajectorySource:
+    """A labelled plan: the trajectory and where it came from (file path or objective)."""
+
+    label: str
+    trajectory: Trajectory
+    origin: str
+
+
+@dataclass(frozen=True, eq=False)
+class StudySpec:
+    """The study: plans, base settings, disturbance, sweep axes, replicates and root seed."""
+
+    trajectories: Sequence[TrajectorySource]
+    settings: EpisodeSettings
+    disturbance: str
+    params: Mapping[str, float] = field(default_factory=dict)
+    sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
+    episodes: int = 1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.trajectories:
+            raise RfpSimError("a study needs at least one trajectory or objective")
+        labels = [t.label for t in self.trajectories]
+        if len(set(labels)) != len(labels):
+            raise RfpSimError(f"trajectory labels must be distinct, got {labels}")
+        check_counts(self.episodes, self.seed)
+        check_axes(self.disturbance, self.params, self.sweep)
+
+    def grid(self) -> list[dict[str, float]]:
+        """The sweep's settings, one dict per grid point (one empty dict without a sweep)."""
+        keys = list(self.sweep)
+        return [dict(zip(keys, (float(v) for v in point), strict=True))
+                for point in itertools.product(*(self.sweep[k] for k in keys))]
+
+    def tasks(self) -> list[EpisodeTask]:
+        """Every episode of the study, in the study's order (module docstring)."""
+        out = []
+        base = DisturbanceSpec(self.disturbance, self.params)
+        study = self.fingerprint()
+        for source in self.trajectories:
+            for s, point in enumerate(self.grid()):
+                params = {k: v for k, v in point.items() if k not in SWEEPABLE_SETTINGS}
+                changes = {k: v for k, v in point.items() if k in SWEEPABLE_SETTINGS}
+                settings = self.settings.replace(trajectory=source.trajectory, **changes)
+                for r in range(self.episodes):
+                    seq = np.random.SeedSequence(self.seed, spawn_key=(s, r))
+                    episode_seed = int(seq.generate_state(1, np.uint64)[0]) >> 1  # < 2**63
+                    out.append(EpisodeTask(
+                        study=study, key=f"{source.label}/{s}/{r}", trajectory=source.label,
+                        setting=s, replicate=r, seed=episode_seed, settings=settings,
+                        disturbance=base.with_params(**params), sweep=point))
+        return out
+
+    def describe(self) -> dict[str, object]:
+        """A JSON-ready description (what the summary records and resuming compares)."""
+        s = self.settings
+        return {
+            "trajectories": {t.label: t.origin for t in self.trajectories},
+            "trajectory_sha256": {t.label: _digest(t.trajectory) for t in self.trajectories},
+            "robot": s.robot, "payload_kg": s.payload_kg, "unknown_payload": s.unknown_payload,
+            "controller": {"bandwidth_rad_s": s.bandwidth_rad_s, "damping": s.damping,
+                           "integral": s.integral, "control_period_s": s.control_period_s},
+            "dt_s": s.dt_s, "failure": {"max_err_ee_m": s.max_err_ee_m,
+                                        "max_saturated_s": s.max_saturated_s},
+            "disturbance": self.disturbance,
+            "params": dict(DisturbanceSpec(self.disturbance, self.params).params),
+            "sweep": {k: [float(v) for v in vals] for k, vals in self.sweep.items()},
+            "episodes": self.episodes, "seed": self.seed,
+        }
+
+    def fingerprint(self) -> str:
+        """SHA-256 of :meth:`describe` without the file paths (the plans' hashes stay): a study
+        directory holds one study."""
+        text = json.dumps({k: v for k, v in self.describe().items() if k != "trajectories"},
+                          sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _digest(traj: Trajectory) -> str:
+    h = hashlib.sha256()
+    for a in (traj.t, traj.q, traj.v, traj.tau):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()

@@ -3,6 +3,7 @@ gives for the episode's seed, resuming after a kill or Ctrl-C, and bad options."
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import signal
@@ -96,10 +97,8 @@ def _finished(path: Path) -> int:
         return 0
     count = 0
     for line in path.read_text().splitlines():
-        try:
+        with contextlib.suppress(ValueError):
             count += isinstance(json.loads(line), dict)
-        except ValueError:
-            pass
     return count
 
 

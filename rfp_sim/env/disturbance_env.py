@@ -32,7 +32,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from rfp_sim.env.observation import current_margins, observation_space, observe
+from rfp_sim.env.observation import Observer, current_margins, observation_space
 from rfp_sim.env.render import FrameRenderer, Viewer
 from rfp_sim.env.reward import ActionMap, reward_terms, total_reward
 from rfp_sim.env.settings import EpisodeSettings
@@ -76,7 +76,8 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
                               "(same robot and action mode); make a new environment instead")
         self.settings, self.parts, self._actions = settings, parts, actions
         self.action_space = actions.space
-        self.observation_space = self._obs_space = obs_space
+        self.observation_space = obs_space
+        self._observer = Observer(obs_space)
         self._steps_per_action = settings.control_steps_per_action * \
             parts.loop.config.control_every
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / settings.action_period_s}
@@ -137,7 +138,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         loop, parts = self.parts.loop, self.parts
         exact, pinv, inside = current_margins(loop, row, f_last)
-        obs = observe(self._obs_space, loop, row, parts.ee_planned, (exact, pinv), f_last)
+        obs = self._observer(loop, row, parts.ee_planned, (exact, pinv), f_last)
         run = loop.current()
         info = {"t_s": float(run.t[row] - run.t[0]), "margin_exact_n": exact,
                 "margin_pinv_n": pinv, "inside_exact": inside, "saturated": np.array(saturated),

@@ -44,7 +44,7 @@ def _box(low: np.ndarray | float, high: np.ndarray | float, shape: tuple[int, ..
 
 
 def observation_space(robot: Robot, speed_bound_rad_s: np.ndarray) -> gymnasium.spaces.Dict:
-    """The space of :func:`observe` for ``robot`` (n joints)."""
+    """The space of :class:`Observer` for ``robot`` (n joints)."""
     lim, n = robot.limits, robot.nq
     q_lo = np.where(np.isfinite(lim.q_min), lim.q_min - np.pi, -4 * np.pi)
     q_hi = np.where(np.isfinite(lim.q_max), lim.q_max + np.pi, 4 * np.pi)
@@ -70,20 +70,31 @@ def current_margins(loop: ClosedLoop, row: int, f_world: np.ndarray
     return float(m.margin_exact_n[0]), float(m.margin_pinv_n[0]), bool(m.inside_exact[0])
 
 
-def observe(space: gymnasium.spaces.Dict, loop: ClosedLoop, row: int, ee_planned: np.ndarray,
-            margins: tuple[float, float], f_last: np.ndarray) -> dict[str, np.ndarray]:
-    """The observation of the state at ``row`` of the loop's buffers (see the table above)."""
-    run = loop.current()
-    duration = max(loop.steps_planned * loop.config.dt_s, 1e-12)
-    raw = {"q": run.q[row], "v": run.v[row], "q_ref": run.q_ref[row], "v_ref": run.v_ref[row],
-           "phase": np.array([min(row * loop.config.dt_s / duration, 1.0)]),
-           "ee_error_m": ee_planned[row] - run.ee[row],
-           "margin_exact_n": np.array([margins[0]]), "margin_pinv_n": np.array([margins[1]]),
-           "f_ext_n": f_last}
-    out = {}
-    for key in KEYS:
-        box = space[key]
-        assert isinstance(box, gymnasium.spaces.Box)
-        value = np.nan_to_num(np.asarray(raw[key], dtype=float), nan=0.0)
-        out[key] = np.clip(value, box.low, box.high).astype(np.float32)
-    return out
+class Observer:
+    """Builds observations of one space: every value clipped at once in a flat buffer."""
+
+    def __init__(self, space: gymnasium.spaces.Dict) -> None:
+        self.space = space
+        boxes = [space[k] for k in KEYS]
+        assert all(isinstance(b, gymnasium.spaces.Box) for b in boxes)
+        low = [np.ravel(b.low) for b in boxes]  # type: ignore[attr-defined]
+        high = [np.ravel(b.high) for b in boxes]  # type: ignore[attr-defined]
+        ends = np.cumsum([x.size for x in low])
+        self._slices = [slice(int(e - x.size), int(e)) for e, x in zip(ends, low, strict=True)]
+        self._low = np.concatenate(low).astype(float)  # (D,)
+        self._high = np.concatenate(high).astype(float)  # (D,)
+        self._flat = np.empty(int(ends[-1]))
+
+    def __call__(self, loop: ClosedLoop, row: int, ee_planned: np.ndarray,
+                 margins: tuple[float, float], f_last: np.ndarray) -> dict[str, np.ndarray]:
+        """The observation of the state at ``row`` of the loop's buffers (table above)."""
+        run, flat, sl = loop.current(), self._flat, self._slices
+        duration = max(loop.steps_planned * loop.config.dt_s, 1e-12)
+        flat[sl[0]], flat[sl[1]] = run.q[row], run.v[row]
+        flat[sl[2]], flat[sl[3]] = run.q_ref[row], run.v_ref[row]
+        flat[sl[4]] = min(row * loop.config.dt_s / duration, 1.0)
+        np.subtract(ee_planned[row], run.ee[row], out=flat[sl[5]])
+        flat[sl[6]], flat[sl[7]], flat[sl[8]] = margins[0], margins[1], f_last
+        clipped = np.clip(np.where(np.isnan(flat), 0.0, flat), self._low, self._high)
+        values = clipped.astype(np.float32)
+        return {key: values[s] for key, s in zip(KEYS, sl, strict=True)}

@@ -1,0 +1,149 @@
+"""Throughput of studies and the cost of the environment, measured side by side in one run.
+
+(1) episodes per second of one study (a 1 s g_E plan under random pushes, recording off) with
+1 and 2 local worker processes and on a 2-worker Dask ``LocalCluster`` (wall time including
+the pool or cluster start, and for Dask also from its first to its last row), and the
+speed-up 1 → 2 workers; (2) the environment's ``step`` against the bare
+:meth:`rfp_sim.sim.ClosedLoop.step` over the same action period and force, per step; (3)
+``simulate`` against the single-loop version before the stepping core was split out
+(``benchmarks/simulate_before.py``), interleaved. The machine's load average is recorded
+beside the numbers: other processes on a shared machine skew the worker speed-up most.
+
+    python benchmarks/study.py --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from simulate_before import load as load_simulate_before
+
+from controllers import default_controller
+from rfp_sim.disturbances import Impulse
+from rfp_sim.env import DisturbanceEnv
+from rfp_sim.sim import simulate
+from rfp_sim.study import make_spec
+from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
+
+PLAN = Path(__file__).parents[1] / "tests" / "data" / "sim_reference_ge.npz"
+
+
+def _study_rate(backend: Backend, episodes: int, seed: int) -> dict[str, float]:
+    spec = make_spec(trajectories=[PLAN], disturbance="random", episodes=episodes, seed=seed)
+    tasks = spec.tasks()
+    stamps: list[float] = []
+    start = time.perf_counter()
+    for _ in backend.results(tasks):
+        stamps.append(time.perf_counter())
+    wall = stamps[-1] - start
+    out = {"episodes": len(tasks), "wall_s": wall, "episodes_per_s": len(tasks) / wall}
+    if len(stamps) > 2:
+        out["episodes_per_s_after_first"] = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    return out
+
+
+def _best(fn: Callable[[], None], repeat: int) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _env_overhead(repeat: int) -> dict[str, float]:
+    env = DisturbanceEnv(trajectory=str(PLAN), action_period_s=0.01, max_err_ee_m=10.0)
+    action = np.array([0.2, -0.1, 0.05])
+    force = env._actions.force_world(action)
+    loop, steps = env.parts.loop, env._steps_per_action
+    count = loop.steps_planned // steps
+
+    def bare() -> None:
+        loop.reset(0)
+        for _ in range(count):
+            loop.step(force, None, steps)
+
+    def wrapped() -> None:
+        env.reset(seed=0)
+        for _ in range(count):
+            env.step(action)
+
+    bare()
+    wrapped()
+    t_bare, t_env = [], []
+    for _ in range(repeat):  # interleaved, so load changes hit both
+        t_bare.append(_best(bare, 1))
+        t_env.append(_best(wrapped, 1))
+    b, e = min(t_bare), min(t_env)
+    return {"action_period_s": 0.01, "steps_per_episode": count,
+            "bare_us_per_step": 1e6 * b / count, "env_us_per_step": 1e6 * e / count,
+            "env_over_bare": e / b}
+
+
+def _simulate_vs_before(repeat: int) -> dict[str, float | None]:
+    env = DisturbanceEnv(trajectory=str(PLAN))
+    robot, traj = env.parts.robot, env.parts.trajectory
+    controller = default_controller(robot)
+    before = load_simulate_before()
+    push = Impulse(90.0, 200.0)
+    now = lambda: simulate(robot, traj, controller, push)  # noqa: E731
+    if before is None:
+        return {"simulate_s": _best(now, repeat), "before_s": None, "ratio": None}
+    old = lambda: before(robot, traj, controller, push)  # noqa: E731
+    assert now().equal(old())  # type: ignore[attr-defined]
+    t_now, t_old = [], []
+    for _ in range(repeat):
+        t_now.append(_best(now, 1))
+        t_old.append(_best(old, 1))
+    return {"simulate_s": min(t_now), "before_s": min(t_old), "ratio": min(t_now) / min(t_old)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--episodes", type=int, default=24)
+    parser.add_argument("--repeat", type=int, default=7)
+    args = parser.parse_args()
+    load_before = os.getloadavg()
+    sim = _simulate_vs_before(args.repeat)
+    env = _env_overhead(args.repeat)
+    one = _study_rate(LocalBackend(1), args.episodes, 1)
+    two = _study_rate(LocalBackend(2), args.episodes, 1)
+    dask = _study_rate(DaskBackend(local_workers=2), args.episodes, 1)
+    result = {
+        "python": platform.python_version(), "cpus": os.cpu_count(),
+        "load_average_1_5_15_min": {"start": list(load_before), "end": list(os.getloadavg())},
+        "study": {"local_1_worker": one, "local_2_workers": two, "dask_localcluster_2": dask,
+                  "speedup_1_to_2_workers": two["episodes_per_s"] / one["episodes_per_s"]},
+        "env_step": env, "simulate_vs_before": sim,
+        "targets": {"speedup_1_to_2_workers_min": 1.7, "env_over_bare_max": 1.5,
+                    "simulate_ratio_max": 1.1},
+    }
+    result["targets_met"] = {
+        "speedup": result["study"]["speedup_1_to_2_workers"] >= 1.7,
+        "env_over_bare": env["env_over_bare"] <= 1.5,
+        "simulate_ratio": sim["ratio"] is not None and sim["ratio"] <= 1.1,
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    print(f"study: {one['episodes_per_s']:.2f} ep/s (1 worker), {two['episodes_per_s']:.2f} "
+          f"(2), {dask['episodes_per_s']:.2f} (Dask 2); speed-up "
+          f"{result['study']['speedup_1_to_2_workers']:.2f}x")
+    print(f"env step {env['env_us_per_step']:.0f} us vs bare {env['bare_us_per_step']:.0f} us "
+          f"({env['env_over_bare']:.2f}x); simulate / before {sim['ratio']}")
+
+
+if __name__ == "__main__":
+    main()

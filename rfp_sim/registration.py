@@ -11,11 +11,11 @@ the controllers) loads only when an environment is made.
 
 from __future__ import annotations
 
-import importlib.abc
 import importlib.machinery
 import importlib.util
 import sys
 from types import ModuleType
+from typing import Any
 
 ENV_ID = "rfp_sim/Disturbance-v0"
 ENTRY_POINT = "rfp_sim.env:DisturbanceEnv"
@@ -27,10 +27,11 @@ def register(gymnasium: ModuleType) -> None:
         gymnasium.register(id=ENV_ID, entry_point=ENTRY_POINT)
 
 
-class _Loader(importlib.abc.Loader):
-    """Runs gymnasium's own loader, then registers."""
+class _Loader:
+    """Runs gymnasium's own loader, then registers (duck-typed: ``importlib.abc`` would pull in
+    ``importlib.resources`` at start-up)."""
 
-    def __init__(self, inner: importlib.abc.Loader) -> None:
+    def __init__(self, inner: Any) -> None:
         self._inner = inner
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
@@ -44,7 +45,7 @@ class _Loader(importlib.abc.Loader):
         return getattr(self._inner, name)
 
 
-class _Finder(importlib.abc.MetaPathFinder):
+class _Finder:
     """Finds ``gymnasium`` once, through the other finders, and wraps its loader."""
 
     def find_spec(self, fullname: str, path: object = None,
@@ -54,7 +55,7 @@ class _Finder(importlib.abc.MetaPathFinder):
         sys.meta_path.remove(self)
         spec = importlib.util.find_spec(fullname)
         if spec is not None and spec.loader is not None:
-            spec.loader = _Loader(spec.loader)
+            spec.loader = _Loader(spec.loader)  # type: ignore[assignment]
         return spec
 
 

@@ -107,7 +107,7 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
                unit="episode", desc="study", dynamic_ncols=True)
     interrupted = False
     try:
-        for row in backend.results(pending):
+        for row in backend.results(pending) if pending else ():
             store.append(row)
             rows.append(row)
             bar.update(1)

@@ -13,20 +13,22 @@ and CasADi chains it through the symbolic rows of :mod:`rfp_sim.polytope.symboli
 i.e. through :math:`A = [J^\top; -J^\top]`, :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]`
 for ``exact`` (or the pinv zonotope rows). The cone rows (constant, b = 0) are stacked inside
 the callback; their gradient is not needed. The interior point for qhull is taken on the cone axis
-(:func:`~rfp_sim.polytope.hpolytope.ray_interior_points`, no LP) and passed to
+(:func:`~rfp_sim.polytope.halfspaces.ray_interior_points`, no LP) and passed to
 :func:`~rfp_sim.polytope.volume.volume_gradient`, which falls back to its Chebyshev LP.
 
 **Hessian.** The Lagrangian Hessian stays exact for the constraints (CasADi AD) and for the
 symbolic rows; only the block :math:`\nabla^2_{(A,b)} V` is formed by forward differences of the
 exact gradient (step :data:`FD_HESSIAN_STEP`). An L-BFGS Hessian of the whole Lagrangian (the
-paper's setup) also approximates the dynamics' curvature and needed > 500 iterations here;
-with this split IPOPT converges in ~50 iterations (≈ 12 s for N = 10).
+paper's setup, ``hessian="limited-memory"``) would also approximate the dynamics' curvature,
+which the exact constraint Hessian gives.
 
 The cone is :meth:`rfp_sim.polytope.Cone.from_angle` (a push *from* ``direction_deg``), inscribed,
 with k planes. An empty or flat intersection has volume 0 and gradient 0.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
 
 import casadi as cs
 import numpy as np
@@ -75,7 +77,7 @@ class VolumeCallback(cs.Callback):
         self.cone_rows = cone.halfspaces()
         self.axis = cone.axis
         self.counter = counter
-        self._jac = None
+        self._jac: _VolumeJacobian | None = None
         self.construct(name, {})
 
     def get_n_in(self) -> int:
@@ -90,7 +92,7 @@ class VolumeCallback(cs.Callback):
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         return cs.Sparsity.dense(1)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         self.counter["volume_f"] = self.counter.get("volume_f", 0) + 1
         volume, _, _ = _gradient(np.asarray(arg[0]), np.asarray(arg[1]).ravel(), self.cone_rows,
                                  self.axis)
@@ -99,9 +101,11 @@ class VolumeCallback(cs.Callback):
     def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> cs.Function:
-        self._jac = _VolumeJacobian(name, self, opts)
-        return self._jac
+    def get_jacobian(self, name: str, inames: Sequence[str], onames: Sequence[str],
+                     opts: Mapping[str, object]) -> cs.Function:
+        jac = _VolumeJacobian(name, self, dict(opts))
+        self._jac = jac  # CasADi keeps no reference; the callback must outlive its use
+        return jac
 
 
 class _VolumeJacobian(cs.Callback):
@@ -130,7 +134,7 @@ class _VolumeJacobian(cs.Callback):
         p = self.parent
         return cs.Sparsity.dense(1, p.rows * p.dim) if i == 0 else cs.Sparsity.dense(1, p.rows)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[cs.DM]) -> list:
         p = self.parent
         p.counter["volume_grad"] = p.counter.get("volume_grad", 0) + 1
         _, dA, db = _gradient(np.asarray(arg[0]), np.asarray(arg[1]).ravel(), p.cone_rows,
@@ -156,7 +160,8 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
 
     def mx_cost(x_mx: cs.MX) -> cs.MX:
         parts = row_fn(x_mx)
-        total = sum(cb(parts[2 * k], parts[2 * k + 1]) for k, cb in enumerate(callbacks))
+        total = sum((cb(parts[2 * k], parts[2 * k + 1]) for k, cb in enumerate(callbacks)),
+                    cs.MX(0))
         return -total
 
     term = ObjectiveTerm(cost=None, value=None, sense="max", mx_cost=mx_cost,

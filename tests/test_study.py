@@ -15,13 +15,12 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from helpers.trajectories import min_jerk
 from scipy.stats import binomtest
-from trajfixtures import min_jerk
 
 from controllers import default_controller
 from rfp_sim.cli import main as cli_main
 from rfp_sim.disturbance_specs import DisturbanceSpec
-from rfp_sim.robot import Robot
 from rfp_sim.sim import simulate
 from rfp_sim.sim.failure import FailureCriteria, FailureMonitor
 from rfp_sim.study import run_study
@@ -35,17 +34,17 @@ STUDY = {"disturbance": "random", "params": {"peak_max": 400.0, "noise_std": 0.0
 
 
 @pytest.fixture(scope="module")
-def plans(tmp_path_factory) -> list[str]:
-    folder = tmp_path_factory.mktemp("plans")
+def plan_files(tmp_path_factory, lwr) -> list[str]:
+    folder = tmp_path_factory.mktemp("plan_files")
     mj = folder / "minjerk.npz"
-    min_jerk(Robot.load("kuka_lwr4")).save(mj)
+    min_jerk(lwr).save(mj)
     return [str(PLAN), str(mj)]
 
 
 @pytest.fixture(scope="module")
-def reference(plans, tmp_path_factory):
+def reference(plan_files, tmp_path_factory):
     """The study run uninterrupted in this process (1 worker)."""
-    return run_study(trajectories=plans, out=tmp_path_factory.mktemp("ref"), **STUDY)
+    return run_study(trajectories=plan_files, out=tmp_path_factory.mktemp("ref"), **STUDY)
 
 
 def _rows(table) -> list[dict]:
@@ -53,17 +52,17 @@ def _rows(table) -> list[dict]:
             for r in table.to_pylist()]
 
 
-def test_rows_are_the_simulated_episodes(reference, plans):
+def test_rows_are_the_simulated_episodes(reference, plan_files, lwr):
     rows = reference.to_pylist()
     assert len(rows) == 8 and [r["key"] for r in rows][:2] == ["sim_reference_ge/0/0",
                                                                "sim_reference_ge/0/1"]
     assert [r["seed"] for r in rows[:4]] == [r["seed"] for r in rows[4:]]  # paired pushes
     assert len({r["seed"] for r in rows}) == 4
-    robot = Robot.load("kuka_lwr4")
+    robot = lwr
     criteria = FailureCriteria()
     spec = DisturbanceSpec("random", STUDY["params"])
     for row in rows[::3]:
-        traj = Trajectory.load(plans[0] if row["trajectory"] == "sim_reference_ge" else plans[1])
+        traj = Trajectory.load(plan_files[0 if row["trajectory"] == "sim_reference_ge" else 1])
         push = spec.draw(np.random.default_rng(row["seed"]), traj.duration)
         log = simulate(robot, traj, default_controller(robot), push)
         failure = FailureMonitor(criteria, log.dt_s).check(log)
@@ -74,19 +73,19 @@ def test_rows_are_the_simulated_episodes(reference, plans):
     assert any(r["failed"] for r in rows) and not all(r["failed"] for r in rows)
 
 
-def test_two_local_workers_and_a_dask_cluster_give_the_same_table(reference, plans, tmp_path):
-    two = run_study(trajectories=plans, out=tmp_path / "two", workers=2, **STUDY)
+def test_two_local_workers_and_a_dask_cluster_give_the_same_table(reference, plan_files, tmp_path):
+    two = run_study(trajectories=plan_files, out=tmp_path / "two", workers=2, **STUDY)
     assert _rows(two) == _rows(reference)
     from rfp_sim.study import execute, make_spec
 
-    spec = make_spec(trajectories=plans, **STUDY)
+    spec = make_spec(trajectories=plan_files, **STUDY)
     dask = execute(spec, tmp_path / "dask", DaskBackend(local_workers=2))
     assert _rows(dask) == _rows(reference)
     assert _rows(pq.read_table(tmp_path / "dask" / "episodes.parquet")) == _rows(reference)
 
 
-def _cli(plans: list[str], out: Path) -> list[str]:
-    return [sys.executable, "-m", "rfp_sim.cli", "study", "--traj", *plans, "--disturbance",
+def _cli(plan_files: list[str], out: Path) -> list[str]:
+    return [sys.executable, "-m", "rfp_sim.cli", "study", "--traj", *plan_files, "--disturbance",
             "random", "--set", "peak_max=400", "noise_std=0", "--episodes", "4", "--seed", "5",
             "--out", str(out), "--quiet"]
 
@@ -115,9 +114,9 @@ def _start_and_stop(argv: list[str], out: Path, rows: int, sig: int) -> subproce
     return subprocess.CompletedProcess(argv, proc.returncode, stdout, stderr)
 
 
-def test_killed_and_interrupted_study_resumes_to_the_same_table(reference, plans, tmp_path):
+def test_killed_and_interrupted_study_resumes_to_the_same_table(reference, plan_files, tmp_path):
     out = tmp_path / "study"
-    argv = _cli(plans, out)
+    argv = _cli(plan_files, out)
     killed = _start_and_stop(argv, out, 1, signal.SIGKILL)
     assert killed.returncode == -signal.SIGKILL
     kept = _finished(out / "rows.jsonl")

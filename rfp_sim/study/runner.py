@@ -108,8 +108,8 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
     interrupted = False
     try:
         for row in backend.results(pending) if pending else ():
-            store.append(row)
-            rows.append(row)
+            rows.append(row)  # first: a Ctrl-C between the two leaves the row in the table
+            store.append(row)  # (and, if not yet on disk, it is recomputed on resume)
             bar.update(1)
     except KeyboardInterrupt:
         interrupted = True

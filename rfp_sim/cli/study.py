@@ -63,7 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run every plan under every disturbance setting and seed; write one row "
         "per episode (Parquet, CSV), a summary JSON and plots into --out. Re-running the same "
         "command resumes: only missing episodes run.")
-    p.error = types.MethodType(_one_line_error, p)  # type: ignore[method-assign]
+    p.error = types.MethodType(_one_line_error, p)
     src = p.add_argument_group("plans (one or both)")
     src.add_argument("--traj", nargs="+", default=[], metavar="FILE", help="trajectory .npz files")
     src.add_argument("--objective", nargs="+", default=[], metavar="NAME",

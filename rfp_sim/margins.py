@@ -20,7 +20,12 @@ controller applies once the plan has ended. :func:`node_torques` builds
   follow the reference, before feedback and before any disturbance. Not τ_cmd: under a force f
   the controller already commands about :math:`\tau_{req} - J^\top f`, so a polytope built on
   τ_cmd would count f twice. ``inside_exact`` (f ∈ A(q, τ_req)) says whether computed torque
-  can balance f within the limits, i.e. it predicts saturation.
+  can balance f within the limits, i.e. it predicts saturation. The **directional margins**
+  ``directional_margin_exact_n`` / ``_pinv_n`` are the largest magnitude along the current
+  force's direction f/|f| that stays in the exact / pinv set
+  (:func:`~rfp_sim.polytope.directional_margin`): |f| above the exact one means f is outside,
+  whereas the margin (ball radius, the worst direction) can be far below |f| for an
+  admissible push from a strong direction.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rfp_sim.polytope import admissible, largest_ball
+from rfp_sim.polytope import admissible, directional_margin, largest_ball
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -54,11 +59,20 @@ class NodeMargins(NamedTuple):
 
 
 class StateMargins(NamedTuple):
-    """Each (K,): margins [N] of both methods and whether the force is admissible (exact)."""
+    """Each (K,): margins [N] of both methods, whether the force is admissible (exact), and
+    the directional margins along the force [N] (NaN where the force is zero)."""
 
     margin_exact_n: np.ndarray
     margin_pinv_n: np.ndarray
     inside_exact: np.ndarray
+    directional_margin_exact_n: np.ndarray
+    directional_margin_pinv_n: np.ndarray
+
+    @classmethod
+    def undefined(cls, k: int) -> StateMargins:
+        """K states without margins: NaN margins, ``inside_exact`` False."""
+        nan = np.full(k, np.nan)
+        return cls(nan, nan.copy(), np.zeros(k, dtype=bool), nan.copy(), nan.copy())
 
 
 def stack_node_torques(tau: np.ndarray, q_end: np.ndarray, robot: Robot) -> np.ndarray:
@@ -89,9 +103,18 @@ def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
     axes = list(robot.task_axes)
     J = jac_full[:, axes, :]  # (K, m, n)
     if J.shape[0] == 0:
-        empty = np.zeros(0)
-        return StateMargins(empty, empty.copy(), np.zeros(0, dtype=bool))
+        return StateMargins.undefined(0)
     exact = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "exact").radius_n
     pinv = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "pinv").radius_n
-    inside = admissible(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes])
-    return StateMargins(np.asarray(exact), np.asarray(pinv), np.asarray(inside))
+    force = f_world[:, axes]  # (K, m)
+    inside = admissible(J, tau_required, lim.tau_min, lim.tau_max, force)
+    pushed = np.any(force != 0.0, axis=1)  # (K,) the direction of f is defined
+    along = {}
+    for method in ("exact", "pinv"):
+        along[method] = np.full(J.shape[0], np.nan)
+        if np.any(pushed):
+            along[method][pushed] = directional_margin(J[pushed], tau_required[pushed],
+                                                       lim.tau_min, lim.tau_max, force[pushed],
+                                                       method)
+    return StateMargins(np.asarray(exact), np.asarray(pinv), np.asarray(inside),
+                        along["exact"], along["pinv"])

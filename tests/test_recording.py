@@ -1,4 +1,6 @@
-"""A written .rrd read back with rerun.chunk.RrdReader holds the series equal to the arrays."""
+"""A written .rrd read back with rerun.chunk.RrdReader: the series equal independent
+computations (LPs over the admissible set, qhull volumes), the mesh has normals and edges,
+styles are fixed, and the blueprint opens on the push with the run's text."""
 
 from __future__ import annotations
 
@@ -8,35 +10,52 @@ import numpy as np
 import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
+from scipy.spatial import ConvexHull
+from test_polytope_directional import lp_exit
 from trajfixtures import min_jerk
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse, Step
-from rfp_sim.recording import RunRecord, write_recording
+from rfp_sim.errors import RfpSimError
+from rfp_sim.polytope import residual_force_polytope
+from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
 from rfp_sim.robot import Robot
 from rfp_sim.sim import simulate
 
 
-def _read(path) -> tuple[dict, dict]:
-    """Per entity: {column name: list of values}, in time order; and static columns."""
-    timed: dict = defaultdict(lambda: defaultdict(list))
+def _table(chunk) -> dict:
+    batch = chunk.to_record_batch()
+    return {name: (batch.column(name).cast(pa.int64()).to_pylist() if name == "sim_time"
+                   else batch.column(name).to_pylist())
+            for name in batch.schema.names if name not in ("log_time", "log_tick")}
+
+
+def _read(path, store=None) -> tuple[dict, dict]:
+    """Per entity: {column name: list of values} in time order (None where a row lacks the
+    column, e.g. a Clear); and the static columns."""
+    rows: dict = defaultdict(list)
     static: dict = defaultdict(dict)
-    for chunk in RrdReader(str(path)).stream():
-        batch = chunk.to_record_batch()
-        table = {name: (batch.column(name).cast(pa.int64()).to_pylist() if name == "sim_time"
-                        else batch.column(name).to_pylist())
-                 for name in batch.schema.names if name not in ("log_time", "log_tick")}
+    for chunk in RrdReader(str(path)).stream(store=store):
+        table = _table(chunk)
         if chunk.is_static:
             static[chunk.entity_path].update(table)
             continue
-        for name, values in table.items():
-            timed[chunk.entity_path][name].extend(values)
-    for columns in timed.values():
-        if "sim_time" in columns:
-            order = np.argsort(columns["sim_time"], kind="stable")
-            for name in list(columns):
-                columns[name] = [columns[name][i] for i in order]
+        count = len(next(iter(table.values())))
+        rows[chunk.entity_path] += [{k: v[i] for k, v in table.items()} for i in range(count)]
+    timed: dict = {}
+    for entity, entries in rows.items():
+        entries.sort(key=lambda row: row.get("sim_time", 0))
+        names = dict.fromkeys(k for row in entries for k in row)
+        timed[entity] = {k: [row.get(k) for row in entries] for k in names}
     return timed, static
+
+
+def _series(timed: dict, entity: str) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s] and values of a scalar entity (Clear rows dropped)."""
+    cols = timed[entity]
+    rows = [(t, v[0]) for t, v in zip(cols["sim_time"], cols["Scalars:scalars"], strict=True)
+            if v]
+    return 1e-9 * np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
 
 @pytest.fixture(scope="module")
@@ -45,46 +64,154 @@ def runs():
     traj = min_jerk(robot)
     ctrl = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
     ok = simulate(robot, traj, ctrl, Impulse(0.0, 120.0))
+    window = simulate(robot, traj, ctrl, Step([0.3, -1.0, 0.2], 80.0, onset_s=0.2, end_s=0.6))
     bad = simulate(robot, traj, ctrl, Step([0, 0, 1.0], 1e5, onset_s=0.3))
-    return robot, traj, ok, bad
+    return robot, traj, ok, window, bad
 
 
-def test_series_equal_the_arrays(runs, tmp_path):
-    robot, traj, log, _ = runs
-    path = write_recording(tmp_path / "run.rrd", robot, [RunRecord("run", log, traj)])
-    assert [p.name for p in tmp_path.iterdir()] == ["run.rrd"]  # no temporary left behind
-    timed, static = _read(path)
-    for entity, array in (("margin/exact", log.margin_exact_n), ("margin/pinv", log.margin_pinv_n),
-                          ("tracking/joint_rad", log.err_joint_rad),
-                          ("tracking/ee_m", log.err_ee_m)):
-        cols = timed[f"/run/{entity}"]
-        values = np.array([v[0] for v in cols["Scalars:scalars"]])
-        np.testing.assert_array_equal(values, array)
-        times = 1e-9 * np.array(cols["sim_time"])  # [ns] -> [s]
+@pytest.fixture(scope="module")
+def recorded(runs, tmp_path_factory):
+    robot, traj, ok, window, _ = runs
+    path = tmp_path_factory.mktemp("rec") / "run.rrd"
+    write_recording(path, robot, [RunRecord("run", ok, traj, "test motion"),
+                                  RunRecord("win", window, traj)],
+                    context={"scenario": "unit test", "push": "120 N impulse"})
+    return path, _read(path)
+
+
+def test_series_equal_the_arrays(runs, recorded):
+    robot, traj, log, _, _ = runs
+    path, (timed, static) = recorded
+    assert [p.name for p in path.parent.iterdir()] == ["run.rrd"]  # no temporary left behind
+    for entity, array in (("margin/margin_exact", log.margin_exact_n),
+                          ("margin/margin_pinv", log.margin_pinv_n),
+                          ("margin/f_norm", np.linalg.norm(log.f_ext, axis=1)),
+                          ("error/joint_rad", log.err_joint_rad),
+                          ("error/ee_mm", 1e3 * log.err_ee_m)):
+        times, values = _series(timed, f"/run/{entity}")
+        np.testing.assert_allclose(values, array, rtol=1e-12)
         np.testing.assert_allclose(times, log.t, atol=1e-9)
     torque = np.array(timed["/run/torque/cmd"]["Scalars:scalars"])
     np.testing.assert_allclose(torque, log.tau_cmd / robot.limits.tau_max, atol=1e-12)
     assert len(timed["/run/margin/planned_exact"]["Scalars:scalars"]) == traj.num_nodes
-    # 3-D: one transform per body and frame (50 Hz), force arrows, polytope meshes at 10 Hz
-    assert len(timed["/run/world/robot/kuka_lwr4_link4"]["Transform3D:translation"]) == 50
-    assert len(timed["/run/world/force"]["Arrows3D:vectors"]) == 50
-    assert len(timed["/run/world/polytope"]["Mesh3D:vertex_positions"]) == 10
-    meshes = timed["/run/world/polytope"]
-    for verts, tris in zip(meshes["Mesh3D:vertex_positions"], meshes["Mesh3D:triangle_indices"],
-                           strict=True):  # each frame's triangles index its own vertices
-        tris = np.array(tris)
-        assert len(verts) >= 4 and tris.min() >= 0 and tris.max() < len(verts)
-        assert len(np.unique(tris)) == len(verts)  # every vertex of the hull is used
+    # 3-D at the default 100 Hz: one transform per body and frame, arrows, admissible sets
+    assert len(timed["/run/world/robot/kuka_lwr4_link4"]["Transform3D:translation"]) == 100
+    arrows = np.array([v[0] for v in timed["/run/world/force"]["Arrows3D:vectors"]])
+    np.testing.assert_allclose(arrows, 2.5e-4 * log.f_ext[::10], rtol=1e-6, atol=1e-9)
+    assert len(timed["/run/world/admissible_set_exact"]["Mesh3D:vertex_positions"]) == 100
     assert any(p.startswith("/run/world/robot/world_body") for p in static)  # the whiteboard
 
 
+def test_directional_margin_is_the_lp_exit_along_f(runs, recorded):
+    """Independent HiGHS LPs (max s with s·f/|f| admissible) at sampled steps, on Pinocchio's
+    Jacobian; and |f| above the exact directional margin exactly where f is not admissible."""
+    robot, _, log, window, _ = runs
+    _, (timed, _) = recorded
+    assert not window.diverged
+    lim = robot.limits
+    for method in ("exact", "pinv"):
+        times, values = _series(timed, f"/run/margin/directional_{method}")
+        np.testing.assert_allclose(times, log.t, atol=1e-9)  # the impulse is never exactly 0
+        for k in (0, 250, 480, 500, 520, 999):
+            f = log.f_ext[k]
+            expected = lp_exit(robot.ee_jacobian(log.q[k]), log.tau_nominal[k], lim.tau_min,
+                               lim.tau_max, f / np.linalg.norm(f), method)
+            assert values[k] == pytest.approx(expected, rel=1e-7)
+    _, exact = _series(timed, "/run/margin/directional_exact")
+    outside = np.linalg.norm(log.f_ext, axis=1) > exact
+    np.testing.assert_array_equal(outside, ~log.inside_exact)
+    # a push window: the series exists only where f != 0 and is cleared (a gap) after it
+    times, _ = _series(timed, "/win/margin/directional_exact")
+    pushed = np.any(window.f_ext != 0.0, axis=1)
+    np.testing.assert_allclose(times, window.t[pushed], atol=1e-9)
+    clears = [t for t, v in zip(timed["/win/margin/directional_exact"]["sim_time"],
+                                timed["/win/margin/directional_exact"]["Scalars:scalars"],
+                                strict=True) if not v]
+    assert clears == [round(1e9 * window.t[np.flatnonzero(pushed)[-1] + 1])]
+
+
+def test_admissible_set_mesh_has_normals_edges_and_the_qhull_volume(runs, recorded):
+    robot, _, log, _, _ = runs
+    _, (timed, _) = recorded
+    mesh = timed["/run/world/admissible_set_exact"]
+    edges = timed["/run/world/admissible_set_exact/edges"]["LineStrips3D:strips"]
+    assert len(edges) == len(mesh["Mesh3D:vertex_positions"])
+    lim = robot.limits
+    for frame in (0, 50, 99):
+        k = 10 * frame
+        verts = np.array(mesh["Mesh3D:vertex_positions"][frame])
+        normals = np.array(mesh["Mesh3D:vertex_normals"][frame])
+        tris = np.array(mesh["Mesh3D:triangle_indices"][frame])
+        assert normals.shape == verts.shape
+        np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, rtol=1e-6)
+        f = (verts - log.ee_actual[k]) / 2.5e-4  # back to force space [N]
+        a, b, c = f[tris[:, 0]], f[tris[:, 1]], f[tris[:, 2]]
+        cross = np.cross(b - a, c - a)
+        facing = np.einsum("ij,ij->i", cross, normals[tris[:, 0]])
+        assert np.all(facing >= -1e-6 * np.linalg.norm(cross, axis=1))  # normals point out
+        volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+        hull = residual_force_polytope(robot.ee_jacobian(log.q[k]), log.tau_nominal[k],
+                                       lim.tau_min, lim.tau_max).vertices()
+        assert volume == pytest.approx(ConvexHull(hull).volume, rel=1e-5)
+        segments = np.array(edges[frame])  # (E, 2, 3), ends are mesh corners
+        assert segments.shape[1:] == (2, 3) and len(segments) >= 12
+        gap = np.linalg.norm(segments.reshape(-1, 1, 3) - verts[None], axis=2).min(axis=1)
+        assert gap.max() < 1e-6
+
+
+def test_styles_are_fixed_across_runs_and_files(runs, recorded, tmp_path):
+    robot, traj, _, _, bad = runs
+    _, (_, static) = recorded
+    other = write_recording(tmp_path / "other.rrd", robot, [RunRecord("x", bad, None)])
+    _, static_other = _read(other)
+    leaves = ("margin/margin_exact", "margin/margin_pinv", "margin/directional_exact",
+              "margin/directional_pinv", "margin/f_norm", "error/joint_rad", "error/ee_mm",
+              "torque/cmd", "saturation/joints")
+    for leaf in leaves:
+        colours = static[f"/run/{leaf}"]["SeriesLines:colors"]
+        assert colours == static[f"/win/{leaf}"]["SeriesLines:colors"]
+        assert colours == static_other[f"/x/{leaf}"]["SeriesLines:colors"]
+    in_margin_plot = [static[f"/run/margin/{leaf}"]["SeriesLines:colors"][0][0] for leaf in
+                      ("margin_exact", "margin_pinv", "directional_exact", "directional_pinv",
+                       "f_norm")]
+    assert len(set(in_margin_plot)) == len(in_margin_plot)
+    joints = static["/run/torque/cmd"]["SeriesLines:colors"][0]
+    assert len(set(joints)) == robot.nq  # one hue per joint
+    limits = static["/run/torque/limit"]["SeriesPoints:colors"][0]
+    assert not set(limits) & set(joints)  # the limits look different from every joint
+
+
+def test_blueprint_opens_on_the_push_with_a_text_view(runs, recorded):
+    _, _, log, _, _ = runs
+    path, (_, static) = recorded
+    reader = RrdReader(str(path))
+    timed_bp, static_bp = _read(path, store=reader.blueprints()[0])
+    panel = {**static_bp["/time_panel"], **{k: v[-1] for k, v in timed_bp["/time_panel"].items()}}
+    selection = panel["TimePanelBlueprint:time_selection"][0]
+    peak = round(1e9 * log.t[np.argmax(np.linalg.norm(log.f_ext, axis=1))])
+    assert selection["min"] <= peak <= selection["max"] and selection["max"] < log.t[-1] * 1e9
+    assert panel["TimePanelBlueprint:loop_mode"] and panel["TimePanelBlueprint:timeline"]
+    views = {cols["ViewBlueprint:space_origin"][-1][0]: cols["ViewBlueprint:class_identifier"]
+             [-1][0] for entity, cols in timed_bp.items() if "ViewBlueprint:space_origin" in cols}
+    assert views["/run/status"] == "TextDocument"
+    assert views["/run/world"] == "3D"
+    assert any("EyeControls3D:position" in cols for cols in timed_bp.values())
+    text = static["/run/status"]["TextDocument:text"][0][0]
+    assert "test motion" in text and "unit test" in text and "120 N impulse" in text
+    assert f"{np.max(np.linalg.norm(log.f_ext, axis=1)):.0f} N" in text
+
+
 def test_diverged_run_gives_a_marked_partial_recording(runs, tmp_path):
-    robot, traj, ok, bad = runs
+    robot, traj, ok, _, bad = runs
     assert bad.diverged
     path = write_recording(tmp_path / "two.rrd", robot,
-                           [RunRecord("ok", ok, traj), RunRecord("bad", bad, traj)])
+                           [RunRecord("ok", ok, traj), RunRecord("bad", bad, traj)],
+                           options=RecordingOptions(record_hz=50.0))
     timed, static = _read(path)
-    assert len(timed["/bad/margin/exact"]["Scalars:scalars"]) == bad.steps_completed
-    assert len(timed["/ok/margin/exact"]["Scalars:scalars"]) == 1000
+    assert len(timed["/bad/margin/margin_exact"]["Scalars:scalars"]) == bad.steps_completed
+    assert len(timed["/ok/margin/margin_exact"]["Scalars:scalars"]) == 1000
+    assert len(timed["/ok/world/force"]["Arrows3D:vectors"]) == 50
     text = static["/bad/status"]["TextDocument:text"][0][0]
     assert "diverged" in text and str(bad.steps_completed) in text
+    with pytest.raises(RfpSimError, match="record_hz"):
+        RecordingOptions(record_hz=0.0)

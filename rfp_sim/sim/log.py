@@ -34,6 +34,8 @@ class SimLog:
     margin_exact_n: np.ndarray  # (K,) largest-ball radius of A(q, τ_nominal) [N]
     margin_pinv_n: np.ndarray  # (K,) same for the pinv zonotope [N]
     inside_exact: np.ndarray  # (K,) bool: f_ext (task axes) ∈ A(q, τ_nominal)
+    directional_margin_exact_n: np.ndarray  # (K,) [N] exit of A along f/|f|; NaN where f = 0
+    directional_margin_pinv_n: np.ndarray  # (K,) [N] same for the pinv zonotope
     dt_s: float
     steps_planned: int
     steps_completed: int

@@ -205,8 +205,7 @@ def _assemble(robot: Robot, saturation: TorqueSaturation, dt: float, steps: int,
     if with_margins:
         margins = state_margins(robot, jac[:, :, :robot.nq], tau_nom, f_ext)
     else:
-        nan = np.full(done, np.nan)
-        margins = StateMargins(nan, nan.copy(), np.zeros(done, dtype=bool))
+        margins = StateMargins.undefined(done)
     return SimLog(
         t=t[s], q=q, v=v, q_ref=q_ref, v_ref=v_ref, a_ref=a_ref, tau_cmd=tau_cmd,
         tau_applied=saturation.clip(tau_cmd), saturated=saturation.flags(tau_cmd),
@@ -214,6 +213,9 @@ def _assemble(robot: Robot, saturation: TorqueSaturation, dt: float, steps: int,
         err_joint_rad=np.linalg.norm(q_ref - q, axis=1),
         err_ee_m=np.linalg.norm(ee_planned - ee, axis=1),
         margin_exact_n=margins.margin_exact_n, margin_pinv_n=margins.margin_pinv_n,
-        inside_exact=margins.inside_exact, dt_s=dt, steps_planned=steps, steps_completed=done,
+        inside_exact=margins.inside_exact,
+        directional_margin_exact_n=margins.directional_margin_exact_n,
+        directional_margin_pinv_n=margins.directional_margin_pinv_n, dt_s=dt,
+        steps_planned=steps, steps_completed=done,
         diverged=bool(reason), divergence_reason=reason,
     )

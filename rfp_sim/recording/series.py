@@ -1,0 +1,117 @@
+"""Time series of one run (every simulation step): margins, directional margins, |f|, tracking
+errors, normalised torques and saturation, each with its fixed style (:mod:`.style`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+from rfp_sim.margins import plan_margins
+from rfp_sim.recording.style import (
+    DIRECTIONAL_EXACT,
+    DIRECTIONAL_PINV,
+    ERR_EE,
+    ERR_JOINT,
+    FORCE_NORM,
+    LIMIT,
+    MARGIN_EXACT,
+    MARGIN_PINV,
+    PLANNED_EXACT,
+    PLANNED_PINV,
+    SATURATED,
+    SeriesStyle,
+    joint_colors,
+)
+from rfp_sim.robot import Robot
+from rfp_sim.sim.log import SimLog
+from rfp_sim.trajectory import Trajectory
+
+TIMELINE = "sim_time"
+#: Spacing of the dots that draw the torque limits [s].
+LIMIT_DOT_S = 0.02
+
+
+def time_column(t: np.ndarray) -> list[rr.TimeColumn]:
+    """The ``sim_time`` index [s] of a column batch."""
+    return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))]
+
+
+def send_scalars(stream: rr.RecordingStream, path: str, t: np.ndarray,
+                 values: np.ndarray) -> None:
+    """A (K,) or (K, S) series in one ``send_columns`` call."""
+    values = np.asarray(values, dtype=float)
+    cols = rr.Scalars.columns(scalars=values)
+    if values.ndim == 2:
+        cols = cols.partition([values.shape[1]] * values.shape[0])
+    stream.send_columns(path, indexes=time_column(t), columns=cols)
+
+
+def _line(stream: rr.RecordingStream, path: str, style: SeriesStyle) -> None:
+    stream.log(path, rr.SeriesLines(names=style.name, colors=[style.color],
+                                    widths=style.width), static=True)
+
+
+def _points(stream: rr.RecordingStream, path: str, style: SeriesStyle, size: float) -> None:
+    stream.log(path, rr.SeriesPoints(names=style.name, colors=[style.color],
+                                     marker_sizes=size), static=True)
+
+
+def _gapped(stream: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarray) -> None:
+    """A series that is undefined (NaN) at some steps: the defined steps, and a ``Clear`` at the
+    first step of each gap so the line is broken there. ``-inf`` (no admissible force along
+    the direction at all: τ_req beyond its limits) is drawn as 0."""
+    defined = ~np.isnan(values)
+    if not np.any(defined):
+        return
+    send_scalars(stream, path, t[defined], np.maximum(values[defined], 0.0))
+    for k in np.flatnonzero(defined[:-1] & ~defined[1:]) + 1:
+        stream.set_time(TIMELINE, duration=float(t[k]))
+        stream.log(path, rr.Clear(recursive=False))
+
+
+def log_series(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog,
+               traj: Trajectory | None) -> None:
+    """All per-step series of one run under ``root``."""
+    t = log.t
+    for leaf, style, values in (("margin_exact", MARGIN_EXACT, log.margin_exact_n),
+                                ("margin_pinv", MARGIN_PINV, log.margin_pinv_n),
+                                ("f_norm", FORCE_NORM, np.linalg.norm(log.f_ext, axis=1))):
+        _line(stream, f"{root}/margin/{leaf}", style)
+        send_scalars(stream, f"{root}/margin/{leaf}", t, values)
+    for leaf, style, values in (("directional_exact", DIRECTIONAL_EXACT,
+                                 log.directional_margin_exact_n),
+                                ("directional_pinv", DIRECTIONAL_PINV,
+                                 log.directional_margin_pinv_n)):
+        _line(stream, f"{root}/margin/{leaf}", style)
+        _gapped(stream, f"{root}/margin/{leaf}", t, values)
+    if traj is not None:
+        for method, style in (("exact", PLANNED_EXACT), ("pinv", PLANNED_PINV)):
+            planned = plan_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
+            path = f"{root}/margin/planned_{method}"
+            _points(stream, path, style, style.width)
+            send_scalars(stream, path, planned.t - traj.t[0], planned.margin_n)
+    _line(stream, f"{root}/error/joint_rad", ERR_JOINT)
+    send_scalars(stream, f"{root}/error/joint_rad", t, log.err_joint_rad)
+    _line(stream, f"{root}/error/ee_mm", ERR_EE)
+    send_scalars(stream, f"{root}/error/ee_mm", t, 1e3 * log.err_ee_m)
+    _log_torques(stream, root, robot, log)
+    _line(stream, f"{root}/saturation/joints", SATURATED)
+    send_scalars(stream, f"{root}/saturation/joints", t, log.saturated.sum(axis=1))
+
+
+def _log_torques(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog) -> None:
+    """τ_cmd normalised to [−1, 1] by the limits, one hue per joint; the limits as grey dots."""
+    lim = robot.limits
+    mid, half = 0.5 * (lim.tau_max + lim.tau_min), 0.5 * (lim.tau_max - lim.tau_min)
+    names = [f"{name} τ/τ_lim" for name in robot.joint_names]
+    stream.log(f"{root}/torque/cmd", rr.SeriesLines(names=names,
+               colors=joint_colors(len(names))), static=True)
+    if not len(log.t):
+        return
+    send_scalars(stream, f"{root}/torque/cmd", log.t, (log.tau_cmd - mid) / half)
+    dots = np.arange(log.t[0], log.t[-1] + 1e-12, LIMIT_DOT_S)
+    stream.log(f"{root}/torque/limit", rr.SeriesPoints(
+        names=[f"{LIMIT.name} (upper)", f"{LIMIT.name} (lower)"], colors=[LIMIT.color] * 2,
+        marker_sizes=[LIMIT.width] * 2), static=True)
+    send_scalars(stream, f"{root}/torque/limit", dots,
+                 np.column_stack([np.ones_like(dots), -np.ones_like(dots)]))

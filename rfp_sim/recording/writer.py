@@ -1,0 +1,73 @@
+"""``write_recording``: one .rrd with every run side by side, written atomically."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import rerun as rr
+
+from rfp_sim.errors import RfpSimError
+from rfp_sim.fileio import atomic_path
+from rfp_sim.recording.layout import blueprint, status_text
+from rfp_sim.recording.scene3d import log_scene
+from rfp_sim.recording.series import log_series
+from rfp_sim.robot import Robot
+from rfp_sim.sim.log import SimLog
+from rfp_sim.trajectory import Trajectory
+
+
+class RunRecord(NamedTuple):
+    """One run to record: an entity-path-safe ``name``, its log, (optional) plan, and a short
+    ``description`` for its status text (e.g. what the objective is)."""
+
+    name: str
+    log: SimLog
+    trajectory: Trajectory | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    """``record_hz`` [Hz]: rate of the 3-D entities (links, EE point, force arrow, admissible
+    set; the scalar series keep every step). ``force_scale_m_per_n`` [m/N]: length of 1 N for
+    the force arrow and the admissible set (default 0.25 mm per N: 1000 N draws 0.25 m)."""
+
+    record_hz: float = 100.0
+    force_scale_m_per_n: float = 2.5e-4
+
+    def __post_init__(self) -> None:
+        for name in ("record_hz", "force_scale_m_per_n"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise RfpSimError(f"recording option {name} must be a positive finite number, "
+                                  f"got {value!r}")
+
+
+def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[RunRecord], *,
+                    options: RecordingOptions = RecordingOptions(),
+                    context: Mapping[str, object] | None = None) -> Path:
+    """Record ``runs`` of ``robot`` into ``path`` (.rrd), atomically; returns the path.
+
+    ``context`` (scenario, push, ...) goes into every run's status text.
+    """
+    stream = rr.RecordingStream("rfp-sim")
+    scale = options.force_scale_m_per_n
+    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale)
+    with atomic_path(path) as tmp:
+        try:
+            stream.save(tmp, default_blueprint=plan)
+            for name, log, traj, description in runs:
+                log_series(stream, name, robot, log, traj)
+                log_scene(stream, f"{name}/world", robot, log, options.record_hz, scale)
+                stream.log(f"{name}/status", rr.TextDocument(
+                    status_text(name, description, log, context or {}),
+                    media_type=rr.MediaType.MARKDOWN), static=True)
+            stream.flush()
+        finally:
+            stream.disconnect()  # closes the file before the rename (or the clean-up)
+    return Path(path)

@@ -2,9 +2,11 @@
 
 (a) bare ``mj_step`` in a Python loop; (b) the runner with the computed-torque controller
 (margins off); (c) + per-step margins (Jacobian and nominal torque in the loop, batched exact
-and pinv balls and admissibility after it); (d) + the paper's impulse and a Rerun recording
-written to disk. Each is the best of ``--repeat`` runs after warm-ups (one-time costs such as
-Rerun's first ``send_columns`` in a process are excluded); ``cost_vs_a`` is time / time(a).
+and pinv balls, directional margins and admissibility after it); (d) + the paper's impulse and
+a Rerun recording written to disk (scalar series at every step, the 3-D entities — links, EE
+point, force arrow, admissible-set mesh and edges — at ``--record-hz``, default 100 Hz). Each
+is the best of ``--repeat`` runs after warm-ups (one-time costs such as Rerun's first
+``send_columns`` in a process are excluded); ``cost_vs_a`` is time / time(a).
 
     python benchmarks/simulation.py --json
 """
@@ -24,7 +26,7 @@ import numpy as np
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse
-from rfp_sim.recording import RunRecord, write_recording
+from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
 from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, simulate
 from rfp_sim.trajectory import Trajectory
@@ -58,7 +60,10 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--robot", default="kuka_lwr4")
+    parser.add_argument("--record-hz", type=float, default=RecordingOptions().record_hz,
+                        help="rate of the recording's 3-D frames [Hz] (default 100)")
     args = parser.parse_args()
+    options = RecordingOptions(record_hz=args.record_hz)
 
     robot = Robot.load(args.robot)
     traj = _trajectory(robot)
@@ -77,12 +82,13 @@ def main() -> None:
 
     def full() -> None:
         log = simulate(robot, traj, controller, impulse)
-        write_recording(tmp / "bench.rrd", robot, [RunRecord("bench", log, traj)])
+        write_recording(tmp / "bench.rrd", robot, [RunRecord("bench", log, traj)], options=options)
 
     pushed = simulate(robot, traj, controller, impulse)
 
     def record_only() -> None:
-        write_recording(tmp / "bench.rrd", robot, [RunRecord("bench", pushed, traj)])
+        write_recording(tmp / "bench.rrd", robot, [RunRecord("bench", pushed, traj)],
+                        options=options)
 
     layers = {
         "a_bare_mj_step": bare,
@@ -99,7 +105,8 @@ def main() -> None:
     base = seconds["a_bare_mj_step"]
     result = {
         "robot": robot.name, "steps": STEPS, "dt_s": DT, "sim_time_s": STEPS * DT,
-        "repeat": args.repeat, "python": platform.python_version(), "mujoco": mujoco.__version__,
+        "repeat": args.repeat, "record_hz": args.record_hz,
+        "python": platform.python_version(), "mujoco": mujoco.__version__,
         "layers": {name: {"wall_s": s, "real_time_factor": STEPS * DT / s,
                           "us_per_step": 1e6 * s / STEPS, "cost_vs_a": s / base}
                    for name, s in seconds.items()},

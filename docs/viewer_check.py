@@ -48,7 +48,7 @@ class _CorsHandler(http.server.SimpleHTTPRequestHandler):
         self.send_header("Access-Control-Allow-Headers", "*")
         super().end_headers()
 
-    def do_OPTIONS(self) -> None:  # noqa: N802 (http.server's naming) — CORS preflight
+    def do_OPTIONS(self) -> None:
         self.send_response(204)
         self.end_headers()
 
@@ -70,7 +70,7 @@ def _wait_http(url: str, timeout_s: float) -> object:
     end = time.monotonic() + timeout_s
     while True:
         try:
-            with urllib.request.urlopen(url, timeout=2) as r:  # noqa: S310 (local URL)
+            with urllib.request.urlopen(url, timeout=2) as r:
                 return r.read()
         except OSError:
             if time.monotonic() > end:
@@ -104,7 +104,7 @@ async def _capture(ws_url: str, wait_s: float, size: tuple[int, int],
         while (left := end - time.monotonic()) > 0:
             try:
                 _collect(json.loads(await asyncio.wait_for(ws.recv(), left)), errors)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 break
         shot = await call("Page.captureScreenshot", format="png")
         out.write_bytes(base64.b64decode(shot["data"]))

@@ -9,8 +9,13 @@ from __future__ import annotations
 
 import argparse
 from types import ModuleType
+from typing import TYPE_CHECKING
 
+from rfp_sim.cli import argtypes
 from rfp_sim.models import DEFAULT_ROBOT
+
+if TYPE_CHECKING:
+    from rfp_sim.recording import RecordingOptions
 
 
 def add_common_options(p: argparse.ArgumentParser) -> None:
@@ -25,6 +30,7 @@ def add_common_options(p: argparse.ArgumentParser) -> None:
                    help="the controller's model leaves the payload out")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
+    add_recording_options(p)
     p.add_argument("--metrics", metavar="FILE.json", help="write the summary as JSON")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="simulated time [s] (default: the trajectory's)")
@@ -33,6 +39,24 @@ def add_common_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damping", type=float, default=1.0, help="damping ratio (default 1)")
     p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
+
+
+def add_recording_options(p: argparse.ArgumentParser) -> None:
+    """``--record-hz`` and ``--force-scale``: how the recording draws its 3-D view."""
+    p.add_argument("--record-hz", type=argtypes.positive, default=100.0, metavar="HZ",
+                   help="rate of the recording's 3-D frames: links, force arrow, admissible set "
+                        "[Hz] (default 100; the plotted series keep every step)")
+    p.add_argument("--force-scale", type=argtypes.positive, default=0.25, metavar="MM_PER_N",
+                   help="length of 1 N of the force arrow and the admissible set in the "
+                        "recording's 3-D view [mm] (default 0.25)")
+
+
+def recording_options(args: argparse.Namespace) -> RecordingOptions:
+    """The :class:`~rfp_sim.recording.RecordingOptions` of :func:`add_recording_options`."""
+    from rfp_sim.recording import RecordingOptions
+
+    return RecordingOptions(record_hz=args.record_hz,
+                            force_scale_m_per_n=1e-3 * args.force_scale)
 
 
 def add_direction_options(p: argparse.ArgumentParser) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Mapping, Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from rfp_sim.fileio import write_json_atomic
 from rfp_sim.robot import Robot
@@ -19,7 +19,18 @@ from rfp_sim.sim import SimLog, summarize
 from rfp_sim.trajectory import Trajectory
 from scenarios.report import format_table
 
+if TYPE_CHECKING:
+    from rfp_sim.recording import RecordingOptions
+
 EXIT_BAD_INPUT, EXIT_DIVERGED = 2, 3
+#: What each objective (paper eqs. 14–19) optimises, for the recordings' status text.
+OBJECTIVE_TITLES = {
+    "gA": "g_A: minimum torque Σ τᵀτ", "gB": "g_B: distance to the torque limits (eq. 15)",
+    "gB_sym": "g_B,sym: normalised distance to both torque limits",
+    "gC": "g_C: scaled manipulability", "gD": "g_D: largest force-polytope ball",
+    "gE": "g_E: largest residual-force-polytope ball",
+    "gF": "g_F: residual-polytope volume inside the cone of expected forces",
+}
 
 
 class Run(NamedTuple):
@@ -32,14 +43,13 @@ class Run(NamedTuple):
 
 def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, object], *,
                   metrics: str | os.PathLike[str] | None = None,
-                  rrd: str | os.PathLike[str] | None = None) -> int:
+                  rrd: str | os.PathLike[str] | None = None,
+                  recording: RecordingOptions | None = None) -> int:
     """Print the table, write ``metrics`` and ``rrd``, report divergence; the exit code.
 
     The metrics JSON is ``context`` plus the one run's summary, or ``context`` and
     ``"runs": {name: summary}`` for several runs.
     """
-    from rfp_sim.recording import RunRecord, write_recording
-
     summaries = {run.name: summarize(run.log) for run in runs}
     print(format_table(summaries))
     if metrics:
@@ -49,7 +59,13 @@ def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, objec
             body = {**context, "runs": {n: s.to_dict() for n, s in summaries.items()}}
         write_json_atomic(metrics, body)
     if rrd:
-        write_recording(rrd, robot, [RunRecord(*run) for run in runs])
+        from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
+
+        records = [RunRecord(run.name, run.log, run.traj,
+                             OBJECTIVE_TITLES.get(str(run.traj.meta.get("objective")), ""))
+                   for run in runs]
+        write_recording(rrd, robot, records, options=recording or RecordingOptions(),
+                        context=context)
     diverged = [run for run in runs if run.log.diverged]
     files = ", ".join(str(x) for x in (metrics, rrd) if x)
     for name, log, _ in diverged:

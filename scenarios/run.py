@@ -13,7 +13,7 @@ import numpy as np
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimConfig, simulate
 from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
-from scenarios.options import build_parser
+from scenarios.options import build_parser, recording_options
 from scenarios.outputs import EXIT_BAD_INPUT, Run, write_outputs
 
 
@@ -30,7 +30,7 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
                "trajectory": args.traj or f"planned:{args.objective or DEFAULT_OBJECTIVE}",
                "objective": traj.meta.get("objective"), "seed": args.seed}
     return write_outputs(robot, [Run(scenario.NAME, log, traj)], context,
-                         metrics=args.metrics, rrd=args.rrd)
+                         metrics=args.metrics, rrd=args.rrd, recording=recording_options(args))
 
 
 def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:

@@ -160,7 +160,7 @@ def test_admissible_set_mesh_has_normals_edges_and_the_qhull_volume(runs, record
 
 
 def test_styles_are_fixed_across_runs_and_files(runs, recorded, tmp_path):
-    robot, traj, _, _, bad = runs
+    robot, _, _, _, bad = runs
     _, (_, static) = recorded
     other = write_recording(tmp_path / "other.rrd", robot, [RunRecord("x", bad, None)])
     _, static_other = _read(other)

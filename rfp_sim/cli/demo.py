@@ -14,6 +14,7 @@ import argparse
 from typing import TYPE_CHECKING
 
 from rfp_sim.models import DEFAULT_ROBOT
+from scenarios.options import add_recording_options
 
 if TYPE_CHECKING:
     from rfp_sim.robot import Robot
@@ -34,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
                    help="side the push comes from (default 0: the front)")
     p.add_argument("--rrd", default="demo.rrd", metavar="FILE", help="(default demo.rrd)")
+    add_recording_options(p)
     p.add_argument("--metrics", metavar="FILE.json", help="write both summaries as JSON")
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
     p.set_defaults(func=_demo)
@@ -42,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _demo(args: argparse.Namespace) -> int:
     from rfp_sim.robot import Robot
     from scenarios.inputs import tracking_plan
+    from scenarios.options import recording_options
     from scenarios.outputs import Run, write_outputs
 
     robot = Robot.load(args.robot, payload=args.payload)
@@ -52,7 +55,8 @@ def _demo(args: argparse.Namespace) -> int:
         runs.append(Run(objective, _push(robot, traj, args.direction, args.peak), traj))
     context = {"scenario": "demo", "robot": robot.name, "payload_kg": args.payload,
                "impulse_peak_n": args.peak, "direction_deg": args.direction}
-    code = write_outputs(robot, runs, context, metrics=args.metrics, rrd=args.rrd)
+    code = write_outputs(robot, runs, context, metrics=args.metrics, rrd=args.rrd,
+                         recording=recording_options(args))
     print(_sides_table(robot, plans, args.peak))
     print(f"wrote {args.rrd} — open it with: rerun {args.rrd}")
     return code

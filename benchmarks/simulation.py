@@ -1,7 +1,7 @@
 """Real-time factor of a 1 s, 1 kHz closed-loop run, layer by layer.
 
 (a) bare ``mj_step`` in a Python loop; (b) the runner with the computed-torque controller
-(margins off); (c) + per-step margins (Jacobian and nominal torque in the loop, batched exact
+(margins off); (c) + per-step margins (Jacobian and required torque in the loop, batched exact
 and pinv balls, directional margins and admissibility after it); (d) + the paper's impulse and
 a Rerun recording written to disk (scalar series at every step, the 3-D entities — links, EE
 point, force arrow, admissible-set mesh and edges — at ``--record-hz``, default 100 Hz). Each
@@ -26,6 +26,7 @@ import numpy as np
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse
+from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
 from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, simulate
@@ -59,7 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--robot", default="kuka_lwr4")
+    parser.add_argument("--robot", default=DEFAULT_ROBOT)
     parser.add_argument("--record-hz", type=float, default=RecordingOptions().record_hz,
                         help="rate of the recording's 3-D frames [Hz] (default 100)")
     args = parser.parse_args()

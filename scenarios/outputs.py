@@ -50,7 +50,7 @@ def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, objec
     The metrics JSON is ``context`` plus the one run's summary, or ``context`` and
     ``"runs": {name: summary}`` for several runs.
     """
-    summaries = {run.name: summarize(run.log) for run in runs}
+    summaries = {run.name: summarize(run.log, robot.limits) for run in runs}
     print(format_table(summaries))
     if metrics:
         if len(runs) == 1:

@@ -114,7 +114,7 @@ def test_directional_margin_is_the_lp_exit_along_f(runs, recorded):
         np.testing.assert_allclose(times, log.t, atol=1e-9)  # the impulse is never exactly 0
         for k in (0, 250, 480, 500, 520, 999):
             f = log.f_ext[k]
-            expected = lp_exit(robot.ee_jacobian(log.q[k]), log.tau_nominal[k], lim.tau_min,
+            expected = lp_exit(robot.ee_jacobian(log.q[k]), log.tau_required[k], lim.tau_min,
                                lim.tau_max, f / np.linalg.norm(f), method)
             assert values[k] == pytest.approx(expected, rel=1e-7)
     _, exact = _series(timed, "/run/margin/directional_exact")
@@ -150,7 +150,7 @@ def test_admissible_set_mesh_has_normals_edges_and_the_qhull_volume(runs, record
         facing = np.einsum("ij,ij->i", cross, normals[tris[:, 0]])
         assert np.all(facing >= -1e-6 * np.linalg.norm(cross, axis=1))  # normals point out
         volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
-        hull = residual_force_polytope(robot.ee_jacobian(log.q[k]), log.tau_nominal[k],
+        hull = residual_force_polytope(robot.ee_jacobian(log.q[k]), log.tau_required[k],
                                        lim.tau_min, lim.tau_max).vertices()
         assert volume == pytest.approx(ConvexHull(hull).volume, rel=1e-5)
         segments = np.array(edges[frame])  # (E, 2, 3), ends are mesh corners

@@ -112,7 +112,7 @@ def _log_polytopes(stream: rr.RecordingStream, root: str, robot: Robot, log: Sim
     lim = robot.limits
     sv = np.linalg.svd(jac, compute_uv=False)  # (F, 3)
     bounded = sv[:, -1] > RANK_RTOL * sv[:, 0]
-    mesh = exact_facet_mesh(jac, log.tau_nominal[frames], lim.tau_min, lim.tau_max)
+    mesh = exact_facet_mesh(jac, log.tau_required[frames], lim.tau_min, lim.tau_max)
     drawn = bounded & (mesh.vertex_counts > 0)
     path = f"{root}/admissible_set_exact"
     t = log.t[frames]

@@ -53,16 +53,15 @@ def _column(name: str, eye: rrb.EyeControls3D, scale_mm_per_n: float) -> rrb.Ver
                                f"({scale_mm_per_n:g} mm per N)"),
         rrb.TimeSeriesView(origin=f"{root}/margin", plot_legend=legend,
                            name=f"{name}: margins and |f| [N]"),
+        rrb.TimeSeriesView(origin=f"{root}/torque", plot_legend=legend,
+                           axis_y=rrb.ScalarAxis(range=(-1.15, 1.15)),
+                           name=f"{name}: τ_cmd / limit per joint"),
         rrb.Horizontal(
             rrb.TimeSeriesView(origin=f"{root}/error/joint_rad", name=f"{name}: joint error [rad]"),
-            rrb.TimeSeriesView(origin=f"{root}/error/ee_mm", name=f"{name}: EE error [mm]")),
-        rrb.TimeSeriesView(origin=f"{root}/torque", plot_legend=legend,
-                           name=f"{name}: τ_cmd / limit (−1 … 1)"),
-        rrb.Horizontal(
-            rrb.TextDocumentView(origin=f"{root}/status", name=f"{name}: run"),
-            rrb.TimeSeriesView(origin=f"{root}/saturation", name=f"{name}: saturated joints"),
-            column_shares=[3, 2]),
-        row_shares=[5, 4, 2, 4, 3])
+            rrb.TimeSeriesView(origin=f"{root}/error/ee_mm", name=f"{name}: EE error [mm]"),
+            rrb.TimeSeriesView(origin=f"{root}/saturation", name=f"{name}: saturated joints")),
+        rrb.TextDocumentView(origin=f"{root}/status", name=f"{name}: run"),
+        row_shares=[5, 4, 5, 2, 3])
 
 
 def blueprint(names: Sequence[str], logs: Sequence[SimLog] = (),

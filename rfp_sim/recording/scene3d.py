@@ -18,7 +18,7 @@ import rerun as rr
 from rerun.encodings import Vec3DBatch
 
 from rfp_sim.polytope.facets import exact_facet_mesh
-from rfp_sim.recording.series import TIMELINE, time_column
+from rfp_sim.recording.series import TIMELINE, Sink, time_column
 from rfp_sim.recording.style import (
     ACTUAL_PATH_RGB,
     FORCE_NORM,
@@ -92,7 +92,7 @@ def _segments(edges: np.ndarray) -> pa.Array:
     return pa.ListArray.from_arrays(offsets, points, type=_STRIPS)
 
 
-def _log_robot(stream: rr.RecordingStream, root: str, robot: Robot, t: np.ndarray,
+def _log_robot(stream: Sink, root: str, robot: Robot, t: np.ndarray,
                pos: np.ndarray, quat: np.ndarray) -> None:
     model = robot.mj_model
     for b in range(model.nbody):
@@ -106,7 +106,7 @@ def _log_robot(stream: rr.RecordingStream, root: str, robot: Robot, t: np.ndarra
                 translation=pos[:, b], quaternion=quat[:, b]))
 
 
-def _log_polytopes(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog,
+def _log_polytopes(stream: Sink, root: str, robot: Robot, log: SimLog,
                    frames: np.ndarray, jac: np.ndarray, scale: float) -> None:
     """The exact admissible set of every frame, scaled, at the EE; meshes and edges."""
     lim = robot.limits
@@ -142,7 +142,7 @@ def _log_polytopes(stream: rr.RecordingStream, root: str, robot: Robot, log: Sim
                         .partition(mesh.edge_counts[drawn]))
 
 
-def log_scene(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog,
+def log_scene(stream: Sink, root: str, robot: Robot, log: SimLog,
               record_hz: float, scale: float) -> None:
     """Links, EE point, force arrow and admissible set at ``record_hz``; the paths once."""
     every = max(1, round(1.0 / (record_hz * log.dt_s)))

@@ -3,8 +3,12 @@ errors, normalised torques and saturation, each with its fixed style (:mod:`.sty
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Protocol
+
 import numpy as np
 import rerun as rr
+from rerun import ComponentColumn
 
 from rfp_sim.margins import plan_margins
 from rfp_sim.recording.style import (
@@ -27,6 +31,17 @@ from rfp_sim.sim.log import SimLog
 from rfp_sim.trajectory import Trajectory
 
 TIMELINE = "sim_time"
+
+
+class Sink(Protocol):
+    """What the loggers call: a ``rerun.RecordingStream`` or the writer's static-first front."""
+
+    def log(self, path: str, entity: rr.AsComponents, *, static: bool = False) -> None: ...
+
+    def set_time(self, timeline: str, *, duration: float) -> None: ...
+
+    def send_columns(self, path: str, *, indexes: list[rr.TimeColumn],
+                     columns: Iterable[ComponentColumn]) -> None: ...
 #: Spacing of the dots that draw the torque limits [s].
 LIMIT_DOT_S = 0.02
 
@@ -36,7 +51,7 @@ def time_column(t: np.ndarray) -> list[rr.TimeColumn]:
     return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))]
 
 
-def send_scalars(stream: rr.RecordingStream, path: str, t: np.ndarray,
+def send_scalars(stream: Sink, path: str, t: np.ndarray,
                  values: np.ndarray) -> None:
     """A (K,) or (K, S) series in one ``send_columns`` call."""
     values = np.asarray(values, dtype=float)
@@ -46,17 +61,17 @@ def send_scalars(stream: rr.RecordingStream, path: str, t: np.ndarray,
     stream.send_columns(path, indexes=time_column(t), columns=cols)
 
 
-def _line(stream: rr.RecordingStream, path: str, style: SeriesStyle) -> None:
+def _line(stream: Sink, path: str, style: SeriesStyle) -> None:
     stream.log(path, rr.SeriesLines(names=style.name, colors=[style.color],
                                     widths=style.width), static=True)
 
 
-def _points(stream: rr.RecordingStream, path: str, style: SeriesStyle, size: float) -> None:
+def _points(stream: Sink, path: str, style: SeriesStyle, size: float) -> None:
     stream.log(path, rr.SeriesPoints(names=style.name, colors=[style.color],
                                      marker_sizes=size), static=True)
 
 
-def _gapped(stream: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarray) -> None:
+def _gapped(stream: Sink, path: str, t: np.ndarray, values: np.ndarray) -> None:
     """A series that is undefined (NaN) at some steps: the defined steps, and a ``Clear`` at the
     first step of each gap so the line is broken there. ``-inf`` (no admissible force along
     the direction at all: τ_req beyond its limits) is drawn as 0."""
@@ -69,7 +84,7 @@ def _gapped(stream: rr.RecordingStream, path: str, t: np.ndarray, values: np.nda
         stream.log(path, rr.Clear(recursive=False))
 
 
-def log_series(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog,
+def log_series(stream: Sink, root: str, robot: Robot, log: SimLog,
                traj: Trajectory | None) -> None:
     """All per-step series of one run under ``root``."""
     t = log.t
@@ -99,11 +114,11 @@ def log_series(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog,
     send_scalars(stream, f"{root}/saturation/joints", t, log.saturated.sum(axis=1))
 
 
-def _log_torques(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLog) -> None:
+def _log_torques(stream: Sink, root: str, robot: Robot, log: SimLog) -> None:
     """τ_cmd normalised to [−1, 1] by the limits, one hue per joint; the limits as grey dots."""
     lim = robot.limits
     mid, half = 0.5 * (lim.tau_max + lim.tau_min), 0.5 * (lim.tau_max - lim.tau_min)
-    names = [f"{name} τ/τ_lim" for name in robot.joint_names]
+    names = list(robot.joint_names)
     stream.log(f"{root}/torque/cmd", rr.SeriesLines(names=names,
                colors=joint_colors(len(names))), static=True)
     if not len(log.t):
@@ -111,7 +126,7 @@ def _log_torques(stream: rr.RecordingStream, root: str, robot: Robot, log: SimLo
     send_scalars(stream, f"{root}/torque/cmd", log.t, (log.tau_cmd - mid) / half)
     dots = np.arange(log.t[0], log.t[-1] + 1e-12, LIMIT_DOT_S)
     stream.log(f"{root}/torque/limit", rr.SeriesPoints(
-        names=[f"{LIMIT.name} (upper)", f"{LIMIT.name} (lower)"], colors=[LIMIT.color] * 2,
+        names=[f"{LIMIT.name} +1", f"{LIMIT.name} −1"], colors=[LIMIT.color] * 2,
         marker_sizes=[LIMIT.width] * 2), static=True)
     send_scalars(stream, f"{root}/torque/limit", dots,
                  np.column_stack([np.ones_like(dots), -np.ones_like(dots)]))

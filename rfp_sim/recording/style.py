@@ -21,17 +21,16 @@ class SeriesStyle(NamedTuple):
     width: float = 1.5
 
 
-MARGIN_EXACT = SeriesStyle("margin exact (ball radius: worst direction)", (31, 119, 180))
-MARGIN_PINV = SeriesStyle("margin pinv (ball radius: worst direction)", (255, 127, 14))
-DIRECTIONAL_EXACT = SeriesStyle("directional margin exact (along f: |f| above = outside)",
-                                (44, 160, 44), 2.5)
-DIRECTIONAL_PINV = SeriesStyle("directional margin pinv (along f)", (148, 103, 189), 2.5)
-PLANNED_EXACT = SeriesStyle("planned margin exact (nodes)", (31, 119, 180), 5.0)
-PLANNED_PINV = SeriesStyle("planned margin pinv (nodes)", (255, 127, 14), 5.0)
-FORCE_NORM = SeriesStyle("|f| applied force", (214, 39, 40), 2.5)
-ERR_JOINT = SeriesStyle("joint error ‖q_ref − q‖ [rad]", (127, 127, 127))
-ERR_EE = SeriesStyle("EE error ‖p_ref − p‖ [mm]", (23, 190, 207))
-LIMIT = SeriesStyle("τ limit ±1", (150, 150, 150), 1.5)
+MARGIN_EXACT = SeriesStyle("margin exact (ball: worst direction)", (31, 119, 180))
+MARGIN_PINV = SeriesStyle("margin pinv (ball)", (255, 127, 14))
+DIRECTIONAL_EXACT = SeriesStyle("along f exact (|f| above: outside)", (44, 160, 44), 2.5)
+DIRECTIONAL_PINV = SeriesStyle("along f pinv", (148, 103, 189), 2.5)
+PLANNED_EXACT = SeriesStyle("planned margin exact", (31, 119, 180), 5.0)
+PLANNED_PINV = SeriesStyle("planned margin pinv", (255, 127, 14), 5.0)
+FORCE_NORM = SeriesStyle("|f|", (214, 39, 40), 2.5)
+ERR_JOINT = SeriesStyle("‖q_ref − q‖ [rad]", (127, 127, 127))
+ERR_EE = SeriesStyle("‖p_ref − p‖ [mm]", (23, 190, 207))
+LIMIT = SeriesStyle("limit", (150, 150, 150), 1.5)
 SATURATED = SeriesStyle("saturated joints", (214, 39, 40))
 PLANNED_PATH_RGB = (44, 160, 44)
 ACTUAL_PATH_RGB = (31, 119, 180)

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import rerun as rr
+from rerun import ComponentColumn
 
 from rfp_sim.errors import RfpSimError
 from rfp_sim.fileio import atomic_path
@@ -48,6 +50,36 @@ class RecordingOptions:
                                   f"got {value!r}")
 
 
+class StaticFirst:
+    """A stream front that logs static data at once and queues everything timed until
+    :meth:`replay`: the file then holds the styles, geometry and texts before the first sample,
+    so a viewer still loading it already draws them."""
+
+    def __init__(self, stream: rr.RecordingStream) -> None:
+        self.stream = stream
+        self.queued: list[Callable[[], object]] = []
+
+    def log(self, path: str, entity: rr.AsComponents, *, static: bool = False) -> None:
+        if static:
+            self.stream.log(path, entity, static=True)
+        else:
+            self.queued.append(functools.partial(self.stream.log, path, entity))
+
+    def set_time(self, timeline: str, *, duration: float) -> None:
+        self.queued.append(functools.partial(self.stream.set_time, timeline, duration=duration))
+
+    def send_columns(self, path: str, *, indexes: list[rr.TimeColumn],
+                     columns: Iterable[ComponentColumn]) -> None:
+        self.queued.append(functools.partial(self.stream.send_columns, path, indexes=indexes,
+                                             columns=columns))
+
+    def replay(self) -> None:
+        self.stream.flush()
+        for call in self.queued:
+            call()
+        self.queued.clear()
+
+
 def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[RunRecord], *,
                     options: RecordingOptions = RecordingOptions(),
                     context: Mapping[str, object] | None = None) -> Path:
@@ -61,12 +93,14 @@ def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[R
     with atomic_path(path) as tmp:
         try:
             stream.save(tmp, default_blueprint=plan)
+            front = StaticFirst(stream)
             for name, log, traj, description in runs:
-                log_series(stream, name, robot, log, traj)
-                log_scene(stream, f"{name}/world", robot, log, options.record_hz, scale)
-                stream.log(f"{name}/status", rr.TextDocument(
+                front.log(f"{name}/status", rr.TextDocument(
                     status_text(name, description, log, context or {}),
                     media_type=rr.MediaType.MARKDOWN), static=True)
+                log_series(front, name, robot, log, traj)
+                log_scene(front, f"{name}/world", robot, log, options.record_hz, scale)
+            front.replay()
             stream.flush()
         finally:
             stream.disconnect()  # closes the file before the rename (or the clean-up)

@@ -65,11 +65,21 @@ def _unit(direction: np.ndarray) -> np.ndarray:
 
 def _pinv_exit(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                u: np.ndarray) -> np.ndarray:
-    """Batched pinv exit distance; J (M, m, n), tau (M, n), u (M, m) unit → (M,)."""
+    """Batched pinv exit distance; J (M, m, n), tau (M, n), u (M, m) unit → (M,).
+
+    Each facet pair ±u_p is one :func:`ray_exit` pair of rows written out: the row with
+    sign(u_p · û) bounds the ray, the other only matters when its offset is negative.
+    """
     rows = minors_rows(J, tau, lower, upper)
-    A = np.concatenate([rows.normals, -rows.normals], axis=-2)  # (M, 2P, m): rows ±u_p
-    b = np.concatenate([rows.spread + rows.shift, rows.spread - rows.shift], axis=-1)
-    value = ray_exit(A, b, np.concatenate([rows.facet, rows.facet], axis=-1), u)  # (M,)
+    d = (rows.normals @ u[:, :, None])[..., 0]  # (M, P): u_p · û
+    opens = np.abs(d) > ZERO_ROW_RTOL * np.sqrt(np.sum(rows.normals**2, axis=-1))
+    sign = np.sign(d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exit_p = np.where(opens, (rows.spread + sign * rows.shift) / np.abs(d), np.inf)
+    behind = np.where(opens, rows.spread - sign * rows.shift,
+                      rows.spread - np.abs(rows.shift))  # offset of the non-bounding row(s)
+    value = np.where(rows.facet, np.where(behind < 0.0, -np.inf, exit_p), np.inf)
+    value = np.min(value, axis=-1) if value.shape[-1] else np.full(len(J), np.inf)
     if not np.all(rows.ok):  # near-singular J Jᵀ: the spectral rows handle flat zonotopes
         bad = ~rows.ok
         A_bad, b_bad = frame_halfspaces(pinv_frame(J[bad], tau[bad], lower, upper))

@@ -40,7 +40,7 @@ def camera(logs: Sequence[SimLog]) -> rrb.EyeControls3D:
     lo, hi = points.min(axis=0), points.max(axis=0)
     target = 0.5 * (lo + hi)
     reach = max(float(np.linalg.norm(hi - lo)), 0.5)
-    eye = target + 2.2 * reach * np.array([0.75, -0.55, 0.45])
+    eye = target + 1.4 * reach * np.array([0.75, -0.55, 0.45])
     return rrb.EyeControls3D(position=eye, look_target=target, eye_up=[0.0, 0.0, 1.0])
 
 
@@ -48,9 +48,12 @@ def _column(name: str, eye: rrb.EyeControls3D, scale_mm_per_n: float) -> rrb.Ver
     root = f"/{name}"
     legend = rrb.PlotLegend(corner="LeftTop")
     return rrb.Vertical(
-        rrb.Spatial3DView(origin=f"{root}/world", eye_controls=eye,
-                          name=f"{name}: arm, force f, exact admissible set "
-                               f"({scale_mm_per_n:g} mm per N)"),
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin=f"{root}/world", eye_controls=eye,
+                              name=f"{name}: arm, force f, exact admissible set "
+                                   f"({scale_mm_per_n:g} mm per N)"),
+            rrb.TextDocumentView(origin=f"{root}/status", name=f"{name}: run"),
+            column_shares=[2, 1]),
         rrb.TimeSeriesView(origin=f"{root}/margin", plot_legend=legend,
                            name=f"{name}: margins and |f| [N]"),
         rrb.TimeSeriesView(origin=f"{root}/torque", plot_legend=legend,
@@ -60,8 +63,7 @@ def _column(name: str, eye: rrb.EyeControls3D, scale_mm_per_n: float) -> rrb.Ver
             rrb.TimeSeriesView(origin=f"{root}/error/joint_rad", name=f"{name}: joint error [rad]"),
             rrb.TimeSeriesView(origin=f"{root}/error/ee_mm", name=f"{name}: EE error [mm]"),
             rrb.TimeSeriesView(origin=f"{root}/saturation", name=f"{name}: saturated joints")),
-        rrb.TextDocumentView(origin=f"{root}/status", name=f"{name}: run"),
-        row_shares=[5, 4, 5, 2, 3])
+        row_shares=[6, 4, 5, 2])
 
 
 def blueprint(names: Sequence[str], logs: Sequence[SimLog] = (),

@@ -8,8 +8,7 @@ DevTools protocol. Console errors of the page are
 printed. Optional in CI; needs ``chromium`` (Debian: ``apt-get install chromium``) and the
 ``websockets`` package (``pip install ".[viewer]"``).
 
-    python docs/viewer_check.py demo.rrd --out demo.png
-    python docs/viewer_check.py demo.rrd --out demo.png --when 0.5   # time cursor at 0.5 s
+    python docs/viewer_check.py demo.rrd --out demo.png --wait 60
 
 Exit codes: 0 screenshot written, 1 the viewer or the browser failed, 2 bad arguments.
 """
@@ -129,8 +128,6 @@ def main() -> int:
     p.add_argument("--wait", type=float, default=40.0, metavar="S",
                    help="seconds to let the viewer load and render (default 40)")
     p.add_argument("--size", default="1600,1000", help="window WIDTH,HEIGHT (default 1600,1000)")
-    p.add_argument("--when", type=float, metavar="S",
-                   help="open with the time cursor at this sim_time [s] (a #when= viewer URL)")
     p.add_argument("--browser", default=shutil.which("chromium") or "chromium")
     args = p.parse_args()
     if not args.rrd.is_file():
@@ -151,8 +148,6 @@ def main() -> int:
                  "--bind", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             _wait_http(f"http://127.0.0.1:{web}/", 30.0)
             url = f"http://127.0.0.1:{web}/?url={urllib.parse.quote(rrd_url, safe='')}"
-            if args.when is not None:
-                url += f"#when=sim_time@{args.when}s"
             procs.append(subprocess.Popen(
                 [args.browser, "--headless=new", "--no-sandbox", "--disable-dev-shm-usage",
                  "--use-angle=swiftshader", "--enable-unsafe-swiftshader",

@@ -56,14 +56,14 @@ def _column(name: str, eye: rrb.EyeControls3D, scale_mm_per_n: float) -> rrb.Ver
             column_shares=[2, 1]),
         rrb.TimeSeriesView(origin=f"{root}/margin", plot_legend=legend,
                            name=f"{name}: margins and |f| [N]"),
-        rrb.TimeSeriesView(origin=f"{root}/torque", plot_legend=legend,
+        rrb.TimeSeriesView(origin=f"{root}/torque", plot_legend=rrb.PlotLegend(corner="RightTop"),
                            axis_y=rrb.ScalarAxis(range=(-1.15, 1.15)),
                            name=f"{name}: τ_cmd / limit per joint"),
         rrb.Horizontal(
             rrb.TimeSeriesView(origin=f"{root}/error/joint_rad", name=f"{name}: joint error [rad]"),
             rrb.TimeSeriesView(origin=f"{root}/error/ee_mm", name=f"{name}: EE error [mm]"),
             rrb.TimeSeriesView(origin=f"{root}/saturation", name=f"{name}: saturated joints")),
-        row_shares=[6, 4, 5, 2])
+        row_shares=[6, 4, 6, 2])
 
 
 def blueprint(names: Sequence[str], logs: Sequence[SimLog] = (),

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
@@ -60,7 +59,7 @@ def _constant(p: Mapping[str, Value], rng: np.random.Generator,
 def _random(p: Mapping[str, Value], rng: np.random.Generator, duration_s: float) -> Disturbance:
     pushes = RandomPushes.draw(
         rng, _whole(p, "pushes"), window_s=(0.0, duration_s),
-        peak_range_n=_ordered(p, "peak_min", "peak_max"),
+        peak_per_push_n=_ordered(p, "peak_min", "peak_max"),
         duration_range_s=_ordered(p, "push_min", "push_max"), horizontal=bool(p["horizontal"]))
     if _num(p, "noise_std") <= 0:
         return pushes
@@ -138,7 +137,7 @@ class DisturbanceSpec:
         merged: dict[str, Value] = dict(defaults)
         for key, value in self.params.items():
             merged[key] = _checked(self.name, key, value)
-        object.__setattr__(self, "params", MappingProxyType(merged))
+        object.__setattr__(self, "params", merged)  # a plain dict: specs go to worker processes
 
     def with_params(self, **changes: Value) -> DisturbanceSpec:
         """The same disturbance with some parameters replaced."""

@@ -1,7 +1,7 @@
 """A scenario's results: the printed table, the metrics JSON, the recording, the exit code.
 
-Exit codes: 0 success, :data:`EXIT_BAD_INPUT` (2) for an
-:class:`~rfp_sim.errors.RfpSimError`, :data:`EXIT_DIVERGED` (3) when a simulation diverged —
+Exit codes: 0 success, 2 for bad input (an :class:`~rfp_sim.errors.RfpSimError`, see
+:data:`scenarios.run.EXIT_BAD_INPUT`), :data:`EXIT_DIVERGED` (3) when a simulation diverged —
 then the metrics (``"diverged": true``, steps completed) and the partial recording are still
 written.
 """
@@ -22,7 +22,7 @@ from scenarios.report import format_table
 if TYPE_CHECKING:
     from rfp_sim.recording import RecordingOptions
 
-EXIT_BAD_INPUT, EXIT_DIVERGED = 2, 3
+EXIT_DIVERGED = 3
 #: What each objective (paper eqs. 14–19) optimises, for the recordings' status text.
 OBJECTIVE_TITLES = {
     "gA": "g_A: minimum torque Σ τᵀτ", "gB": "g_B: distance to the torque limits (eq. 15)",

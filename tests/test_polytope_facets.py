@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers.polytope_cases import random_case
 from scipy.spatial import ConvexHull
-from test_polytope_ball import random_case
 
 from rfp_sim.polytope import residual_force_polytope
 from rfp_sim.polytope.facets import exact_facet_mesh

@@ -14,21 +14,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from trajfixtures import Q_START, bang_bang, hold
+from helpers.trajectories import Q_START, bang_bang, hold
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
 from rfp_sim.polytope import largest_ball
 from rfp_sim.robot import Robot
-from rfp_sim.validation.onset import reference_at, saturation_onset
+from rfp_sim.validation.instants import plan_instants, reference_at, worst_direction
+from rfp_sim.validation.onset import predicted_margins, saturation_onset
 from rfp_sim.validation.pushes import ImpulsePush, RampPush
 
 SLOW = RampPush(rise_s=0.15)
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return Robot.load("kuka_lwr4")
+def robot(lwr):
+    return lwr
 
 
 def _stiff(robot: Robot, bandwidth: float = 200.0) -> ComputedTorque:
@@ -83,6 +84,23 @@ def test_impulse_profile_and_left_side(robot):
                            push=ImpulsePush(0.02), side="left")
     assert res.onset_low_n < res.onset_high_n <= 1.01 * res.onset_low_n
     assert res.side == "left"
+
+
+def test_instants_and_worst_direction(robot, planar):
+    """Both sides of every node and each interval's middle; the worst direction's directional
+    margin is the largest-ball radius (two closed forms), also for a 2-D task space."""
+    traj = bang_bang(robot)
+    inst = plan_instants(traj)
+    assert len(inst) == 1 + 3 * (traj.num_nodes - 1)
+    assert inst[0] == (0.0, "right") and inst[-2:] == [(1.0, "left"), (1.0, "right")]
+    assert np.all(np.diff([i.t_s for i in inst]) >= 0)
+    q = np.array([0.3, 0.6, -0.4])
+    ref = reference_at(hold(planar, q, 1.0), 0.5)
+    u = worst_direction(planar, ref)
+    ball = _worst(planar, q, planar.gravity_torques(q))
+    off_plane = [a for a in range(3) if a not in planar.task_axes]
+    assert np.isclose(np.linalg.norm(u), 1.0) and np.all(u[off_plane] == 0.0)
+    np.testing.assert_allclose(predicted_margins(planar, ref, u)[0], ball.radius_n, rtol=1e-9)
 
 
 @pytest.mark.parametrize("kwargs, message", [

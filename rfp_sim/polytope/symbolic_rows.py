@@ -13,7 +13,7 @@ the origin-centred ball of radius s fits iff :math:`s \lVert a \rVert \le b` for
 linear in s and, for ``exact``, in τ; the tiny ε keeps it differentiable where a column of J
 vanishes (e.g. the LWR's joint 5 column at q_6 = 0) and can only make the radius smaller.
 (A squared form :math:`s^2 \lVert a \rVert^2 \le b^2` avoids the root too, but adds concave
-curvature :math:`-b^2` in τ; it was slightly worse for IPOPT.)
+curvature :math:`-b^2` in τ, which the root form does not.)
 
 ``exact`` — the 2n rows :math:`\pm J_i^\top f \le b` with :math:`b = \tau_i - \tau_{min,i}`,
 :math:`\tau_{max,i} - \tau_i`. ``pinv`` — the zonotope :math:`J^{+T}(\tau - T)` by hyperplane

@@ -102,8 +102,7 @@ class RunBuffers:
         if self.with_margins:
             margins = state_margins(robot, jac[:, :, :robot.nq], tau_req, f_ext)
         else:
-            nan = np.full(done, np.nan)
-            margins = StateMargins(nan, nan.copy(), np.zeros(done, dtype=bool))
+            margins = StateMargins.undefined(done)
         lo, hi = self.tau_lo, self.tau_hi
         return SimLog(
             t=self.t[s], q=q.copy(), v=v.copy(), q_ref=q_ref, v_ref=v_ref, a_ref=a_ref,
@@ -113,7 +112,10 @@ class RunBuffers:
             err_joint_rad=np.linalg.norm(q_ref - q, axis=1),
             err_ee_m=np.linalg.norm(ee_planned - ee, axis=1),
             margin_exact_n=margins.margin_exact_n, margin_pinv_n=margins.margin_pinv_n,
-            inside_exact=margins.inside_exact, dt_s=dt, steps_planned=steps_planned,
+            inside_exact=margins.inside_exact,
+            directional_margin_exact_n=margins.directional_margin_exact_n,
+            directional_margin_pinv_n=margins.directional_margin_pinv_n, dt_s=dt,
+            steps_planned=steps_planned,
             steps_completed=done, diverged=self.diverged, divergence_reason=self.reason,
         )
 

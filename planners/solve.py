@@ -10,14 +10,22 @@ Solvers (paper §7.1):
   tolerance, those runs also stop ("Solved_To_Acceptable_Level") once the objective changes
   by less than 1e-5 (relative) over 5 iterations that are feasible to 1e-9. Live progress comes
   from :class:`~planners.progress.ProgressPrinter` when asked.
-* ``sqp`` — CasADi ``sqpmethod`` with the active-set QP solver ``daqp`` (qpOASES fails on this
-  problem). daqp needs a positive-definite Hessian: the exact Lagrangian Hessian is
-  convexified by :class:`~planners.sqp_hessian.ConvexifiedHessian` (CasADi's Gershgorin
-  ``regularize`` made the SQP crawl, its eigenvalue strategies abort). Convergence is still
-  slow — hundreds to thousands of iterations, the paper's §7.1 observation for active-set
-  methods — and g_E does not converge this way; ``hessian="limited-memory"`` (damped BFGS
-  with 10 pairs, positive definite by construction, the paper's setting) converges for g_A
-  and g_E. Objectives through callbacks (g_F, the baseline) always use L-BFGS with SQP.
+* ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
+  QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
+  Lagrangian Hessian made positive definite for daqp by
+  :class:`~planners.sqp_hessian.ConvexifiedHessian` (an augmented Lagrangian on the active
+  set plus an inertia-correcting δ I), for g_F too (its volume block by differences of the
+  exact gradient, as with IPOPT). The line search has no step bound, so where the model is
+  flat (g_D does not depend on τ) a full step can leave the region where it is valid and the
+  multipliers blow up; when the first attempt fails, the solve is repeated once from the
+  initial guess with δ ≥ :data:`~planners.sqp_hessian.RETRY_DELTA_MIN` (every step damped,
+  linear convergence), and the metadata's ``iterations`` and evaluation counts are the sums
+  of both attempts (``attempts`` = 2). daqp's primal tolerance is 1e-12 (its default, 1e-6, lets
+  the SQP stall at constraint violations of ~1e-6). The SQP stops when the constraint
+  violation is below 1e-10 and the Lagrangian gradient below ``tol`` (absolute, in the scaled
+  problem). ``hessian="limited-memory"`` uses CasADi's damped BFGS, reset to its diagonal
+  every 10 iterations (``lbfgs_memory``; the paper's history of 10); the paper-faithful
+  baseline always does.
 
 The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial
 guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for
@@ -29,6 +37,8 @@ so that one weight w means the same for every objective (unscaled, g_C's ~1e-7 w
 swamped by the penalty, ~1 at w = 0.1); the penalty is further reduced where the scaled
 objective's gradient at the guess is weaker than its own (``_balance_penalty``).
 ``objective_value`` in the metadata is the paper's unscaled value f, without the penalty.
+With IPOPT and an MX objective (g_F) the Lagrangian Hessian is assembled by
+:func:`~planners.mx_hessian.mx_hessian_lagrangian`.
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
@@ -47,7 +57,7 @@ from planners.mx_hessian import mx_hessian_lagrangian
 from planners.objectives import build_objective
 from planners.problem import PlanningProblem
 from planners.progress import ProgressPrinter
-from planners.sqp_hessian import ConvexifiedHessian
+from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
 from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
@@ -75,8 +85,8 @@ def _counts(raw: dict) -> dict:
     return out
 
 
-def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
-                    progress: ProgressPrinter | None, nlp_mx: dict | None = None) -> dict:
+def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
+                    progress: ProgressPrinter | None) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False}
     if progress is not None:
@@ -89,19 +99,19 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, scale: float,
                          acceptable_tol=1e-3, acceptable_iter=5, acceptable_dual_inf_tol=1e10,
                          acceptable_constr_viol_tol=1e-9, acceptable_obj_change_tol=1e-5)
         opts["ipopt"] = ipopt
-        if nlp_mx is not None and "hessian_approximation" not in ipopt:
-            opts["hess_lag"] = mx_hessian_lagrangian(nlp.x, nlp.g, nlp_mx["x"], nlp_mx["f"])
+        if isinstance(nlp_dict["x"], cs.MX) and "hessian_approximation" not in ipopt:
+            opts["hess_lag"] = mx_hessian_lagrangian(nlp.x, nlp.g, nlp_dict["x"], nlp_dict["f"])
         return opts
     opts.update(qpsol="daqp", max_iter=int(problem.max_iter), print_header=False,
                 print_iteration=False, print_status=False, tol_pr=1e-10,
-                tol_du=max(problem.tol, 1e-8), qpsol_options={"error_on_fail": False})
-    if (term.limited_memory or term.mx_cost is not None  # no SX cost to convexify
-            or problem.hessian == "limited-memory"):
+                tol_du=max(problem.tol, 1e-8),
+                qpsol_options={"error_on_fail": False, "daqp": {"primal_tol": 1e-12}})
+    if term.limited_memory or problem.hessian == "limited-memory":
         opts["hessian_approximation"] = "limited-memory"
         opts["lbfgs_memory"] = 10
     else:
-        opts["hess_lag"] = ConvexifiedHessian(nlp.x, _sx_cost(term, scale), nlp.g,
-                                              nlp.lbg == nlp.ubg)
+        opts["hess_lag"] = ConvexifiedHessian(nlp_dict["x"], nlp_dict["f"], nlp_dict["g"],
+                                              nlp.lbg == nlp.ubg, nlp.lbx, nlp.ubx)
     return opts
 
 
@@ -172,18 +182,30 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
     try:
         nlp_dict = _nlp_dict(nlp, term, scale)
-        opts = _solver_options(nlp, term, scale, printer,  # keeps its callbacks alive
-                               nlp_dict if term.mx_cost is not None else None)
+        opts = _solver_options(nlp, term, nlp_dict, printer)  # keeps its callbacks alive
         solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
         build_s = time.perf_counter() - start
         solve_start = time.perf_counter()
         sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        raw = solver.stats()
+        x = np.asarray(sol["x"]).ravel()
+        violation = nlp.constraint_violation(x)
+        hessian = opts.get("hess_lag")
+        if isinstance(hessian, ConvexifiedHessian) and not (
+                raw.get("success", False) and violation <= FEASIBILITY_TOL):
+            first = raw  # second attempt from x0, δ ≥ RETRY_DELTA_MIN (module docstring)
+            hessian.delta_min = RETRY_DELTA_MIN
+            sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            raw = {**solver.stats()}
+            for key in ("iter_count", *(k for keys in _COUNT_KEYS.values() for k in keys)):
+                if key in raw and key in first:
+                    raw[key] = raw[key] + first[key]
+            raw["attempts"] = 2
+            x = np.asarray(sol["x"]).ravel()
+            violation = nlp.constraint_violation(x)
         solve_s = time.perf_counter() - solve_start
     except RuntimeError as e:
         raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
-    raw = solver.stats()
-    x = np.asarray(sol["x"]).ravel()
-    violation = nlp.constraint_violation(x)
     # the paper's value, without the penalty
     value = float(sol["f"]) / scale if term.penalty is None else _cost_at(nlp, term, x)
     value = value if term.sense == "min" else -value
@@ -191,7 +213,7 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     success = bool(raw.get("success", False)) and violation <= FEASIBILITY_TOL
     stats = {
         "status": status, "success": success,
-        "iterations": int(raw.get("iter_count", -1)),
+        "iterations": int(raw.get("iter_count", -1)), "attempts": int(raw.get("attempts", 1)),
         "n_evals": {**_counts(raw), **term_counts(term)},
         "solve_time_s": solve_s, "build_time_s": build_s,
         "objective_value": value, "objective_scale": scale,

@@ -14,8 +14,8 @@ from rfp_sim.trajectory import Trajectory
 
 
 def test_warm_start_reproduces_the_plan(lwr):
-    first = plan(lwr, "gA", intervals=6)
-    again = plan(lwr, "gA", intervals=6, warm_start=first)
+    first = plan(lwr, "gA", intervals=6, integrator="euler")
+    again = plan(lwr, "gA", intervals=6, integrator="euler", warm_start=first)
     assert again.meta["iterations"] < first.meta["iterations"]
     assert again.meta["objective_value"] == pytest.approx(first.meta["objective_value"],
                                                           rel=1e-6)

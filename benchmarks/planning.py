@@ -27,7 +27,7 @@ PAPER_IP_SECONDS = {"gA": 0.07, "gB": 0.08, "gC": 0.11, "gD": 150.46, "gE": 261.
 def _run(robot: Robot, objective: str, **kwargs) -> dict:
     start = time.perf_counter()
     try:
-        meta = plan(robot, objective, **kwargs).meta
+        meta = plan(robot, objective, **kwargs).meta.to_json()
     except PlanningFailed as e:
         meta = {k: v for k, v in e.stats.items() if k != "trajectory"}
         meta.setdefault("status", str(e))

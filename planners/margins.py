@@ -14,12 +14,5 @@ from rfp_sim.trajectory import Trajectory
 
 
 def robot_for(traj: Trajectory) -> Robot:
-    """Load the robot a trajectory was planned for (name and payload from its ``meta``)."""
-    from rfp_sim.scene import Whiteboard
-
-    meta = traj.meta
-    board = (meta.get("task") or {}).get("whiteboard")
-    whiteboard = Whiteboard(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in board.items()}) if board else True
-    return Robot.load(meta.get("robot", "kuka_lwr4"), payload=float(meta.get("payload_kg", 0.0)),
-                      whiteboard=whiteboard)
+    """The robot a trajectory was planned for: :meth:`Robot.from_plan`."""
+    return Robot.from_plan(traj)

@@ -43,6 +43,7 @@ from planners.sqp_hessian import ConvexifiedHessian
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.robot import Robot
+from rfp_sim.plan_meta import PlanMeta
 from rfp_sim.trajectory import Trajectory
 
 #: Largest constraint violation accepted from a "successful" solve [m, rad, N m].
@@ -186,10 +187,12 @@ def to_trajectory(nlp: Transcription, x: np.ndarray, problem: PlanningProblem, r
     blocks = nlp.unpack(x)
     meta = {
         **problem.to_meta(), "robot": robot.name, "joint_names": list(robot.joint_names),
-        "payload_kg": robot.payload.mass_kg if robot.payload else 0.0,
+        "payload_kg": robot.payload_kg, "ee_site": robot.ee_site,
+        "model_source": robot.source, "model_sha256": robot.sha256,
         "task_axes": list(robot.task_axes), **stats, "failed": failed,
         "node_torque_at_end": "gravity g(q_M): the holding torque of the final rest pose",
         "dynamics": "explicit Euler, inverse-dynamics form",
     }
     t = np.linspace(0.0, problem.duration_s, problem.num_points)
-    return Trajectory(t=t, q=blocks["q"].T, v=blocks["v"].T, tau=blocks["tau"].T, meta=meta)
+    return Trajectory(t=t, q=blocks["q"].T, v=blocks["v"].T, tau=blocks["tau"].T,
+                      meta=PlanMeta.from_json(meta))

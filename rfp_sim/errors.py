@@ -55,3 +55,7 @@ class PlanningFailed(RfpSimError):
 
 class SimulationError(RfpSimError):
     """The simulation diverged or was configured inconsistently."""
+
+
+class RfpSimWarning(UserWarning):
+    """Something the user should know that does not stop the run (the CLI prints one line)."""

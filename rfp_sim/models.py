@@ -7,6 +7,7 @@ it with the scene parts of :mod:`rfp_sim.scene` using ``dm_control.mjcf``.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -38,6 +39,12 @@ def bundled_robots() -> list[str]:
     """Names of the MJCF models shipped in the ``mjcf`` package."""
     files = resources.files("mjcf")
     return sorted(p.name[:-4] for p in files.iterdir() if p.name.endswith(".xml"))
+
+
+def model_source(robot: str | os.PathLike[str]) -> str:
+    """How a plan names its model: the bundled name, or the absolute path of the MJCF file."""
+    text = str(robot)
+    return text if text in bundled_robots() else str(resolve_model_path(robot).resolve())
 
 
 def resolve_model_path(robot: str | os.PathLike[str]) -> Path:
@@ -75,6 +82,16 @@ class ComposedModel:
     v_max: np.ndarray  # (n,) [rad/s]; inf where the MJCF gives none
     task_axes: tuple[int, ...]  # world axes of the task space, (0, 1, 2) or e.g. (0, 2)
     whiteboard: Whiteboard | None  # the board in the scene (None for a 2-D task space)
+    source: str = ""  # the bundled name, or the absolute path of the user's MJCF
+    sha256: str = ""  # content hash of the composed model: MJCF text and assets
+
+    @staticmethod
+    def content_hash(xml: str, assets: dict[str, bytes]) -> str:
+        """SHA-256 of the composed MJCF and its assets (sorted by name): robot, payload, scene."""
+        digest = hashlib.sha256(xml.encode())
+        for name in sorted(assets):
+            digest.update(name.encode() + b"\0" + assets[name])
+        return digest.hexdigest()
 
 
 def _check_xml(path: Path) -> None:
@@ -227,8 +244,9 @@ def compose(
                                                  else 0.0])
     scene.attach(root)
     xml = scene.to_xml_string()
+    assets = scene.get_assets()
     try:
-        model = mujoco.MjModel.from_xml_string(xml, scene.get_assets())
+        model = mujoco.MjModel.from_xml_string(xml, assets)
     except ValueError as e:
         raise ModelFileError(f"the composed model of {path} does not compile: {e}") from e
 
@@ -236,5 +254,6 @@ def compose(
     return ComposedModel(
         name=name, xml=xml, mj_model=model, prefix=prefix, ee_site=prefix + ee_site,
         ee_frame_body=prefix + frame_body, joint_names=joint_names, v_max=v_max,
-        task_axes=task_axes, whiteboard=whiteboard,
+        task_axes=task_axes, whiteboard=whiteboard, source=model_source(robot),
+        sha256=ComposedModel.content_hash(xml, assets),
     )

@@ -15,18 +15,24 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
-from rfp_sim.errors import ModelError
-from rfp_sim.models import DEFAULT_ROBOT, ComposedModel, compose
+from rfp_sim.errors import ModelError, RfpSimWarning, TrajectoryError
+from rfp_sim.models import DEFAULT_ROBOT, ComposedModel, bundled_robots, compose
 from rfp_sim.scene import Payload, Whiteboard
 from rfp_sim.symbolic import CasadiDynamics
+
+if TYPE_CHECKING:
+    from rfp_sim.plan_meta import PlanMeta
+    from rfp_sim.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -73,11 +79,13 @@ class Robot:
     """
 
     def __init__(self, composed: ComposedModel, *, payload: Payload | None,
-                 whiteboard: Whiteboard | None, source: str) -> None:
+                 whiteboard: Whiteboard | None, ee_site: str = "ee") -> None:
         self.composed = composed
         self.payload = payload
         self.whiteboard = whiteboard
-        self.source = source
+        self.ee_site = ee_site
+        self.source = composed.source  # bundled name or absolute MJCF path
+        self.sha256 = composed.sha256  # content hash of the composed model
         self.name = composed.name
         self.mj_model: mujoco.MjModel = composed.mj_model
         self.joint_names: tuple[str, ...] = composed.joint_names
@@ -117,7 +125,53 @@ class Robot:
             payload = None if payload == 0 else Payload(mass_kg=float(payload))
         board = Whiteboard() if whiteboard is True else (whiteboard or None)
         composed = compose(robot, ee_site=ee_site, payload=payload, whiteboard=board)
-        return cls(composed, payload=payload, whiteboard=composed.whiteboard, source=str(robot))
+        return cls(composed, payload=payload, whiteboard=composed.whiteboard, ee_site=ee_site)
+
+    @classmethod
+    def from_plan(cls, plan: Trajectory | PlanMeta, *, robot: str | None = None,
+                  payload_kg: float | None = None, source: str = "the plan") -> Robot:
+        """Reload the composed model a plan was made for, and check it is the same model.
+
+        The model is the plan's ``model_source`` (a bundled name or an MJCF path; the robot name
+        for files without one), with its payload, whiteboard and EE site. Raises
+        :class:`~rfp_sim.errors.TrajectoryError` when the file is gone or its content hash
+        differs from the plan's ``model_sha256``; a plan without a hash (an older file) warns
+        (:class:`~rfp_sim.errors.RfpSimWarning`) and is not checked.
+
+        ``robot`` or ``payload_kg`` override the plan's (the ``--robot``/``--payload`` options):
+        that model is loaded with a warning and not compared by content; pair it with
+        :meth:`Trajectory.retarget`.
+        """
+        from rfp_sim.trajectory import Trajectory
+
+        meta = plan.meta if isinstance(plan, Trajectory) else plan
+        name = meta.model_source or meta.robot or DEFAULT_ROBOT
+        payload = meta.payload_kg if payload_kg is None else payload_kg
+        board = meta.whiteboard if meta.whiteboard is not None else True
+        overridden = (robot is not None and robot != name) or payload != meta.payload_kg
+        if overridden:
+            loaded = cls.load(robot or name, ee_site=meta.ee_site, payload=payload,
+                              whiteboard=board)
+            warnings.warn(f"{source} was planned on {name} with payload {meta.payload_kg:g} kg; "
+                          f"using {loaded.source} with payload {payload:g} kg as asked",
+                          RfpSimWarning, stacklevel=2)
+            return loaded
+        if meta.model_source is not None and meta.model_source not in bundled_robots() \
+                and not Path(meta.model_source).is_file():
+            raise TrajectoryError(
+                f"{source} was planned on {meta.model_source}, which no longer exists; "
+                "pass --robot NAME_OR_PATH to evaluate it on another model")
+        loaded = cls.load(name, ee_site=meta.ee_site, payload=payload, whiteboard=board)
+        if meta.model_sha256 is None:
+            warnings.warn(f"{source} has no model hash (an older file): assuming it was planned "
+                          f"on {loaded.source}, payload {payload:g} kg", RfpSimWarning,
+                          stacklevel=2)
+        elif meta.model_sha256 != loaded.sha256:
+            raise TrajectoryError(
+                f"{source} was planned on {name} with content hash {meta.model_sha256[:12]}, "
+                f"but that model now hashes to {loaded.sha256[:12]} (the file changed); plan "
+                "again, or pass --robot NAME_OR_PATH to evaluate it on the current model")
+        return loaded
 
     @staticmethod
     def _build_pinocchio(xml: str) -> pin.Model:
@@ -130,6 +184,11 @@ class Robot:
                 raise ModelError(f"Pinocchio cannot read the composed model: {e}") from e
 
     # ------------------------------------------------------------------ properties
+    @property
+    def payload_kg(self) -> float:
+        """Mass of the payload at the EE [kg] (0 without one)."""
+        return self.payload.mass_kg if self.payload is not None else 0.0
+
     @property
     def mass_kg(self) -> float:
         """Total mass of the robot and its payload [kg]."""

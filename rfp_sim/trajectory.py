@@ -1,11 +1,11 @@
 r"""Planned trajectories: the ``.npz`` file format and the smooth reference sampler.
 
 File (DESIGN.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
-string ``meta`` (robot, payload, objective, polytope method, cone, task, solver, status,
-iterations, evaluation counts, solve time, objective value, max constraint violation, and the
-``integrator`` of the transcription).
+string ``meta``, read as a typed :class:`~rfp_sim.plan_meta.PlanMeta` (robot and model identity,
+payload, objective, polytope method, cone, task, solver outcome, and the ``integrator`` of the
+transcription). :mod:`rfp_sim.trajectory_file` reads the file without trusting it.
 
-The reference depends on how the plan was transcribed (``meta["integrator"]``):
+The reference depends on how the plan was transcribed (``meta.integrator``):
 
 ``"euler"`` (the paper's explicit Euler, :math:`q_{k+1} = q_k + h v_k`; the default when the key
 is absent). No continuous motion satisfies those kinematics, so the reference is the cubic
@@ -36,8 +36,8 @@ from __future__ import annotations
 import io
 import json
 import os
-import zipfile
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -45,11 +45,13 @@ import numpy as np
 
 from rfp_sim.errors import TrajectoryError
 from rfp_sim.fileio import write_atomic
+from rfp_sim.plan_meta import FORMAT_VERSION as FORMAT_VERSION
+from rfp_sim.plan_meta import PlanMeta
+from rfp_sim.trajectory_file import read_npz
 
 if TYPE_CHECKING:
     from rfp_sim.robot import Robot
 
-FORMAT_VERSION = 1
 #: Transcriptions whose motion :meth:`Trajectory.sample` knows how to reproduce.
 INTEGRATORS = ("euler", "trapezoidal")
 
@@ -64,17 +66,30 @@ class Reference(NamedTuple):
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A planned trajectory on M nodes for an n-joint robot."""
+    """A planned trajectory on M nodes for an n-joint robot.
+
+    ``meta`` may be given as a JSON-like mapping; it is checked and stored as a
+    :class:`PlanMeta`.
+    """
 
     t: np.ndarray  # (M,) [s], strictly increasing
     q: np.ndarray  # (M, n) [rad]
     v: np.ndarray  # (M, n) [rad/s]
     tau: np.ndarray  # (M-1, n) [N m], τ_k held on [t_k, t_{k+1})
-    meta: dict = field(default_factory=dict)
+    meta: PlanMeta = field(default_factory=PlanMeta)
 
     def __post_init__(self) -> None:
         for name in ("t", "q", "v", "tau"):
-            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+            value = np.asarray(getattr(self, name))
+            if value.dtype.kind not in "fiu":
+                raise TrajectoryError(f"trajectory: {name} must be a real numeric array, got "
+                                      f"dtype {value.dtype}")
+            object.__setattr__(self, name, value.astype(float))
+        if isinstance(self.meta, Mapping):
+            object.__setattr__(self, "meta", PlanMeta.from_json(self.meta))
+        elif not isinstance(self.meta, PlanMeta):
+            raise TrajectoryError(f"trajectory meta must be a PlanMeta or a mapping, got "
+                                  f"{type(self.meta).__name__}")
         _validate_arrays(self.t, self.q, self.v, self.tau, source="trajectory")
         if self.integrator not in INTEGRATORS:
             raise TrajectoryError(f"unknown integrator {self.integrator!r} in the metadata; "
@@ -95,16 +110,16 @@ class Trajectory:
 
     @property
     def robot_name(self) -> str | None:
-        return self.meta.get("robot")
+        return self.meta.robot
 
     @property
     def failed(self) -> bool:
-        return bool(self.meta.get("failed", False))
+        return self.meta.failed
 
     @property
     def integrator(self) -> str:
         """How the plan was transcribed: ``"euler"`` (default) or ``"trapezoidal"``."""
-        return str(self.meta.get("integrator", "euler"))
+        return self.meta.integrator
 
     # ------------------------------------------------------------------ sampling
     def sample(self, t: float | np.ndarray) -> Reference:
@@ -161,8 +176,7 @@ class Trajectory:
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the ``.npz`` file atomically (temporary file, then rename)."""
-        meta = {"format_version": FORMAT_VERSION, **self.meta}
-        meta_json = json.dumps(meta, allow_nan=False, default=_json_default)
+        meta_json = json.dumps(self.meta.to_json(), allow_nan=False)
 
         def write(f: io.BufferedIOBase) -> None:
             np.savez(f, t=self.t, q=self.q, v=self.v, tau=self.tau, meta=np.array(meta_json))
@@ -173,49 +187,51 @@ class Trajectory:
     def load(cls, path: str | os.PathLike[str], *, robot: Robot | None = None) -> Trajectory:
         """Read and validate a trajectory file.
 
-        Checks the arrays' presence, shapes and finiteness, the JSON metadata, and — given
-        ``robot`` — that it was planned for that robot (name, joint count and names).
+        Checks the members (real numeric arrays of consistent shapes, finite), the metadata
+        (:meth:`PlanMeta.from_json`), and — given ``robot`` — that it was planned for that
+        robot (:meth:`check_robot`).
         """
         p = Path(path)
-        if not p.is_file():
-            raise TrajectoryError(f"trajectory file not found: {p}")
+        arrays, meta = read_npz(p)
         try:
-            with np.load(p, allow_pickle=False) as data:
-                missing = [k for k in ("t", "q", "v", "tau", "meta") if k not in data.files]
-                if missing:
-                    raise TrajectoryError(f"{p}: missing arrays {missing}")
-                arrays = {k: np.asarray(data[k]) for k in ("t", "q", "v", "tau")}
-                meta_text = str(data["meta"])
-        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
-            raise TrajectoryError(f"{p}: not a readable trajectory .npz file ({e})") from e
-        try:
-            meta = json.loads(meta_text)
-        except json.JSONDecodeError as e:
-            raise TrajectoryError(f"{p}: 'meta' is not valid JSON ({e})") from e
-        if not isinstance(meta, dict):
-            raise TrajectoryError(f"{p}: 'meta' must be a JSON object")
-        try:
-            traj = cls(meta=meta, **{k: v.astype(float) for k, v in arrays.items()})
+            traj = cls(meta=PlanMeta.from_json(meta), **arrays)
         except TrajectoryError as e:
             raise TrajectoryError(f"{p}: {e}") from e
         if robot is not None:
             traj.check_robot(robot, source=str(p))
         return traj
 
+    def retarget(self, robot: Robot) -> Trajectory:
+        """This plan, declared made for ``robot`` (an explicit ``--robot``/``--payload``)."""
+        meta = replace(self.meta, robot=robot.name, model_source=robot.source,
+                       model_sha256=robot.sha256, payload_kg=robot.payload_kg)
+        return replace(self, meta=meta)
+
     def check_robot(self, robot: Robot, *, source: str = "trajectory") -> None:
-        """Raise unless this trajectory was planned for ``robot`` (name, nq, joint names)."""
-        planned = self.meta.get("robot")
-        if planned is not None and planned != robot.name:
+        """Raise unless this trajectory was planned for ``robot``.
+
+        Compares the name, the joint count and names, and the content hash of the composed
+        model when the file has one (:attr:`PlanMeta.model_sha256`).
+        """
+        meta = self.meta
+        if meta.robot is not None and meta.robot != robot.name:
             raise TrajectoryError(
-                f"{source} was planned for robot {planned!r}, not {robot.name!r}; "
-                f"pass --robot {planned} or plan again"
+                f"{source} was planned for robot {meta.robot!r}, not {robot.name!r}; "
+                f"pass --robot {meta.model_source or meta.robot} or plan again"
             )
         if self.nq != robot.nq:
             raise TrajectoryError(f"{source} has {self.nq} joints; {robot.name} has {robot.nq}")
-        names = self.meta.get("joint_names")
+        names = meta.joint_names
         if names is not None and tuple(names) != tuple(robot.joint_names):
             raise TrajectoryError(
-                f"{source} joint names {names} differ from {list(robot.joint_names)}"
+                f"{source} joint names {list(names)} differ from {list(robot.joint_names)}"
+            )
+        if meta.model_sha256 is not None and meta.model_sha256 != robot.sha256:
+            raise TrajectoryError(
+                f"{source} was planned on a model with content hash {meta.model_sha256[:12]}, "
+                f"but {robot.name} from {robot.source} (payload {robot.payload_kg:g} kg) hashes "
+                f"to {robot.sha256[:12]}: the MJCF, payload or whiteboard differ; load the "
+                "plan's model or plan again"
             )
 
 
@@ -239,11 +255,3 @@ def _validate_arrays(t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarra
             raise TrajectoryError(f"{source}: {name} holds a non-finite value at index {idx}")
     if np.any(np.diff(t) <= 0):
         raise TrajectoryError(f"{source}: t must be strictly increasing")
-
-
-def _json_default(obj: object) -> object:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot store {type(obj).__name__} in trajectory metadata")

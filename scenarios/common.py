@@ -216,7 +216,7 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
     log = simulate(robot, traj, controller, disturbance, config)
     context = {"scenario": scenario.NAME, "robot": robot.name, "payload_kg": args.payload,
                "trajectory": args.traj or f"planned:{args.objective or 'gE'}",
-               "objective": traj.meta.get("objective"), "seed": args.seed}
+               "objective": traj.meta.objective, "seed": args.seed}
     return write_outputs(args, robot, [(scenario.NAME, log, traj)], context)
 
 

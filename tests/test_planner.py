@@ -41,9 +41,9 @@ def _qpos_index(robot: Robot) -> np.ndarray:
 def test_every_objective_converges_with_ipopt(plans, objective):
     for kg in (0.0, 2.0):
         meta = plans[(objective, kg)].meta
-        assert meta["success"] and not meta["failed"], meta["status"]
-        assert meta["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-        assert meta["max_constraint_violation"] < 1e-7
+        assert meta.success and not meta.failed, meta.status
+        assert meta.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        assert meta.max_constraint_violation < 1e-7
 
 
 @pytest.mark.parametrize("objective", OBJECTIVES + TRAPEZOIDAL)
@@ -72,9 +72,9 @@ def test_mujoco_reintegration_task_and_bounds(plans, robots, objective):
             mujoco.mj_kinematics(m, d)
             sites.append(d.site_xpos[robot.mj_site_id].copy())
         sites = np.array(sites)
-        task = traj.meta["task"]
-        np.testing.assert_allclose(sites[0], task["p_start_m"], atol=1e-6)
-        np.testing.assert_allclose(sites[-1], task["p_end_m"], atol=1e-6)
+        task = traj.meta.task
+        np.testing.assert_allclose(sites[0], task.p_start_m, atol=1e-6)
+        np.testing.assert_allclose(sites[-1], task.p_end_m, atol=1e-6)
         assert np.all(np.abs(board.plane_distance(sites)) < 1e-6)
         assert np.all(board.contains(sites, tol_m=1e-6))
         lim = robot.limits
@@ -116,7 +116,7 @@ def test_ge_objective_value_is_the_sum_of_lp_radii(plans, robots, name):
     taus = node_torques(traj, robot)
     radii = [lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
              for q, tau in zip(traj.q, taus, strict=True)]
-    assert traj.meta["objective_value"] == pytest.approx(sum(radii), rel=1e-6)
+    assert traj.meta.objective_value == pytest.approx(sum(radii), rel=1e-6)
 
 
 def test_gb_as_written_pushes_torques_to_the_negative_limits(plans, robots):

@@ -33,7 +33,7 @@ def test_plan_and_margins_cli(tmp_path, capsys):
     meta = json.loads(capsys.readouterr().out)
     assert meta["objective"] == "gE" and meta["status"] == "Solve_Succeeded"
     traj = Trajectory.load(out)
-    assert traj.num_nodes == 7 and traj.meta["polytope"] == "exact"
+    assert traj.num_nodes == 7 and traj.meta.polytope == "exact"
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
     assert len(margins["radius_n"]) == 7
@@ -99,8 +99,8 @@ def test_default_targets_are_reachable(robot_name, payload):
 def test_warm_start_reproduces_the_plan(lwr):
     first = plan(lwr, "gA", nodes=6)
     again = plan(lwr, "gA", nodes=6, warm_start=first)
-    assert again.meta["iterations"] < first.meta["iterations"]
-    assert again.meta["objective_value"] == pytest.approx(first.meta["objective_value"],
+    assert again.meta.iterations < first.meta.iterations
+    assert again.meta.objective_value == pytest.approx(first.meta.objective_value,
                                                           rel=1e-6)
 
 
@@ -147,7 +147,7 @@ def test_volume_callback_gradient_matches_finite_differences(lwr):
 
 def test_ge_with_pinv_converges(lwr):
     traj = plan(lwr, "gE", nodes=6, polytope="pinv")
-    assert traj.meta["success"] and traj.meta["polytope"] == "pinv"
+    assert traj.meta.success and traj.meta.polytope == "pinv"
 
 
 @pytest.mark.parametrize(("objective", "hessian"), [
@@ -159,10 +159,10 @@ def test_sqp_converges(lwr, objective, hessian):
     paper's setup, it converges.
     """
     traj = plan(lwr, objective, nodes=4, solver="sqp", hessian=hessian, max_iter=3000)
-    assert traj.meta["success"] and traj.meta["max_constraint_violation"] < 1e-7
-    assert traj.meta["hessian"] == hessian
+    assert traj.meta.success and traj.meta.max_constraint_violation < 1e-7
+    assert traj.meta.hessian == hessian
     ipopt = plan(lwr, objective, nodes=4)
-    assert traj.meta["objective_value"] == pytest.approx(ipopt.meta["objective_value"], rel=0.05)
+    assert traj.meta.objective_value == pytest.approx(ipopt.meta.objective_value, rel=0.05)
 
 
 def test_gf_converges_and_beats_ge_on_its_cone(lwr):
@@ -176,7 +176,7 @@ def test_gf_converges_and_beats_ge_on_its_cone(lwr):
     totals = {}
     for obj in ("gE", "gF"):
         traj = plan(lwr, obj, nodes=4)
-        assert traj.meta["success"], traj.meta["status"]
+        assert traj.meta.success, traj.meta.status
         jac = np.stack([lwr.ee_jacobian(q)[:, cols] for q in traj.q])
         tau = node_torques(traj, lwr)[:, cols]
         totals[obj] = float(np.sum(cone_volume(jac, tau, lim.tau_min[cols], lim.tau_max[cols],

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
+import zipfile
 
 import numpy as np
 import pytest
@@ -34,18 +36,22 @@ def test_round_trip_and_no_temp_files(tmp_path):
     back = Trajectory.load(path)
     for name in ("t", "q", "v", "tau"):
         np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))
-    assert back.meta["robot"] == "kuka_lwr4" and back.meta["format_version"] == 1
+    assert back.meta.robot == "kuka_lwr4" and back.meta.format_version == 1
     assert os.listdir(tmp_path) == ["plan.npz"]
     assert path.stat().st_mode & 0o777 == 0o644  # not the temporary file's 0o600
 
 
-def test_failed_write_keeps_the_old_file(tmp_path):
+def test_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
     path = _plan().save(tmp_path / "plan.npz")
     before = path.read_bytes()
-    bad = Trajectory(*(getattr(_plan(), k) for k in ("t", "q", "v", "tau")),
-                     meta={"robot": "kuka_lwr4", "oops": object()})
-    with pytest.raises(TypeError):
-        bad.save(path)
+
+    def half_written(f, **arrays):
+        f.write(b"PK half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", half_written)
+    with pytest.raises(OSError):
+        _plan(seed=1).save(path)
     assert path.read_bytes() == before
     assert os.listdir(tmp_path) == ["plan.npz"]
 
@@ -65,7 +71,7 @@ def test_invalid_arrays(tmp_path, change, message):
     arrays = {k: getattr(traj, k).copy() for k in ("t", "q", "v", "tau")}
     change(arrays)
     path = tmp_path / "bad.npz"
-    np.savez(path, meta=np.array(json.dumps(traj.meta)), **arrays)
+    np.savez(path, meta=np.array(json.dumps(traj.meta.to_json())), **arrays)
     with pytest.raises(TrajectoryError, match=re.escape(message)):
         Trajectory.load(path)
 
@@ -128,3 +134,69 @@ def test_trapezoidal_reference_reproduces_planned_torque_at_nodes():
     for k in range(10):
         np.testing.assert_allclose(robot.inverse_dynamics(ref.q[k], ref.v[k], ref.a[k]),
                                    consistent.tau[k], atol=1e-9)
+
+
+def _write_members(path, traj: Trajectory, **members) -> None:
+    arrays = {k: getattr(traj, k) for k in ("t", "q", "v", "tau")}
+    arrays["meta"] = np.array(json.dumps(traj.meta.to_json()))
+    arrays.update(members)
+    np.savez(path, **arrays)
+
+
+@pytest.mark.parametrize(("member", "value", "message"), [
+    ("q", np.full((11, 7), "x"), "member 'q' must be a real numeric array"),
+    ("v", np.zeros((11, 7), dtype=complex), "(complex)"),
+    ("tau", np.zeros((10, 7), dtype=bool), "(bool)"),
+    ("t", np.frombuffer(b"0123456789a", dtype="V1"), "(raw bytes)"),
+    ("meta", np.array(b'{"robot": "kuka_lwr4"}'), "member 'meta' must be one unicode string"),
+    ("meta", np.array("[1, 2]"), "meta must be a JSON object"),
+    ("meta", np.array('{"payload_kg": "2"}'), "'payload_kg' must be a finite number, got '2'"),
+    ("meta", np.array('{"payload_kg": -1}'), "meta field 'payload_kg' must be a number >= 0"),
+    ("meta", np.array('{"payload_kg": NaN}'), "meta field 'payload_kg' must be a finite"),
+    ("meta", np.array('{"task": "board"}'), "meta field 'task' must be an object"),
+    ("meta", np.array('{"task": {"whiteboard": {"colour": 1}}}'),
+     "meta field 'task.whiteboard' has unknown keys ['colour']"),
+    ("meta", np.array('{"task": {"whiteboard": {"half_width_m": -1}}}'),
+     "meta field 'task.whiteboard': whiteboard half sizes must be positive"),
+    ("meta", np.array('{"joint_names": [1, 2]}'), "meta field 'joint_names[0]' must be a str"),
+    ("meta", np.array('{"failed": "no"}'), "meta field 'failed' must be true or false"),
+    ("meta", np.array('{"oops": 1}'), "meta has unknown fields ['oops']"),
+    ("meta", np.array('{"format_version": 99}'), "upgrade rfp-sim"),
+])
+def test_bad_members_and_meta_fields_are_named(tmp_path, member, value, message):
+    path = tmp_path / "bad.npz"
+    _write_members(path, _plan(), **{member: value})
+    with pytest.raises(TrajectoryError, match=re.escape(message)):
+        Trajectory.load(path)
+
+
+def test_absurd_header_is_refused_before_allocating(tmp_path):
+    """A .npy header claiming 10¹² floats in a member of a few bytes is refused unread."""
+    traj = _plan()
+    members = {}
+    for name in ("t", "q", "v", "tau"):
+        buf = io.BytesIO()
+        np.save(buf, getattr(traj, name))
+        members[name] = buf.getvalue()
+    buf = io.BytesIO()
+    np.save(buf, np.array(json.dumps(traj.meta.to_json())))
+    members["meta"] = buf.getvalue()
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False,
+                                                  "shape": (10**12, 7)})
+    members["q"] = header.getvalue() + b"\0" * 64
+    path = tmp_path / "huge.npz"
+    with zipfile.ZipFile(path, "w") as z:
+        for name, data in members.items():
+            z.writestr(f"{name}.npy", data)
+    with pytest.raises(TrajectoryError, match=r"member 'q' claims shape \(1000000000000, 7\)"):
+        Trajectory.load(path)
+
+
+def test_fortran_ordered_members_read_back_equal(tmp_path):
+    traj = _plan()
+    fortran = Trajectory(traj.t, np.asfortranarray(traj.q), np.asfortranarray(traj.v),
+                         np.asfortranarray(traj.tau), traj.meta)
+    back = Trajectory.load(fortran.save(tmp_path / "f.npz"))
+    for name in ("q", "v", "tau"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))

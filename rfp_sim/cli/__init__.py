@@ -10,9 +10,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
 
-from rfp_sim.errors import RfpSimError
+from rfp_sim.errors import RfpSimError, RfpSimWarning
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
 COMMAND_MODULES = ("models", "planning", "scenarios", "demo")
@@ -36,9 +37,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def one_line_warnings(prog: str) -> None:
+    """Print each :class:`RfpSimWarning` as one line ``PROG: warning: MESSAGE`` on stderr."""
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: object = None, line: str | None = None) -> None:
+        print(f"{prog}: warning: {message}", file=sys.stderr)
+
+    warnings.simplefilter("always", RfpSimWarning)
+    warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    one_line_warnings(f"rfp-sim {args.command}")
     try:
         return int(args.func(args) or 0)
     except RfpSimError as e:

@@ -71,6 +71,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("margins", help="largest-ball radius of a plan at each node (§7.2)")
     p.add_argument("file", metavar="FILE", help="trajectory .npz")
+    p.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
+                   help="evaluate on this model instead of the one the plan names (warns)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_margins)
@@ -114,35 +116,43 @@ def _plan(args: argparse.Namespace) -> int:
     traj.save(args.out)
     meta = traj.meta
     if args.json:
-        print(json.dumps(meta, default=_plain))
+        print(json.dumps(meta.to_json()))
         return 0
-    evals = ", ".join(f"{k} {v}" for k, v in meta["n_evals"].items())
-    print(f"{meta['objective']} on {meta['robot']} (payload {meta['payload_kg']:g} kg, "
-          f"{meta['solver']}): {meta['status']} in {meta['iterations']} iterations, "
-          f"{meta['solve_time_s']:.3f} s")
-    print(f"objective value {meta['objective_value']:.6g}; max constraint violation "
-          f"{meta['max_constraint_violation']:.2e}; evaluations: {evals}")
+    evals = ", ".join(f"{k} {v}" for k, v in (meta.n_evals or {}).items())
+    print(f"{meta.objective} on {meta.robot} (payload {meta.payload_kg:g} kg, "
+          f"{meta.solver}): {meta.status} in {meta.iterations} iterations, "
+          f"{meta.solve_time_s or 0.0:.3f} s")
+    print(f"objective value {meta.objective_value or float('nan'):.6g}; max constraint "
+          f"violation {meta.max_constraint_violation or 0.0:.2e}; evaluations: {evals}")
     print(f"wrote {args.out}")
     return 0
 
 
 def _margins(args: argparse.Namespace) -> int:
-    from planners.margins import node_margins, robot_for
+    from planners.margins import node_margins
+    from rfp_sim.plan_limits import limit_violations
+    from rfp_sim.robot import Robot
     from rfp_sim.trajectory import Trajectory
 
     traj = Trajectory.load(args.file)
-    robot = robot_for(traj)
+    robot = Robot.from_plan(traj, robot=args.robot, source=args.file)
+    if args.robot is not None:
+        traj = traj.retarget(robot)
     traj.check_robot(robot, source=args.file)
+    outside = limit_violations(traj, robot)
+    if outside:
+        raise RfpSimError(f"{args.file} leaves the limits of {robot.name}: {'; '.join(outside)}"
+                          " (its residual set is empty there; margins are not defined)")
     margins = node_margins(traj, robot, args.polytope)
     if args.json:
         print(json.dumps({
-            "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
-            "payload_kg": traj.meta.get("payload_kg", 0.0), "polytope": args.polytope,
+            "file": args.file, "robot": robot.name, "objective": traj.meta.objective,
+            "payload_kg": traj.meta.payload_kg, "polytope": args.polytope,
             "t": margins.t.tolist(), "radius_n": margins.radius_n.tolist(),
             "direction": margins.direction.tolist(), "mean_radius_n": margins.mean_n,
             "min_radius_n": margins.min_n, "failed": traj.failed}))
         return 0
-    print(f"{args.file}: {traj.meta.get('objective')} on {robot.name}, residual force "
+    print(f"{args.file}: {traj.meta.objective} on {robot.name}, residual force "
           f"polytope ({args.polytope}), largest ball at each node")
     print(f"{'node':>4} {'t [s]':>7} {'radius [N]':>11}  worst direction")
     for k, (t, r, d) in enumerate(zip(margins.t, margins.radius_n, margins.direction,
@@ -151,8 +161,3 @@ def _margins(args: argparse.Namespace) -> int:
     print(f"mean {margins.mean_n:.2f} N, min {margins.min_n:.2f} N")
     return 0
 
-
-def _plain(obj: object) -> object:
-    if isinstance(obj, np.ndarray | np.generic):
-        return obj.tolist()
-    raise TypeError(f"cannot print {type(obj).__name__} as JSON")

@@ -3,8 +3,8 @@
 Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription` (the NLP),
 :mod:`~planners.objectives` / :mod:`~planners.objectives_ball` /
 :mod:`~planners.objectives_volume` (costs), :mod:`~planners.solve` (solvers → Trajectory),
-:mod:`~planners.initial_guess`, :mod:`~planners.baseline` (paper-faithful derivatives),
-:mod:`~planners.margins` (per-node ball radii of a plan).
+:mod:`~planners.initial_guess`, :mod:`~planners.baseline` (paper-faithful derivatives).
+The robot a plan was made for is ``Robot.from_plan``; its margins are :mod:`rfp_sim.margins`.
 """
 
 from planners.api import plan as plan

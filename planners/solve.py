@@ -42,8 +42,8 @@ from planners.progress import ProgressPrinter
 from planners.sqp_hessian import ConvexifiedHessian
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
-from rfp_sim.robot import Robot
 from rfp_sim.plan_meta import PlanMeta
+from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
 #: Largest constraint violation accepted from a "successful" solve [m, rad, N m].

@@ -2,7 +2,7 @@
 
 ``plan`` exits 0 and writes ``--out`` atomically on success. A solve that does not converge
 prints the solver status and exits 2 without writing, unless ``--keep-failed`` (then the last
-iterate is written with ``meta["failed"] = true``). Live progress (iteration, objective,
+iterate is written with ``meta.failed`` true). Live progress (iteration, objective,
 infeasibility) goes to stderr when stdout is a terminal or with ``--verbose``.
 """
 

@@ -153,6 +153,49 @@ def _check_compiled(model: mujoco.MjModel, path: Path, ee_site: str) -> None:
                 f"{path}: actuator {model.actuator(a).name!r} must be a torque <motor> with a "
                 "ctrlrange (its ctrlrange times gear is the torque limit)"
             )
+        _check_torque_range(model, path, a)
+    for b in range(model.nbody):
+        values = np.concatenate([[model.body_mass[b]], model.body_inertia[b]])
+        if not np.all(np.isfinite(values)):
+            raise ModelError(
+                f"{path}: body {model.body(b).name or b!r} has a non-finite mass or inertia "
+                f"(mass {model.body_mass[b]:g} kg, diaginertia {model.body_inertia[b].tolist()})"
+            )
+
+
+def _check_torque_range(model: mujoco.MjModel, path: Path, a: int) -> None:
+    """The motor's gear is non-zero and its torque range [ctrlrange × gear] holds 0."""
+    name = model.actuator(a).name or f"#{a}"
+    gear = float(model.actuator_gear[a, 0])
+    if not (np.isfinite(gear) and gear != 0.0):
+        raise ModelError(f"{path}: actuator {name!r} has gear {gear:g}; a motor needs a "
+                         "non-zero finite gear (its torque is ctrl × gear)")
+    lo, hi = sorted(model.actuator_ctrlrange[a] * gear)
+    if model.actuator_forcelimited[a]:
+        lo, hi = max(lo, model.actuator_forcerange[a, 0]), min(hi, model.actuator_forcerange[a, 1])
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= 0.0 <= hi and lo < hi):
+        raise ModelError(f"{path}: actuator {name!r} has torque range [{lo:g}, {hi:g}] N m; it "
+                         "must be finite and hold 0 (zero torque must be admissible)")
+
+
+#: Element kinds a model may hold thousands of without names (static scenery).
+_NAMED_KINDS = ("body", "geom", "site", "camera", "light")
+
+
+def _name_unnamed(root: mjcf.RootElement) -> None:
+    """Name each unnamed body/geom/site/camera/light ``unnamed_<kind>_<i>``, in one pass.
+
+    dm_control would give each the same kind of name while writing the XML, but finds the
+    index of each by scanning all its siblings: quadratic in their number (thousands of static
+    bodies took minutes). A name the user already took is left to dm_control.
+    """
+    for kind in _NAMED_KINDS:
+        elements = root.find_all(kind)
+        taken = {e.name for e in elements if e.name is not None}
+        for i, element in enumerate(elements):
+            name = f"unnamed_{kind}_{i}"
+            if element.name is None and name not in taken:
+                element.name = name
 
 
 def _custom_numeric(root: mjcf.RootElement, name: str) -> np.ndarray | None:
@@ -204,6 +247,7 @@ def compose(
     except (ValueError, KeyError, AttributeError, TypeError) as e:  # dm_control schema errors
         raise ModelFileError(f"dm_control cannot parse {path}: {e}") from e
     _check_inertials(root, path)
+    _name_unnamed(root)
     name = root.model or path.stem
     root.model = name
 

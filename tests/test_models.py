@@ -221,3 +221,22 @@ def test_info_exits_nonzero_on_each_bad_model(tmp_path, capsys, make, message):
     assert main(["info", "--robot", str(path), "--ee-site", "tool"]) == 2
     err = capsys.readouterr().err
     assert message in err and err.startswith("rfp-sim info: error:")
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (('<motor joint="s" ctrlrange="-10 10"/>', '<motor joint="s" ctrlrange="-10 10" gear="0"/>'),
+         "actuator '#0' has gear 0"),
+        (('ctrlrange="-5 5"', 'ctrlrange="1 5"'), "torque range [1, 5] N m"),
+        (('ctrlrange="-5 5"', 'ctrlrange="-5 -2"'), "torque range [-5, -2] N m"),
+        (('mass="0.5"', 'mass="inf"'), "body 'l2' has a non-finite mass"),
+    ],
+)
+def test_degenerate_actuators_and_infinite_masses_name_the_element(tmp_path, capsys, edit,
+                                                                  message):
+    path = _write(tmp_path, TWO_LINK.format(joint1='axis="0 1 0"', inertial1=GOOD_INERTIAL)
+                  .replace(*edit))
+    assert main(["info", "--robot", str(path), "--ee-site", "tool"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err, err

@@ -60,7 +60,7 @@ def test_margins_use_the_edited_model(edited):
     truth = _lp_radii(traj, Robot.load(model))
     bundled = _lp_radii(traj, Robot.load("kuka_lwr4"))
     assert np.max(bundled - truth) > 10.0  # the two models give clearly different answers
-    np.testing.assert_allclose(json.loads(done.stdout)["radius_n"], truth, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(json.loads(done.stdout)["margin_n"], truth, rtol=1e-6, atol=1e-6)
 
 
 def _one_line_error(done: subprocess.CompletedProcess, *words: str) -> None:
@@ -95,7 +95,7 @@ def test_robot_override_and_old_files_warn_in_one_line(edited, tmp_path):
     assert done.returncode == 0 and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert "warning:" in done.stderr and "kuka_lwr4" in done.stderr
     traj = Trajectory.load(plan)
-    np.testing.assert_allclose(json.loads(done.stdout)["radius_n"],
+    np.testing.assert_allclose(json.loads(done.stdout)["margin_n"],
                                _lp_radii(traj, Robot.load("kuka_lwr4")), rtol=1e-6, atol=1e-6)
     old = {k: v for k, v in traj.meta.to_json().items()
            if k not in ("model_source", "model_sha256")}

@@ -226,7 +226,7 @@ def test_info_exits_nonzero_on_each_bad_model(tmp_path, capsys, make, message):
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (('<motor joint="s" ctrlrange="-10 10"/>', '<motor joint="s" ctrlrange="-10 10" gear="0"/>'),
+        (('joint="s" ctrlrange="-10 10"', 'joint="s" ctrlrange="-10 10" gear="0"'),
          "actuator '#0' has gear 0"),
         (('ctrlrange="-5 5"', 'ctrlrange="1 5"'), "torque range [1, 5] N m"),
         (('ctrlrange="-5 5"', 'ctrlrange="-5 -2"'), "torque range [-5, -2] N m"),

@@ -11,7 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from rfp_sim.errors import TrajectoryError
+from rfp_sim.errors import RfpSimError, TrajectoryError
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -50,7 +50,7 @@ def test_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(np, "savez", half_written)
-    with pytest.raises(OSError):
+    with pytest.raises(RfpSimError, match=r"cannot write .*No space left on device"):
         _plan(seed=1).save(path)
     assert path.read_bytes() == before
     assert os.listdir(tmp_path) == ["plan.npz"]

@@ -7,13 +7,16 @@ whose ``func`` default takes the parsed arguments and returns an exit code. Any
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
-import warnings
-from collections.abc import Sequence
+from rfp_sim.interrupts import install_for_entry_point
 
-from rfp_sim.errors import RfpSimError, RfpSimWarning
+install_for_entry_point("rfp-sim")  # first: Ctrl-C while importing is one line too
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import sys  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+from rfp_sim.interrupts import guarded, set_prog  # noqa: E402
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
 COMMAND_MODULES = ("models", "planning", "scenarios", "demo")
@@ -37,28 +40,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def one_line_warnings(prog: str) -> None:
-    """Print each :class:`RfpSimWarning` as one line ``PROG: warning: MESSAGE`` on stderr."""
-    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
-             file: object = None, line: str | None = None) -> None:
-        print(f"{prog}: warning: {message}", file=sys.stderr)
-
-    warnings.simplefilter("always", RfpSimWarning)
-    warnings.showwarning = show
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    one_line_warnings(f"rfp-sim {args.command}")
-    try:
+    """Parse and run one sub-command; errors and signals end in one line (rfp_sim.interrupts)."""
+    def command() -> int:
+        args = build_parser().parse_args(argv)
+        set_prog(f"rfp-sim {args.command}")
         return int(args.func(args) or 0)
-    except RfpSimError as e:
-        print(f"rfp-sim {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"rfp-sim {args.command}: interrupted", file=sys.stderr)
-        return 130
+
+    return guarded("rfp-sim", command)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,106 @@
+"""How a command line ends: one line for an error, an interrupt or a termination, never a traceback.
+
+:func:`guarded` runs a command: an :class:`~rfp_sim.errors.RfpSimError` prints
+``PROG: error: MESSAGE`` and gives exit code 2; Ctrl-C (SIGINT) or SIGTERM print
+``PROG: interrupted`` / ``PROG: terminated`` and give 128 + the signal number (130, 143). Both
+signals raise :class:`Interrupted` (a ``KeyboardInterrupt``) in the running code, so every
+``finally`` and :func:`rfp_sim.fileio.atomic_path` clean-up runs and no temporary file is left.
+
+A signal that arrives while the program is still importing (before :func:`guarded` runs) prints
+the same line and exits with the same code: :func:`install` makes the handler exit directly
+there. The entry points call :func:`install_for_entry_point` as their first statement, so a
+library user's interpreter keeps Python's own handlers.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from types import FrameType
+
+from rfp_sim.errors import RfpSimError
+
+EXIT_BAD_INPUT = 2
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_WORDS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+#: Script names whose start-up installs the handlers (``python -m`` shows ``-m`` meanwhile).
+_ENTRY_POINTS = ("-m", "rfp-sim")
+_state = {"prog": "rfp-sim", "guarded": 0}
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(_WORDS.get(signal.Signals(signum), "interrupted"))
+        self.signum = signum
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    if _state["guarded"]:
+        raise Interrupted(signum)
+    print(f"{_state['prog']}: {_WORDS.get(signal.Signals(signum), 'interrupted')}",
+          file=sys.stderr)
+    raise SystemExit(128 + signum)  # during imports: quiet, and finally blocks still run
+
+
+def install(prog: str) -> None:
+    """Route SIGINT and SIGTERM through :class:`Interrupted`; messages start with ``prog``."""
+    _state["prog"] = prog
+    for sig in _SIGNALS:
+        signal.signal(sig, _handler)
+
+
+def install_for_entry_point(prog: str) -> None:
+    """:func:`install`, but only when this process was started as a command line."""
+    if sys.argv and Path(sys.argv[0]).name in _ENTRY_POINTS:
+        install(prog)
+
+
+def set_prog(prog: str) -> None:
+    """Name the program in the messages from now on (``rfp-sim plan`` once parsed)."""
+    _state["prog"] = prog
+
+
+def one_line_warnings() -> None:
+    """Print every warning as one line ``PROG: warning: MESSAGE`` on stderr."""
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: object = None, line: str | None = None) -> None:
+        print(f"{_state['prog']}: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show
+
+
+def exit_code(error: KeyboardInterrupt) -> int:
+    """128 + the signal number (130 for Ctrl-C)."""
+    return 128 + int(getattr(error, "signum", signal.SIGINT))
+
+
+def guarded(prog: str, command: Callable[[], int]) -> int:
+    """Run ``command``; map errors and signals to one line on stderr and an exit code.
+
+    The signal handlers and the warning printer in force before are restored afterwards.
+    """
+    before = [(sig, signal.getsignal(sig)) for sig in _SIGNALS]
+    show_before, prog_before = warnings.showwarning, _state["prog"]
+    install(prog)
+    one_line_warnings()
+    _state["guarded"] += 1
+    try:
+        return int(command() or 0)
+    except RfpSimError as e:
+        print(f"{_state['prog']}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt as e:
+        print(f"{_state['prog']}: {_WORDS.get(signal.Signals(exit_code(e) - 128), 'interrupted')}",
+              file=sys.stderr)
+        return exit_code(e)
+    finally:
+        _state["guarded"] -= 1
+        _state["prog"] = prog_before
+        warnings.showwarning = show_before
+        for sig, handler in before:
+            signal.signal(sig, handler)

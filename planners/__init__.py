@@ -8,6 +8,7 @@ The robot a plan was made for is ``Robot.from_plan``; its margins are :mod:`rfp_
 """
 
 from planners.api import plan as plan
+from planners.api import planning_problem as planning_problem
 from planners.problem import OBJECTIVES as OBJECTIVES
 from planners.problem import ConeSpec as ConeSpec
 from planners.problem import PlanningProblem as PlanningProblem

@@ -94,9 +94,11 @@ def atomic_path(path: PathLike) -> Iterator[Path]:
 
 
 def _same(a: Path, b: Path) -> bool:
+    """Whether two paths name one file: the same inode, or (not yet existing) one path."""
     try:
-        return (a.exists() and b.exists() and os.path.samefile(a, b)) or \
-            a.resolve() == b.resolve()
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
     except OSError:
         return False
 
@@ -106,7 +108,8 @@ def check_outputs(outputs: Mapping[str, PathLike | None],
     """Before any work: outputs distinct from inputs and each other, each one writable.
 
     ``outputs`` and ``inputs`` map an option name (``"--metrics"``) to its path (None: not
-    given). Raises :class:`OutputError` naming both options of a clash.
+    given; an input that is not an existing file, such as a bundled robot's name, cannot
+    clash). Raises :class:`OutputError` naming both options of a clash.
     """
     given = {k: Path(v) for k, v in outputs.items() if v is not None}
     sources = {k: Path(v) for k, v in (inputs or {}).items() if v is not None}
@@ -117,7 +120,7 @@ def check_outputs(outputs: Mapping[str, PathLike | None],
                 raise OutputError(f"{name} and {other} name the same file {given[name]}; "
                                   "give each output its own path")
         for option, source in sources.items():
-            if _same(given[name], source):
+            if source.is_file() and _same(given[name], source):
                 raise OutputError(f"{name} {given[name]} is the input {option}; writing it "
                                   "would destroy the input: choose another path")
     for path in given.values():

@@ -6,14 +6,19 @@
 signals raise :class:`Interrupted` (a ``KeyboardInterrupt``) in the running code, so every
 ``finally`` and :func:`rfp_sim.fileio.atomic_path` clean-up runs and no temporary file is left.
 
-A signal that arrives while the program is still importing (before :func:`guarded` runs) prints
-the same line and exits with the same code: :func:`install` makes the handler exit directly
-there. The entry points call :func:`install_for_entry_point` as their first statement, so a
-library user's interpreter keeps Python's own handlers.
+Extension modules may turn the ``KeyboardInterrupt`` into an error of their own (MuJoCo's
+import raises ``ImportError``, ctypes ``ArgumentError``, a solver a failed status): once a
+signal has arrived, whatever the command raises or returns ends as that signal's line and code.
+
+A signal that arrives while the program is still importing (before :func:`guarded` runs, when
+nothing has been written yet) prints the same line and exits at once with the same code. The
+entry points call :func:`install_for_entry_point` as their first statement, so a library
+user's interpreter keeps Python's own handlers.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import warnings
@@ -28,7 +33,7 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _WORDS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
 #: Script names whose start-up installs the handlers (``python -m`` shows ``-m`` meanwhile).
 _ENTRY_POINTS = ("-m", "rfp-sim")
-_state = {"prog": "rfp-sim", "guarded": 0}
+_state: dict = {"prog": "rfp-sim", "guarded": 0, "signal": 0}
 
 
 class Interrupted(KeyboardInterrupt):
@@ -39,12 +44,16 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+def _word(signum: int) -> str:
+    return _WORDS.get(signal.Signals(signum), "interrupted")
+
+
 def _handler(signum: int, frame: FrameType | None) -> None:
+    _state["signal"] = _state["signal"] or signum
     if _state["guarded"]:
         raise Interrupted(signum)
-    print(f"{_state['prog']}: {_WORDS.get(signal.Signals(signum), 'interrupted')}",
-          file=sys.stderr)
-    raise SystemExit(128 + signum)  # during imports: quiet, and finally blocks still run
+    print(f"{_state['prog']}: {_word(signum)}", file=sys.stderr, flush=True)
+    os._exit(128 + signum)  # still importing: nothing to clean up, no frame to unwind
 
 
 def install(prog: str) -> None:
@@ -55,8 +64,10 @@ def install(prog: str) -> None:
 
 
 def install_for_entry_point(prog: str) -> None:
-    """:func:`install`, but only when this process was started as a command line."""
-    if sys.argv and Path(sys.argv[0]).name in _ENTRY_POINTS:
+    """:func:`install`, but only when this process was started as a command line (and not
+    already: the first entry point names the program)."""
+    if sys.argv and Path(sys.argv[0]).name in _ENTRY_POINTS \
+            and signal.getsignal(signal.SIGTERM) is not _handler:
         install(prog)
 
 
@@ -89,18 +100,26 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
     install(prog)
     one_line_warnings()
     _state["guarded"] += 1
+    _state["signal"] = 0
+    code, prog_now = 0, prog
     try:
-        return int(command() or 0)
-    except RfpSimError as e:
-        print(f"{_state['prog']}: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        code = int(command() or 0)
     except KeyboardInterrupt as e:
-        print(f"{_state['prog']}: {_WORDS.get(signal.Signals(exit_code(e) - 128), 'interrupted')}",
-              file=sys.stderr)
-        return exit_code(e)
+        _state["signal"] = _state["signal"] or exit_code(e) - 128
+    except RfpSimError as e:
+        if not _state["signal"]:
+            print(f"{_state['prog']}: error: {e}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    except Exception:
+        if not _state["signal"]:
+            raise  # a bug: its traceback is wanted
     finally:
         _state["guarded"] -= 1
-        _state["prog"] = prog_before
+        prog_now, _state["prog"] = _state["prog"], prog_before
         warnings.showwarning = show_before
         for sig, handler in before:
             signal.signal(sig, handler)
+    if _state["signal"]:
+        print(f"{prog_now}: {_word(_state['signal'])}", file=sys.stderr)
+        return 128 + int(_state["signal"])
+    return code

@@ -1,0 +1,5 @@
+"""Closed-loop scenarios: ``python -m scenarios.<name>`` or ``rfp-sim scenario <name>``."""
+
+from rfp_sim.interrupts import install_for_entry_point
+
+install_for_entry_point("scenarios")  # before the heavy imports: Ctrl-C there is one line too

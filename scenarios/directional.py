@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from rfp_sim.cli import argtypes
 from rfp_sim.disturbances import Disturbance, Step
 from scenarios.options import add_direction_options, direction_arg
 
@@ -15,12 +16,16 @@ HELP = "track a plan under a sustained force from one direction"
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--magnitude", type=float, default=100.0, metavar="N",
-                   help="force magnitude [N] (default 100)")
+    p.add_argument("--magnitude", type=argtypes.non_negative, default=100.0, metavar="N",
+                   help="force magnitude [N], >= 0: the direction options say where it points "
+                        "(default 100)")
     add_direction_options(p)
-    p.add_argument("--onset", type=float, default=0.2, metavar="S", help="start [s]")
-    p.add_argument("--rise", type=float, default=0.2, metavar="S", help="ramp time [s]")
-    p.add_argument("--end", type=float, default=float("inf"), metavar="S", help="release [s]")
+    p.add_argument("--onset", type=argtypes.non_negative, default=0.2, metavar="S",
+                   help="start [s]")
+    p.add_argument("--rise", type=argtypes.non_negative, default=0.2, metavar="S",
+                   help="ramp time [s]")
+    p.add_argument("--end", type=argtypes.non_negative, default=float("inf"), metavar="S",
+                   help="release [s] (default: held to the end)")
 
 
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,

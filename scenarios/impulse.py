@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from rfp_sim.cli import argtypes
 from rfp_sim.disturbances import Disturbance, Impulse
 from scenarios.options import add_direction_options, direction_arg
 
@@ -15,11 +16,14 @@ HELP = "track a plan while the paper's Gaussian impulse pushes the end-effector"
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--peak", type=float, default=350.0, metavar="N",
-                   help="peak force [N] (default 350, impulse 87.73 N s)")
+    p.add_argument("--peak", type=argtypes.non_negative, default=350.0, metavar="N",
+                   help="peak force [N], >= 0: the direction options say where it points "
+                        "(default 350, impulse 87.73 N s)")
     add_direction_options(p)
-    p.add_argument("--center", type=float, default=0.5, metavar="S", help="peak time [s]")
-    p.add_argument("--width", type=float, default=0.02, metavar="S2", help="width [s²]")
+    p.add_argument("--center", type=argtypes.non_negative, default=0.5, metavar="S",
+                   help="peak time [s]")
+    p.add_argument("--width", type=argtypes.positive, default=0.02, metavar="S2",
+                   help="width [s²]")
 
 
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,

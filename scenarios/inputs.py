@@ -4,13 +4,13 @@ controller."""
 from __future__ import annotations
 
 import argparse
-import sys
-
-import numpy as np
+import warnings
 
 from controllers import ComputedTorque, default_controller
 from planners.cache import cached_plan
-from rfp_sim.errors import RfpSimError
+from rfp_sim.errors import RfpSimWarning
+from rfp_sim.models import DEFAULT_ROBOT
+from rfp_sim.plan_limits import limit_violations
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -30,21 +30,33 @@ def tracking_plan(robot: Robot, objective: str, *, use_cache: bool = True) -> Tr
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, Trajectory]:
-    """The plant and the trajectory to track (from ``--traj`` or planned)."""
-    if not (np.isfinite(args.payload) and args.payload >= 0):
-        raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
-    robot = Robot.load(args.robot, payload=args.payload)
-    if args.traj:
-        traj = Trajectory.load(args.traj, robot=robot)
-        if traj.failed:
-            print(f"warning: {args.traj} is marked failed by its planner", file=sys.stderr)
-        return robot, traj
-    objective = args.objective or DEFAULT_OBJECTIVE
-    return robot, tracking_plan(robot, objective, use_cache=not args.no_cache)
+    """The plant and the trajectory to track (from ``--traj`` or planned).
+
+    A plan file is tracked on the model it names (:meth:`Robot.from_plan`: same content hash);
+    ``--robot``/``--payload`` override it with a warning. A plan outside the plant's joint
+    range or torque limits is tracked with a warning.
+    """
+    if not args.traj:
+        robot = Robot.load(args.robot or DEFAULT_ROBOT, payload=args.payload or 0.0)
+        objective = args.objective or DEFAULT_OBJECTIVE
+        return robot, tracking_plan(robot, objective, use_cache=not args.no_cache)
+    traj = Trajectory.load(args.traj)
+    robot = Robot.from_plan(traj, robot=args.robot, payload_kg=args.payload, source=args.traj)
+    if robot.sha256 != traj.meta.model_sha256 and traj.meta.model_sha256 is not None:
+        traj = traj.retarget(robot)  # an explicit override, already warned about
+    traj.check_robot(robot, source=args.traj)
+    for problem in limit_violations(traj, robot):
+        warnings.warn(f"{args.traj}: {problem}; tracking it anyway", RfpSimWarning,
+                      stacklevel=2)
+    if traj.failed:
+        warnings.warn(f"{args.traj} is marked failed by its planner", RfpSimWarning,
+                      stacklevel=2)
+    return robot, traj
 
 
 def make_controller(args: argparse.Namespace, robot: Robot) -> ComputedTorque:
     """Computed torque (with ∫e unless ``--no-integral``) on the plant or payload-free model."""
-    model = Robot.load(args.robot, payload=None) if args.unknown_payload else None
+    model = (Robot.load(robot.source, ee_site=robot.ee_site, payload=None)
+             if args.unknown_payload else None)
     return default_controller(robot, bandwidth_rad_s=args.bandwidth, damping=args.damping,
                               integral=not args.no_integral, model=model)

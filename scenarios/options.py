@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from types import ModuleType
 
+from rfp_sim.cli import argtypes
 from rfp_sim.models import DEFAULT_ROBOT
 
 
@@ -18,28 +19,33 @@ def add_common_options(p: argparse.ArgumentParser) -> None:
     src.add_argument("--traj", metavar="FILE", help="planned trajectory .npz to track")
     src.add_argument("--objective", default=None,
                      help="plan on the fly with this objective (gA..gF; default gE)")
-    p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot (default {DEFAULT_ROBOT})")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                   help="payload mass at the EE [kg] (default 0)")
+    p.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
+                   help=f"robot (default: the plan's model with --traj, else {DEFAULT_ROBOT}); "
+                        "with --traj it overrides the plan's model, with a warning")
+    p.add_argument("--payload", type=argtypes.non_negative, default=None, metavar="KG",
+                   help="payload mass at the EE [kg] (default: the plan's with --traj, else 0)")
     p.add_argument("--unknown-payload", action="store_true",
                    help="the controller's model leaves the payload out")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=argtypes.seed, default=0,
+                   help="random seed, an integer >= 0 (default 0)")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
     p.add_argument("--metrics", metavar="FILE.json", help="write the summary as JSON")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="simulated time [s] (default: the trajectory's)")
-    p.add_argument("--bandwidth", type=float, default=50.0, metavar="RAD_S",
+    p.add_argument("--duration", type=argtypes.sim_duration, default=None, metavar="S",
+                   help="simulated time [s], at most "
+                        f"{argtypes.MAX_SIM_DURATION_S:g} (default: the trajectory's)")
+    p.add_argument("--bandwidth", type=argtypes.positive, default=50.0, metavar="RAD_S",
                    help="controller bandwidth [rad/s] (default 50)")
-    p.add_argument("--damping", type=float, default=1.0, help="damping ratio (default 1)")
+    p.add_argument("--damping", type=argtypes.positive, default=1.0,
+                   help="damping ratio (default 1)")
     p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
 
 
 def add_direction_options(p: argparse.ArgumentParser) -> None:
     """``--direction DEG`` (the side a push comes from) or ``--direction-vector X Y Z``."""
-    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
                    help="side the push comes from, about +z: 0 front, 90 left (default 0)")
-    p.add_argument("--direction-vector", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="force direction as a vector (overrides --direction)")
 
 
@@ -51,8 +57,8 @@ def direction_arg(args: argparse.Namespace) -> float | list[float]:
 def build_parser(scenario: ModuleType, parser: argparse.ArgumentParser | None = None
                  ) -> argparse.ArgumentParser:
     """The parser of ``python -m scenarios.<name>`` (or ``parser``, filled in)."""
-    p = parser or argparse.ArgumentParser(prog=f"python -m scenarios.{scenario.NAME}",
-                                          description=scenario.HELP)
+    p = parser or argtypes.Parser(prog=f"python -m scenarios.{scenario.NAME}",
+                                  description=scenario.HELP)
     add_common_options(p)
     scenario.add_options(p)
     return p

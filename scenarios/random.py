@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from rfp_sim.cli import argtypes
 from rfp_sim.disturbances import Disturbance, Noise, RandomPushes
 
 NAME = "random"
@@ -14,15 +15,18 @@ HELP = "track a plan under random pushes and band-limited noise (deterministic p
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--pushes", type=int, default=3, help="number of pushes (default 3)")
-    p.add_argument("--peak-range", type=float, nargs=2, default=(20.0, 150.0),
-                   metavar=("MIN", "MAX"), help="push peak range [N] (default 20 150)")
-    p.add_argument("--push-duration", type=float, nargs=2, default=(0.05, 0.3),
-                   metavar=("MIN", "MAX"), help="push duration range [s] (default 0.05 0.3)")
+    p.add_argument("--pushes", type=argtypes.pushes, default=3,
+                   help=f"number of pushes, 0 to {argtypes.MAX_PUSHES} (default 3)")
+    p.add_argument("--peak-range", type=argtypes.non_negative, nargs=2, default=(20.0, 150.0),
+                   action=argtypes.OrderedRange, metavar=("MIN", "MAX"),
+                   help="push peak range [N] (default 20 150)")
+    p.add_argument("--push-duration", type=argtypes.positive, nargs=2, default=(0.05, 0.3),
+                   action=argtypes.OrderedRange, metavar=("MIN", "MAX"),
+                   help="push duration range [s] (default 0.05 0.3)")
     p.add_argument("--horizontal", action="store_true", help="pushes in the horizontal plane")
-    p.add_argument("--noise-std", type=float, default=5.0, metavar="N",
+    p.add_argument("--noise-std", type=argtypes.non_negative, default=5.0, metavar="N",
                    help="noise standard deviation per axis [N] (default 5; 0 = none)")
-    p.add_argument("--noise-cutoff", type=float, default=10.0, metavar="HZ",
+    p.add_argument("--noise-cutoff", type=argtypes.positive, default=10.0, metavar="HZ",
                    help="noise low-pass cutoff [Hz] (default 10)")
 
 

@@ -4,21 +4,23 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
 from types import ModuleType
 
 import numpy as np
 
-from rfp_sim.errors import RfpSimError
+from rfp_sim.fileio import check_outputs
+from rfp_sim.interrupts import guarded
 from rfp_sim.sim import SimConfig, simulate
 from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
 from scenarios.options import build_parser
-from scenarios.outputs import EXIT_BAD_INPUT, Run, write_outputs
+from scenarios.outputs import Run, write_outputs
 
 
 def run(args: argparse.Namespace, scenario: ModuleType) -> int:
-    """Load or plan, simulate under the scenario's disturbance, report."""
+    """Check the outputs, load or plan, simulate under the scenario's disturbance, report."""
+    check_outputs({"--metrics": args.metrics, "--rrd": args.rrd},
+                  {"--traj": args.traj, "--robot": args.robot})
     robot, traj = load_inputs(args)
     controller = make_controller(args, robot)
     config = SimConfig(duration_s=args.duration)
@@ -26,7 +28,7 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
     duration = args.duration if args.duration is not None else traj.duration
     disturbance = scenario.make_disturbance(args, rng, duration)
     log = simulate(robot, traj, controller, disturbance, config)
-    context = {"scenario": scenario.NAME, "robot": robot.name, "payload_kg": args.payload,
+    context = {"scenario": scenario.NAME, "robot": robot.name, "payload_kg": robot.payload_kg,
                "trajectory": args.traj or f"planned:{args.objective or DEFAULT_OBJECTIVE}",
                "objective": traj.meta.objective, "seed": args.seed}
     return write_outputs(robot, [Run(scenario.NAME, log, traj)], context,
@@ -34,10 +36,6 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
 
 
 def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m scenarios.<name>``."""
-    args = build_parser(scenario).parse_args(argv)
-    try:
-        return run(args, scenario)
-    except RfpSimError as e:
-        print(f"{scenario.NAME}: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    """Entry point of ``python -m scenarios.<name>``: one line for any error or signal."""
+    return guarded(scenario.NAME, lambda: run(build_parser(scenario).parse_args(argv),
+                                              scenario))

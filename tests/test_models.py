@@ -185,7 +185,7 @@ def test_info_payload_adds_mass(capsys):
     [
         (["--robot", "nope"], "unknown robot 'nope'; bundled: kuka_iiwa14, kuka_lwr4"),
         (["--robot", "/tmp/does/not/exist.xml"], "model file not found"),
-        (["--payload", "-1"], "--payload must be a non-negative mass"),
+        (["--payload", "-1"], "argument --payload: must be a number >= 0"),
         (["--ee-site", "wrist"], "no end-effector site 'wrist'"),
     ],
 )

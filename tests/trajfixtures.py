@@ -17,6 +17,13 @@ Q_START = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.6, 0.0])  # [rad], 7-DoF arms
 Q_END = np.array([0.5, 0.8, 0.2, -1.0, 0.3, 0.5, 0.2])
 
 
+def _identity(robot: Robot) -> dict:
+    """The robot part of a plan's metadata, as the planners write it (content hash included)."""
+    return {"robot": robot.name, "joint_names": list(robot.joint_names),
+            "payload_kg": robot.payload_kg, "ee_site": robot.ee_site,
+            "model_source": robot.source, "model_sha256": robot.sha256}
+
+
 def min_jerk(robot: Robot, q_start: np.ndarray = Q_START, q_end: np.ndarray = Q_END, *,
              nodes: int = 10, duration_s: float = 1.0) -> Trajectory:
     """q(t) = q_0 + (q_1 − q_0)(10s³ − 15s⁴ + 6s⁵), s = t/T, on ``nodes`` + 1 mesh points."""
@@ -27,9 +34,7 @@ def min_jerk(robot: Robot, q_start: np.ndarray = Q_START, q_end: np.ndarray = Q_
     v = dq * ((30 * s**2 - 60 * s**3 + 30 * s**4) / duration_s)[:, None]
     a = dq * ((60 * s - 180 * s**2 + 120 * s**3) / duration_s**2)[:, None]
     tau = np.stack([robot.inverse_dynamics(q[k], v[k], a[k]) for k in range(nodes)])
-    meta = {"robot": robot.name, "joint_names": list(robot.joint_names),
-            "payload_kg": robot.payload.mass_kg if robot.payload else 0.0,
-            "objective": "min_jerk_fixture", "failed": False}
+    meta = {**_identity(robot), "objective": "min_jerk_fixture", "failed": False}
     return Trajectory(t, q, v, tau, meta)
 
 
@@ -37,7 +42,7 @@ def hold(robot: Robot, q: np.ndarray, duration_s: float = 1.0) -> Trajectory:
     """Stand still at ``q``: v = 0, τ = g(q) on two nodes."""
     t = np.array([0.0, duration_s])
     qs = np.tile(q, (2, 1))
-    meta = {"robot": robot.name, "joint_names": list(robot.joint_names), "objective": "hold"}
+    meta = {**_identity(robot), "objective": "hold"}
     return Trajectory(t, qs, np.zeros_like(qs), robot.gravity_torques(q)[None, :].copy(), meta)
 
 

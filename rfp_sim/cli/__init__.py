@@ -16,6 +16,7 @@ import importlib  # noqa: E402
 import sys  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
 
+from rfp_sim.cli.argtypes import Parser  # noqa: E402
 from rfp_sim.interrupts import guarded, set_prog  # noqa: E402
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
@@ -23,7 +24,7 @@ COMMAND_MODULES = ("models", "planning", "scenarios", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="rfp-sim",
         description="Plan, track and push 7-DoF arm trajectories; measure their residual "
         "force polytope margins.",

@@ -28,6 +28,10 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable, Sequence
+from typing import NoReturn
+
+from rfp_sim.errors import RfpSimError
+from rfp_sim.interrupts import set_prog
 
 #: Longest simulated time a scenario accepts [s].
 MAX_SIM_DURATION_S = 600.0
@@ -41,10 +45,28 @@ PLAN_BYTES_PER_INTERVAL = 5 * 1024**2
 MAX_INTERVALS = PLAN_MEMORY_BUDGET_BYTES // PLAN_BYTES_PER_INTERVAL
 #: Largest number of random pushes of one run.
 MAX_PUSHES = 10_000
+#: Largest number of planes of g_F's inscribed cone.
+MAX_CONE_PLANES = 360
 #: Largest solver iteration cap.
 MAX_ITERATIONS = 1_000_000
 #: Largest seed (numpy's ``default_rng`` takes any non-negative integer; 2⁶³ − 1 keeps it exact).
 MAX_SEED = 2**63 - 1
+
+
+class UsageError(RfpSimError):
+    """A command line that does not parse (an unknown option, a bad number)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line: ``PROG: error: MESSAGE`` and exit 2.
+
+    The error is raised as :class:`UsageError` for :func:`rfp_sim.interrupts.guarded` to print
+    (no usage block); sub-parsers made by ``add_subparsers`` are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        set_prog(self.prog)
+        raise UsageError(f"{message} (see {self.prog} --help)")
 
 
 def _number(text: str) -> float:
@@ -124,8 +146,7 @@ def seed(text: str) -> int:
     """A random seed: an integer in [0, 2⁶³ − 1]."""
     value = _integer(text)
     if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"seed must be an integer from 0 to 2**63 - 1, "
-                                         f"got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be an integer from 0 to 2**63 - 1, got {text!r}")
     return value
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from rfp_sim.cli import argtypes
+from rfp_sim.fileio import check_outputs
 from rfp_sim.models import DEFAULT_ROBOT
 
 if TYPE_CHECKING:
@@ -28,10 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="plan gA and gE, push both with the paper's impulse, "
                                     "write demo.rrd and compare")
     p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot (default {DEFAULT_ROBOT})")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="payload mass at the EE [kg] (default 0)")
-    p.add_argument("--peak", type=float, default=350.0, metavar="N", help="impulse peak [N]")
-    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--peak", type=argtypes.non_negative, default=350.0, metavar="N",
+                   help="impulse peak [N] (default 350)")
+    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
                    help="side the push comes from (default 0: the front)")
     p.add_argument("--rrd", default="demo.rrd", metavar="FILE", help="(default demo.rrd)")
     p.add_argument("--metrics", metavar="FILE.json", help="write both summaries as JSON")
@@ -44,6 +47,7 @@ def _demo(args: argparse.Namespace) -> int:
     from scenarios.inputs import tracking_plan
     from scenarios.outputs import Run, write_outputs
 
+    check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload)
     runs, plans = [], {}
     for objective in OBJECTIVES:

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from rfp_sim.errors import RfpSimError
+from rfp_sim.cli import argtypes
 from rfp_sim.models import DEFAULT_ROBOT, bundled_robots
 from rfp_sim.robot import Robot
 
@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default=DEFAULT_ROBOT,
                    help=f"bundled name or MJCF path (default {DEFAULT_ROBOT})")
     p.add_argument("--ee-site", default="ee", help="name of the end-effector site")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="mass of a cylinder fixed at the EE [kg] (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_info)
@@ -53,8 +53,6 @@ def robot_info(robot: Robot) -> dict:
 
 
 def _info(args: argparse.Namespace) -> int:
-    if not np.isfinite(args.payload) or args.payload < 0:
-        raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
     robot = Robot.load(args.robot, ee_site=args.ee_site, payload=args.payload)
     info = robot_info(robot)
     if args.json:

@@ -14,7 +14,9 @@ import sys
 
 import numpy as np
 
+from rfp_sim.cli import argtypes
 from rfp_sim.errors import PlanningFailed, RfpSimError
+from rfp_sim.fileio import check_outputs
 from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.scene import Whiteboard
 
@@ -26,40 +28,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="optimise a whiteboard trajectory (paper §6)")
     p.add_argument("--objective", required=True, choices=OBJECTIVES)
     p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"default {DEFAULT_ROBOT}")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="cylinder mass at the EE [kg] (default 0; the paper used 2)")
     p.add_argument("--solver", default="ipopt", choices=SOLVERS)
     p.add_argument("--hessian", default="exact", choices=HESSIANS,
                    help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
-    p.add_argument("--nodes", type=int, default=10, metavar="N", help="segments (default 10)")
-    p.add_argument("--duration", type=float, default=1.0, metavar="S", help="T [s] (default 1)")
+    p.add_argument("--nodes", type=argtypes.intervals, default=10, metavar="N",
+                   help=f"segments, 2 to {argtypes.MAX_INTERVALS} (default 10)")
+    p.add_argument("--duration", type=argtypes.plan_duration, default=1.0, metavar="S",
+                   help=f"T [s], at most {argtypes.MAX_PLAN_DURATION_S:g} (default 1)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
-    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
                    help="gF: side the expected push comes from, about +z (0 = front)")
-    p.add_argument("--half-angle", type=float, default=30.0, metavar="DEG",
+    p.add_argument("--half-angle", type=argtypes.finite, default=30.0, metavar="DEG",
                    help="gF: cone half-angle (default 30)")
-    p.add_argument("--cone-planes", type=int, default=8, metavar="K", help="gF (default 8)")
+    p.add_argument("--cone-planes", type=argtypes.count(argtypes.MAX_CONE_PLANES, low=3),
+                   default=8, metavar="K", help="gF (default 8)")
     p.add_argument("--baseline", choices=("paper",), default=None,
                    help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
     p.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
-    p.add_argument("--start", type=float, nargs=2, default=(-0.25, 0.0), metavar=("S", "T"),
-                   help="p_I in whiteboard coordinates [m] (default -0.25 0)")
-    p.add_argument("--end", type=float, nargs=2, default=(0.25, 0.0), metavar=("S", "T"),
-                   help="p_F in whiteboard coordinates [m] (default 0.25 0)")
-    p.add_argument("--board-center", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--start", type=argtypes.finite, nargs=2, default=(-0.25, 0.0),
+                   metavar=("S", "T"), help="p_I in whiteboard coordinates [m] (default -0.25 0)")
+    p.add_argument("--end", type=argtypes.finite, nargs=2, default=(0.25, 0.0),
+                   metavar=("S", "T"), help="p_F in whiteboard coordinates [m] (default 0.25 0)")
+    p.add_argument("--board-center", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="whiteboard centre [m] (default 0.55 0 0.45)")
-    p.add_argument("--board-half-size", type=float, nargs=2, metavar=("A", "B"),
+    p.add_argument("--board-half-size", type=argtypes.positive, nargs=2, metavar=("A", "B"),
                    help="whiteboard half width and half height [m] (default 0.35 0.2)")
-    p.add_argument("--velocity-scale", type=float, default=1.0, metavar="F",
+    p.add_argument("--velocity-scale", type=argtypes.positive, default=1.0, metavar="F",
                    help="fraction of the model's velocity limits (default 1)")
-    p.add_argument("--torque-scale", type=float, default=1.0, metavar="F",
+    p.add_argument("--torque-scale", type=argtypes.positive, default=1.0, metavar="F",
                    help="fraction of the model's torque limits (default 1)")
-    p.add_argument("--max-iter", type=int, default=500)
+    p.add_argument("--max-iter", type=argtypes.iterations, default=500)
     p.add_argument("--integrator", default="euler", choices=INTEGRATORS,
                    help="kinematic defect: euler (the paper's) or trapezoidal (exact for "
                         "constant acceleration; the simulator then needs exactly the planned "
                         "torques at the nodes)")
-    p.add_argument("--smoothing", type=float, default=0.0, metavar="W",
+    p.add_argument("--smoothing", type=argtypes.non_negative, default=0.0, metavar="W",
                    help="add W·Σ h‖a_k‖² to the cost: picks a smooth motion where the "
                         "objective is flat (default 0, the paper's problem)")
     p.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
@@ -93,8 +98,7 @@ def _plan(args: argparse.Namespace) -> int:
     from planners import plan
     from rfp_sim.robot import Robot
 
-    if not np.isfinite(args.payload) or args.payload < 0:
-        raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
+    check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
     try:

@@ -69,8 +69,8 @@ def _files(folder: Path) -> list[str]:
 
 # §3: numbers are checked where they are parsed -------------------------------------------
 @pytest.mark.parametrize(("argv", "words"), [
-    (["rfp-sim", "plan", "--objective", "gA", "--nodes", "100000", "--out", "p.npz"],
-     ["argument --nodes", "from 2 to"]),
+    (["rfp-sim", "plan", "--objective", "gA", "--intervals", "100000", "--out", "p.npz"],
+     ["argument --intervals", "from 2 to"]),
     (["rfp-sim", "plan", "--objective", "gA", "--duration", "inf", "--out", "p.npz"],
      ["argument --duration", "finite"]),
     (["rfp-sim", "scenario", "random", "--traj", "PLAN", "--seed", "-1"], ["--seed", "from 0 to"]),
@@ -163,9 +163,9 @@ def test_bad_plan_files_name_the_field(plan_file, tmp_path, run, case):
 
 # §5: Ctrl-C and SIGTERM --------------------------------------------------------------------
 @pytest.mark.parametrize(("argv", "sig", "delay_s"), [
-    (["rfp-sim", "plan", "--objective", "gA", "--nodes", "60", "--out", "out/p.npz"],
+    (["rfp-sim", "plan", "--objective", "gA", "--intervals", "60", "--out", "out/p.npz"],
      signal.SIGINT, 1.5),
-    (["rfp-sim", "plan", "--objective", "gA", "--nodes", "60", "--out", "out/p.npz"],
+    (["rfp-sim", "plan", "--objective", "gA", "--intervals", "60", "--out", "out/p.npz"],
      signal.SIGTERM, 4.0),
     (["python-m", "scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
       "out/m.json"], signal.SIGINT, 6.0),

@@ -39,7 +39,7 @@ def edited(tmp_path_factory) -> tuple[Path, Path]:
     model = folder / "edited_lwr.xml"
     model.write_text(_halve_torques(resolve_model_path("kuka_lwr4").read_text()))
     plan = folder / "plan.npz"
-    done = rfp_sim("plan", "--robot", str(model), "--objective", "gA", "--nodes", "4",
+    done = rfp_sim("plan", "--robot", str(model), "--objective", "gA", "--intervals", "4",
                    "--out", str(plan))
     assert done.returncode == 0, done.stderr
     return model, plan

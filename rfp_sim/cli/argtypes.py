@@ -40,7 +40,7 @@ MAX_PLAN_DURATION_S = 3600.0
 #: Peak resident memory a plan may need [bytes] (the cap on ``--intervals`` is derived from it).
 PLAN_MEMORY_BUDGET_BYTES = 2 * 1024**3
 #: Growth of a plan's peak memory per interval [bytes] (7-DoF arm, exact Hessian; rounded up).
-PLAN_BYTES_PER_INTERVAL = 5 * 1024**2
+PLAN_BYTES_PER_INTERVAL = 6 * 1024**2
 #: Largest number of intervals N of a plan.
 MAX_INTERVALS = PLAN_MEMORY_BUDGET_BYTES // PLAN_BYTES_PER_INTERVAL
 #: Largest number of random pushes of one run.

@@ -176,4 +176,8 @@ def json_ready(obj: object) -> object:
 def write_json_atomic(path: str | os.PathLike[str], obj: object) -> Path:
     """Write ``obj`` as indented JSON (through :func:`json_ready`), atomically."""
     data = (json.dumps(json_ready(obj), indent=2, allow_nan=False) + "\n").encode()
-    return write_atomic(path, lambda f: f.write(data))
+
+    def write(f: IO[bytes]) -> None:
+        f.write(data)
+
+    return write_atomic(path, write)

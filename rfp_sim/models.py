@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -17,14 +16,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from rfp_sim.errors import (
-    MissingInertialError,
-    MissingSiteError,
-    ModelError,
-    ModelFileError,
-    UnknownRobotError,
-    UnsupportedJointError,
-)
+from rfp_sim.errors import ModelError, ModelFileError, UnknownRobotError
+from rfp_sim.model_checks import check_compiled, check_inertials, check_xml
 from rfp_sim.scene import Payload, Whiteboard
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
@@ -94,90 +87,6 @@ class ComposedModel:
         return digest.hexdigest()
 
 
-def _check_xml(path: Path) -> None:
-    try:
-        ET.parse(path)
-    except ET.ParseError as e:
-        raise ModelFileError(f"malformed XML in {path}: {e}") from e
-
-
-def _check_inertials(root: mjcf.RootElement, path: Path) -> None:
-    compiler = root.compiler
-    if compiler is not None and str(getattr(compiler, "inertiafromgeom", "")) == "true":
-        raise ModelError(
-            f"{path}: <compiler inertiafromgeom='true'> overrides the explicit <inertial> "
-            "elements that Pinocchio reads; remove it"
-        )
-    for body in root.worldbody.find_all("body"):
-        moving_or_massive = bool(body.joint) or bool(body.geom) or body.freejoint is not None
-        if body.inertial is None and moving_or_massive:
-            raise MissingInertialError(
-                f"{path}: body {body.name or '(unnamed)'!r} has no explicit <inertial>; "
-                "MuJoCo would infer its mass from geoms while Pinocchio takes 0. "
-                "Add <inertial pos=... mass=... diaginertia=.../>"
-            )
-
-
-def _check_compiled(model: mujoco.MjModel, path: Path, ee_site: str) -> None:
-    names = {mujoco.mjtJoint.mjJNT_SLIDE: "slide", mujoco.mjtJoint.mjJNT_BALL: "ball",
-             mujoco.mjtJoint.mjJNT_FREE: "free"}
-    for j in range(model.njnt):
-        jtype = int(model.jnt_type[j])
-        if jtype != mujoco.mjtJoint.mjJNT_HINGE:
-            raise UnsupportedJointError(
-                f"{path}: joint {model.joint(j).name!r} is a {names.get(jtype, jtype)} joint; "
-                "rfp-sim supports fixed-base arms with hinge joints only"
-            )
-    if model.njnt == 0:
-        raise ModelError(f"{path}: the model has no joints")
-    sites = [model.site(i).name for i in range(model.nsite)]
-    if ee_site not in sites:
-        raise MissingSiteError(
-            f"{path}: no end-effector site {ee_site!r}; sites in the model: "
-            f"{', '.join(s for s in sites if s) or '(none)'}"
-        )
-    for j in range(model.njnt):
-        acts = [a for a in range(model.nu)
-                if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-                and model.actuator_trnid[a, 0] == j]
-        if len(acts) != 1:
-            raise ModelError(
-                f"{path}: joint {model.joint(j).name!r} needs exactly one <motor> actuator, "
-                f"found {len(acts)}"
-            )
-        a = acts[0]
-        if (model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
-                or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE
-                or not model.actuator_ctrllimited[a]):
-            raise ModelError(
-                f"{path}: actuator {model.actuator(a).name!r} must be a torque <motor> with a "
-                "ctrlrange (its ctrlrange times gear is the torque limit)"
-            )
-        _check_torque_range(model, path, a)
-    for b in range(model.nbody):
-        values = np.concatenate([[model.body_mass[b]], model.body_inertia[b]])
-        if not np.all(np.isfinite(values)):
-            raise ModelError(
-                f"{path}: body {model.body(b).name or b!r} has a non-finite mass or inertia "
-                f"(mass {model.body_mass[b]:g} kg, diaginertia {model.body_inertia[b].tolist()})"
-            )
-
-
-def _check_torque_range(model: mujoco.MjModel, path: Path, a: int) -> None:
-    """The motor's gear is non-zero and its torque range [ctrlrange × gear] holds 0."""
-    name = model.actuator(a).name or f"#{a}"
-    gear = float(model.actuator_gear[a, 0])
-    if not (np.isfinite(gear) and gear != 0.0):
-        raise ModelError(f"{path}: actuator {name!r} has gear {gear:g}; a motor needs a "
-                         "non-zero finite gear (its torque is ctrl × gear)")
-    lo, hi = sorted(model.actuator_ctrlrange[a] * gear)
-    if model.actuator_forcelimited[a]:
-        lo, hi = max(lo, model.actuator_forcerange[a, 0]), min(hi, model.actuator_forcerange[a, 1])
-    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= 0.0 <= hi and lo < hi):
-        raise ModelError(f"{path}: actuator {name!r} has torque range [{lo:g}, {hi:g}] N m; it "
-                         "must be finite and hold 0 (zero torque must be admissible)")
-
-
 #: Element kinds a model may hold thousands of without names (static scenery).
 _NAMED_KINDS = ("body", "geom", "site", "camera", "light")
 
@@ -236,17 +145,17 @@ def compose(
     added only for a 3-D task space; ``ComposedModel.whiteboard`` says which one was.
     """
     path = resolve_model_path(robot)
-    _check_xml(path)
+    check_xml(path)
     try:
         raw = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as e:
         raise ModelFileError(f"MuJoCo cannot compile {path}: {e}") from e
-    _check_compiled(raw, path, ee_site)
+    check_compiled(raw, path, ee_site)
     try:
         root = mjcf.from_path(str(path))
     except (ValueError, KeyError, AttributeError, TypeError) as e:  # dm_control schema errors
         raise ModelFileError(f"dm_control cannot parse {path}: {e}") from e
-    _check_inertials(root, path)
+    check_inertials(root, path)
     _name_unnamed(root)
     name = root.model or path.stem
     root.model = name

@@ -33,13 +33,12 @@ Outside [t_1, t_M] the reference holds the end point with zero velocity and acce
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import IO, TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -180,7 +179,7 @@ class Trajectory:
         """Write the ``.npz`` file atomically (temporary file, then rename)."""
         meta_json = json.dumps(self.meta.to_json(), allow_nan=False)
 
-        def write(f: io.BufferedIOBase) -> None:
+        def write(f: IO[bytes]) -> None:
             np.savez(f, t=self.t, q=self.q, v=self.v, tau=self.tau, meta=np.array(meta_json))
 
         return write_atomic(path, write)

@@ -14,6 +14,7 @@ import json
 import math
 import zipfile
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -28,7 +29,7 @@ MAX_META_CHARS = 1024**2
 _REAL_KINDS = "fiu"
 
 
-def _header(f: zipfile.ZipExtFile, member: str) -> tuple[tuple[int, ...], bool, np.dtype]:
+def _header(f: IO[bytes], member: str) -> tuple[tuple[int, ...], bool, np.dtype]:
     try:
         version = np.lib.format.read_magic(f)
         read = (np.lib.format.read_array_header_1_0 if version == (1, 0)

@@ -56,8 +56,8 @@ def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
     assert sum(margins["margin_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
-    with pytest.raises(SystemExit):
-        main(["plan", "--objective", "gA", "--integrator", "rk4", "--out", str(out)])
+    assert main(["plan", "--objective", "gA", "--integrator", "rk4", "--out", str(out)]) == 2
+    assert "argument --integrator: invalid choice: 'rk4'" in capsys.readouterr().err
     assert "invalid choice: 'rk4'" in capsys.readouterr().err
 
 

@@ -93,10 +93,9 @@ def test_cli_prints_the_check(setup, tmp_path, capsys):
 def test_cli_bad_number_exits_2(setup, tmp_path, capsys, argv, message):
     _, traj = setup
     path = traj.save(tmp_path / "mj.npz")
-    with pytest.raises(SystemExit) as exit_info:
-        main(["torques", str(path), *argv])
-    assert exit_info.value.code == 2
-    assert message in capsys.readouterr().err
+    assert main(["torques", str(path), *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
 
 
 def test_cli_zero_direction_exits_2(setup, tmp_path, capsys):

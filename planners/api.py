@@ -94,6 +94,6 @@ def plan(
     """
     robot, problem = planning_problem(robot, objective, **options)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
-        warm_start = Trajectory.load(warm_start, robot=robot)
+        warm_start = Trajectory.load(warm_start)  # checked as a guess by warm_start_guess
     return solve(problem, robot, warm_start=warm_start, progress=progress)
 

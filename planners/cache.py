@@ -72,7 +72,7 @@ def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
     progress = bool(plan_kwargs.pop("progress", False))
     robot, problem = planning_problem(robot, objective, **plan_kwargs)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
-        warm_start = Trajectory.load(warm_start, robot=robot)
+        warm_start = Trajectory.load(warm_start)  # checked as a guess by warm_start_guess
     if not use_cache or warm_start is not None:
         return solve(problem, robot, warm_start=warm_start, progress=progress)
     path = cache_path(robot, problem)

@@ -147,7 +147,7 @@ def board_path_guess(robot: Robot, problem: PlanningProblem) -> dict[str, np.nda
 def warm_start_guess(robot: Robot, problem: PlanningProblem,
                      traj: Trajectory) -> dict[str, np.ndarray]:
     """Blocks from a trajectory file, resampled (cubic Hermite) when its node count differs."""
-    traj.check_robot(robot, source="warm start")
+    traj.check_robot(robot, source="warm start", content=False)  # a guess: any payload/board
     M = problem.num_points
     if traj.num_nodes == M:
         return {"q": traj.q.T, "v": traj.v.T, "tau": traj.tau.T}

@@ -208,11 +208,13 @@ class Trajectory:
                        model_sha256=robot.sha256, payload_kg=robot.payload_kg)
         return replace(self, meta=meta)
 
-    def check_robot(self, robot: Robot, *, source: str = "trajectory") -> None:
+    def check_robot(self, robot: Robot, *, source: str = "trajectory",
+                    content: bool = True) -> None:
         """Raise unless this trajectory was planned for ``robot``.
 
-        Compares the name, the joint count and names, and the content hash of the composed
-        model when the file has one (:attr:`PlanMeta.model_sha256`).
+        Compares the name, the joint count and names, and (with ``content``) the content hash
+        of the composed model when the file has one (:attr:`PlanMeta.model_sha256`). A warm
+        start, only a guess, passes ``content=False``.
         """
         meta = self.meta
         if meta.robot is not None and meta.robot != robot.name:
@@ -227,7 +229,7 @@ class Trajectory:
             raise TrajectoryError(
                 f"{source} joint names {list(names)} differ from {list(robot.joint_names)}"
             )
-        if meta.model_sha256 is not None and meta.model_sha256 != robot.sha256:
+        if content and meta.model_sha256 is not None and meta.model_sha256 != robot.sha256:
             raise TrajectoryError(
                 f"{source} was planned on a model with content hash {meta.model_sha256[:12]}, "
                 f"but {robot.name} from {robot.source} (payload {robot.payload_kg:g} kg) hashes "

@@ -58,7 +58,6 @@ def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
     assert sum(margins["margin_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
     assert main(["plan", "--objective", "gA", "--integrator", "rk4", "--out", str(out)]) == 2
     assert "argument --integrator: invalid choice: 'rk4'" in capsys.readouterr().err
-    assert "invalid choice: 'rk4'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args", [

@@ -73,8 +73,8 @@ def test_bad_trajectory_input(traj_file, tmp_path, case, capsys):
         bad = _npz_with_nan(tmp_path / "nan.npz", traj_file)
         expected = "non-finite value"
     else:
-        bad, expected = traj_file, "planned for robot 'kuka_lwr4', not 'kuka_iiwa14'"
-        args += ["--robot", "kuka_iiwa14"]
+        bad, expected = traj_file, "has 7 joints; planar_3dof has 3"
+        args += ["--robot", "planar_3dof"]  # an explicit override, but it cannot track this
     assert main([*args, "--traj", str(bad)]) == 2
     err = capsys.readouterr().err
     assert expected in err and "error" in err

@@ -2,7 +2,9 @@
 
 One MJCF is the single source of truth. This module resolves a robot name or path, checks that
 the model is something all three views (MuJoCo, Pinocchio, adam) read the same way, and composes
-it with the scene parts of :mod:`rfp_sim.scene` using ``dm_control.mjcf``.
+it with the scene parts of :mod:`rfp_sim.scene` using ``dm_control.mjcf``. MuJoCo and
+dm_control are imported when a model is composed, so that naming models (``DEFAULT_ROBOT``,
+:func:`bundled_robots`) costs no more than NumPy — the command line builds its parsers from them.
 """
 
 from __future__ import annotations
@@ -12,16 +14,16 @@ import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from rfp_sim.errors import ModelError, ModelFileError, UnknownRobotError
-from rfp_sim.model_checks import check_compiled, check_inertials, check_xml
 from rfp_sim.scene import Payload, Whiteboard
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
-from dm_control import mjcf
+if TYPE_CHECKING:
+    import mujoco
+    from dm_control import mjcf
 
 DEFAULT_ROBOT = "kuka_lwr4"
 EE_FRAME_BODY = "rfp_ee_frame"
@@ -144,6 +146,13 @@ def compose(
     drops the joint of a jointed body placed directly under ``<worldbody>``). The whiteboard is
     added only for a 3-D task space; ``ComposedModel.whiteboard`` says which one was.
     """
+    import mujoco
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
+    from dm_control import mjcf
+
+    from rfp_sim.model_checks import check_compiled, check_inertials, check_xml
+
     path = resolve_model_path(robot)
     check_xml(path)
     try:

@@ -1,6 +1,6 @@
 r"""Planned trajectories: the ``.npz`` file format and the smooth reference sampler.
 
-File (DESIGN.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
+File (docs/design.md §6): arrays ``t`` (M,), ``q`` (M, n), ``v`` (M, n), ``tau`` (M−1, n) and a JSON
 string ``meta``, read as a typed :class:`~rfp_sim.plan_meta.PlanMeta` (robot and model identity,
 payload, objective, polytope method, cone, task, solver outcome, and the ``integrator`` of the
 transcription). :mod:`rfp_sim.trajectory_file` reads the file without trusting it.

@@ -19,7 +19,7 @@ def add_options(p: argparse.ArgumentParser) -> None:
                    help=f"number of pushes, 0 to {argtypes.MAX_PUSHES} (default 3)")
     p.add_argument("--peak-range", type=argtypes.non_negative, nargs=2, default=(20.0, 150.0),
                    action=argtypes.OrderedRange, metavar=("MIN", "MAX"),
-                   help="push peak range [N] (default 20 150)")
+                   help="range of each push's peak [N]; overlapping pushes add (default 20 150)")
     p.add_argument("--push-duration", type=argtypes.positive, nargs=2, default=(0.05, 0.3),
                    action=argtypes.OrderedRange, metavar=("MIN", "MAX"),
                    help="push duration range [s] (default 0.05 0.3)")
@@ -33,7 +33,7 @@ def add_options(p: argparse.ArgumentParser) -> None:
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
                      duration_s: float) -> Disturbance:
     pushes = RandomPushes.draw(rng, args.pushes, window_s=(0.0, duration_s),
-                               peak_range_n=tuple(args.peak_range),
+                               peak_per_push_n=tuple(args.peak_range),
                                duration_range_s=tuple(args.push_duration),
                                horizontal=args.horizontal)
     if args.noise_std <= 0:

@@ -1,5 +1,9 @@
 """One scenario from parsed options to exit code; the entry point of
-``python -m scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``."""
+``python -m scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``.
+
+The simulator, controllers and planners are imported by :func:`run`, after the options are
+parsed, so ``--help`` and a bad option answer at once.
+"""
 
 from __future__ import annotations
 
@@ -11,14 +15,15 @@ import numpy as np
 
 from rfp_sim.fileio import check_outputs
 from rfp_sim.interrupts import guarded
-from rfp_sim.sim import SimConfig, simulate
-from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
 from scenarios.options import build_parser
-from scenarios.outputs import Run, write_outputs
 
 
 def run(args: argparse.Namespace, scenario: ModuleType) -> int:
     """Check the outputs, load or plan, simulate under the scenario's disturbance, report."""
+    from rfp_sim.sim import SimConfig, simulate
+    from scenarios.inputs import DEFAULT_OBJECTIVE, load_inputs, make_controller
+    from scenarios.outputs import Run, write_outputs
+
     check_outputs({"--metrics": args.metrics, "--rrd": args.rrd},
                   {"--traj": args.traj, "--robot": args.robot})
     robot, traj = load_inputs(args)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from trajfixtures import min_jerk
+from helpers.trajectories import min_jerk
 
 from rfp_sim.cli import main
 from rfp_sim.robot import Robot

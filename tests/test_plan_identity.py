@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.oracles import lp_radius
 
 from rfp_sim.models import resolve_model_path
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
-from tests.oracles import lp_radius
 
 
 def rfp_sim(*argv: str) -> subprocess.CompletedProcess:

@@ -8,7 +8,9 @@ signals raise :class:`Interrupted` (a ``KeyboardInterrupt``) in the running code
 
 Extension modules may turn the ``KeyboardInterrupt`` into an error of their own (MuJoCo's
 import raises ``ImportError``, ctypes ``ArgumentError``, a solver a failed status): once a
-signal has arrived, whatever the command raises or returns ends as that signal's line and code.
+signal has arrived, whatever the command raises or returns ends as that signal's line and code
+(a command that reports the interrupt itself, such as ``rfp-sim study``, returns 128 + the
+signal number and is left to it).
 
 A signal that arrives while the program is still importing (before :func:`guarded` runs, when
 nothing has been written yet) prints the same line and exits at once with the same code. The
@@ -119,7 +121,8 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
         warnings.showwarning = show_before
         for sig, handler in before:
             signal.signal(sig, handler)
-    if _state["signal"]:
+    expected = 128 + int(_state["signal"])
+    if _state["signal"] and code != expected:  # (a command that reported it returns expected)
         print(f"{prog_now}: {_word(_state['signal'])}", file=sys.stderr)
-        return 128 + int(_state["signal"])
+        return expected
     return code

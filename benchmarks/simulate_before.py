@@ -17,7 +17,11 @@ _PATH = "rfp_sim/sim/runner.py"
 _ROOT = Path(__file__).resolve().parents[1]
 #: Names changed since ``BEFORE`` in the code the old loop calls.
 _RENAMED = (("tau_nominal=", "tau_required="), ("margins.exact_n", "margins.margin_exact_n"),
-            ("margins.pinv_n", "margins.margin_pinv_n"))
+            ("margins.pinv_n", "margins.margin_pinv_n"),
+            ("Margins(nan, nan.copy(), np.zeros(done, dtype=bool))", "Margins.undefined(done)"),
+            ("inside_exact=margins.inside_exact,", "inside_exact=margins.inside_exact, "
+             "directional_margin_exact_n=margins.directional_margin_exact_n, "
+             "directional_margin_pinv_n=margins.directional_margin_pinv_n,"))
 
 
 def load() -> Callable[..., object] | None:

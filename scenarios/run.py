@@ -15,7 +15,7 @@ import numpy as np
 
 from rfp_sim.fileio import check_outputs
 from rfp_sim.interrupts import guarded
-from scenarios.options import build_parser
+from scenarios.options import build_parser, recording_options
 
 
 def run(args: argparse.Namespace, scenario: ModuleType) -> int:
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
                "trajectory": args.traj or f"planned:{args.objective or DEFAULT_OBJECTIVE}",
                "objective": traj.meta.objective, "seed": args.seed}
     return write_outputs(robot, [Run(scenario.NAME, log, traj)], context,
-                         metrics=args.metrics, rrd=args.rrd)
+                         metrics=args.metrics, rrd=args.rrd, recording=recording_options(args))
 
 
 def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:

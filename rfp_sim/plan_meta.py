@@ -175,6 +175,7 @@ class PlanMeta:
     success: bool | None = _spec(_optional(_bool))
     status: str | None = _spec(_optional(_str))
     iterations: int | None = _spec(_optional(_int))
+    attempts: int | None = _spec(_optional(_int))  # solver runs (SQP retries once)
     n_evals: dict[str, int] | None = _spec(_optional(_counts))  # noqa: RUF009
     solve_time_s: float | None = _spec(_optional(_float))
     build_time_s: float | None = _spec(_optional(_float))

@@ -22,7 +22,7 @@ def _volumes(robot: Robot, traj, vectors: np.ndarray) -> np.ndarray:
     tau = node_torques(traj, robot)[:, cols]
     return np.array([cone_volume(robot.ee_jacobian(q)[:, cols], t, lim.tau_min[cols],
                                  lim.tau_max[cols], Cone.from_vector(v, 30.0),
-                                 traj.meta["polytope"])
+                                 traj.meta.polytope)
                      for q, t, v in zip(traj.q, tau, vectors, strict=True)])
 
 
@@ -33,15 +33,15 @@ def _volumes(robot: Robot, traj, vectors: np.ndarray) -> np.ndarray:
 def test_gf_converges_for_any_direction(payload, kwargs):
     robot = Robot.load("kuka_lwr4", payload=payload)
     traj = plan(robot, "gF", intervals=4, one_sided=False, **kwargs)
-    assert traj.meta["success"], traj.meta["status"]
+    assert traj.meta.success, traj.meta.status
     axes = ConeSpec(**{k: v for k, v in (("direction_deg", kwargs.get("cone_direction_deg", 0.0)),
                                           ("vectors", kwargs.get("cone_vectors", ())))}
                     ).axes(traj.num_nodes)
     reference = float(np.sum(_volumes(robot, traj, axes)))
-    if traj.meta["polytope"] == "exact":
-        assert traj.meta["objective_value"] == pytest.approx(reference, rel=1e-6)
+    if traj.meta.polytope == "exact":
+        assert traj.meta.objective_value == pytest.approx(reference, rel=1e-6)
     else:  # the planner's pinv rows smooth |D| from below: a slightly smaller, safe volume
-        assert reference * (1 - 5e-3) <= traj.meta["objective_value"] <= reference * (1 + 1e-9)
+        assert reference * (1 - 5e-3) <= traj.meta.objective_value <= reference * (1 + 1e-9)
 
 
 def test_time_varying_cone_is_the_one_planned():
@@ -50,9 +50,9 @@ def test_time_varying_cone_is_the_one_planned():
     vectors = np.asarray(swept_vectors([-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], 5))
     assert np.allclose(np.linalg.norm(vectors, axis=1), 1.0) and vectors[2, 0] < 0 > vectors[2, 2]
     traj = plan(robot, "gF", intervals=4, cone_vectors=vectors, one_sided=False)
-    assert traj.meta["success"] and len(traj.meta["cone"]["vectors"]) == 5
+    assert traj.meta.success and len(traj.meta.cone.vectors) == 5
     planned = _volumes(robot, traj, vectors)
-    assert traj.meta["objective_value"] == pytest.approx(float(planned.sum()), rel=1e-6)
+    assert traj.meta.objective_value == pytest.approx(float(planned.sum()), rel=1e-6)
     fixed = _volumes(robot, traj, np.tile(vectors[0], (5, 1)))  # the same plan, another cone
     assert not np.allclose(planned[1:], fixed[1:], rtol=1e-3)
 

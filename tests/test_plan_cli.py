@@ -18,7 +18,7 @@ def test_plan_and_margins_cli(tmp_path, capsys):
     meta = json.loads(capsys.readouterr().out)
     assert meta["objective"] == "gE" and meta["status"] == "Solve_Succeeded"
     traj = Trajectory.load(out)
-    assert traj.num_nodes == 7 and traj.meta["polytope"] == "exact"
+    assert traj.num_nodes == 7 and traj.meta.polytope == "exact"
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
     assert len(margins["margin_n"]) == 7 and margins["integrator"] == "trapezoidal"
@@ -44,9 +44,8 @@ def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
     assert main(["margins", str(out), "--json"]) == 0
     margins = json.loads(capsys.readouterr().out)
     assert sum(margins["margin_n"]) == pytest.approx(meta["objective_value"], rel=1e-6)
-    with pytest.raises(SystemExit):
-        main(["plan", "--objective", "gA", "--integrator", "rk4", "--out", str(out)])
-    assert "invalid choice: 'rk4'" in capsys.readouterr().err
+    assert main(["plan", "--objective", "gA", "--integrator", "rk4", "--out", str(out)]) == 2
+    assert "argument --integrator: invalid choice: 'rk4'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args", [

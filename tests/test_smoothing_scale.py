@@ -28,5 +28,5 @@ def test_smoothed_plan_keeps_the_improvement_over_ga(setting, objective):
     smooth = plan(robot, objective, intervals=6, smoothing=PLAN_SMOOTHING)
     values = [objective_value(objective, t, robot) for t in (ga, sharp, smooth)]
     # the reported value is the objective without the penalty (numeric evaluation agrees)
-    assert smooth.meta["objective_value"] == pytest.approx(values[2], rel=1e-6)
+    assert smooth.meta.objective_value == pytest.approx(values[2], rel=1e-6)
     assert values[2] - values[0] >= 0.9 * (values[1] - values[0])

@@ -7,19 +7,24 @@ whose ``func`` default takes the parsed arguments and returns an exit code. Any
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
-from collections.abc import Sequence
+from rfp_sim.interrupts import install_for_entry_point
 
-from rfp_sim.errors import RfpSimError
+install_for_entry_point("rfp-sim")  # first: Ctrl-C while importing is one line too
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import sys  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+from rfp_sim.cli.argtypes import Parser  # noqa: E402
+from rfp_sim.interrupts import guarded, set_prog  # noqa: E402
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
 COMMAND_MODULES = ("models", "planning", "torques", "scenarios", "demo", "study")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="rfp-sim",
         description="Plan, track and push 7-DoF arm trajectories; measure their residual "
         "force polytope margins.",
@@ -37,16 +42,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
+    """Parse and run one sub-command; errors and signals end in one line (rfp_sim.interrupts)."""
+    def command() -> int:
+        args = build_parser().parse_args(argv)
+        set_prog(f"rfp-sim {args.command}")
         return int(args.func(args) or 0)
-    except RfpSimError as e:
-        print(f"rfp-sim {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"rfp-sim {args.command}: interrupted", file=sys.stderr)
-        return 130
+
+    return guarded("rfp-sim", command)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 
 ``plan`` exits 0 and writes ``--out`` atomically on success. A solve that does not converge
 prints the solver status and exits 2 without writing, unless ``--keep-failed`` (then the last
-iterate is written with ``meta["failed"] = true``). Live progress (iteration, objective,
+iterate is written with ``meta.failed`` true). Live progress (iteration, objective,
 infeasibility) goes to stderr when stdout is a terminal or with ``--verbose``.
 """
 
@@ -14,8 +14,9 @@ import sys
 
 import numpy as np
 
+from rfp_sim.cli import argtypes, cone_options
 from rfp_sim.errors import PlanningFailed, RfpSimError
-from rfp_sim.fileio import json_ready
+from rfp_sim.fileio import check_outputs
 from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.scene import Whiteboard
 
@@ -34,43 +35,46 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="optimise a whiteboard trajectory (paper §6)")
     p.add_argument("--objective", required=True, choices=OBJECTIVES)
     p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"default {DEFAULT_ROBOT}")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="cylinder mass at the EE [kg] (default 0; the paper used 2)")
     p.add_argument("--solver", default="ipopt", choices=SOLVERS)
     p.add_argument("--hessian", default="exact", choices=HESSIANS,
                    help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
-    p.add_argument("--intervals", type=int, default=10, metavar="N",
-                   help="N intervals, N + 1 nodes (default 10)")
-    p.add_argument("--duration", type=float, default=1.0, metavar="S", help="T [s] (default 1)")
+    p.add_argument("--intervals", type=argtypes.intervals, default=10, metavar="N",
+                   help=f"N intervals, N + 1 nodes; 2 to {argtypes.MAX_INTERVALS} (default 10)")
+    p.add_argument("--duration", type=argtypes.plan_duration, default=1.0, metavar="S",
+                   help=f"T [s], at most {argtypes.MAX_PLAN_DURATION_S:g} (default 1)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
-    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
                    help="gF: side the expected push comes from, about +z (0 = front)")
-    p.add_argument("--direction-vector", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="gF: expected force as a 3-D vector (overrides --direction)")
-    p.add_argument("--direction-vector-end", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--direction-vector-end", type=argtypes.finite, nargs=3,
+                   metavar=("X", "Y", "Z"),
                    help="gF: with --direction-vector, a cone that turns from that vector to "
                         "this one over the motion (one direction per node)")
     p.add_argument("--direction-file", metavar="FILE",
                    help="gF: text file of N + 1 rows 'x y z', the force direction at each node")
-    p.add_argument("--half-angle", type=float, default=30.0, metavar="DEG",
+    p.add_argument("--half-angle", type=argtypes.finite, default=30.0, metavar="DEG",
                    help="gF: cone half-angle (default 30)")
-    p.add_argument("--cone-planes", type=int, default=8, metavar="K", help="gF (default 8)")
+    p.add_argument("--cone-planes", type=argtypes.count(argtypes.MAX_CONE_PLANES, low=3),
+                   default=8, metavar="K", help="gF (default 8)")
     p.add_argument("--baseline", choices=("paper",), default=None,
                    help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
     p.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
-    p.add_argument("--start", type=float, nargs=2, default=DEFAULT_START_ST_M, metavar=("S", "T"),
-                   help="p_I in whiteboard coordinates [m] (default -0.25 0)")
-    p.add_argument("--end", type=float, nargs=2, default=DEFAULT_END_ST_M, metavar=("S", "T"),
-                   help="p_F in whiteboard coordinates [m] (default 0.25 0)")
-    p.add_argument("--board-center", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--start", type=argtypes.finite, nargs=2, default=DEFAULT_START_ST_M,
+                   metavar=("S", "T"), help="p_I in whiteboard coordinates [m] (default -0.25 0)")
+    p.add_argument("--end", type=argtypes.finite, nargs=2, default=DEFAULT_END_ST_M,
+                   metavar=("S", "T"), help="p_F in whiteboard coordinates [m] (default 0.25 0)")
+    p.add_argument("--board-center", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="whiteboard centre [m] (default 0.55 0 0.45)")
-    p.add_argument("--board-half-size", type=float, nargs=2, metavar=("A", "B"),
+    p.add_argument("--board-half-size", type=argtypes.positive, nargs=2, metavar=("A", "B"),
                    help="whiteboard half width and half height [m] (default 0.35 0.2)")
-    p.add_argument("--velocity-scale", type=float, default=1.0, metavar="F",
+    p.add_argument("--velocity-scale", type=argtypes.positive, default=1.0, metavar="F",
                    help="fraction of the model's velocity limits (default 1)")
-    p.add_argument("--torque-scale", type=float, default=1.0, metavar="F",
+    p.add_argument("--torque-scale", type=argtypes.positive, default=1.0, metavar="F",
                    help="fraction of the model's torque limits (default 1)")
-    p.add_argument("--max-iter", type=int, default=500)
+    p.add_argument("--max-iter", type=argtypes.iterations, default=500)
     p.add_argument("--integrator", default="trapezoidal", choices=INTEGRATORS,
                    help="kinematic defect: trapezoidal (default; exact for constant "
                         "acceleration, so the simulator needs exactly the planned torques at "
@@ -79,7 +83,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="bound the motion's torque on both sides of each node, where a "
                         "trapezoidal plan's acceleration jumps, and count both in gE (default "
                         "on for trapezoidal); gF counts both sides only with --one-sided")
-    p.add_argument("--smoothing", type=float, default=0.0, metavar="W",
+    p.add_argument("--smoothing", type=argtypes.non_negative, default=0.0, metavar="W",
                    help="add W·Σ h‖a_k‖² to the cost: picks a smooth motion where the "
                         "objective is flat (default 0, the paper's problem)")
     p.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
@@ -91,6 +95,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("margins", help="margin (largest-ball radius) of a plan at each node (§7.2)")
     p.add_argument("file", metavar="FILE", help="trajectory .npz")
+    p.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
+                   help="evaluate on this model instead of the one the plan names (warns)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_margins)
@@ -107,40 +113,15 @@ def _board(args: argparse.Namespace) -> Whiteboard | bool:
     return Whiteboard(**kwargs)
 
 
-def _cone_vectors(args: argparse.Namespace) -> np.ndarray | None:
-    """The g_F force directions of ``--direction-vector[-end]`` / ``--direction-file``."""
-    from planners.cone_spec import swept_vectors
-
-    if args.direction_file is not None:
-        if args.direction_vector is not None:
-            raise RfpSimError("give --direction-file or --direction-vector, not both")
-        try:
-            rows = np.loadtxt(args.direction_file, ndmin=2)
-        except (OSError, ValueError) as e:
-            raise RfpSimError(f"--direction-file {args.direction_file}: cannot read N + 1 rows "
-                              f"of 'x y z' ({e})") from None
-        if rows.shape != (args.intervals + 1, 3):
-            raise RfpSimError(f"--direction-file {args.direction_file}: expected "
-                              f"{args.intervals + 1} rows of 3 numbers (one per node), got "
-                              f"shape {rows.shape}")
-        return rows
-    if args.direction_vector_end is not None:
-        if args.direction_vector is None:
-            raise RfpSimError("--direction-vector-end needs --direction-vector (the start)")
-        return np.asarray(swept_vectors(args.direction_vector, args.direction_vector_end,
-                                        args.intervals + 1))
-    return None if args.direction_vector is None else np.asarray(args.direction_vector)
-
-
 def _plan(args: argparse.Namespace) -> int:
     from planners import plan
     from rfp_sim.robot import Robot
 
-    if not np.isfinite(args.payload) or args.payload < 0:
-        raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
+    check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot,
+                                        "--direction-file": args.direction_file})
+    cone_vectors = cone_options.cone_vectors(args)
     robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
-    cone_vectors = _cone_vectors(args)
     try:
         traj = plan(robot, args.objective, intervals=args.intervals, duration_s=args.duration,
                     solver=args.solver, hessian=args.hessian, polytope=args.polytope,
@@ -161,31 +142,38 @@ def _plan(args: argparse.Namespace) -> int:
     traj.save(args.out)
     meta = traj.meta
     if args.json:
-        print(json.dumps(json_ready(meta)))
+        print(json.dumps(meta.to_json()))
         return 0
-    evals = ", ".join(f"{k} {v}" for k, v in meta["n_evals"].items())
-    print(f"{meta['objective']} on {meta['robot']} (payload {meta['payload_kg']:g} kg, "
-          f"{meta['solver']}): {meta['status']} in {meta['iterations']} iterations, "
-          f"{meta['solve_time_s']:.3f} s")
-    print(f"objective value {meta['objective_value']:.6g}; max constraint violation "
-          f"{meta['max_constraint_violation']:.2e}; evaluations: {evals}")
+    evals = ", ".join(f"{k} {v}" for k, v in (meta.n_evals or {}).items())
+    print(f"{meta.objective} on {meta.robot} (payload {meta.payload_kg:g} kg, "
+          f"{meta.solver}): {meta.status} in {meta.iterations} iterations, "
+          f"{meta.solve_time_s or 0.0:.3f} s")
+    print(f"objective value {meta.objective_value or float('nan'):.6g}; max constraint "
+          f"violation {meta.max_constraint_violation or 0.0:.2e}; evaluations: {evals}")
     print(f"wrote {args.out}")
     return 0
 
 
 def _margins(args: argparse.Namespace) -> int:
-    from planners.margins import robot_for
     from rfp_sim.margins import plan_margins
+    from rfp_sim.plan_limits import limit_violations
+    from rfp_sim.robot import Robot
     from rfp_sim.trajectory import Trajectory
 
     traj = Trajectory.load(args.file)
-    robot = robot_for(traj)
+    robot = Robot.from_plan(traj, robot=args.robot, source=args.file)
+    if args.robot is not None:
+        traj = traj.retarget(robot)
     traj.check_robot(robot, source=args.file)
+    outside = limit_violations(traj, robot)
+    if outside:
+        raise RfpSimError(f"{args.file} leaves the limits of {robot.name}: {'; '.join(outside)}"
+                          " (its residual set is empty there; margins are not defined)")
     margins = plan_margins(traj, robot, args.polytope)
     if args.json:
         print(json.dumps({
-            "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
-            "payload_kg": traj.meta.get("payload_kg", 0.0), "polytope": args.polytope,
+            "file": args.file, "robot": robot.name, "objective": traj.meta.objective,
+            "payload_kg": traj.meta.payload_kg, "polytope": args.polytope,
             "integrator": traj.integrator, "t": margins.t.tolist(),
             "margin_n": margins.margin_n.tolist(),
             "margin_before_n": margins.margin_before_n.tolist(),
@@ -195,7 +183,7 @@ def _margins(args: argparse.Namespace) -> int:
             "motion_min_t_s": margins.motion_min_t_s,
             "motion_mean_margin_n": margins.motion_mean_n, "failed": traj.failed}))
         return 0
-    print(f"{args.file}: {traj.meta.get('objective')} on {robot.name} ({traj.integrator}), "
+    print(f"{args.file}: {traj.meta.objective} on {robot.name} ({traj.integrator}), "
           f"residual force polytope ({args.polytope}); margin (largest ball) at each node at "
           "the planned node torque, and along the motion just before and just after the node")
     print(f"{'node':>4} {'t [s]':>7} {'margin [N]':>11} {'before [N]':>11} {'after [N]':>10}"

@@ -65,19 +65,19 @@ def _disturbance(args: argparse.Namespace) -> tuple[Disturbance, np.ndarray, dic
 def _torques(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from planners.margins import robot_for
+    from rfp_sim.robot import Robot
     from rfp_sim.static_torques import static_torques
     from rfp_sim.trajectory import Trajectory
 
     disturbance, unit, profile = _disturbance(args)
     traj = Trajectory.load(args.file)
-    robot = robot_for(traj)
+    robot = Robot.from_plan(traj, source=args.file)
     traj.check_robot(robot, source=args.file)
     check = static_torques(traj, robot, disturbance)
     if args.json:
         print(json.dumps({
-            "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
-            "payload_kg": traj.meta.get("payload_kg", 0.0), **profile,
+            "file": args.file, "robot": robot.name, "objective": traj.meta.objective,
+            "payload_kg": traj.meta.payload_kg, **profile,
             "force_direction": np.asarray(unit).tolist(),
             "joint_names": list(robot.joint_names),
             "tau_min_nm": robot.limits.tau_min.tolist(),
@@ -91,7 +91,7 @@ def _torques(args: argparse.Namespace) -> int:
     n = robot.nq
     shown = "impulse of peak {peak_n:g} N at {center_s:g} s (w = {width_s2:g} s²)" \
         if profile["profile"] == "impulse" else "constant {magnitude_n:g} N"
-    print(f"{args.file}: {traj.meta.get('objective')} on {robot.name}, {shown.format(**profile)}"
+    print(f"{args.file}: {traj.meta.objective} on {robot.name}, {shown.format(**profile)}"
           f" along {(np.round(unit, 3) + 0.0).tolist()}")
     print("(τ_k − J_kᵀ f(t_k)) / limit per joint; * marks a node outside the limits")
     head = "".join(f"{'j' + str(i + 1):>8}" for i in range(n))

@@ -89,7 +89,7 @@ def _window(traj: Trajectory, t_s: float, push: PushProfile,
     before, after = push.window()
     at_rest = np.flatnonzero(np.all(traj.v[:-1] == 0.0, axis=1) & (traj.t[:-1] <= t_s - before))
     k0 = int(at_rest[-1]) if at_rest.size else 0
-    part = Trajectory(traj.t[k0:], traj.q[k0:], traj.v[k0:], traj.tau[k0:], dict(traj.meta))
+    part = Trajectory(traj.t[k0:], traj.q[k0:], traj.v[k0:], traj.tau[k0:], traj.meta)
     start = float(traj.t[k0])
     return part, t_s - start, t_s + after + tail_s - start
 

@@ -87,9 +87,9 @@ def main() -> None:
 
     pushed = simulate(robot, traj, controller, impulse)
 
-    def record_only() -> None:
+    def record_only(opts: RecordingOptions = options) -> None:
         write_recording(tmp / "bench.rrd", robot, [RunRecord("bench", pushed, traj)],
-                        options=options)
+                        options=opts)
 
     layers = {
         "a_bare_mj_step": bare,
@@ -102,7 +102,14 @@ def main() -> None:
     seconds = {name: _best(fn, args.repeat) for name, fn in layers.items()}
     d_parts = {"simulate_with_impulse_s": _best(lambda: simulate(robot, traj, controller, impulse),
                                                 args.repeat),
-               "write_recording_s": _best(record_only, args.repeat)}
+               "write_recording_s": _best(record_only, args.repeat),
+               "write_recording_1hz_s": _best(lambda: record_only(RecordingOptions(record_hz=1.0)),
+                                              args.repeat)}
+    frames = int(np.ceil(STEPS * DT * args.record_hz))
+    d_parts["per_3d_frame_s"] = (d_parts["write_recording_s"]
+                                 - d_parts["write_recording_1hz_s"]) / max(frames - 1, 1)
+    d_parts["write_recording_vs_simulate"] = (d_parts["write_recording_s"]
+                                              / d_parts["simulate_with_impulse_s"])
     base = seconds["a_bare_mj_step"]
     result = {
         "robot": robot.name, "steps": STEPS, "dt_s": DT, "sim_time_s": STEPS * DT,
@@ -114,7 +121,9 @@ def main() -> None:
         "d_breakdown": d_parts,
         "notes": "each layer is the best of `repeat` runs after a warm-up run of the simulation "
                  "and of the recording, so one-time costs (imports, Rerun's first send_columns "
-                 "in a process, ~12 ms) are excluded; d_breakdown times d's two parts alone",
+                 "in a process, ~12 ms) are excluded; d_breakdown times d's two parts alone, "
+                 "and the recording with its 3-D frames at 1 Hz (the part that does not scale with "
+                 "--record-hz) to give the cost per 3-D frame",
         "targets": {"d_real_time_factor_min": 50.0, "c_cost_vs_a_max": 4.0},
     }
     result["targets_met"] = {

@@ -92,7 +92,7 @@ def _segments(edges: np.ndarray) -> pa.Array:
     return pa.ListArray.from_arrays(offsets, points, type=_STRIPS)
 
 
-def _log_robot(stream: Sink, root: str, robot: Robot, t: np.ndarray,
+def _log_robot(stream: Sink, root: str, robot: Robot, index: list[rr.TimeColumn],
                pos: np.ndarray, quat: np.ndarray) -> None:
     model = robot.mj_model
     for b in range(model.nbody):
@@ -102,7 +102,7 @@ def _log_robot(stream: Sink, root: str, robot: Robot, t: np.ndarray,
             if arch is not None:
                 stream.log(f"{path}/geom{g}", arch, static=True)
         if b > 0:
-            stream.send_columns(path, indexes=time_column(t), columns=rr.Transform3D.columns(
+            stream.send_columns(path, indexes=index, columns=rr.Transform3D.columns(
                 translation=pos[:, b], quaternion=quat[:, b]))
 
 
@@ -131,13 +131,14 @@ def _log_polytopes(stream: Sink, root: str, robot: Robot, log: SimLog,
         + scale * mesh.edges[keep_e]
     counts_v, counts_t = mesh.vertex_counts[drawn], mesh.triangle_counts[drawn]
     stream.log(path, rr.Mesh3D.from_fields(albedo_factor=POLYTOPE_RGBA), static=True)
-    stream.send_columns(path, indexes=time_column(t[drawn]), columns=[
+    index = time_column(t[drawn])
+    stream.send_columns(path, indexes=index, columns=[
         *rr.Mesh3D.columns(vertex_positions=positions, vertex_normals=mesh.normals[keep_v])
         .partition(counts_v),
         *rr.Mesh3D.columns(triangle_indices=mesh.triangles[keep_t]).partition(counts_t)])
     stream.log(f"{path}/edges", rr.LineStrips3D.from_fields(colors=[POLYTOPE_EDGE_RGB],
                radii=rr.Radius.ui_points(1.0)), static=True)
-    stream.send_columns(f"{path}/edges", indexes=time_column(t[drawn]),
+    stream.send_columns(f"{path}/edges", indexes=index,
                         columns=rr.LineStrips3D.columns(strips=_segments(edges))
                         .partition(mesh.edge_counts[drawn]))
 
@@ -151,11 +152,12 @@ def log_scene(stream: Sink, root: str, robot: Robot, log: SimLog,
         return
     t = log.t[frames]
     pos, quat, jac = _kinematics(robot, log.q[frames])
-    _log_robot(stream, root, robot, t, pos, quat)
-    stream.send_columns(f"{root}/ee", indexes=time_column(t),
+    index = time_column(t)
+    _log_robot(stream, root, robot, index, pos, quat)
+    stream.send_columns(f"{root}/ee", indexes=index,
                         columns=rr.Points3D.columns(positions=log.ee_actual[frames]))
     stream.log(f"{root}/force", rr.Arrows3D.from_fields(colors=[FORCE_NORM.color]), static=True)
-    stream.send_columns(f"{root}/force", indexes=time_column(t), columns=rr.Arrows3D.columns(
+    stream.send_columns(f"{root}/force", indexes=index, columns=rr.Arrows3D.columns(
         origins=log.ee_actual[frames], vectors=scale * log.f_ext[frames]))
     if robot.task_dim == 3:  # a planar task space has no 3-D set to draw
         _log_polytopes(stream, root, robot, log, frames, jac, scale)

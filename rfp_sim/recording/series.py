@@ -51,14 +51,15 @@ def time_column(t: np.ndarray) -> list[rr.TimeColumn]:
     return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))]
 
 
-def send_scalars(stream: Sink, path: str, t: np.ndarray,
+def send_scalars(stream: Sink, path: str, index: list[rr.TimeColumn],
                  values: np.ndarray) -> None:
-    """A (K,) or (K, S) series in one ``send_columns`` call."""
+    """A (K,) or (K, S) series in one ``send_columns`` call at ``index`` (:func:`time_column`
+    of K times, shared by the series of one run)."""
     values = np.asarray(values, dtype=float)
     cols = rr.Scalars.columns(scalars=values)
     if values.ndim == 2:
         cols = cols.partition([values.shape[1]] * values.shape[0])
-    stream.send_columns(path, indexes=time_column(t), columns=cols)
+    stream.send_columns(path, indexes=index, columns=cols)
 
 
 def _line(stream: Sink, path: str, style: SeriesStyle) -> None:
@@ -78,7 +79,7 @@ def _gapped(stream: Sink, path: str, t: np.ndarray, values: np.ndarray) -> None:
     defined = ~np.isnan(values)
     if not np.any(defined):
         return
-    send_scalars(stream, path, t[defined], np.maximum(values[defined], 0.0))
+    send_scalars(stream, path, time_column(t[defined]), np.maximum(values[defined], 0.0))
     for k in np.flatnonzero(defined[:-1] & ~defined[1:]) + 1:
         stream.set_time(TIMELINE, duration=float(t[k]))
         stream.log(path, rr.Clear(recursive=False))
@@ -88,11 +89,12 @@ def log_series(stream: Sink, root: str, robot: Robot, log: SimLog,
                traj: Trajectory | None) -> None:
     """All per-step series of one run under ``root``."""
     t = log.t
+    index = time_column(t)
     for leaf, style, values in (("margin_exact", MARGIN_EXACT, log.margin_exact_n),
                                 ("margin_pinv", MARGIN_PINV, log.margin_pinv_n),
                                 ("f_norm", FORCE_NORM, np.linalg.norm(log.f_ext, axis=1))):
         _line(stream, f"{root}/margin/{leaf}", style)
-        send_scalars(stream, f"{root}/margin/{leaf}", t, values)
+        send_scalars(stream, f"{root}/margin/{leaf}", index, values)
     for leaf, style, values in (("directional_exact", DIRECTIONAL_EXACT,
                                  log.directional_margin_exact_n),
                                 ("directional_pinv", DIRECTIONAL_PINV,
@@ -104,17 +106,18 @@ def log_series(stream: Sink, root: str, robot: Robot, log: SimLog,
             planned = plan_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
             path = f"{root}/margin/planned_{method}"
             _points(stream, path, style, style.width)
-            send_scalars(stream, path, planned.t - traj.t[0], planned.margin_n)
+            send_scalars(stream, path, time_column(planned.t - traj.t[0]), planned.margin_n)
     _line(stream, f"{root}/error/joint_rad", ERR_JOINT)
-    send_scalars(stream, f"{root}/error/joint_rad", t, log.err_joint_rad)
+    send_scalars(stream, f"{root}/error/joint_rad", index, log.err_joint_rad)
     _line(stream, f"{root}/error/ee_mm", ERR_EE)
-    send_scalars(stream, f"{root}/error/ee_mm", t, 1e3 * log.err_ee_m)
-    _log_torques(stream, root, robot, log)
+    send_scalars(stream, f"{root}/error/ee_mm", index, 1e3 * log.err_ee_m)
+    _log_torques(stream, root, robot, log, index)
     _line(stream, f"{root}/saturation/joints", SATURATED)
-    send_scalars(stream, f"{root}/saturation/joints", t, log.saturated.sum(axis=1))
+    send_scalars(stream, f"{root}/saturation/joints", index, log.saturated.sum(axis=1))
 
 
-def _log_torques(stream: Sink, root: str, robot: Robot, log: SimLog) -> None:
+def _log_torques(stream: Sink, root: str, robot: Robot, log: SimLog,
+                 index: list[rr.TimeColumn]) -> None:
     """τ_cmd normalised to [−1, 1] by the limits, one hue per joint; the limits as grey dots."""
     lim = robot.limits
     mid, half = 0.5 * (lim.tau_max + lim.tau_min), 0.5 * (lim.tau_max - lim.tau_min)
@@ -123,10 +126,10 @@ def _log_torques(stream: Sink, root: str, robot: Robot, log: SimLog) -> None:
                colors=joint_colors(len(names))), static=True)
     if not len(log.t):
         return
-    send_scalars(stream, f"{root}/torque/cmd", log.t, (log.tau_cmd - mid) / half)
+    send_scalars(stream, f"{root}/torque/cmd", index, (log.tau_cmd - mid) / half)
     dots = np.arange(log.t[0], log.t[-1] + 1e-12, LIMIT_DOT_S)
     stream.log(f"{root}/torque/limit", rr.SeriesPoints(
         names=[f"{LIMIT.name} +1", f"{LIMIT.name} −1"], colors=[LIMIT.color] * 2,
         marker_sizes=[LIMIT.width] * 2), static=True)
-    send_scalars(stream, f"{root}/torque/limit", dots,
+    send_scalars(stream, f"{root}/torque/limit", time_column(dots),
                  np.column_stack([np.ones_like(dots), -np.ones_like(dots)]))

@@ -101,7 +101,6 @@ def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[R
                 log_series(front, name, robot, log, traj)
                 log_scene(front, f"{name}/world", robot, log, options.record_hz, scale)
             front.replay()
-            stream.flush()
         finally:
-            stream.disconnect()  # closes the file before the rename (or the clean-up)
+            stream.disconnect()  # flushes and closes the file before the rename (or clean-up)
     return Path(path)

@@ -27,7 +27,7 @@ from planners.problem import PlanningProblem
 from planners.solve import solve
 from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
-from rfp_sim.fileio import json_ready
+from rfp_sim.fileio import OutputError, json_ready
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -43,8 +43,7 @@ def cache_dir() -> Path:
 def cache_key(robot: Robot, problem: PlanningProblem) -> str:
     """Hex digest of every field of ``problem``, the composed model and the package version."""
     key = {"problem": json_ready(dataclasses.asdict(problem)),
-           "model_sha256": hashlib.sha256(robot.composed.xml.encode()).hexdigest(),
-           "source": robot.source, "version": __version__}
+           "model_sha256": robot.sha256, "source": robot.source, "version": __version__}
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=repr).encode()).hexdigest()
 
 
@@ -73,7 +72,7 @@ def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
     progress = bool(plan_kwargs.pop("progress", False))
     robot, problem = planning_problem(robot, objective, **plan_kwargs)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
-        warm_start = Trajectory.load(warm_start, robot=robot)
+        warm_start = Trajectory.load(warm_start)  # checked as a guess by warm_start_guess
     if not use_cache or warm_start is not None:
         return solve(problem, robot, warm_start=warm_start, progress=progress)
     path = cache_path(robot, problem)
@@ -87,6 +86,6 @@ def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
     traj = solve(problem, robot, progress=progress)
     try:
         traj.save(path)
-    except OSError as e:
+    except (OSError, OutputError) as e:
         _warn(path.parent, "cannot be written", e)
     return traj

@@ -9,8 +9,8 @@ dm_control are imported when a model is composed, so that naming models (``DEFAU
 
 from __future__ import annotations
 
+import hashlib
 import os
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -18,14 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rfp_sim.errors import (
-    MissingInertialError,
-    MissingSiteError,
-    ModelError,
-    ModelFileError,
-    UnknownRobotError,
-    UnsupportedJointError,
-)
+from rfp_sim.errors import ModelError, ModelFileError, UnknownRobotError
 from rfp_sim.scene import Payload, Whiteboard
 
 if TYPE_CHECKING:
@@ -41,6 +34,12 @@ def bundled_robots() -> list[str]:
     """Names of the MJCF models shipped in the ``mjcf`` package."""
     files = resources.files("mjcf")
     return sorted(p.name[:-4] for p in files.iterdir() if p.name.endswith(".xml"))
+
+
+def model_source(robot: str | os.PathLike[str]) -> str:
+    """How a plan names its model: the bundled name, or the absolute path of the MJCF file."""
+    text = str(robot)
+    return text if text in bundled_robots() else str(resolve_model_path(robot).resolve())
 
 
 def resolve_model_path(robot: str | os.PathLike[str]) -> Path:
@@ -78,69 +77,36 @@ class ComposedModel:
     v_max: np.ndarray  # (n,) [rad/s]; inf where the MJCF gives none
     task_axes: tuple[int, ...]  # world axes of the task space, (0, 1, 2) or e.g. (0, 2)
     whiteboard: Whiteboard | None  # the board in the scene (None for a 2-D task space)
+    source: str = ""  # the bundled name, or the absolute path of the user's MJCF
+    sha256: str = ""  # content hash of the composed model: MJCF text and assets
+
+    @staticmethod
+    def content_hash(xml: str, assets: dict[str, bytes]) -> str:
+        """SHA-256 of the composed MJCF and its assets (sorted by name): robot, payload, scene."""
+        digest = hashlib.sha256(xml.encode())
+        for name in sorted(assets):
+            digest.update(name.encode() + b"\0" + assets[name])
+        return digest.hexdigest()
 
 
-def _check_xml(path: Path) -> None:
-    try:
-        ET.parse(path)
-    except ET.ParseError as e:
-        raise ModelFileError(f"malformed XML in {path}: {e}") from e
+#: Element kinds a model may hold thousands of without names (static scenery).
+_NAMED_KINDS = ("body", "geom", "site", "camera", "light")
 
 
-def _check_inertials(root: mjcf.RootElement, path: Path) -> None:
-    compiler = root.compiler
-    if compiler is not None and str(getattr(compiler, "inertiafromgeom", "")) == "true":
-        raise ModelError(
-            f"{path}: <compiler inertiafromgeom='true'> overrides the explicit <inertial> "
-            "elements that Pinocchio reads; remove it"
-        )
-    for body in root.worldbody.find_all("body"):
-        moving_or_massive = bool(body.joint) or bool(body.geom) or body.freejoint is not None
-        if body.inertial is None and moving_or_massive:
-            raise MissingInertialError(
-                f"{path}: body {body.name or '(unnamed)'!r} has no explicit <inertial>; "
-                "MuJoCo would infer its mass from geoms while Pinocchio takes 0. "
-                "Add <inertial pos=... mass=... diaginertia=.../>"
-            )
+def _name_unnamed(root: mjcf.RootElement) -> None:
+    """Name each unnamed body/geom/site/camera/light ``unnamed_<kind>_<i>``, in one pass.
 
-
-def _check_compiled(model: mujoco.MjModel, path: Path, ee_site: str) -> None:
-    import mujoco
-
-    names = {mujoco.mjtJoint.mjJNT_SLIDE: "slide", mujoco.mjtJoint.mjJNT_BALL: "ball",
-             mujoco.mjtJoint.mjJNT_FREE: "free"}
-    for j in range(model.njnt):
-        jtype = int(model.jnt_type[j])
-        if jtype != mujoco.mjtJoint.mjJNT_HINGE:
-            raise UnsupportedJointError(
-                f"{path}: joint {model.joint(j).name!r} is a {names.get(jtype, jtype)} joint; "
-                "rfp-sim supports fixed-base arms with hinge joints only"
-            )
-    if model.njnt == 0:
-        raise ModelError(f"{path}: the model has no joints")
-    sites = [model.site(i).name for i in range(model.nsite)]
-    if ee_site not in sites:
-        raise MissingSiteError(
-            f"{path}: no end-effector site {ee_site!r}; sites in the model: "
-            f"{', '.join(s for s in sites if s) or '(none)'}"
-        )
-    for j in range(model.njnt):
-        acts = [a for a in range(model.nu)
-                if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-                and model.actuator_trnid[a, 0] == j]
-        if len(acts) != 1:
-            raise ModelError(
-                f"{path}: joint {model.joint(j).name!r} needs exactly one <motor> actuator, "
-                f"found {len(acts)}"
-            )
-        a = acts[0]
-        if (model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
-                or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE
-                or not model.actuator_ctrllimited[a]):
-            raise ModelError(
-                f"{path}: actuator {model.actuator(a).name!r} must be a torque <motor> with a "
-                "ctrlrange (its ctrlrange times gear is the torque limit)"
-            )
+    dm_control would give each the same kind of name while writing the XML, but finds the
+    index of each by scanning all its siblings: quadratic in their number (thousands of static
+    bodies took minutes). A name the user already took is left to dm_control.
+    """
+    for kind in _NAMED_KINDS:
+        elements = root.find_all(kind)
+        taken = {e.name for e in elements if e.name is not None}
+        for i, element in enumerate(elements):
+            name = f"unnamed_{kind}_{i}"
+            if element.name is None and name not in taken:
+                element.name = name
 
 
 def _custom_numeric(root: mjcf.RootElement, name: str) -> np.ndarray | None:
@@ -185,18 +151,21 @@ def compose(
     os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
     from dm_control import mjcf
 
+    from rfp_sim.model_checks import check_compiled, check_inertials, check_xml
+
     path = resolve_model_path(robot)
-    _check_xml(path)
+    check_xml(path)
     try:
         raw = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as e:
         raise ModelFileError(f"MuJoCo cannot compile {path}: {e}") from e
-    _check_compiled(raw, path, ee_site)
+    check_compiled(raw, path, ee_site)
     try:
         root = mjcf.from_path(str(path))
     except (ValueError, KeyError, AttributeError, TypeError) as e:  # dm_control schema errors
         raise ModelFileError(f"dm_control cannot parse {path}: {e}") from e
-    _check_inertials(root, path)
+    check_inertials(root, path)
+    _name_unnamed(root)
     name = root.model or path.stem
     root.model = name
 
@@ -237,8 +206,9 @@ def compose(
                                                  else 0.0])
     scene.attach(root)
     xml = scene.to_xml_string()
+    assets = scene.get_assets()
     try:
-        model = mujoco.MjModel.from_xml_string(xml, scene.get_assets())
+        model = mujoco.MjModel.from_xml_string(xml, assets)
     except ValueError as e:
         raise ModelFileError(f"the composed model of {path} does not compile: {e}") from e
 
@@ -246,5 +216,6 @@ def compose(
     return ComposedModel(
         name=name, xml=xml, mj_model=model, prefix=prefix, ee_site=prefix + ee_site,
         ee_frame_body=prefix + frame_body, joint_names=joint_names, v_max=v_max,
-        task_axes=task_axes, whiteboard=whiteboard,
+        task_axes=task_axes, whiteboard=whiteboard, source=model_source(robot),
+        sha256=ComposedModel.content_hash(xml, assets),
     )

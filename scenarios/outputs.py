@@ -62,7 +62,7 @@ def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, objec
         from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
 
         records = [RunRecord(run.name, run.log, run.traj,
-                             OBJECTIVE_TITLES.get(str(run.traj.meta.get("objective")), ""))
+                             OBJECTIVE_TITLES.get(str(run.traj.meta.objective), ""))
                    for run in runs]
         write_recording(rrd, robot, records, options=recording or RecordingOptions(),
                         context=context)

@@ -16,22 +16,22 @@ from rfp_sim.trajectory import Trajectory
 def test_warm_start_reproduces_the_plan(lwr):
     first = plan(lwr, "gA", intervals=6)
     again = plan(lwr, "gA", intervals=6, warm_start=first)
-    assert again.meta["iterations"] < first.meta["iterations"]
-    assert again.meta["objective_value"] == pytest.approx(first.meta["objective_value"],
+    assert again.meta.iterations < first.meta.iterations
+    assert again.meta.objective_value == pytest.approx(first.meta.objective_value,
                                                           rel=1e-6)
 
 
 def test_ge_with_pinv_converges(lwr):
     traj = plan(lwr, "gE", intervals=6, polytope="pinv")
-    assert traj.meta["success"] and traj.meta["polytope"] == "pinv"
+    assert traj.meta.success and traj.meta.polytope == "pinv"
 
 
 def _assert_plan_feasible(robot: Robot, traj: Trajectory) -> None:
     """The plan meets its constraints, re-evaluated with Pinocchio (the NLP used CasADi)."""
     meta, lim = traj.meta, robot.limits
     h = np.diff(traj.t)
-    np.testing.assert_allclose(robot.ee_position(traj.q[0]), meta["task"]["p_start_m"], atol=1e-7)
-    np.testing.assert_allclose(robot.ee_position(traj.q[-1]), meta["task"]["p_end_m"], atol=1e-7)
+    np.testing.assert_allclose(robot.ee_position(traj.q[0]), meta.task.p_start_m, atol=1e-7)
+    np.testing.assert_allclose(robot.ee_position(traj.q[-1]), meta.task.p_end_m, atol=1e-7)
     np.testing.assert_allclose(traj.v[[0, -1]], 0.0, atol=1e-9)
     board = robot.whiteboard
     for q in traj.q:
@@ -40,7 +40,7 @@ def _assert_plan_feasible(robot: Robot, traj: Trajectory) -> None:
         accel = (traj.v[k + 1] - traj.v[k]) / h[k]
         np.testing.assert_allclose(robot.inverse_dynamics(traj.q[k], traj.v[k], accel),
                                    traj.tau[k], atol=1e-6)
-        step = (traj.v[k] + traj.v[k + 1]) / 2 if meta["integrator"] == "trapezoidal" else traj.v[k]
+        step = (traj.v[k] + traj.v[k + 1]) / 2 if meta.integrator == "trapezoidal" else traj.v[k]
         np.testing.assert_allclose(traj.q[k + 1] - traj.q[k], h[k] * step, atol=1e-8)
     assert np.all(traj.tau <= lim.tau_max + 1e-7) and np.all(traj.tau >= lim.tau_min - 1e-7)
     assert np.all(np.abs(traj.v) <= lim.v_max + 1e-7)
@@ -68,11 +68,11 @@ def test_sqp_converges(lwr, objective):
     independent evaluation. SQP and IPOPT may end in different local optima from the same
     guess, so the values are only required to be of the same quality (within 2 %)."""
     traj = plan(lwr, objective, intervals=4, solver="sqp", max_iter=3000)
-    assert traj.meta["success"] and traj.meta["hessian"] == "exact"
+    assert traj.meta.success and traj.meta.hessian == "exact"
     _assert_plan_feasible(lwr, traj)
-    value = traj.meta["objective_value"]
+    value = traj.meta.objective_value
     assert value == pytest.approx(_objective_value(lwr, traj, objective), rel=1e-6)
-    ipopt = plan(lwr, objective, intervals=4).meta["objective_value"]
+    ipopt = plan(lwr, objective, intervals=4).meta.objective_value
     worse = (value - ipopt) if objective == "gA" else (ipopt - value)  # gA is minimised
     assert worse <= 0.02 * abs(ipopt)
 
@@ -80,7 +80,7 @@ def test_sqp_converges(lwr, objective):
 def test_sqp_limited_memory_converges(lwr):
     """The paper's setting, damped BFGS (10 pairs) in the SQP, converges for g_A."""
     traj = plan(lwr, "gA", intervals=4, solver="sqp", hessian="limited-memory", max_iter=3000)
-    assert traj.meta["success"] and traj.meta["hessian"] == "limited-memory"
+    assert traj.meta.success and traj.meta.hessian == "limited-memory"
     _assert_plan_feasible(lwr, traj)
 
 
@@ -95,7 +95,7 @@ def test_gf_converges_and_beats_ge_on_its_cone(lwr):
     totals = {}
     for obj in ("gE", "gF"):
         traj = plan(lwr, obj, intervals=4)
-        assert traj.meta["success"], traj.meta["status"]
+        assert traj.meta.success, traj.meta.status
         jac = np.stack([lwr.ee_jacobian(q)[:, cols] for q in traj.q])
         tau = node_torques(traj, lwr)[:, cols]
         totals[obj] = float(np.sum(cone_volume(jac, tau, lim.tau_min[cols], lim.tau_max[cols],

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rfp_sim.polytope import admissible, largest_ball
+from rfp_sim.polytope import largest_ball, residual_balls
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -84,14 +84,13 @@ def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
 def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
                   f_world: np.ndarray) -> StateMargins:
     """Margins of K states: jac_full (K, 3, n) EE point Jacobians, τ_req (K, n) [N m],
-    f_world (K, 3) [N]; one ``largest_ball`` call per method."""
+    f_world (K, 3) [N]; one ``residual_balls`` call (inputs validated once)."""
     lim = robot.limits
     axes = list(robot.task_axes)
     J = jac_full[:, axes, :]  # (K, m, n)
     if J.shape[0] == 0:
         empty = np.zeros(0)
         return StateMargins(empty, empty.copy(), np.zeros(0, dtype=bool))
-    exact = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "exact").radius_n
-    pinv = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "pinv").radius_n
-    inside = admissible(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes])
-    return StateMargins(np.asarray(exact), np.asarray(pinv), np.asarray(inside))
+    balls = residual_balls(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes])
+    return StateMargins(np.asarray(balls.exact.radius_n), np.asarray(balls.pinv.radius_n),
+                        np.asarray(balls.admissible))

@@ -25,6 +25,7 @@ scripted disturbance. Observations: :mod:`rfp_sim.env.observation`.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,11 @@ from rfp_sim.sim.failure import Failure, FailureMonitor
 
 _SEED_HIGH = 2**63 - 1
 _EPISODE_ONLY = ("q0", "v0")
+
+
+def _norm(x: np.ndarray) -> float:
+    """Euclidean norm of a vector."""
+    return math.sqrt(float(x.dot(x)))
 
 
 class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
@@ -111,17 +117,18 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         loop.step(self._actions.force_world(a), self._actions.torque(a),
                   steps=self._steps_per_action)
         k1 = loop.k
-        err = np.linalg.norm(parts.ee_planned[k0:k1] - run.ee[k0:k1], axis=1)  # (B,) [m]
-        sat = np.asarray((run.tau_cmd[k0:k1] < run.tau_lo)
-                         | (run.tau_cmd[k0:k1] > run.tau_hi))  # (B, n)
-        failure = self._monitor.update(err, np.any(sat, axis=1))
+        diff = parts.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
+        err = np.sqrt((diff * diff).sum(axis=1))  # (B,) [m]
+        tau = run.tau_cmd[k0:k1]  # (B, n)
+        sat = (tau < run.tau_lo) | (tau > run.tau_hi)  # (B, n)
+        failure = self._monitor.update(err, sat.any(axis=1))
         if failure is None and loop.diverged:
             failure = Failure(k1, f"diverged: {loop.divergence_reason}")
         terminated = failure is not None
         truncated = not terminated and k1 >= loop.steps_planned
         self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
         row = k1 if not loop.diverged else max(k1 - 1, 0)
-        obs, info = self._observe(row, self._f_last, np.any(sat, axis=0))
+        obs, info = self._observe(row, self._f_last, sat.any(axis=0))
         terms = reward_terms(self.settings, a, err, sat, terminated)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
                     failure_step=failure.step if failure else -1,
@@ -142,8 +149,8 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         run = loop.current()
         info = {"t_s": float(run.t[row] - run.t[0]), "margin_exact_n": exact,
                 "margin_pinv_n": pinv, "inside_exact": inside, "saturated": np.array(saturated),
-                "err_ee_m": float(np.linalg.norm(parts.ee_planned[row] - run.ee[row])),
-                "err_joint_rad": float(np.linalg.norm(run.q_ref[row] - run.q[row])),
+                "err_ee_m": _norm(parts.ee_planned[row] - run.ee[row]),
+                "err_joint_rad": _norm(run.q_ref[row] - run.q[row]),
                 "f_ext_n": f_last.copy(), "diverged": loop.diverged}
         return obs, info
 

@@ -62,7 +62,7 @@ class ActionMap:
                               f"got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ActionError(f"{self.mode} action must be finite, got {a.tolist()}")
-        return np.clip(a, -1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def force_world(self, a: np.ndarray) -> np.ndarray | None:
         """The EE force (3,) [N] of a ``force`` action (None in ``torque`` mode)."""
@@ -81,8 +81,9 @@ def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
                  saturated: np.ndarray, terminated: bool) -> dict[str, float]:
     """The terms of one step: EE errors (B,) [m] and saturation flags (B, n) of its physics
     steps, the checked action and whether the episode failed."""
-    tracking = float(np.mean(np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m))) \
-        / settings.max_err_ee_m if err_ee_m.size else 0.0
+    err = err_ee_m if np.isfinite(err_ee_m).all() else \
+        np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)  # NaN counts as a failure's error
+    tracking = float(err.mean()) / settings.max_err_ee_m if err.size else 0.0
     return {"tracking": tracking,
             "saturation": float(saturated.mean()) if saturated.size else 0.0,
             "effort": float(np.dot(a, a) / a.size),

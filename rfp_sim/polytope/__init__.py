@@ -1,10 +1,12 @@
 """Force polytopes of rfp-sim: exact and pinv residual force polytopes, balls, cones, volumes."""
 
 from rfp_sim.polytope.ball import Ball as Ball
+from rfp_sim.polytope.ball import ResidualBalls as ResidualBalls
 from rfp_sim.polytope.ball import halfspace_ball as halfspace_ball
 from rfp_sim.polytope.ball import halfspace_ball_lp as halfspace_ball_lp
 from rfp_sim.polytope.ball import largest_ball as largest_ball
 from rfp_sim.polytope.ball import largest_ball_lp as largest_ball_lp
+from rfp_sim.polytope.ball import residual_balls as residual_balls
 from rfp_sim.polytope.cone import DEFAULT_PLANES as DEFAULT_PLANES
 from rfp_sim.polytope.cone import Cone as Cone
 from rfp_sim.polytope.cone import cone_intersection as cone_intersection

@@ -18,7 +18,7 @@ def finite_array(value: object, name: str, ndim: tuple[int, ...]) -> np.ndarray:
     if array.ndim not in ndim:
         allowed = " or ".join(f"{d}-D" for d in ndim)
         raise PolytopeError(f"{name} must be {allowed}, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise PolytopeError(f"{name} contains NaN or inf: {array.tolist()}")
     return array
 

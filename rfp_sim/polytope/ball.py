@@ -25,8 +25,14 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import check_inputs, check_method
-from rfp_sim.polytope.force import METHODS, pinv_frame, residual_halfspaces
+from rfp_sim.polytope._validation import check_force, check_inputs, check_method
+from rfp_sim.polytope.force import (
+    METHODS,
+    admissible_unchecked,
+    exact_halfspaces,
+    pinv_frame,
+    residual_halfspaces,
+)
 from rfp_sim.polytope.halfspaces import convex_hull, row_norms
 from rfp_sim.polytope.pinv_ball import minors_ball
 from rfp_sim.polytope.zonotope import frame_ball
@@ -45,15 +51,18 @@ def halfspace_ball(A: np.ndarray, b: np.ndarray) -> Ball:
     with np.errstate(divide="ignore", invalid="ignore"):
         distance = np.where(used, b / np.where(used, norms, 1.0),
                             np.where(b < 0.0, -np.inf, np.inf))  # (..., K)
-    worst = np.argmin(distance, axis=-1)  # (...,)
-    radius = np.take_along_axis(distance, worst[..., None], axis=-1)[..., 0]
-    row = np.take_along_axis(A, worst[..., None, None], axis=-2)[..., 0, :]  # (..., m)
-    row_norm = np.take_along_axis(norms, worst[..., None], axis=-1)
-    finite = np.isfinite(radius)[..., None]
-    direction = np.where(finite, row / np.where(row_norm > 0.0, row_norm, 1.0), 0.0)
-    if np.ndim(radius) == 0:
-        return Ball(float(radius), direction)
-    return Ball(radius, direction)
+    batch = distance.reshape(-1, distance.shape[-1])  # (M, K)
+    points = np.arange(batch.shape[0])
+    worst = batch.argmin(axis=-1)  # (M,)
+    radius = batch[points, worst]  # (M,)
+    row = A.reshape(-1, *A.shape[-2:])[points, worst]  # (M, m)
+    row_norm = norms.reshape(batch.shape)[points, worst][:, None]  # (M, 1)
+    direction = np.where(np.isfinite(radius)[:, None],
+                         row / np.where(row_norm > 0.0, row_norm, 1.0), 0.0)  # (M, m)
+    if np.ndim(distance) == 1:
+        return Ball(float(radius[0]), direction[0])
+    return Ball(radius.reshape(distance.shape[:-1]),
+                direction.reshape(*distance.shape[:-1], A.shape[-1]))
 
 
 def largest_ball(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray,
@@ -64,22 +73,46 @@ def largest_ball(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray,
     radius (M,), direction (M, m). ``tau=None`` gives the force polytope's ball.
     """
     check_method(method, METHODS)
+    return largest_ball_unchecked(*check_inputs(J, tau, tau_min, tau_max), method)
+
+
+def largest_ball_unchecked(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
+                           tau_max: np.ndarray, method: str) -> Ball:
+    """:func:`largest_ball` of inputs already validated (``check_inputs``; tau not None)."""
     if method == "exact":
-        return halfspace_ball(*residual_halfspaces(J, tau, tau_min, tau_max, method))
-    jacobian, torque, lower, upper = check_inputs(J, tau, tau_min, tau_max)
-    single = jacobian.ndim == 2
-    batch_j = jacobian.reshape(-1, *jacobian.shape[-2:])  # (M, m, n)
-    batch_tau = np.broadcast_to(torque, (*jacobian.shape[:-2], jacobian.shape[-1]))
-    fast = minors_ball(batch_j, batch_tau.reshape(batch_j.shape[0], -1), lower, upper)
+        return halfspace_ball(*exact_halfspaces(J, tau, tau_min, tau_max))
+    single = J.ndim == 2
+    batch_j = J.reshape(-1, *J.shape[-2:])  # (M, m, n)
+    batch_tau = tau.reshape(batch_j.shape[0], -1)  # (M, n)
+    fast = minors_ball(batch_j, batch_tau, tau_min, tau_max)
     radius, direction = fast.radius_n, fast.direction
-    if not np.all(fast.ok):  # near-singular J Jᵀ: the spectral path handles flat zonotopes
+    if not fast.ok.all():  # near-singular J Jᵀ: the spectral path handles flat zonotopes
         bad = ~fast.ok
-        frame = pinv_frame(batch_j[bad], batch_tau.reshape(batch_j.shape[0], -1)[bad],
-                           lower, upper)
+        frame = pinv_frame(batch_j[bad], batch_tau[bad], tau_min, tau_max)
         radius[bad], direction[bad] = frame_ball(frame)
     if single:
         return Ball(float(radius[0]), direction[0])
-    return Ball(radius.reshape(jacobian.shape[:-2]), direction.reshape(*jacobian.shape[:-2], -1))
+    return Ball(radius.reshape(J.shape[:-2]), direction.reshape(*J.shape[:-2], -1))
+
+
+class ResidualBalls(NamedTuple):
+    """Both methods' balls of one batch and whether the force is in the exact admissible set
+    (bool, or (M,) for a batch)."""
+
+    exact: Ball
+    pinv: Ball
+    admissible: bool | np.ndarray
+
+
+def residual_balls(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray,
+                   tau_max: np.ndarray, force: np.ndarray, tol: float = 1e-9) -> ResidualBalls:
+    """:func:`largest_ball` for ``exact`` and ``pinv`` and :func:`admissible` of ``force``
+    [N], shapes as there, with the inputs validated once for all three."""
+    jacobian, torque, lower, upper = check_inputs(J, tau, tau_min, tau_max)
+    f = check_force(force, jacobian)
+    return ResidualBalls(largest_ball_unchecked(jacobian, torque, lower, upper, "exact"),
+                         largest_ball_unchecked(jacobian, torque, lower, upper, "pinv"),
+                         admissible_unchecked(jacobian, torque, lower, upper, f, tol))
 
 
 def halfspace_ball_lp(A: np.ndarray, b: np.ndarray) -> Ball:

@@ -146,7 +146,12 @@ def admissible(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray, tau_m
     ``tol`` [N·m] is the slack allowed on each limit.
     """
     jacobian, torque, lower, upper = check_inputs(J, tau, tau_min, tau_max)
-    f = check_force(force, jacobian)
-    needed = torque - np.einsum("...in,...i->...n", jacobian, f)  # (..., n)
-    ok = np.all((needed >= lower - tol) & (needed <= upper + tol), axis=-1)
-    return bool(ok) if jacobian.ndim == 2 else ok
+    return admissible_unchecked(jacobian, torque, lower, upper, check_force(force, jacobian), tol)
+
+
+def admissible_unchecked(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
+                         tau_max: np.ndarray, force: np.ndarray, tol: float) -> bool | np.ndarray:
+    """:func:`admissible` of inputs already validated (``check_inputs``, ``check_force``)."""
+    needed = tau - (force[..., None, :] @ J)[..., 0, :]  # τ − Jᵀf (..., n)
+    ok = ((needed >= tau_min - tol) & (needed <= tau_max + tol)).all(axis=-1)
+    return bool(ok) if J.ndim == 2 else ok

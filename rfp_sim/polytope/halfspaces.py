@@ -42,8 +42,8 @@ def row_norms(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     (the max over the rows of the same polytope); an all-zero A has no used row.
     """
-    norms = np.linalg.norm(A, axis=-1)  # (..., K)
-    largest = np.max(norms, axis=-1, keepdims=True) if norms.shape[-1] else norms
+    norms = np.sqrt((A * A).sum(axis=-1))  # (..., K)
+    largest = norms.max(axis=-1, keepdims=True) if norms.shape[-1] else norms
     return norms, norms > ZERO_ROW_RTOL * largest
 
 

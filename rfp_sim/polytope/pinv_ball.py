@@ -44,8 +44,13 @@ class MinorsBall(NamedTuple):
     ok: np.ndarray
 
 
+#: Cyclic component indices: (a × b)_c = a_{c+1} b_{c+2} − a_{c+2} b_{c+1}.
+_NEXT, _PREV = np.array([1, 2, 0])[:, None], np.array([2, 0, 1])[:, None]
+
+
 @cache
 def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Column pairs i < j (P,) of n joints, P = n (n − 1) / 2."""
     i, j = np.triu_indices(n, k=1)
     return i, j
 
@@ -63,11 +68,8 @@ def _facet_vectors(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         w = np.stack([-cols[..., 1], cols[..., 0]], axis=-1)  # (M, n, 2)
         return w, norms
     i, j = _pairs(J.shape[-1])
-    a, b = J[:, :, i], J[:, :, j]  # (M, 3, P): columns i and j of every pair
-    w = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-                  a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                  a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=-1)  # (M, P, 3): J_i × J_j
-    return w, norms[:, i] * norms[:, j]
+    w = J[:, _NEXT, i] * J[:, _PREV, j] - J[:, _PREV, i] * J[:, _NEXT, j]  # (M, 3, P): J_i × J_j
+    return np.swapaxes(w, -1, -2), norms[:, i] * norms[:, j]
 
 
 def well_posed_gram(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,7 +77,7 @@ def well_posed_gram(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``GRAM_RTOL`` · (trace(J Jᵀ)/m)^m."""
     m = J.shape[-2]
     gram = J @ np.swapaxes(J, -1, -2)  # (M, m, m)
-    scale = (np.trace(gram, axis1=-2, axis2=-1) / m) ** m
+    scale = (gram.diagonal(axis1=-2, axis2=-1).sum(axis=-1) / m) ** m
     return gram, np.linalg.det(gram) > GRAM_RTOL * scale
 
 
@@ -114,10 +116,10 @@ def minors_ball(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
     u_norm = _norm(u)  # (M, P)
     with np.errstate(divide="ignore", invalid="ignore"):
         value = np.where(facet, (spread - np.abs(shift)) / u_norm, np.inf)  # (M, P)
-    worst = np.argmin(value, axis=-1)[:, None]  # (M, 1)
-    radius = np.take_along_axis(value, worst, axis=-1)[:, 0]
-    u_worst = np.take_along_axis(u, worst[..., None], axis=-2)[:, 0]  # (M, m)
-    n_worst = np.take_along_axis(u_norm, worst, axis=-1)  # (M, 1)
-    sign = np.where(np.take_along_axis(shift, worst, axis=-1) > 0.0, -1.0, 1.0)  # (M, 1)
-    direction = sign * u_worst / np.where(n_worst > 0.0, n_worst, 1.0)
+    points = np.arange(value.shape[0])
+    worst = value.argmin(axis=-1)  # (M,)
+    radius = value[points, worst]  # (M,)
+    n_worst = u_norm[points, worst][:, None]  # (M, 1)
+    sign = np.where(shift[points, worst] > 0.0, -1.0, 1.0)[:, None]  # (M, 1)
+    direction = sign * u[points, worst] / np.where(n_worst > 0.0, n_worst, 1.0)  # (M, m)
     return MinorsBall(radius, direction, ok & np.isfinite(radius))

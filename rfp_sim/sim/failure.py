@@ -67,7 +67,9 @@ class FailureMonitor:
             reason = (f"EE tracking error {float(err_ee_m[first]) * 1e3:.3g} mm above "
                       f"{self.criteria.max_err_ee_m * 1e3:.3g} mm")
         sat = np.asarray(saturated_any, dtype=bool)
-        if math.isfinite(self._streak_limit) and sat.size:
+        if math.isfinite(self._streak_limit) and sat.size and not sat.any():
+            self._streak = 0  # what _streaks gives for a block without saturation
+        elif math.isfinite(self._streak_limit) and sat.size:
             run = _streaks(sat, self._streak)
             long_enough = np.flatnonzero(run >= self._streak_limit)
             if long_enough.size and long_enough[0] < first:

@@ -15,7 +15,7 @@ from types import ModuleType
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
-from scenarios.options import build_parser
+from scenarios.options import build_parser, recording_options
 
 #: Exit code of bad input (an :class:`~rfp_sim.errors.RfpSimError`); see :mod:`scenarios.outputs`.
 EXIT_BAD_INPUT = 2
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
                "trajectory": args.traj or f"planned:{args.objective or DEFAULT_OBJECTIVE}",
                "objective": traj.meta.get("objective"), "seed": args.seed}
     return write_outputs(robot, [Run(scenario.NAME, log, traj)], context,
-                         metrics=args.metrics, rrd=args.rrd)
+                         metrics=args.metrics, rrd=args.rrd, recording=recording_options(args))
 
 
 def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:

@@ -87,6 +87,6 @@ def test_simulate_arrays_are_unchanged(name, lwr, robot_of):
     arrays = log.arrays()
     for key in ("q", "tau_cmd", "margin_exact_n"):
         np.testing.assert_array_equal(arrays[key][::25], ROWS[f"{name}/{key}"], err_msg=key)
-    assert sorted(arrays) == sorted(ref["hashes"])
+    assert set(ref["hashes"]) <= set(arrays)  # arrays added since (directional margins) are new
     changed = [k for k, h in ref["hashes"].items() if _digest(arrays[k]) != h]
     assert not changed, f"arrays differ from the recorded run: {changed}"

@@ -4,8 +4,8 @@ Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription`
 :mod:`~planners.objectives` / :mod:`~planners.objectives_ball` /
 :mod:`~planners.objectives_volume` (costs), :mod:`~planners.solve` (solvers → Trajectory),
 :mod:`~planners.initial_guess`, :mod:`~planners.baseline` (paper-faithful derivatives),
-:mod:`~planners.cache` (plans reused across runs), :mod:`~planners.margins` (the robot a plan
-was made for; margins: :mod:`rfp_sim.margins`).
+:mod:`~planners.cache` (plans reused across runs). The robot a plan was made for is
+``Robot.from_plan``; its margins are :mod:`rfp_sim.margins`.
 
 ``planners.plan`` and ``planners.planning_problem`` (:mod:`planners.api`) are imported on first
 use, so that the problem's names (``planners.problem``) load without CasADi.

@@ -2,7 +2,7 @@
 
 ``plan`` exits 0 and writes ``--out`` atomically on success. A solve that does not converge
 prints the solver status and exits 2 without writing, unless ``--keep-failed`` (then the last
-iterate is written with ``meta["failed"] = true``). Live progress (iteration, objective,
+iterate is written with ``meta.failed`` true). Live progress (iteration, objective,
 infeasibility) goes to stderr when stdout is a terminal or with ``--verbose``.
 """
 
@@ -14,8 +14,9 @@ import sys
 
 import numpy as np
 
+from rfp_sim.cli import argtypes
 from rfp_sim.errors import PlanningFailed, RfpSimError
-from rfp_sim.fileio import json_ready
+from rfp_sim.fileio import check_outputs
 from rfp_sim.models import DEFAULT_ROBOT
 from rfp_sim.scene import Whiteboard
 
@@ -34,41 +35,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="optimise a whiteboard trajectory (paper §6)")
     p.add_argument("--objective", required=True, choices=OBJECTIVES)
     p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"default {DEFAULT_ROBOT}")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="cylinder mass at the EE [kg] (default 0; the paper used 2)")
     p.add_argument("--solver", default="ipopt", choices=SOLVERS)
     p.add_argument("--hessian", default="exact", choices=HESSIANS,
                    help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
-    p.add_argument("--intervals", type=int, default=10, metavar="N",
-                   help="N intervals, N + 1 nodes (default 10)")
-    p.add_argument("--duration", type=float, default=1.0, metavar="S", help="T [s] (default 1)")
+    p.add_argument("--intervals", type=argtypes.intervals, default=10, metavar="N",
+                   help=f"N intervals, N + 1 nodes; 2 to {argtypes.MAX_INTERVALS} (default 10)")
+    p.add_argument("--duration", type=argtypes.plan_duration, default=1.0, metavar="S",
+                   help=f"T [s], at most {argtypes.MAX_PLAN_DURATION_S:g} (default 1)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
-    p.add_argument("--direction", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
                    help="gF: side the expected push comes from, about +z (0 = front)")
-    p.add_argument("--half-angle", type=float, default=30.0, metavar="DEG",
+    p.add_argument("--half-angle", type=argtypes.finite, default=30.0, metavar="DEG",
                    help="gF: cone half-angle (default 30)")
-    p.add_argument("--cone-planes", type=int, default=8, metavar="K", help="gF (default 8)")
+    p.add_argument("--cone-planes", type=argtypes.count(argtypes.MAX_CONE_PLANES, low=3),
+                   default=8, metavar="K", help="gF (default 8)")
     p.add_argument("--baseline", choices=("paper",), default=None,
                    help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
     p.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
-    p.add_argument("--start", type=float, nargs=2, default=DEFAULT_START_ST_M, metavar=("S", "T"),
-                   help="p_I in whiteboard coordinates [m] (default -0.25 0)")
-    p.add_argument("--end", type=float, nargs=2, default=DEFAULT_END_ST_M, metavar=("S", "T"),
-                   help="p_F in whiteboard coordinates [m] (default 0.25 0)")
-    p.add_argument("--board-center", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    p.add_argument("--start", type=argtypes.finite, nargs=2, default=DEFAULT_START_ST_M,
+                   metavar=("S", "T"), help="p_I in whiteboard coordinates [m] (default -0.25 0)")
+    p.add_argument("--end", type=argtypes.finite, nargs=2, default=DEFAULT_END_ST_M,
+                   metavar=("S", "T"), help="p_F in whiteboard coordinates [m] (default 0.25 0)")
+    p.add_argument("--board-center", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="whiteboard centre [m] (default 0.55 0 0.45)")
-    p.add_argument("--board-half-size", type=float, nargs=2, metavar=("A", "B"),
+    p.add_argument("--board-half-size", type=argtypes.positive, nargs=2, metavar=("A", "B"),
                    help="whiteboard half width and half height [m] (default 0.35 0.2)")
-    p.add_argument("--velocity-scale", type=float, default=1.0, metavar="F",
+    p.add_argument("--velocity-scale", type=argtypes.positive, default=1.0, metavar="F",
                    help="fraction of the model's velocity limits (default 1)")
-    p.add_argument("--torque-scale", type=float, default=1.0, metavar="F",
+    p.add_argument("--torque-scale", type=argtypes.positive, default=1.0, metavar="F",
                    help="fraction of the model's torque limits (default 1)")
-    p.add_argument("--max-iter", type=int, default=500)
+    p.add_argument("--max-iter", type=argtypes.iterations, default=500)
     p.add_argument("--integrator", default="euler", choices=INTEGRATORS,
                    help="kinematic defect: euler (the paper's) or trapezoidal (exact for "
                         "constant acceleration; the simulator then needs exactly the planned "
                         "torques at the nodes)")
-    p.add_argument("--smoothing", type=float, default=0.0, metavar="W",
+    p.add_argument("--smoothing", type=argtypes.non_negative, default=0.0, metavar="W",
                    help="add W·Σ h‖a_k‖² to the cost: picks a smooth motion where the "
                         "objective is flat (default 0, the paper's problem)")
     p.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
@@ -80,6 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("margins", help="margin (largest-ball radius) of a plan at each node (§7.2)")
     p.add_argument("file", metavar="FILE", help="trajectory .npz")
+    p.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
+                   help="evaluate on this model instead of the one the plan names (warns)")
     p.add_argument("--polytope", default="exact", choices=METHODS)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_margins)
@@ -100,8 +105,7 @@ def _plan(args: argparse.Namespace) -> int:
     from planners import plan
     from rfp_sim.robot import Robot
 
-    if not np.isfinite(args.payload) or args.payload < 0:
-        raise RfpSimError(f"--payload must be a non-negative mass in kg, got {args.payload}")
+    check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
     try:
@@ -123,36 +127,43 @@ def _plan(args: argparse.Namespace) -> int:
     traj.save(args.out)
     meta = traj.meta
     if args.json:
-        print(json.dumps(json_ready(meta)))
+        print(json.dumps(meta.to_json()))
         return 0
-    evals = ", ".join(f"{k} {v}" for k, v in meta["n_evals"].items())
-    print(f"{meta['objective']} on {meta['robot']} (payload {meta['payload_kg']:g} kg, "
-          f"{meta['solver']}): {meta['status']} in {meta['iterations']} iterations, "
-          f"{meta['solve_time_s']:.3f} s")
-    print(f"objective value {meta['objective_value']:.6g}; max constraint violation "
-          f"{meta['max_constraint_violation']:.2e}; evaluations: {evals}")
+    evals = ", ".join(f"{k} {v}" for k, v in (meta.n_evals or {}).items())
+    print(f"{meta.objective} on {meta.robot} (payload {meta.payload_kg:g} kg, "
+          f"{meta.solver}): {meta.status} in {meta.iterations} iterations, "
+          f"{meta.solve_time_s or 0.0:.3f} s")
+    print(f"objective value {meta.objective_value or float('nan'):.6g}; max constraint "
+          f"violation {meta.max_constraint_violation or 0.0:.2e}; evaluations: {evals}")
     print(f"wrote {args.out}")
     return 0
 
 
 def _margins(args: argparse.Namespace) -> int:
-    from planners.margins import robot_for
     from rfp_sim.margins import plan_margins
+    from rfp_sim.plan_limits import limit_violations
+    from rfp_sim.robot import Robot
     from rfp_sim.trajectory import Trajectory
 
     traj = Trajectory.load(args.file)
-    robot = robot_for(traj)
+    robot = Robot.from_plan(traj, robot=args.robot, source=args.file)
+    if args.robot is not None:
+        traj = traj.retarget(robot)
     traj.check_robot(robot, source=args.file)
+    outside = limit_violations(traj, robot)
+    if outside:
+        raise RfpSimError(f"{args.file} leaves the limits of {robot.name}: {'; '.join(outside)}"
+                          " (its residual set is empty there; margins are not defined)")
     margins = plan_margins(traj, robot, args.polytope)
     if args.json:
         print(json.dumps({
-            "file": args.file, "robot": robot.name, "objective": traj.meta.get("objective"),
-            "payload_kg": traj.meta.get("payload_kg", 0.0), "polytope": args.polytope,
+            "file": args.file, "robot": robot.name, "objective": traj.meta.objective,
+            "payload_kg": traj.meta.payload_kg, "polytope": args.polytope,
             "t": margins.t.tolist(), "margin_n": margins.margin_n.tolist(),
             "direction": margins.direction.tolist(), "mean_margin_n": margins.mean_n,
             "min_margin_n": margins.min_n, "failed": traj.failed}))
         return 0
-    print(f"{args.file}: {traj.meta.get('objective')} on {robot.name}, residual force "
+    print(f"{args.file}: {traj.meta.objective} on {robot.name}, residual force "
           f"polytope ({args.polytope}), margin (largest ball) at each node")
     print(f"{'node':>4} {'t [s]':>7} {'margin [N]':>11}  worst direction")
     for k, (t, r, d) in enumerate(zip(margins.t, margins.margin_n, margins.direction,

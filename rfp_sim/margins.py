@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from rfp_sim.polytope import admissible, directional_margin, largest_ball
+from rfp_sim.polytope import directional_margin, largest_ball, residual_balls
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -153,25 +153,24 @@ def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
 
 
 def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
-                  f_world: np.ndarray) -> StateMargins:
+                  f_world: np.ndarray, *, directional: bool = True) -> StateMargins:
     """Margins of K states: jac_full (K, 3, n) EE point Jacobians, τ_req (K, n) [N m],
-    f_world (K, 3) [N]; one ``largest_ball`` call per method."""
+    f_world (K, 3) [N]; one ``residual_balls`` call (inputs validated once), then one
+    ``directional_margin`` call per method (skipped with ``directional=False``: NaN)."""
     lim = robot.limits
     axes = list(robot.task_axes)
     J = jac_full[:, axes, :]  # (K, m, n)
     if J.shape[0] == 0:
         return StateMargins.undefined(0)
-    exact = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "exact").radius_n
-    pinv = largest_ball(J, tau_required, lim.tau_min, lim.tau_max, "pinv").radius_n
     force = f_world[:, axes]  # (K, m)
-    inside = admissible(J, tau_required, lim.tau_min, lim.tau_max, force)
-    pushed = np.any(force != 0.0, axis=1)  # (K,) the direction of f is defined
+    balls = residual_balls(J, tau_required, lim.tau_min, lim.tau_max, force)
+    pushed = np.any(force != 0.0, axis=1) if directional else np.zeros(len(J), dtype=bool)
     along = {}
     for method in ("exact", "pinv"):
         along[method] = np.full(J.shape[0], np.nan)
-        if np.any(pushed):
+        if np.any(pushed):  # the direction of f is defined
             along[method][pushed] = directional_margin(J[pushed], tau_required[pushed],
                                                        lim.tau_min, lim.tau_max, force[pushed],
                                                        method)
-    return StateMargins(np.asarray(exact), np.asarray(pinv), np.asarray(inside),
-                        along["exact"], along["pinv"])
+    return StateMargins(np.asarray(balls.exact.radius_n), np.asarray(balls.pinv.radius_n),
+                        np.asarray(balls.admissible), along["exact"], along["pinv"])

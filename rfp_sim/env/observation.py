@@ -66,7 +66,7 @@ def current_margins(loop: ClosedLoop, row: int, f_world: np.ndarray
     run, robot = loop.current(), loop.robot
     rows = slice(row, row + 1)
     m = state_margins(robot, run.jac[rows, :, :robot.nq], run.tau_required(rows),
-                      f_world[None, :])
+                      f_world[None, :], directional=False)
     return float(m.margin_exact_n[0]), float(m.margin_pinv_n[0]), bool(m.inside_exact[0])
 
 

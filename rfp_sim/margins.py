@@ -107,13 +107,11 @@ def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
         return StateMargins.undefined(0)
     force = f_world[:, axes]  # (K, m)
     balls = residual_balls(J, tau_required, lim.tau_min, lim.tau_max, force)
-    pushed = np.any(force != 0.0, axis=1) if directional else np.zeros(len(J), dtype=bool)
-    along = {}
-    for method in ("exact", "pinv"):
-        along[method] = np.full(J.shape[0], np.nan)
-        if np.any(pushed):  # the direction of f is defined
-            along[method][pushed] = directional_margin(J[pushed], tau_required[pushed],
-                                                       lim.tau_min, lim.tau_max, force[pushed],
-                                                       method)
+    along = {method: np.full(J.shape[0], np.nan) for method in ("exact", "pinv")}
+    pushed = (force != 0.0).any(axis=1)  # (K,) the direction of f is defined
+    if directional and pushed.any():
+        for method, values in along.items():
+            values[pushed] = directional_margin(J[pushed], tau_required[pushed], lim.tau_min,
+                                                lim.tau_max, force[pushed], method)
     return StateMargins(np.asarray(balls.exact.radius_n), np.asarray(balls.pinv.radius_n),
                         np.asarray(balls.admissible), along["exact"], along["pinv"])

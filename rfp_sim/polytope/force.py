@@ -59,7 +59,7 @@ def joint_force_polytope(tau_min: np.ndarray, tau_max: np.ndarray) -> HPolytope:
 def exact_halfspaces(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
                      tau_max: np.ndarray) -> Halfspaces:
     """Rows of the admissible set; J (..., m, n), tau (..., n) → A (..., 2n, m), b (..., 2n)."""
-    Jt = np.swapaxes(J, -1, -2)  # (..., n, m)
+    Jt = J.swapaxes(-1, -2)  # (..., n, m)
     A = np.concatenate([Jt, -Jt], axis=-2)
     b = np.concatenate([tau - tau_min, tau_max - tau], axis=-1)
     return Halfspaces(A, b)

@@ -44,15 +44,15 @@ class MinorsBall(NamedTuple):
     ok: np.ndarray
 
 
-#: Cyclic component indices: (a × b)_c = a_{c+1} b_{c+2} − a_{c+2} b_{c+1}.
-_NEXT, _PREV = np.array([1, 2, 0])[:, None], np.array([2, 0, 1])[:, None]
-
-
 @cache
 def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Column pairs i < j (P,) of n joints, P = n (n − 1) / 2."""
+    """The column pairs i < j (2, P) of n joints, P = n (n − 1) / 2, and the flat indices
+    (4, 3, P) into a row-major J (3, n) of the factors of :math:`(J_i \times J_j)_c =
+    J_{c+1,i} J_{c+2,j} - J_{c+2,i} J_{c+1,j}` (components cyclic)."""
     i, j = np.triu_indices(n, k=1)
-    return i, j
+    nxt, prv = np.array([1, 2, 0])[:, None], np.array([2, 0, 1])[:, None]
+    cross = np.stack([nxt * n + i, prv * n + j, prv * n + i, nxt * n + j])  # (4, 3, P)
+    return np.stack([i, j]), cross
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
@@ -62,21 +62,23 @@ def _norm(x: np.ndarray) -> np.ndarray:
 
 def _facet_vectors(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """w_p (M, P, m) and the scale that decides whether w_p is a real facet (M, P)."""
-    cols = np.swapaxes(J, -1, -2)  # (M, n, m)
+    cols = J.swapaxes(-1, -2)  # (M, n, m)
     norms = _norm(cols)  # (M, n)
     if J.shape[-2] == 2:
         w = np.stack([-cols[..., 1], cols[..., 0]], axis=-1)  # (M, n, 2)
         return w, norms
-    i, j = _pairs(J.shape[-1])
-    w = J[:, _NEXT, i] * J[:, _PREV, j] - J[:, _PREV, i] * J[:, _NEXT, j]  # (M, 3, P): J_i × J_j
-    return np.swapaxes(w, -1, -2), norms[:, i] * norms[:, j]
+    pairs, cross = _pairs(J.shape[-1])
+    f = J.reshape(J.shape[0], -1)[:, cross]  # (M, 4, 3, P): the factors of every J_i × J_j
+    w = f[:, 0] * f[:, 1] - f[:, 2] * f[:, 3]  # (M, 3, P)
+    scale = norms[:, pairs]  # (M, 2, P): |J_i|, |J_j|
+    return w.swapaxes(-1, -2), scale[:, 0] * scale[:, 1]
 
 
 def well_posed_gram(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:math:`J J^T` (M, m, m) and whether it is safely invertible (M,): det(J Jᵀ) >
     ``GRAM_RTOL`` · (trace(J Jᵀ)/m)^m."""
     m = J.shape[-2]
-    gram = J @ np.swapaxes(J, -1, -2)  # (M, m, m)
+    gram = J @ J.swapaxes(-1, -2)  # (M, m, m)
     scale = (gram.diagonal(axis1=-2, axis2=-1).sum(axis=-1) / m) ** m
     return gram, np.linalg.det(gram) > GRAM_RTOL * scale
 

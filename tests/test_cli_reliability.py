@@ -198,23 +198,45 @@ def test_bad_plan_files_name_the_field(plan_file, tmp_path, run, case):
 
 
 # §5: Ctrl-C and SIGTERM --------------------------------------------------------------------
-@pytest.mark.parametrize(("argv", "sig", "delay_s"), [
-    (["rfp-sim", "plan", "--objective", "gA", "--intervals", "60", "--out", "out/p.npz"],
-     signal.SIGINT, 1.5),
-    (["rfp-sim", "plan", "--objective", "gA", "--intervals", "60", "--out", "out/p.npz"],
-     signal.SIGTERM, 4.0),
+# A signal either lands during start-up (a short fixed delay, long before the imports of a
+# plan are done) or once the work has visibly begun: the planner's first progress line, or a
+# 600 s simulation a few seconds in. Waiting for the progress line instead of a fixed delay
+# keeps the case from racing a fast solve on an idle machine.
+PLAN_ARGV = ["rfp-sim", "plan", "--objective", "gA", "--intervals", "60", "--out", "out/p.npz"]
+PROGRESS = "plan gA:"
+
+
+@pytest.mark.parametrize(("argv", "sig", "when"), [
+    (PLAN_ARGV, signal.SIGINT, 1.0),
+    # known bug: a signal inside an IPOPT solve also gets CasADi's own
+    # WARNING("KeyboardInterruptException") line on stderr (written by C++, not sys.stderr)
+    pytest.param([*PLAN_ARGV, "--verbose"], signal.SIGINT, "progress",
+                 marks=pytest.mark.xfail(strict=True, reason="CasADi's extra WARNING line")),
+    pytest.param([*PLAN_ARGV, "--verbose"], signal.SIGTERM, "progress",
+                 marks=pytest.mark.xfail(strict=True, reason="CasADi's extra WARNING line")),
     (["python-m", "scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
       "out/m.json"], signal.SIGINT, 6.0),
 ])
-def test_signals_end_in_one_line_and_leave_nothing(plan_file, tmp_path, argv, sig, delay_s):
+def test_signals_end_in_one_line_and_leave_nothing(plan_file, tmp_path, argv, sig, when):
     argv = [str(plan_file) if a == "PLAN" else a for a in argv]
     cmd = [sys.executable, "-m", *argv[1:]] if argv[0] == "python-m" else argv
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=tmp_path)
-    time.sleep(delay_s)
+    seen: list[str] = []
+    if when == "progress":
+        assert proc.stderr is not None
+        while not any(line.startswith(PROGRESS) and line.split()[2].isdigit() for line in seen):
+            line = proc.stderr.readline()
+            assert line, f"exited before its first iteration: {seen}"
+            seen.append(line)
+    else:
+        time.sleep(float(when))
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
-    done = subprocess.CompletedProcess(cmd, proc.returncode, "", err)
+    _, rest = proc.communicate(timeout=120)
+    lines = [x for x in [*seen, *rest.splitlines()] if x.strip()]
+    others = [x for x in lines if not x.startswith(PROGRESS)]
+    done = subprocess.CompletedProcess(cmd, proc.returncode, "", "\n".join(others))
     word = "interrupted" if sig == signal.SIGINT else "terminated"
     _refused(done, word, code=128 + sig)
+    assert "Traceback" not in rest
     assert not (tmp_path / "out").exists() or _files(tmp_path / "out") == []

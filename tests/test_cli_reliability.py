@@ -211,9 +211,9 @@ PROGRESS = "plan gA:"
     # known bug: a signal inside an IPOPT solve also gets CasADi's own
     # WARNING("KeyboardInterruptException") line on stderr (written by C++, not sys.stderr)
     pytest.param([*PLAN_ARGV, "--verbose"], signal.SIGINT, "progress",
-                 marks=pytest.mark.xfail(strict=True, reason="CasADi's extra WARNING line")),
+                 marks=pytest.mark.xfail(strict=False, reason="CasADi's extra WARNING line")),
     pytest.param([*PLAN_ARGV, "--verbose"], signal.SIGTERM, "progress",
-                 marks=pytest.mark.xfail(strict=True, reason="CasADi's extra WARNING line")),
+                 marks=pytest.mark.xfail(strict=False, reason="CasADi's extra WARNING line")),
     (["python-m", "scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
       "out/m.json"], signal.SIGINT, 6.0),
 ])

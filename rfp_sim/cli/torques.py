@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from rfp_sim.cli import argtypes
 from rfp_sim.errors import RfpSimError
+from scenarios.options import add_direction_options, direction_arg
 
 if TYPE_CHECKING:
     import numpy as np
@@ -35,10 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="impulse centre [s] from the plan's start (default 0.5)")
     p.add_argument("--width", type=argtypes.positive, default=0.02, metavar="S2",
                    help="impulse width w of exp(-(t - c)^2 / w) [s^2] (default 0.02)")
-    p.add_argument("--direction", type=argtypes.angle_deg, default=0.0, metavar="DEG",
-                   help="side the push comes from, about +z: 0 front, 90 left (default 0)")
-    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
-                   help="force direction as a vector (overrides --direction)")
+    add_direction_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_torques)
 
@@ -47,7 +45,7 @@ def _disturbance(args: argparse.Namespace) -> tuple[Disturbance, np.ndarray, dic
     """The force profile of the options, its unit direction (3,) and a description."""
     from rfp_sim.disturbances import Constant, Impulse, resolve_direction
 
-    direction = args.direction_vector if args.direction_vector else args.direction
+    direction = direction_arg(args)
     try:
         unit = resolve_direction(direction)
     except RfpSimError as e:

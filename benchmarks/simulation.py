@@ -17,12 +17,11 @@ import argparse
 import json
 import platform
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
+from timing import best_of
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse
@@ -45,15 +44,6 @@ def _trajectory(robot: Robot) -> Trajectory:
     a = 0.3 * (60 * s - 180 * s**2 + 120 * s**3) * np.ones(robot.nq)
     tau = np.stack([robot.inverse_dynamics(q[k], v[k], a[k]) for k in range(10)])
     return Trajectory(t, q, v, tau, {"robot": robot.name, "joint_names": list(robot.joint_names)})
-
-
-def _best(fn: Callable[[], None], repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def main() -> None:
@@ -99,12 +89,13 @@ def main() -> None:
     }
     simulate(robot, traj, controller)  # warm-up (imports, caches)
     record_only()  # warm-up: Rerun's first send_columns in a process costs ~12 ms once
-    seconds = {name: _best(fn, args.repeat) for name, fn in layers.items()}
-    d_parts = {"simulate_with_impulse_s": _best(lambda: simulate(robot, traj, controller, impulse),
-                                                args.repeat),
-               "write_recording_s": _best(record_only, args.repeat),
-               "write_recording_1hz_s": _best(lambda: record_only(RecordingOptions(record_hz=1.0)),
-                                              args.repeat)}
+    seconds = {name: best_of(fn, args.repeat) for name, fn in layers.items()}
+    d_parts = {
+        "simulate_with_impulse_s": best_of(
+            lambda: simulate(robot, traj, controller, impulse), args.repeat),
+        "write_recording_s": best_of(record_only, args.repeat),
+        "write_recording_1hz_s": best_of(
+            lambda: record_only(RecordingOptions(record_hz=1.0)), args.repeat)}
     frames = int(np.ceil(STEPS * DT * args.record_hz))
     d_parts["per_3d_frame_s"] = (d_parts["write_recording_s"]
                                  - d_parts["write_recording_1hz_s"]) / max(frames - 1, 1)

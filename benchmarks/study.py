@@ -20,7 +20,6 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 
 from simulate_before import load as load_simulate_before
+from timing import best_of
 
 from controllers import default_controller
 from rfp_sim.disturbances import Impulse
@@ -53,15 +53,6 @@ def _study_rate(backend: Backend, episodes: int, seed: int) -> dict[str, float]:
     return out
 
 
-def _best(fn: Callable[[], None], repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def _env_overhead(repeat: int) -> dict[str, float]:
     env = DisturbanceEnv(trajectory=str(PLAN), action_period_s=0.01, max_err_ee_m=10.0)
     action = np.array([0.2, -0.1, 0.05])
@@ -83,8 +74,8 @@ def _env_overhead(repeat: int) -> dict[str, float]:
     wrapped()
     t_bare, t_env = [], []
     for _ in range(repeat):  # interleaved, so load changes hit both
-        t_bare.append(_best(bare, 1))
-        t_env.append(_best(wrapped, 1))
+        t_bare.append(best_of(bare, 1))
+        t_env.append(best_of(wrapped, 1))
     b, e = min(t_bare), min(t_env)
     return {"action_period_s": 0.01, "steps_per_episode": count,
             "bare_us_per_step": 1e6 * b / count, "env_us_per_step": 1e6 * e / count,
@@ -99,13 +90,13 @@ def _simulate_vs_before(repeat: int) -> dict[str, float | None]:
     push = Impulse(90.0, 200.0)
     now = lambda: simulate(robot, traj, controller, push)  # noqa: E731
     if before is None:
-        return {"simulate_s": _best(now, repeat), "before_s": None, "ratio": None}
+        return {"simulate_s": best_of(now, repeat), "before_s": None, "ratio": None}
     old = lambda: before(robot, traj, controller, push)  # noqa: E731
     assert now().equal(old())  # type: ignore[attr-defined]
     t_now, t_old = [], []
     for _ in range(repeat):
-        t_now.append(_best(now, 1))
-        t_old.append(_best(old, 1))
+        t_now.append(best_of(now, 1))
+        t_old.append(best_of(old, 1))
     return {"simulate_s": min(t_now), "before_s": min(t_old), "ratio": min(t_now) / min(t_old)}
 
 

@@ -89,6 +89,8 @@ def test_cli_prints_the_check(setup, tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--width", "0"], "argument --width: must be a positive number"),
     (["--impulse", "nan"], "argument --impulse: must be a finite number"),
+    (["--impulse", "-1"], "argument --impulse"),
+    (["--constant", "-40"], "argument --constant"),
 ])
 def test_cli_bad_number_exits_2(setup, tmp_path, capsys, argv, message):
     _, traj = setup

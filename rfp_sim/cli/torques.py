@@ -28,9 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("torques", help="static joint torques of a plan under a force (eq. 2)")
     p.add_argument("file", metavar="PLAN", help="trajectory .npz")
     profile = p.add_mutually_exclusive_group()
-    profile.add_argument("--impulse", type=argtypes.finite, default=None, metavar="PEAK_N",
+    profile.add_argument("--impulse", type=argtypes.non_negative, default=None, metavar="PEAK_N",
                          help="Gaussian impulse of this peak [N] (the default profile, 350 N)")
-    profile.add_argument("--constant", type=argtypes.finite, default=None, metavar="N",
+    profile.add_argument("--constant", type=argtypes.non_negative, default=None, metavar="N",
                          help="a constant force of this magnitude [N] at every node")
     p.add_argument("--center", type=argtypes.finite, default=0.5, metavar="S",
                    help="impulse centre [s] from the plan's start (default 0.5)")

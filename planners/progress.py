@@ -1,9 +1,14 @@
-"""Live solver progress: one line per iteration (iteration, objective, infeasibility).
+"""Solver iteration callbacks: stop on a signal, and live progress lines.
 
-An ``iteration_callback`` of CasADi's ``nlpsol`` (works for IPOPT and ``sqpmethod``). The
-infeasibility printed is the largest violation of the constraint rows and variable bounds at
-the iterate, in the NLP's own units; the objective is in the paper's units and sign (the
-solver's scaled cost times ``objective_factor``; a ``smoothing`` term, if any, included).
+:class:`IterationWatch` is the ``iteration_callback`` of every ``nlpsol`` the planners build
+(IPOPT and ``sqpmethod``): it returns 1, which ends the solve with a user-requested stop, once
+:func:`rfp_sim.interrupts.signal_pending` says a SIGINT or SIGTERM arrived, so that the solve
+returns and the held signal is handled in Python (see :func:`planners.solve.solve`).
+
+:class:`ProgressPrinter` also prints one line per iteration (iteration, objective,
+infeasibility). The infeasibility is the largest violation of the constraint rows and variable
+bounds at the iterate, in the NLP's own units; the objective is in the paper's units and sign
+(the solver's scaled cost times ``objective_factor``; a ``smoothing`` term, if any, included).
 """
 
 from __future__ import annotations
@@ -15,21 +20,17 @@ from typing import TextIO
 import casadi as cs
 import numpy as np
 
+from rfp_sim.interrupts import signal_pending
 
-class ProgressPrinter(cs.Callback):
-    """Prints ``iter  objective  infeasibility`` lines to ``stream`` (default stderr)."""
 
-    def __init__(self, nx: int, ng: int, lbx: np.ndarray, ubx: np.ndarray, lbg: np.ndarray,
-                 ubg: np.ndarray, stream: TextIO | None = None, label: str = "plan",
-                 objective_factor: float = 1.0) -> None:
+class IterationWatch(cs.Callback):
+    """Called by the solver after every iteration; asks it to stop once a signal is pending."""
+
+    def __init__(self, nx: int, ng: int) -> None:
         cs.Callback.__init__(self)
-        self.objective_factor = objective_factor
         self.nx, self.ng = nx, ng
-        self.bounds = (lbx, ubx, lbg, ubg)
-        self.stream = stream or sys.stderr
-        self.label = label
         self.iteration = 0
-        self.construct("progress", {})
+        self.construct("iteration_watch", {})
 
     def get_n_in(self) -> int:
         return cs.nlpsol_n_out()
@@ -53,9 +54,31 @@ class ProgressPrinter(cs.Callback):
             return cs.Sparsity.dense(1)
         return cs.Sparsity(0, 0)
 
+    def on_iteration(self, values: dict[str, cs.DM]) -> None:
+        """What to do with the iterate (nothing here)."""
+
     def eval(self, arg: Sequence[cs.DM]) -> list:
+        if signal_pending():
+            return [cs.DM(1)]
         names = [cs.nlpsol_out(i) for i in range(cs.nlpsol_n_out())]
-        values = dict(zip(names, arg, strict=True))
+        self.on_iteration(dict(zip(names, arg, strict=True)))
+        self.iteration += 1
+        return [cs.DM(1 if signal_pending() else 0)]
+
+
+class ProgressPrinter(IterationWatch):
+    """Prints ``iter  objective  infeasibility`` lines to ``stream`` (default stderr)."""
+
+    def __init__(self, nx: int, ng: int, lbx: np.ndarray, ubx: np.ndarray, lbg: np.ndarray,
+                 ubg: np.ndarray, stream: TextIO | None = None, label: str = "plan",
+                 objective_factor: float = 1.0) -> None:
+        self.objective_factor = objective_factor
+        self.bounds = (lbx, ubx, lbg, ubg)
+        self.stream = stream or sys.stderr
+        self.label = label
+        super().__init__(nx, ng)
+
+    def on_iteration(self, values: dict[str, cs.DM]) -> None:
         x = np.asarray(values["x"]).ravel()
         g = np.asarray(values["g"]).ravel()
         lbx, ubx, lbg, ubg = self.bounds
@@ -67,5 +90,3 @@ class ProgressPrinter(cs.Callback):
         objective = float(values["f"]) * self.objective_factor
         print(f"{self.label}: {self.iteration:5d} {objective:14.6e} "
               f"{infeasibility:14.3e}", file=self.stream, flush=True)
-        self.iteration += 1
-        return [cs.DM(0)]

@@ -10,6 +10,10 @@ Solvers (paper §7.1):
   tolerance, those runs also stop ("Solved_To_Acceptable_Level") once the objective changes
   by less than 1e-5 (relative) over 5 iterations that are feasible to 1e-9. Live progress comes
   from :class:`~planners.progress.ProgressPrinter` when asked.
+
+A SIGINT or SIGTERM during the solve is held (:func:`rfp_sim.interrupts.deferred_signals`):
+the iteration callback stops the solver at its next iteration and the signal is handled when
+the solve returns, so the native solver never sees a raising Python handler.
 * ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
   QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
   Lagrangian Hessian made positive definite for daqp by
@@ -56,11 +60,12 @@ from planners.initial_guess import board_path_guess, warm_start_guess
 from planners.mx_hessian import mx_hessian_lagrangian
 from planners.objectives import build_objective
 from planners.problem import PlanningProblem
-from planners.progress import ProgressPrinter
+from planners.progress import IterationWatch, ProgressPrinter
 from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
 from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
+from rfp_sim.interrupts import deferred_signals, signal_pending
 from rfp_sim.plan_meta import PlanMeta
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
@@ -87,11 +92,9 @@ def _counts(raw: dict) -> dict:
 
 
 def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
-                    progress: ProgressPrinter | None) -> dict:
+                    watch: IterationWatch) -> dict:
     problem = nlp.problem
-    opts: dict = {"print_time": False}
-    if progress is not None:
-        opts["iteration_callback"] = progress
+    opts: dict = {"print_time": False, "iteration_callback": watch}
     if problem.solver == "ipopt":
         ipopt = {"print_level": 0, "sb": "yes", "max_iter": int(problem.max_iter),
                  "tol": problem.tol, "constr_viol_tol": 1e-10}
@@ -177,36 +180,37 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
         _balance_penalty(nlp, term, x0, scale)
     lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
     to_value = (1.0 if term.sense == "min" else -1.0) / scale  # solver's f -> paper's units
-    printer = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                               label=f"plan {problem.objective}", objective_factor=to_value)
-               if progress else None)
+    watch = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
+                             label=f"plan {problem.objective}", objective_factor=to_value)
+             if progress else IterationWatch(len(x0), len(lbg)))
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
-    try:
-        nlp_dict = _nlp_dict(nlp, term, scale)
-        opts = _solver_options(nlp, term, nlp_dict, printer)  # keeps its callbacks alive
-        solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
-        build_s = time.perf_counter() - start
-        solve_start = time.perf_counter()
-        sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        raw = solver.stats()
-        x = np.asarray(sol["x"]).ravel()
-        violation = nlp.constraint_violation(x)
-        hessian = opts.get("hess_lag")
-        if isinstance(hessian, ConvexifiedHessian) and not (
-                raw.get("success", False) and violation <= FEASIBILITY_TOL):
-            first = raw  # second attempt from x0, δ ≥ RETRY_DELTA_MIN (module docstring)
-            hessian.delta_min = RETRY_DELTA_MIN
+    with deferred_signals():  # a signal stops the solver at its next iteration
+        try:
+            nlp_dict = _nlp_dict(nlp, term, scale)
+            opts = _solver_options(nlp, term, nlp_dict, watch)  # keeps its callbacks alive
+            solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
+            build_s = time.perf_counter() - start
+            solve_start = time.perf_counter()
             sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            raw = {**solver.stats()}
-            for key in ("iter_count", *(k for keys in _COUNT_KEYS.values() for k in keys)):
-                if key in raw and key in first:
-                    raw[key] = raw[key] + first[key]
-            raw["attempts"] = 2
+            raw = solver.stats()
             x = np.asarray(sol["x"]).ravel()
             violation = nlp.constraint_violation(x)
-        solve_s = time.perf_counter() - solve_start
-    except RuntimeError as e:
-        raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
+            hessian = opts.get("hess_lag")
+            if isinstance(hessian, ConvexifiedHessian) and not signal_pending() and not (
+                    raw.get("success", False) and violation <= FEASIBILITY_TOL):
+                first = raw  # second attempt from x0, δ ≥ RETRY_DELTA_MIN (module docstring)
+                hessian.delta_min = RETRY_DELTA_MIN
+                sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+                raw = {**solver.stats()}
+                for key in ("iter_count", *(k for keys in _COUNT_KEYS.values() for k in keys)):
+                    if key in raw and key in first:
+                        raw[key] = raw[key] + first[key]
+                raw["attempts"] = 2
+                x = np.asarray(sol["x"]).ravel()
+                violation = nlp.constraint_violation(x)
+            solve_s = time.perf_counter() - solve_start
+        except RuntimeError as e:  # (a held signal, handled as the block ends, wins)
+            raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
     # the paper's value, without the penalty
     value = float(sol["f"]) / scale if term.penalty is None else _cost_at(nlp, term, x)
     value = value if term.sense == "min" else -value

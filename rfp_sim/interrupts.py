@@ -16,6 +16,11 @@ A signal that arrives while the program is still importing (before :func:`guarde
 nothing has been written yet) prints the same line and exits at once with the same code. The
 entry points call :func:`install_for_entry_point` as their first statement, so a library
 user's interpreter keeps Python's own handlers.
+
+Native code that polls for signals itself (IPOPT inside CasADi prints its own warning when a
+Python signal handler raises) runs inside :func:`deferred_signals`: a signal is only recorded,
+the native loop asks :func:`signal_pending` when to stop, and the handler that was in force runs
+once the block ends.
 """
 
 from __future__ import annotations
@@ -23,8 +28,10 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
@@ -126,3 +133,44 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
         print(f"{prog_now}: {_word(_state['signal'])}", file=sys.stderr)
         return expected
     return code
+
+
+_pending: list[int] = []
+
+
+def signal_pending() -> bool:
+    """Whether a SIGINT or SIGTERM arrived inside the running :func:`deferred_signals` block."""
+    return bool(_pending)
+
+
+@contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while the block runs, then handle the first one that arrived.
+
+    Only signals with a Python handler are held, and only in the main thread (elsewhere the
+    block runs unchanged). The held handler (``default_int_handler`` raises
+    ``KeyboardInterrupt``; the command line's raises :class:`Interrupted`) runs when the block
+    ends, also when it ends in an error.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {sig: h for sig in _SIGNALS if callable(h := signal.getsignal(sig))}
+
+    def record(signum: int, frame: FrameType | None) -> None:
+        _pending.append(signum)
+
+    outer = list(_pending)
+    _pending.clear()
+    for sig in held:
+        signal.signal(sig, record)
+    try:
+        yield
+    finally:
+        for sig, handler in held.items():
+            signal.signal(sig, handler)
+        arrived = [s for s in _pending if s in held]
+        _pending[:] = outer
+        if arrived:
+            handler = held[arrived[0]]
+            handler(arrived[0], None)  # type: ignore[operator]

@@ -208,12 +208,10 @@ PROGRESS = "plan gA:"
 
 @pytest.mark.parametrize(("argv", "sig", "when"), [
     (PLAN_ARGV, signal.SIGINT, 1.0),
-    # known bug: a signal inside an IPOPT solve also gets CasADi's own
-    # WARNING("KeyboardInterruptException") line on stderr (written by C++, not sys.stderr)
-    pytest.param([*PLAN_ARGV, "--verbose"], signal.SIGINT, "progress",
-                 marks=pytest.mark.xfail(strict=False, reason="CasADi's extra WARNING line")),
-    pytest.param([*PLAN_ARGV, "--verbose"], signal.SIGTERM, "progress",
-                 marks=pytest.mark.xfail(strict=False, reason="CasADi's extra WARNING line")),
+    # inside the solve: the native solver must not print its own warning (held signal)
+    ([*PLAN_ARGV, "--verbose"], signal.SIGINT, "progress"),
+    ([*PLAN_ARGV, "--verbose"], signal.SIGTERM, "progress"),
+    ([*PLAN_ARGV, "--verbose", "--solver", "sqp"], signal.SIGINT, "progress"),
     (["python-m", "scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
       "out/m.json"], signal.SIGINT, 6.0),
 ])

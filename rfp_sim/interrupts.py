@@ -155,7 +155,8 @@ def deferred_signals() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = {sig: h for sig in _SIGNALS if callable(h := signal.getsignal(sig))}
+    held: dict[int, Callable[[int, FrameType | None], object]] = {
+        int(sig): h for sig in _SIGNALS if callable(h := signal.getsignal(sig))}
 
     def record(signum: int, frame: FrameType | None) -> None:
         _pending.append(signum)
@@ -172,5 +173,4 @@ def deferred_signals() -> Iterator[None]:
         arrived = [s for s in _pending if s in held]
         _pending[:] = outer
         if arrived:
-            handler = held[arrived[0]]
-            handler(arrived[0], None)  # type: ignore[operator]
+            held[arrived[0]](arrived[0], None)

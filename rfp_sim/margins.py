@@ -116,11 +116,7 @@ def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
     ball = largest_ball(jac, tau, lim.tau_min, lim.tau_max, method)
 
     def margin(t: np.ndarray, side: str) -> np.ndarray:  # along the motion, (K,) [N]
-        ref = traj.sample(np.asarray(t, float).ravel(), side)
-        J = np.stack([robot.ee_jacobian(q) for q in ref.q])
-        torque = np.stack([robot.inverse_dynamics(*x) for x in zip(*ref, strict=True)])
-        return np.asarray(largest_ball(J, torque if residual else None, lim.tau_min,
-                                       lim.tau_max, method).radius_n)
+        return motion_margins(traj, robot, t, method, side=side, residual=residual)
 
     t = traj.t
     rest_start = float(margin(t[:1], "left")[0])  # at rest before t_1: g(q_1)
@@ -150,6 +146,18 @@ def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
     mean = float(np.sum(h[:, 0] * simpson / (3.0 * (GRID_POINTS - 1))) / traj.duration)
     return NodeMargins(t.copy(), np.asarray(ball.radius_n), np.asarray(ball.direction),
                        before, after, best, best_t, mean)
+
+
+def motion_margins(traj: Trajectory, robot: Robot, t: np.ndarray, method: str = "exact", *,
+                   side: str = "right", residual: bool = True) -> np.ndarray:
+    """Margins (K,) [N] of the motion :meth:`~rfp_sim.trajectory.Trajectory.sample` gives at
+    times t (K,) [s] (``side`` as there), with τ(t) = M(q)a + h(q, v) of that motion."""
+    lim = robot.limits
+    ref = traj.sample(np.asarray(t, float).ravel(), side)
+    J = np.stack([robot.ee_jacobian(q) for q in ref.q])  # (K, m, n)
+    torque = np.stack([robot.inverse_dynamics(*x) for x in zip(*ref, strict=True)])
+    return np.asarray(largest_ball(J, torque if residual else None, lim.tau_min,
+                                   lim.tau_max, method).radius_n)
 
 
 def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,

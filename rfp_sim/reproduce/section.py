@@ -15,6 +15,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 Outcome = Literal["holds", "partly", "fails", "not run"]
+
+
+def outcome_of(holds: bool, partly: bool) -> Outcome:
+    """"holds" if ``holds``, else "partly" if ``partly``, else "fails"."""
+    return "holds" if holds else "partly" if partly else "fails"
 Cell = float | int | str | bool | None
 
 
@@ -45,11 +50,17 @@ class Table:
 
 @dataclass(frozen=True)
 class Verdict:
-    """One of the paper's claims checked here: ``outcome`` with the numbers behind it."""
+    """One of the paper's claims checked here: ``outcome`` with the numbers behind it.
+
+    ``key`` names the claim among :data:`rfp_sim.reproduce.claims.CLAIMS` (empty for a
+    finding that is not one of the listed claims); the verdicts section reports every listed
+    claim no section decided as "not run".
+    """
 
     claim: str
     outcome: Outcome
     evidence: str  # one sentence with the numbers, and the reason where it differs
+    key: str = ""
 
 
 @dataclass(frozen=True)
@@ -73,6 +84,7 @@ class Context:
     workers: int = 1
     use_cache: bool = True  # plans through planners.cache.cached_plan
     progress: Callable[[str], None] = lambda message: None  # one status line per step
+    earlier: tuple[SectionResult, ...] = ()  # the sections run before this one, in order
 
 
 Section = Callable[[Context], SectionResult]

@@ -1,0 +1,66 @@
+"""``rfp-sim reproduce --out DIR``: the paper's experiments and the margins checked against
+physics, as one report (:mod:`rfp_sim.reproduce`).
+
+Writes ``DIR/README.md`` (tables, figures, verdicts), the PNG figures, ``DIR/<table>.csv`` and
+``DIR/results.json``. Plans go through the plan cache, so a re-run reuses them. Heavy imports
+happen inside the command. Bad options, an unknown robot or an unwritable folder end in one
+line and exit code 2 before any work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from rfp_sim.cli import argtypes
+from rfp_sim.models import DEFAULT_ROBOT
+
+#: Largest ``--workers``.
+MAX_WORKERS = 64
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reproduce", help="reproduce the paper's experiments and check the "
+                                         "margins against the closed loop, as one report")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="report folder (created; README.md, figures, CSV, results.json)")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer intervals, objectives, directions and instants (CI, < 3 min)")
+    p.add_argument("--robot", default=DEFAULT_ROBOT,
+                   help=f"bundled robot or MJCF path (default {DEFAULT_ROBOT})")
+    p.add_argument("--workers", type=argtypes.count(MAX_WORKERS), default=1, metavar="K",
+                   help="processes for the simulations (default 1)")
+    p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_reproduce)
+
+
+def _check_out_dir(out: Path) -> None:
+    """The folder is (or can be made) a directory we can write into, before any work."""
+    from rfp_sim.errors import RfpSimError
+    from rfp_sim.fileio import check_outputs
+
+    if out.exists() and not out.is_dir():
+        raise RfpSimError(f"--out {out}: exists and is not a directory; name a folder")
+    check_outputs({"--out": out / "README.md"})
+    if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
+        raise RfpSimError(f"--out {out}: folder is not writable")
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from rfp_sim.reproduce.plans import load_robot
+    from rfp_sim.reproduce.report import run_report
+    from rfp_sim.reproduce.section import Context
+
+    out = Path(args.out)
+    _check_out_dir(out)
+    load_robot(args.robot, 0.0)  # an unknown robot is one line before any work
+    ctx = Context(out_dir=out, quick=args.quick, robot=args.robot, workers=args.workers,
+                  use_cache=not args.no_cache)
+    report = run_report(ctx, quiet=args.quiet)
+    for res in report.sections:
+        for verdict in res.verdicts:
+            print(f"{verdict.outcome:>8}  {verdict.claim}")
+    print(f"wrote {report.readme} ({report.elapsed_s:.0f} s)")
+    return 0

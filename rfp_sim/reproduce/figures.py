@@ -1,0 +1,33 @@
+"""Matplotlib figures of the report: made without a display, saved atomically as PNG."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rfp_sim.fileio import write_atomic
+
+#: Resolution of every figure [dots per inch].
+DPI = 110
+
+
+def subplots(rows: int, cols: int, *, width_in: float = 4.2, height_in: float = 3.0,
+             **kwargs: Any) -> tuple[Any, Any]:
+    """``plt.subplots`` on the Agg backend with a 2-D axes array, sized per panel [in]."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(rows, cols, figsize=(width_in * cols, height_in * rows),
+                        squeeze=False, **kwargs)
+
+
+def save(fig: Any, out_dir: Path, name: str) -> str:
+    """Write ``fig`` to ``out_dir / name`` atomically, close it; returns ``name``."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    write_atomic(out_dir / name, lambda f: fig.savefig(f, format="png", dpi=DPI))
+    plt.close(fig)
+    return name

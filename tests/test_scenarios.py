@@ -113,3 +113,7 @@ def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
     body = json.loads((tmp_path / "demo.json").read_text())
     assert set(body["runs"]) == {"gA", "gE"}
     assert body["runs"]["gA"]["max_f_ext_n"] == pytest.approx(350.0, rel=1e-3)
+    # the default push is one the margins say gA cannot resist and gE can; the loop agrees
+    assert "-> gA cannot resist it; gE can" in capsys.readouterr().out
+    assert body["runs"]["gA"]["saturated_any_pct"] > 0
+    assert body["runs"]["gE"]["saturated_any_pct"] == 0

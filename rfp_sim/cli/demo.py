@@ -3,9 +3,14 @@
 Plans (or reuses the plans in the plan cache, :mod:`planners.cache`) torque minimisation g_A
 and the residual-force-polytope ball g_E (N = 10, T = 1 s) on ``kuka_lwr4``, tracks each in
 MuJoCo under the 350 N impulse of §7.3, writes ``demo.rrd`` (both runs side by side) and prints
-the two runs' summaries next to each other, then the same impulse from each side of the robot
-(0°, 90°, 180°, 270°; not recorded): share of steps with a saturated joint and time outside
-the exact admissible set.
+the two runs' summaries next to each other, each plan's exact directional margin over the push
+(which plan can resist it), then the same impulse from each side of the robot (0°, 90°, 180°,
+270°; not recorded): share of steps with a saturated joint and time outside the exact
+admissible set.
+
+The default push is along :data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR` (from the front and
+above, 45° down), the direction ``rfp-sim reproduce`` checks g_A cannot resist and g_E can;
+``--direction`` / ``--direction-vector`` push elsewhere.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from typing import TYPE_CHECKING
 from rfp_sim.cli import argtypes
 from rfp_sim.fileio import check_outputs
 from rfp_sim.models import DEFAULT_ROBOT
+from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
 from scenarios.options import add_recording_options
 
 if TYPE_CHECKING:
@@ -35,8 +41,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="payload mass at the EE [kg] (default 0)")
     p.add_argument("--peak", type=argtypes.non_negative, default=350.0, metavar="N",
                    help="impulse peak [N] (default 350)")
-    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
-                   help="side the push comes from (default 0: the front)")
+    p.add_argument("--direction", type=argtypes.finite, default=None, metavar="DEG",
+                   help="side the push comes from, about +z: 0 front, 90 left")
+    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
+                   help="force direction as a vector (overrides --direction; default "
+                        f"{' '.join(f'{x:g}' for x in DEMO_PUSH_VECTOR)}: from the front and "
+                        "above, the push gA cannot resist and gE can)")
     p.add_argument("--rrd", default="demo.rrd", metavar="FILE", help="(default demo.rrd)")
     add_recording_options(p)
     p.add_argument("--metrics", metavar="FILE.json", help="write both summaries as JSON")
@@ -52,28 +62,59 @@ def _demo(args: argparse.Namespace) -> int:
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload)
+    direction = _direction(args)
     runs, plans = [], {}
     for objective in DEMO_OBJECTIVES:
         print(f"planning {objective} on {robot.name} ...", flush=True)
         traj = plans[objective] = tracking_plan(robot, objective, use_cache=not args.no_cache)
-        runs.append(Run(objective, _push(robot, traj, args.direction, args.peak), traj))
+        runs.append(Run(objective, _push(robot, traj, direction, args.peak), traj))
     context = {"scenario": "demo", "robot": robot.name, "payload_kg": args.payload,
-               "impulse_peak_n": args.peak, "direction_deg": args.direction}
+               "impulse_peak_n": args.peak,
+               "direction": direction if isinstance(direction, float) else list(direction)}
     code = write_outputs(robot, runs, context, metrics=args.metrics, rrd=args.rrd,
                          recording=recording_options(args))
+    print(_who_resists(robot, plans, direction, args.peak))
     print(_sides_table(robot, plans, args.peak))
     print(f"wrote {args.rrd} — open it with: rerun {args.rrd}")
     return code
 
 
-def _push(robot: Robot, traj: Trajectory, side_deg: float, peak_n: float) -> SimLog:
-    """Track ``traj`` with the default controller under the impulse from ``side_deg``."""
+def _direction(args: argparse.Namespace) -> float | tuple[float, ...]:
+    """The push's direction: the vector, the side [deg], or the demo's default vector."""
+    if args.direction_vector:
+        return tuple(args.direction_vector)
+    return DEMO_PUSH_VECTOR if args.direction is None else float(args.direction)
+
+
+def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
+          peak_n: float) -> SimLog:
+    """Track ``traj`` with the default controller under the impulse along ``direction``."""
     from controllers import default_controller
     from rfp_sim.disturbances import Impulse
     from rfp_sim.sim import SimConfig, simulate
 
-    return simulate(robot, traj, default_controller(robot), Impulse(side_deg, peak_n),
+    return simulate(robot, traj, default_controller(robot), Impulse(direction, peak_n),
                     SimConfig())
+
+
+def _who_resists(robot: Robot, plans: dict[str, Trajectory],
+                 direction: float | tuple[float, ...], peak_n: float) -> str:
+    """Each plan's exact directional margin over the impulse [N] and which plans resist it."""
+    from rfp_sim.disturbances import Impulse, resolve_direction
+    from rfp_sim.reproduce.validation import window_prediction
+    from rfp_sim.validation.pushes import ImpulsePush
+
+    u = resolve_direction(direction)
+    center = Impulse().center_s
+    margin = {name: window_prediction(robot, traj, u, ImpulsePush(), center)[0]
+              for name, traj in plans.items()}
+    can = [name for name, m in margin.items() if m >= peak_n]
+    cannot = [name for name in margin if name not in can]
+    says = "; ".join(part for part in (f"{', '.join(cannot)} cannot resist it" if cannot else "",
+                                       f"{', '.join(can)} can" if can else "") if part)
+    return (f"\n{peak_n:g} N impulse along ({', '.join(f'{x:.2f}' for x in u)}): exact margin "
+            "over the push " + ", ".join(f"{n} {m:.0f} N" for n, m in margin.items())
+            + f" -> {says}")
 
 
 def _sides_table(robot: Robot, plans: dict[str, Trajectory], peak_n: float) -> str:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from rfp_sim.margins import NodeMargins, motion_margins, plan_margins
+from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import load_robot, plan_label, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 
@@ -95,7 +96,7 @@ def _most_robust(rows: list[tuple]) -> Verdict:
     detail = "; ".join(f"{p:g} kg {m}: best {b} ({cases[p, m][b]:.1f} N s, gE "
                        f"{cases[p, m].get('gE', float('nan')):.1f})"
                        for (p, m), b in wins.items())
-    return Verdict("g_E most robust overall (AUC, Fig. 7)", outcome,
+    return Verdict(CLAIMS["ge_most_robust"], outcome,
                    f"g_E has the largest area under the margin curve among "
                    f"{', '.join(sorted(next(iter(cases.values()))))} in {n_ge} of {len(wins)} "
                    f"cases — {detail}", key="ge_most_robust")
@@ -108,7 +109,7 @@ def _beats(table: Table) -> Verdict:
     outcome = outcome_of(positive and bool(inside) and all(inside), positive)
     detail = "; ".join(f"{r[0]:g} kg: {r[2]:.1f} ± {r[3]:.1f} N (paper {r[4]} ± {r[5]})"
                        for r in pinv)
-    return Verdict("g_E beats g_D by the paper's margins (Fig. 8)", outcome,
+    return Verdict(CLAIMS["ge_beats_gd"], outcome,
                    f"pinv improvement {detail}; exact "
                    + "; ".join(f"{r[0]:g} kg {r[2]:.1f} ± {r[3]:.1f} N"
                                for r in table.rows if r[1] == "exact")

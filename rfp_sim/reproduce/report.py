@@ -26,6 +26,7 @@ from typing import IO, Any, NamedTuple
 from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
 from rfp_sim.fileio import write_atomic, write_json_atomic
+from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.section import Context, Section, SectionResult, Table
 
 #: (module, key, title) of every section, in report order (a module may also be given as the
@@ -119,7 +120,8 @@ def render_table(table: Table) -> str:
 
 
 def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str:
-    """The report's README: a header, every section, then every verdict."""
+    """The report's README: a header, every section, then every verdict (listed claims in
+    :data:`~rfp_sim.reproduce.claims.CLAIMS` order, then the other findings)."""
     out = ["# rfp-sim reproduce", "",
            f"Robot `{meta['robot']}`, {'quick' if meta['quick'] else 'full'} run, rfp-sim "
            f"{meta['version']}, {meta['elapsed_s']:.0f} s. Raw numbers: `results.json`; "
@@ -133,7 +135,9 @@ def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str
         out += [f"![{name}]({name})" for name in res.figures]
         if res.figures:
             out.append("")
-    verdicts = [v for res in results for v in res.verdicts]
+    order = {key: i for i, key in enumerate(CLAIMS)}
+    verdicts = sorted((v for res in results for v in res.verdicts),
+                      key=lambda v: order.get(v.key, len(order)))
     out += ["## All verdicts", "", "| claim | outcome | evidence |", "|---|---|---|"]
     out += [f"| {v.claim} | **{v.outcome}** | {v.evidence} |" for v in verdicts]
     return "\n".join(out) + "\n"

@@ -1,0 +1,74 @@
+r"""Section 6 — verdicts: every listed claim decided or reported as not run, and the finding
+that shapes them on our whiteboard.
+
+The claims are :data:`rfp_sim.reproduce.claims.CLAIMS`; the sections before this one decide
+them (:attr:`Verdict.key`). A claim no section decided gets a "not run" line naming the
+section that did not run.
+
+**Lateral push on the whiteboard.** A force f = −350 ŷ N (a push from the left, 90°) at the EE
+point p needs at joint 1 (the vertical base axis, through the origin) the torque
+:math:`(J^T f)_1 = (p \times f)_z = -350\,p_x` N m, whatever the posture — gravity and the
+motion add nothing about a vertical axis at rest (h_1 = 0 at v = 0). On our whiteboard the EE
+stays at the board's depth p_x, so every plan needs the same |τ_1| at every node: no objective
+can make the paper's impulse from the side admissible if 350 p_x > τ_lim,1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rfp_sim.directions import force_direction_from_angle
+from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.plans import load_robot, plan_label, report_plan, settings
+from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
+
+#: The paper's peak force (§7.3) [N] and the side of the lateral push [deg].
+PEAK_N, LATERAL_DEG = 350.0, 90.0
+#: Which section decides each claim (for the "not run" lines).
+DECIDED_BY = {"ge_most_robust": "margins_along_motion", "ge_beats_gd": "margins_along_motion",
+              "gf_direction": "impulse", "ip_faster": "solvers", "polytope_slower": "timings",
+              "exact_margin": "validation"}
+
+
+def section(ctx: Context) -> SectionResult:
+    cfg = settings(ctx.quick)
+    robot = load_robot(ctx.robot, 0.0)
+    f = PEAK_N * force_direction_from_angle(LATERAL_DEG)  # (3,) [N] world
+    limit = float(robot.limits.tau_max[0])
+    rows = []
+    for objective in cfg.objectives:
+        ctx.progress(f"lateral push on {objective}")
+        traj = report_plan(robot, objective, cfg.intervals, use_cache=ctx.use_cache,
+                           cone=cfg.gf_direction)
+        tau1 = np.array([robot.ee_jacobian(q, full=True)[:, 0] @ f for q in traj.q])  # (M,)
+        rows.append((plan_label(objective, cfg.gf_direction), float(np.abs(tau1).min()),
+                     float(np.abs(tau1).max()), limit, int((np.abs(tau1) > limit).sum()),
+                     traj.num_nodes))
+    table = Table("lateral_push_joint1", f"|J_1ᵀ f| at joint 1 under a {PEAK_N:g} N push "
+                  f"from the left ({LATERAL_DEG:g}°), no payload",
+                  ("plan", "min over nodes [N m]", "max over nodes [N m]", "limit [N m]",
+                   "nodes over", "nodes"), tuple(rows),
+                  ("{}", "{:.1f}", "{:.1f}", "{:.0f}", "{:d}", "{:d}"))
+    over_all = all(r[4] == r[5] for r in rows)
+    lateral = Verdict(
+        f"a {PEAK_N:g} N push from the side is admissible on our whiteboard",
+        outcome_of(not any(r[4] for r in rows), not over_all),
+        f"joint 1 needs {min(r[1] for r in rows):.1f}–{max(r[2] for r in rows):.1f} N m "
+        f"against its {limit:.0f} N m limit, at {sum(r[4] for r in rows)} of "
+        f"{sum(r[5] for r in rows)} nodes of {len(rows)} plans: 350 N times the board's "
+        "depth, fixed by the task, not by the objective (the paper does not give its "
+        "whiteboard geometry)")
+    decided = {v.key for res in ctx.earlier for v in res.verdicts if v.key}
+    status = {res.key: res.data.get("reason", "") for res in ctx.earlier}
+    missing = tuple(Verdict(text, "not run", f"section {DECIDED_BY[key]} did not run"
+                            + (f": {status[DECIDED_BY[key]]}"
+                               if status.get(DECIDED_BY[key]) else ""), key=key)
+                    for key, text in CLAIMS.items() if key not in decided)
+    text = ("Each claim of the paper checked here, with the numbers (the verdict lines below "
+            "collect every section's). Where ours differ: the LWR4+ link inertials are an "
+            "estimate (KUKA publishes none per link) and the whiteboard is ours. The table "
+            "shows why no plan resists the paper's impulse from the side here (module "
+            "docstring of `rfp_sim.reproduce.verdicts`).")
+    return SectionResult(key="verdicts", title="Verdicts", text=text, tables=(table,),
+                         data={"claims": CLAIMS, "decided": sorted(decided)},
+                         verdicts=(*missing, lateral))

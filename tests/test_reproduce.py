@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.oracles import lp_radius, mujoco_inverse_dynamics
 
 import planners.cache as plan_cache
 from rfp_sim.cli import main
@@ -69,7 +70,8 @@ def test_report_has_readme_figures_json_and_csv(report):
     data = json.loads((out / "results.json").read_text())
     assert solves > 0
     figures = [f for s in data["sections"] for f in s["figures"]]
-    assert len(figures) >= 2
+    assert {"fig7_margins.png", "fig8_gd_vs_ge.png", "fig9_impulse_profile.png",
+            "fig10_torques_1.png", "validation_scatter.png"} <= set(figures)
     for name in figures:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"]({name})" in readme
@@ -115,18 +117,22 @@ def test_json_numbers_are_what_the_readme_prints(report):
     assert count > 50
 
 
-def test_margins_table_matches_the_plans_in_the_cache(report):
-    """The margins section's node mean equals plan_margins of the same cached plan."""
-    from rfp_sim.margins import plan_margins
-
+def test_margins_are_the_lp_balls_of_the_cached_plan(report):
+    """The exact node margins of g_E with 2 kg equal an LP's largest ball at the plan's node
+    torques (the last node's holding torque from MuJoCo), and the table's node mean is theirs."""
     (result, _), _ = report
     data = json.loads((result.readme.parent / "results.json").read_text())
     sec = next(s for s in data["sections"] if s["key"] == "margins_along_motion")
     robot = plans.load_robot("kuka_lwr4", plans.PAYLOAD_KG)
     traj = plans.report_plan(robot, "gE", TINY.intervals)
+    rest = mujoco_inverse_dynamics(robot, traj.q[-1], 0 * traj.q[-1], 0 * traj.q[-1])
+    lim = robot.limits
+    lp = [lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
+          for q, tau in zip(traj.q, [*traj.tau, rest], strict=True)]
+    np.testing.assert_allclose(sec["data"]["nodes"]["2/gE/exact"]["margin_n"], lp, rtol=1e-6)
     row = next(r for r in sec["tables"]["fig7_margins"]["rows"]
-               if r[0] == plans.PAYLOAD_KG and r[1] == "gE" and r[2] == "pinv")
-    np.testing.assert_allclose(row[4], plan_margins(traj, robot, "pinv").mean_n, rtol=1e-12)
+               if r[0] == plans.PAYLOAD_KG and r[1] == "gE" and r[2] == "exact")
+    np.testing.assert_allclose(row[4], np.mean(lp), rtol=1e-6)
 
 
 def test_rerun_reuses_every_plan_and_gives_the_same_report(report):
@@ -159,3 +165,18 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys):
     assert main(["reproduce", "--out", str(target), "--quick"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--out" in err
+
+
+def test_quasi_static_onsets_match_the_exact_set_within_2_percent(report):
+    """In the report's own validation (MuJoCo, stiff loop, slow ramp) the exact set's window
+    prediction is within 2 % of every bisected onset, and the pinv zonotope promises more."""
+    (result, _), _ = report
+    data = json.loads((result.readme.parent / "results.json").read_text())
+    table = next(s for s in data["sections"] if s["key"] == "validation")["tables"]
+    cols = table["validation_onsets"]["columns"]
+    rows = [dict(zip(cols, r, strict=True)) for r in table["validation_onsets"]["rows"]]
+    quasi = [r for r in rows if r["regime"] == "quasi-static"]
+    assert quasi
+    for r in quasi:
+        assert abs(r["exact window [N]"] / r["measured [N]"] - 1.0) < 0.02
+        assert r["pinv window [N]"] >= r["exact window [N]"] - 1e-9

@@ -8,8 +8,8 @@ the two runs' summaries next to each other, each plan's exact directional margin
 270°; not recorded): share of steps with a saturated joint and time outside the exact
 admissible set.
 
-The default push is along :data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR` (from the front and
-above, 45° down), the direction ``rfp-sim reproduce`` checks g_A cannot resist and g_E can;
+The default push is along :data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR` (from behind and
+below), the direction ``rfp-sim reproduce`` checks g_A cannot resist and g_E can;
 ``--direction`` / ``--direction-vector`` push elsewhere.
 """
 
@@ -45,8 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="side the push comes from, about +z: 0 front, 90 left")
     p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
                    help="force direction as a vector (overrides --direction; default "
-                        f"{' '.join(f'{x:g}' for x in DEMO_PUSH_VECTOR)}: from the front and "
-                        "above, the push gA cannot resist and gE can)")
+                        f"{' '.join(f'{x:g}' for x in DEMO_PUSH_VECTOR)}: from behind and below, "
+                        "the push gA cannot resist and gE can)")
     p.add_argument("--rrd", default="demo.rrd", metavar="FILE", help="(default demo.rrd)")
     add_recording_options(p)
     p.add_argument("--metrics", metavar="FILE.json", help="write both summaries as JSON")

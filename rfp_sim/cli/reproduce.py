@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default=DEFAULT_ROBOT,
                    help=f"bundled robot or MJCF path (default {DEFAULT_ROBOT})")
     p.add_argument("--workers", type=argtypes.count(MAX_WORKERS), default=1, metavar="K",
-                   help="processes for the simulations (default 1)")
+                   help="processes for the margin validation's bisections (default 1)")
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_reproduce)

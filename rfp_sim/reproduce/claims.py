@@ -24,8 +24,10 @@ CLAIMS: dict[str, str] = {
                     "paper: bisected onset in the closed loop)",
 }
 
-#: The force direction of ``rfp-sim demo``'s impulse (a push from the front and above, 45°
-#: down): the report's impulse section checks that g_A cannot resist the paper's 350 N impulse
-#: along it and g_E can (its exact directional margins over the push lie on either side of
-#: 350 N; a side push cannot separate them: see the verdicts section).
-DEMO_PUSH_VECTOR = (-1.0, 0.0, -1.0)
+#: The force direction of ``rfp-sim demo``'s impulse (a push from behind and below: the force
+#: points forward, up and a little to the left). The report's impulse section checks that g_A
+#: cannot resist the paper's 350 N impulse along it and g_E can: their exact directional
+#: margins over the push lie on either side of 350 N, and the closed loop saturates g_A (and
+#: throws its EE off the path) without diverging, so the demo's runs both finish. Directions
+#: with a wider gap make g_A diverge; a side push separates nothing (the verdicts section).
+DEMO_PUSH_VECTOR = (3.0, 1.0, 2.0)

@@ -54,8 +54,9 @@ def section(ctx: Context) -> SectionResult:
                   note="Node values at the node torques τ̄_k; motion min/mean over the "
                        "continuous motion incl. both sides of every node.")
     improvement = _improvement(margins, cfg.payloads_kg)
-    text = (f"Plans: {cfg.describe()}. g_F is planned for a push {cfg.gf_direction.label} "
-            "and judged here against any direction like the others.")
+    text = (f"Objectives {', '.join(cfg.objectives)} on N = {cfg.intervals} intervals. g_F "
+            f"is planned for a push {cfg.gf_direction.label} and judged here against any "
+            "direction like the others.")
     figures = (_fig7(ctx, curves, t_curve, cfg.payloads_kg, cfg.objectives),
                _fig8(ctx, curves, margins, t_curve, cfg.payloads_kg))
     return SectionResult(

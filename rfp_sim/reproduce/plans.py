@@ -67,7 +67,8 @@ class Settings:
     validation_random_directions: int  # random directions per instant (besides the worst)
 
     def describe(self) -> str:
-        return (f"N = {self.intervals} intervals; objectives {', '.join(self.objectives)}; "
+        return (f"N = {self.intervals} intervals (T = 1 s); objectives "
+                f"{', '.join(self.objectives)}; "
                 f"payloads {', '.join(f'{p:g} kg' for p in self.payloads_kg)}; g_F cone "
                 f"directions {'; '.join(d.label for d in self.impulse_directions)}; "
                 f"validation on {', '.join(self.validation_objectives)} at "
@@ -78,7 +79,7 @@ class Settings:
 FULL = Settings(intervals=10, objectives=("gA", "gB_sym", "gC", "gD", "gE", "gF"),
                 payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
                 impulse_directions=(FRONT, LEFT, BACK, DOWN, UP),
-                validation_objectives=("gA", "gE"), validation_instants=12,
+                validation_objectives=("gA", "gE"), validation_instants=8,
                 validation_random_directions=2)
 QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE"), payloads_kg=(0.0, PAYLOAD_KG),
                  gf_direction=FRONT, impulse_directions=(FRONT, DOWN),

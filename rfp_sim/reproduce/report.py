@@ -27,6 +27,7 @@ from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
 from rfp_sim.fileio import write_atomic, write_json_atomic
 from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.plans import settings
 from rfp_sim.reproduce.section import Context, Section, SectionResult, Table
 
 #: (module, key, title) of every section, in report order (a module may also be given as the
@@ -125,7 +126,10 @@ def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str
     out = ["# rfp-sim reproduce", "",
            f"Robot `{meta['robot']}`, {'quick' if meta['quick'] else 'full'} run, rfp-sim "
            f"{meta['version']}, {meta['elapsed_s']:.0f} s. Raw numbers: `results.json`; "
-           "each table also as `<key>.csv`.", ""]
+           "each table also as `<key>.csv`.", "",
+           f"Settings of this run: {meta['settings']}." + (
+               f" The full run (without `--quick`): {meta['full_settings']}."
+               if meta["quick"] else ""), ""]
     for res in results:
         out += [f"## {res.title}", ""]
         if res.text:
@@ -191,6 +195,8 @@ def run_report(ctx: Context, *, quiet: bool = False,
     results = run_sections(ctx, sections, quiet=quiet)
     elapsed = time.perf_counter() - start
     meta = {"robot": ctx.robot, "quick": ctx.quick, "workers": ctx.workers,
-            "use_cache": ctx.use_cache, "version": __version__, "elapsed_s": elapsed}
+            "use_cache": ctx.use_cache, "version": __version__, "elapsed_s": elapsed,
+            "settings": settings(ctx.quick).describe(),
+            "full_settings": settings(False).describe()}
     readme = write_report(ctx.out_dir, results, meta)
     return Report(tuple(results), elapsed, readme)

@@ -214,6 +214,9 @@ PROGRESS = "plan gA:"
     ([*PLAN_ARGV, "--verbose", "--solver", "sqp"], signal.SIGINT, "progress"),
     (["python-m", "scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
       "out/m.json"], signal.SIGINT, 6.0),
+    # mid-report (planning, without the cache): no partial report is left in the folder
+    (["rfp-sim", "reproduce", "--out", "out", "--quick", "--no-cache", "--quiet"],
+     signal.SIGINT, 10.0),
 ])
 def test_signals_end_in_one_line_and_leave_nothing(plan_file, tmp_path, argv, sig, when):
     argv = [str(plan_file) if a == "PLAN" else a for a in argv]

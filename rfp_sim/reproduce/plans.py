@@ -81,10 +81,10 @@ FULL = Settings(intervals=10, objectives=("gA", "gB_sym", "gC", "gD", "gE", "gF"
                 impulse_directions=(FRONT, LEFT, BACK, DOWN, UP),
                 validation_objectives=("gA", "gE"), validation_instants=8,
                 validation_random_directions=2)
-QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE"), payloads_kg=(0.0, PAYLOAD_KG),
-                 gf_direction=FRONT, impulse_directions=(FRONT, DOWN),
-                 validation_objectives=("gE",), validation_instants=3,
-                 validation_random_directions=0)
+QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE", "gF"),
+                 payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
+                 impulse_directions=(FRONT, DOWN), validation_objectives=("gE",),
+                 validation_instants=3, validation_random_directions=1)
 
 
 def settings(quick: bool) -> Settings:

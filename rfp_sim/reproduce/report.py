@@ -8,7 +8,8 @@ reason: the report is always written. Every section sees the results of the ones
 
 The README prints each table cell as ``Table.formats[j].format(value)``; the CSV files and
 ``results.json`` hold the same rows unformatted, so the JSON's numbers are what the README
-prints. Every file is written atomically (:mod:`rfp_sim.fileio`), the README last.
+prints. Every file is written atomically (:mod:`rfp_sim.fileio`) into a hidden folder and moved
+into place when the report is complete, the README last (:func:`run_report`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,10 @@ from __future__ import annotations
 import csv
 import importlib
 import io
+import os
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import replace
@@ -25,7 +29,7 @@ from typing import IO, Any, NamedTuple
 
 from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
-from rfp_sim.fileio import write_atomic, write_json_atomic
+from rfp_sim.fileio import OutputError, write_atomic, write_json_atomic
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import settings
 from rfp_sim.reproduce.section import Context, Section, SectionResult, Table
@@ -189,14 +193,34 @@ def write_report(out_dir: Path, results: Sequence[SectionResult], meta: dict[str
 
 def run_report(ctx: Context, *, quiet: bool = False,
                modules: Sequence[tuple[str | Section, str, str]] = SECTION_MODULES) -> Report:
-    """Run every section of ``modules`` and write the report into ``ctx.out_dir``."""
+    """Run every section of ``modules`` and write the report into ``ctx.out_dir``.
+
+    The sections and the writer work in a hidden folder inside ``ctx.out_dir``; only when all
+    is written are its files moved into ``ctx.out_dir`` (README.md last), so an interrupted run
+    leaves no partial report and an earlier report in the folder stays whole until then.
+    """
     start = time.perf_counter()
     sections = [(key, title, load_section(module)) for module, key, title in modules]
-    results = run_sections(ctx, sections, quiet=quiet)
-    elapsed = time.perf_counter() - start
-    meta = {"robot": ctx.robot, "quick": ctx.quick, "workers": ctx.workers,
-            "use_cache": ctx.use_cache, "version": __version__, "elapsed_s": elapsed,
-            "settings": settings(ctx.quick).describe(),
-            "full_settings": settings(False).describe()}
-    readme = write_report(ctx.out_dir, results, meta)
-    return Report(tuple(results), elapsed, readme)
+    try:
+        ctx.out_dir.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".reproduce-", dir=ctx.out_dir))
+    except OSError as e:
+        raise OutputError(f"cannot write {ctx.out_dir}: {e.strerror or e}") from e
+    try:
+        results = run_sections(replace(ctx, out_dir=staging), sections, quiet=quiet)
+        elapsed = time.perf_counter() - start
+        meta = {"robot": ctx.robot, "quick": ctx.quick, "workers": ctx.workers,
+                "use_cache": ctx.use_cache, "version": __version__, "elapsed_s": elapsed,
+                "settings": settings(ctx.quick).describe(),
+                "full_settings": settings(False).describe()}
+        write_report(staging, results, meta)
+        names = sorted(p.name for p in staging.iterdir() if p.name != "README.md")
+        for name in [*names, "README.md"]:
+            try:
+                os.replace(staging / name, ctx.out_dir / name)
+            except OSError as e:
+                raise OutputError(f"cannot write {ctx.out_dir / name}: "
+                                  f"{e.strerror or e}") from e
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return Report(tuple(results), elapsed, ctx.out_dir / "README.md")

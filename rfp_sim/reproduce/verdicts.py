@@ -59,10 +59,7 @@ def section(ctx: Context) -> SectionResult:
         "depth, fixed by the task, not by the objective (the paper does not give its "
         "whiteboard geometry)")
     decided = {v.key for res in ctx.earlier for v in res.verdicts if v.key}
-    status = {res.key: res.data.get("reason", "") for res in ctx.earlier}
-    missing = tuple(Verdict(text, "not run", f"section {DECIDED_BY[key]} did not run"
-                            + (f": {status[DECIDED_BY[key]]}"
-                               if status.get(DECIDED_BY[key]) else ""), key=key)
+    missing = tuple(Verdict(text, "not run", _why_not(ctx, DECIDED_BY[key]), key=key)
                     for key, text in CLAIMS.items() if key not in decided)
     text = ("Each claim of the paper checked here, with the numbers (the verdict lines below "
             "collect every section's). Where ours differ: the LWR4+ link inertials are an "
@@ -72,3 +69,14 @@ def section(ctx: Context) -> SectionResult:
     return SectionResult(key="verdicts", title="Verdicts", text=text, tables=(table,),
                          data={"claims": CLAIMS, "decided": sorted(decided)},
                          verdicts=(*missing, lateral))
+
+
+def _why_not(ctx: Context, section_key: str) -> str:
+    """Why the section that decides a claim gave no verdict on it."""
+    ran = {res.key: res for res in ctx.earlier}
+    res = ran.get(section_key)
+    if res is None:
+        return f"no section {section_key!r} in this report"
+    if res.data.get("status") == "not run":
+        return f"section {section_key} did not run: {res.data.get('reason', '')}"
+    return f"section {section_key} ran but gave no verdict with this claim's key"

@@ -44,6 +44,7 @@ SECTION_MODULES: tuple[tuple[str | Section, str, str], ...] = (
     ("rfp_sim.reproduce.timings", "timings", "§7.4 Computational runtime (Tables 3–4)"),
     ("rfp_sim.reproduce.validation", "validation",
      "Margin validation against the closed loop (beyond the paper)"),
+    ("rfp_sim.reproduce.models", "model_dependence", "Dependence on the robot model"),
     ("rfp_sim.reproduce.verdicts", "verdicts", "Verdicts"),
 )
 

@@ -85,16 +85,17 @@ class Outcome(NamedTuple):
 
 
 def window_prediction(robot: Any, traj: Trajectory, u: np.ndarray, push: Any,
-                      t_s: float) -> tuple[float, float]:
-    """min_t s*(t)/p(t) [N] over the push window, exact and pinv (module docstring)."""
+                      t_s: float, side: str = "right") -> tuple[float, float]:
+    """min_t s*(t)/p(t) [N] over the push window, exact and pinv (module docstring); at t*
+    itself (p = 1) the motion of ``side``."""
     before, after = push.window()
     t = np.linspace(max(float(traj.t[0]), t_s - before), t_s + after, WINDOW_POINTS)
     profile = push.disturbance(u, 1.0, t_s - float(traj.t[0])).force_world(
         t - float(traj.t[0])) @ u  # (K,) unit-peak p(t)
-    best = [np.inf, np.inf]
+    best = list(predicted_margins(robot, reference_at(traj, t_s, side), u))
     for tk, pk in zip(t, profile, strict=True):
         if pk > 0.02:
-            ref = traj.sample(min(tk, float(traj.t[-1])))
+            ref = traj.sample(tk)  # after the plan's end: its final rest
             for j, margin in enumerate(predicted_margins(robot, ref, u)):
                 best[j] = min(best[j], margin / pk)
     return best[0], best[1]
@@ -106,7 +107,7 @@ def run_probe(probe: Probe) -> Outcome:
     onset = saturation_onset(robot, probe.traj, _controller(robot, probe.regime),
                              probe.direction, probe.t_s, push=push, side=probe.side)
     return Outcome(onset, *window_prediction(robot, probe.traj, probe.direction, push,
-                                             probe.t_s))
+                                             probe.t_s, probe.side))
 
 
 def probes(ctx: Context) -> list[Probe]:

@@ -50,7 +50,7 @@ def _check_out_dir(out: Path) -> None:
 
 def _reproduce(args: argparse.Namespace) -> int:
     from rfp_sim.reproduce.plans import load_robot
-    from rfp_sim.reproduce.report import run_report
+    from rfp_sim.reproduce.report import ordered_verdicts, run_report
     from rfp_sim.reproduce.section import Context
 
     out = Path(args.out)
@@ -59,8 +59,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     ctx = Context(out_dir=out, quick=args.quick, robot=args.robot, workers=args.workers,
                   use_cache=not args.no_cache)
     report = run_report(ctx, quiet=args.quiet)
-    for res in report.sections:
-        for verdict in res.verdicts:
-            print(f"{verdict.outcome:>8}  {verdict.claim}")
+    for verdict in ordered_verdicts(report.sections):
+        print(f"{verdict.outcome:>8}  {verdict.claim}")
     print(f"wrote {report.readme} ({report.elapsed_s:.0f} s)")
     return 0

@@ -32,7 +32,7 @@ from rfp_sim.errors import RfpSimError
 from rfp_sim.fileio import OutputError, write_atomic, write_json_atomic
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import settings
-from rfp_sim.reproduce.section import Context, Section, SectionResult, Table
+from rfp_sim.reproduce.section import Context, Section, SectionResult, Table, Verdict
 
 #: (module, key, title) of every section, in report order (a module may also be given as the
 #: section callable itself).
@@ -125,9 +125,16 @@ def render_table(table: Table) -> str:
     return "\n".join(lines)
 
 
+def ordered_verdicts(results: Sequence[SectionResult]) -> list[Verdict]:
+    """Every section's verdicts: the listed claims in :data:`CLAIMS` order, then the others."""
+    order = {key: i for i, key in enumerate(CLAIMS)}
+    return sorted((v for res in results for v in res.verdicts),
+                  key=lambda v: order.get(v.key, len(order)))
+
+
 def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str:
-    """The report's README: a header, every section, then every verdict (listed claims in
-    :data:`~rfp_sim.reproduce.claims.CLAIMS` order, then the other findings)."""
+    """The report's README: a header, every section, then every verdict
+    (:func:`ordered_verdicts`)."""
     out = ["# rfp-sim reproduce", "",
            f"Robot `{meta['robot']}`, {'quick' if meta['quick'] else 'full'} run, rfp-sim "
            f"{meta['version']}, {meta['elapsed_s']:.0f} s. Raw numbers: `results.json`; "
@@ -144,9 +151,7 @@ def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str
         out += [f"![{name}]({name})" for name in res.figures]
         if res.figures:
             out.append("")
-    order = {key: i for i, key in enumerate(CLAIMS)}
-    verdicts = sorted((v for res in results for v in res.verdicts),
-                      key=lambda v: order.get(v.key, len(order)))
+    verdicts = ordered_verdicts(results)
     out += ["## All verdicts", "", "| claim | outcome | evidence |", "|---|---|---|"]
     out += [f"| {v.claim} | **{v.outcome}** | {v.evidence} |" for v in verdicts]
     return "\n".join(out) + "\n"

@@ -26,7 +26,7 @@ from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, ou
 PEAK_N, LATERAL_DEG = 350.0, 90.0
 #: Which section decides each claim (for the "not run" lines).
 DECIDED_BY = {"ge_most_robust": "margins_along_motion", "ge_beats_gd": "margins_along_motion",
-              "gf_direction": "impulse", "ip_faster": "solvers", "polytope_slower": "timings",
+              "gf_direction": "impulse", "ip_faster": "solvers", "polytope_slower": "solvers",
               "exact_margin": "validation"}
 
 

@@ -54,32 +54,49 @@ def _study_rate(backend: Backend, episodes: int, seed: int) -> dict[str, float]:
 
 
 def _env_overhead(repeat: int) -> dict[str, float]:
+    """Env ``step`` against the bare ``ClosedLoop.step`` of the same action period and force.
+
+    Each step call is timed; episodes alternate (bare, env) ``repeat`` times. ``env_over_bare``
+    sums, per step index, the fastest of the repeats (a preempted call on a loaded machine
+    does not count, a real cost is in every repeat); ``env_over_bare_whole_episode`` is the
+    ratio of the fastest whole episodes."""
     env = DisturbanceEnv(trajectory=str(PLAN), action_period_s=0.01, max_err_ee_m=10.0)
     action = np.array([0.2, -0.1, 0.05])
     force = env._actions.force_world(action)
     loop, steps = env.parts.loop, env._steps_per_action
     count = loop.steps_planned // steps
+    clock = time.perf_counter
 
-    def bare() -> None:
+    def bare() -> np.ndarray:
+        out = np.empty(count)
         loop.reset(0)
-        for _ in range(count):
+        for i in range(count):
+            start = clock()
             loop.step(force, None, steps)
+            out[i] = clock() - start
+        return out
 
-    def wrapped() -> None:
+    def wrapped() -> np.ndarray:
+        out = np.empty(count)
         env.reset(seed=0)
-        for _ in range(count):
+        for i in range(count):
+            start = clock()
             env.step(action)
+            out[i] = clock() - start
+        return out
 
     bare()
     wrapped()
     t_bare, t_env = [], []
     for _ in range(repeat):  # interleaved, so load changes hit both
-        t_bare.append(best_of(bare, 1))
-        t_env.append(best_of(wrapped, 1))
-    b, e = min(t_bare), min(t_env)
+        t_bare.append(bare())
+        t_env.append(wrapped())
+    b, e = np.min(t_bare, axis=0).sum(), np.min(t_env, axis=0).sum()
+    b_whole, e_whole = min(x.sum() for x in t_bare), min(x.sum() for x in t_env)
     return {"action_period_s": 0.01, "steps_per_episode": count,
-            "bare_us_per_step": 1e6 * b / count, "env_us_per_step": 1e6 * e / count,
-            "env_over_bare": e / b}
+            "bare_us_per_step": float(1e6 * b / count), "env_us_per_step": float(1e6 * e / count),
+            "env_over_bare": float(e / b),
+            "env_over_bare_whole_episode": float(e_whole / b_whole)}
 
 
 def _simulate_vs_before(repeat: int) -> dict[str, float | None]:

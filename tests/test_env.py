@@ -18,6 +18,7 @@ from controllers import default_controller
 from rfp_sim.disturbances import Constant
 from rfp_sim.env import DisturbanceEnv
 from rfp_sim.errors import RfpSimError
+from rfp_sim.polytope import largest_ball_lp
 from rfp_sim.sim import simulate
 from rfp_sim.trajectory import Trajectory
 
@@ -136,6 +137,33 @@ def test_torque_residual_cancelling_the_push_restores_the_undisturbed_run():
     assert np.abs(pushed.q - undisturbed.q).max() > 1e-4  # the push alone moves the arm
     np.testing.assert_allclose(got.q, undisturbed.q, atol=1e-8)
     np.testing.assert_allclose(got.f_ext, pushed.f_ext)
+
+
+def test_observed_margins_are_the_logged_states_margins():
+    """Each step's margins (info and observation) are those of the state it ends on: the log's
+    batched ``state_margins`` of that row, and the LP radii at sampled rows."""
+    env = DisturbanceEnv(trajectory=str(PLAN), disturbance="random", action_period_s=0.05,
+                         max_err_ee_m=1.0)
+    env.reset(seed=4)
+    rows, seen = [], []
+    rng = np.random.default_rng(1)
+    while True:
+        obs, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 3))
+        rows.append(env.parts.loop.k)
+        seen.append((info["margin_exact_n"], info["margin_pinv_n"]))
+        assert obs["margin_exact_n"][0] == np.float32(info["margin_exact_n"])
+        if terminated or truncated:
+            break
+    log, robot = env.parts.loop.log(), env.parts.robot
+    rows, seen = np.array(rows[:-1]), np.array(seen[:-1])  # the last row is past the log
+    np.testing.assert_allclose(seen[:, 0], log.margin_exact_n[rows], rtol=1e-12)
+    np.testing.assert_allclose(seen[:, 1], log.margin_pinv_n[rows], rtol=1e-12)
+    lim = robot.limits
+    for i in (0, len(rows) // 2):
+        J = robot.ee_jacobian(log.q[rows[i]])
+        for j, method in enumerate(("exact", "pinv")):
+            lp = largest_ball_lp(J, log.tau_required[rows[i]], lim.tau_min, lim.tau_max, method)
+            assert seen[i, j] == pytest.approx(lp.radius_n, rel=1e-7)
 
 
 def test_bad_actions_and_settings_are_one_line_errors():

@@ -33,7 +33,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from rfp_sim.env.observation import Observer, current_margins, observation_space
+from rfp_sim.env.observation import CurrentMargins, Observer, observation_space
 from rfp_sim.env.render import FrameRenderer, Viewer
 from rfp_sim.env.reward import ActionMap, reward_terms, total_reward
 from rfp_sim.env.settings import EpisodeSettings
@@ -84,6 +84,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self.action_space = actions.space
         self.observation_space = obs_space
         self._observer = Observer(obs_space)
+        self._margins = CurrentMargins(parts.robot)
         self._steps_per_action = settings.control_steps_per_action * \
             parts.loop.config.control_every
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / settings.action_period_s}
@@ -101,7 +102,8 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self._monitor = FailureMonitor(self.parts.criteria, loop.config.dt_s)
         self._ended = False
         self._f_last = np.zeros(3)
-        obs, info = self._observe(0, np.zeros(3), np.zeros(self.parts.robot.nq, dtype=bool))
+        obs, info = self._observe(0, np.zeros(3), np.zeros(self.parts.robot.nq, dtype=bool),
+                                  False)
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -113,27 +115,27 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         a = self._actions.checked(action)
         parts = self.parts
         loop, run = parts.loop, parts.loop.current()
-        k0 = loop.k
+        k0 = run.k
         loop.step(self._actions.force_world(a), self._actions.torque(a),
                   steps=self._steps_per_action)
-        k1 = loop.k
+        k1, diverged = run.k, run.diverged
         diff = parts.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
-        err = np.sqrt((diff * diff).sum(axis=1))  # (B,) [m]
+        err = np.sqrt(np.add.reduce(diff * diff, axis=1))  # (B,) [m]
         tau = run.tau_cmd[k0:k1]  # (B, n)
         sat = (tau < run.tau_lo) | (tau > run.tau_hi)  # (B, n)
-        failure = self._monitor.update(err, sat.any(axis=1))
-        if failure is None and loop.diverged:
-            failure = Failure(k1, f"diverged: {loop.divergence_reason}")
+        failure = self._monitor.update(err, np.logical_or.reduce(sat, axis=1))
+        if failure is None and diverged:
+            failure = Failure(k1, f"diverged: {run.reason}")
         terminated = failure is not None
         truncated = not terminated and k1 >= loop.steps_planned
         self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
-        row = k1 if not loop.diverged else max(k1 - 1, 0)
-        obs, info = self._observe(row, self._f_last, sat.any(axis=0))
+        row = k1 if not diverged else max(k1 - 1, 0)
+        obs, info = self._observe(row, self._f_last, np.logical_or.reduce(sat, axis=0), diverged)
         terms = reward_terms(self.settings, a, err, sat, terminated)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
                     failure_step=failure.step if failure else -1,
                     saturation_share=terms["saturation"],
-                    err_ee_max_m=float(err.max()) if err.size else 0.0)
+                    err_ee_max_m=float(np.maximum.reduce(err)) if err.size else 0.0)
         if terminated or truncated:
             self._ended = True
             self._record()
@@ -141,17 +143,18 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             self.render()
         return obs, total_reward(self.settings, terms), terminated, truncated, info
 
-    def _observe(self, row: int, f_last: np.ndarray, saturated: np.ndarray | np.bool_
+    def _observe(self, row: int, f_last: np.ndarray, saturated: np.ndarray, diverged: bool
                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        loop, parts = self.parts.loop, self.parts
-        exact, pinv, inside = current_margins(loop, row, f_last)
+        """Observation and info of the state at ``row``; ``saturated`` (n,) is a new array."""
+        parts = self.parts
+        loop, run = parts.loop, parts.loop.current()
+        exact, pinv, inside = self._margins(loop, row, f_last)
         obs = self._observer(loop, row, parts.ee_planned, (exact, pinv), f_last)
-        run = loop.current()
         info = {"t_s": float(run.t[row] - run.t[0]), "margin_exact_n": exact,
-                "margin_pinv_n": pinv, "inside_exact": inside, "saturated": np.array(saturated),
-                "err_ee_m": _norm(parts.ee_planned[row] - run.ee[row]),
+                "margin_pinv_n": pinv, "inside_exact": inside, "saturated": saturated,
+                "err_ee_m": _norm(self._observer.ee_error_m),
                 "err_joint_rad": _norm(run.q_ref[row] - run.q[row]),
-                "f_ext_n": f_last.copy(), "diverged": loop.diverged}
+                "f_ext_n": f_last.copy(), "diverged": diverged}
         return obs, info
 
     def _record(self) -> None:

@@ -22,10 +22,12 @@ in the key order above.
 
 from __future__ import annotations
 
+import math
+
 import gymnasium
 import numpy as np
 
-from rfp_sim.margins import state_margins
+from rfp_sim.polytope.state_balls import StateBall, StateBalls
 from rfp_sim.robot import Robot
 from rfp_sim.sim import ClosedLoop
 
@@ -59,15 +61,28 @@ def observation_space(robot: Robot, speed_bound_rad_s: np.ndarray) -> gymnasium.
     return gymnasium.spaces.Dict({k: boxes[k] for k in KEYS})
 
 
-def current_margins(loop: ClosedLoop, row: int, f_world: np.ndarray
-                    ) -> tuple[float, float, bool]:
-    """Exact and pinv margins [N] of the state at ``row`` and whether ``f_world`` (3,) [N] is
-    in its exact admissible set."""
-    run, robot = loop.current(), loop.robot
-    rows = slice(row, row + 1)
-    m = state_margins(robot, run.jac[rows, :, :robot.nq], run.tau_required(rows),
-                      f_world[None, :], directional=False)
-    return float(m.margin_exact_n[0]), float(m.margin_pinv_n[0]), bool(m.inside_exact[0])
+class CurrentMargins:
+    """Exact and pinv margins [N] of one state of a loop and whether a force is in its exact
+    admissible set: :func:`rfp_sim.margins.state_margins` of that row (the same closed forms,
+    :class:`~rfp_sim.polytope.state_balls.StateBalls`), from the Jacobian and τ_req the loop
+    stored."""
+
+    def __init__(self, robot: Robot) -> None:
+        lim = robot.limits
+        self._balls = StateBalls(lim.tau_min, lim.tau_max, robot.task_dim)
+        self._n = robot.nq
+        axes = list(robot.task_axes)
+        self._axes = None if axes == [0, 1, 2] else axes
+
+    def __call__(self, loop: ClosedLoop, row: int, f_world: np.ndarray) -> StateBall:
+        """The state at ``row`` of the loop's buffers under ``f_world`` (3,) [N]."""
+        run, axes = loop.current(), self._axes
+        jac = run.jac[row, :, :self._n]  # (3, n)
+        tau = run.m_a[row] + run.bias[row] if run.with_margins else \
+            run.tau_required(slice(row, row + 1))[0]  # (n,) [N·m] τ_req (NaN without margins)
+        if axes is None:
+            return self._balls(jac, tau, f_world)
+        return self._balls(jac[axes], tau, f_world[axes])
 
 
 class Observer:
@@ -84,17 +99,25 @@ class Observer:
         self._low = np.concatenate(low).astype(float)  # (D,)
         self._high = np.concatenate(high).astype(float)  # (D,)
         self._flat = np.empty(int(ends[-1]))
+        self._ones = np.ones(int(ends[-1]))
 
     def __call__(self, loop: ClosedLoop, row: int, ee_planned: np.ndarray,
                  margins: tuple[float, float], f_last: np.ndarray) -> dict[str, np.ndarray]:
         """The observation of the state at ``row`` of the loop's buffers (table above)."""
         run, flat, sl = loop.current(), self._flat, self._slices
         duration = max(loop.steps_planned * loop.config.dt_s, 1e-12)
-        flat[sl[0]], flat[sl[1]] = run.q[row], run.v[row]
-        flat[sl[2]], flat[sl[3]] = run.q_ref[row], run.v_ref[row]
-        flat[sl[4]] = min(row * loop.config.dt_s / duration, 1.0)
+        np.concatenate((run.q[row], run.v[row], run.q_ref[row], run.v_ref[row]),
+                       out=flat[:sl[4].start])
+        flat[sl[4].start] = min(row * loop.config.dt_s / duration, 1.0)
         np.subtract(ee_planned[row], run.ee[row], out=flat[sl[5]])
-        flat[sl[6]], flat[sl[7]], flat[sl[8]] = margins[0], margins[1], f_last
-        clipped = np.clip(np.where(np.isnan(flat), 0.0, flat), self._low, self._high)
-        values = clipped.astype(np.float32)
+        flat[sl[6].start], flat[sl[7].start], flat[sl[8]] = margins[0], margins[1], f_last
+        if math.isnan(flat.dot(self._ones)):  # a NaN (or inf − inf) somewhere: NaN → 0
+            flat = np.where(np.isnan(flat), 0.0, flat)
+        values = np.empty(flat.shape[0], dtype=np.float32)  # clipped in float64, then rounded
+        np.minimum(np.maximum(flat, self._low), self._high, out=values)
         return {key: values[s] for key, s in zip(KEYS, sl, strict=True)}
+
+    @property
+    def ee_error_m(self) -> np.ndarray:
+        """The EE error (3,) [m] of the last observation before clipping (a view)."""
+        return self._flat[self._slices[5]]

@@ -27,6 +27,8 @@ all of them); e_fail = ``max_err_ee_m``, w_effort = ``effort_weight``, w_fail =
 
 from __future__ import annotations
 
+import math
+
 import gymnasium
 import numpy as np
 
@@ -53,21 +55,25 @@ class ActionMap:
             self.scale = settings.torque_fraction * limit  # (n,) [N·m]
         dim = self.scale.shape[0]
         self.space = gymnasium.spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
+        self._shape = (dim,)
+        self._all_axes = self.axes == [0, 1, 2]
 
     def checked(self, action: object) -> np.ndarray:
         """The action as float64 (dim,) in [−1, 1] (clipped), or an :class:`ActionError`."""
         a = np.asarray(action, dtype=float)
-        if a.shape != self.space.shape:
-            raise ActionError(f"{self.mode} action must have shape {self.space.shape}, "
-                              f"got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ActionError(f"{self.mode} action must be finite, got {a.tolist()}")
+        if a.shape != self._shape:
+            raise ActionError(f"{self.mode} action must have shape {self._shape}, got {a.shape}")
+        values = a.tolist()
+        if not all(map(math.isfinite, values)):
+            raise ActionError(f"{self.mode} action must be finite, got {values}")
         return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def force_world(self, a: np.ndarray) -> np.ndarray | None:
         """The EE force (3,) [N] of a ``force`` action (None in ``torque`` mode)."""
         if self.mode != "force":
             return None
+        if self._all_axes:
+            return self.scale * a
         f = np.zeros(3)
         f[self.axes] = self.scale * a
         return f
@@ -81,12 +87,16 @@ def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
                  saturated: np.ndarray, terminated: bool) -> dict[str, float]:
     """The terms of one step: EE errors (B,) [m] and saturation flags (B, n) of its physics
     steps, the checked action and whether the episode failed."""
-    err = err_ee_m if np.isfinite(err_ee_m).all() else \
+    total = float(np.add.reduce(err_ee_m))  # non-finite if an error is (or on overflow)
+    err = err_ee_m if math.isfinite(total) else \
         np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)  # NaN counts as a failure's error
-    tracking = float(err.mean()) / settings.max_err_ee_m if err.size else 0.0
+    if err is not err_ee_m:
+        total = float(np.add.reduce(err))
+    tracking = total / err.size / settings.max_err_ee_m if err.size else 0.0
     return {"tracking": tracking,
-            "saturation": float(saturated.mean()) if saturated.size else 0.0,
-            "effort": float(np.dot(a, a) / a.size),
+            "saturation": int(np.add.reduce(saturated, axis=None)) / saturated.size
+            if saturated.size else 0.0,
+            "effort": float(a.dot(a)) / a.size,
             "failure": float(terminated)}
 
 

@@ -61,15 +61,16 @@ class FailureMonitor:
         offset, self._offset = self._offset, self._offset + len(err_ee_m)
         first = len(err_ee_m)
         reason = ""
-        too_far = np.flatnonzero(~(err_ee_m <= self.criteria.max_err_ee_m))  # NaN fails too
-        if too_far.size:
-            first = int(too_far[0])
+        bound = self.criteria.max_err_ee_m
+        if first and not np.maximum.reduce(err_ee_m) <= bound:  # the max is NaN if one is
+            first = int(np.flatnonzero(~(err_ee_m <= bound))[0])  # NaN fails too
             reason = (f"EE tracking error {float(err_ee_m[first]) * 1e3:.3g} mm above "
-                      f"{self.criteria.max_err_ee_m * 1e3:.3g} mm")
+                      f"{bound * 1e3:.3g} mm")
         sat = np.asarray(saturated_any, dtype=bool)
-        if math.isfinite(self._streak_limit) and sat.size and not sat.any():
+        streaks = math.isfinite(self._streak_limit) and sat.size > 0
+        if streaks and not np.logical_or.reduce(sat, axis=None):
             self._streak = 0  # what _streaks gives for a block without saturation
-        elif math.isfinite(self._streak_limit) and sat.size:
+        elif streaks:
             run = _streaks(sat, self._streak)
             long_enough = np.flatnonzero(run >= self._streak_limit)
             if long_enough.size and long_enough[0] < first:

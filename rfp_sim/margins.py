@@ -14,8 +14,8 @@ controller applies once the plan has ended. :func:`node_torques` builds
 
 * :func:`plan_margins` — per node of a planned trajectory (the evaluation of the paper's §7.2),
   with the robot's physical torque limits (not a planning ``torque_scale``). Used by
-  ``rfp-sim margins``, the planner tests and the recordings' planned-margin points.
-  It also reports the margins **along the motion**
+  ``rfp-sim margins`` and the planner tests; :func:`node_margins` is its node part alone
+  (the recordings' planned-margin points). It also reports the margins **along the motion**
   :meth:`~rfp_sim.trajectory.Trajectory.sample` reproduces, with torque
   :math:`\tau(t) = M(q)\,a + h(q, v)` of that motion: at each node both one-sided values
   (``margin_before_n`` with the acceleration of the interval that ends there, g(q_1) at the
@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from rfp_sim.polytope import directional_margin, largest_ball, residual_balls
+from rfp_sim.polytope import Ball, directional_margin, largest_ball, residual_balls
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -105,22 +105,33 @@ def node_torques(traj: Trajectory, robot: Robot) -> np.ndarray:
     return stack_node_torques(traj.tau, traj.q[-1], robot)
 
 
-def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
-                 residual: bool = True) -> NodeMargins:
-    """Margins of P'(q, τ) (of P(q) with ``residual=False``) at the nodes and along the
-    motion (module docstring)."""
+def node_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
+                 residual: bool = True) -> Ball:
+    """Largest balls of P'(q_k, τ̄_k) (of P(q_k) with ``residual=False``) at the M nodes alone:
+    radius (M,) [N] and unit worst direction (M, m) — :func:`plan_margins` without the
+    motion."""
     traj.check_robot(robot)
     lim = robot.limits
     jac = np.stack([robot.ee_jacobian(q) for q in traj.q])  # (M, m, n)
     tau = node_torques(traj, robot) if residual else None
-    ball = largest_ball(jac, tau, lim.tau_min, lim.tau_max, method)
+    return largest_ball(jac, tau, lim.tau_min, lim.tau_max, method)
+
+
+def plan_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
+                 residual: bool = True) -> NodeMargins:
+    """Margins of P'(q, τ) (of P(q) with ``residual=False``) at the nodes and along the
+    motion (module docstring)."""
+    lim = robot.limits
+    ball = node_margins(traj, robot, method, residual=residual)
+    tau = node_torques(traj, robot) if residual else None
+    jac_end = robot.ee_jacobian(traj.q[-1])  # (m, n)
 
     def margin(t: np.ndarray, side: str) -> np.ndarray:  # along the motion, (K,) [N]
         return motion_margins(traj, robot, t, method, side=side, residual=residual)
 
     t = traj.t
     rest_start = float(margin(t[:1], "left")[0])  # at rest before t_1: g(q_1)
-    rest_end = float(largest_ball(jac[-1], None if tau is None else tau[-1], lim.tau_min,
+    rest_end = float(largest_ball(jac_end, None if tau is None else tau[-1], lim.tau_min,
                                   lim.tau_max, method).radius_n)
     s = np.linspace(0.0, 1.0, GRID_POINTS)
     grid = t[:-1, None] + s[None, :] * np.diff(t)[:, None]  # (M-1, S) [s]

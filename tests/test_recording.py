@@ -17,7 +17,8 @@ from test_polytope_directional import lp_exit
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbances import Impulse, Step
 from rfp_sim.errors import RfpSimError
-from rfp_sim.polytope import residual_force_polytope
+from rfp_sim.margins import node_torques
+from rfp_sim.polytope import largest_ball_lp, residual_force_polytope
 from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
 from rfp_sim.sim import simulate
 
@@ -92,7 +93,11 @@ def test_series_equal_the_arrays(runs, recorded):
         np.testing.assert_allclose(times, log.t, atol=1e-9)
     torque = np.array(timed["/run/torque/cmd"]["Scalars:scalars"])
     np.testing.assert_allclose(torque, log.tau_cmd / robot.limits.tau_max, atol=1e-12)
-    assert len(timed["/run/margin/planned_exact"]["Scalars:scalars"]) == traj.num_nodes
+    planned = np.array(timed["/run/margin/planned_exact"]["Scalars:scalars"])[:, 0]
+    lim = robot.limits  # the node margins: an LP at each node torque (g(q_M) at the last)
+    lp = [largest_ball_lp(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max).radius_n
+          for q, tau in zip(traj.q, node_torques(traj, robot), strict=True)]
+    np.testing.assert_allclose(planned, lp, rtol=1e-9)
     # 3-D at the default 100 Hz: one transform per body and frame, arrows, admissible sets
     assert len(timed["/run/world/robot/kuka_lwr4_link4"]["Transform3D:translation"]) == 100
     arrows = np.array([v[0] for v in timed["/run/world/force"]["Arrows3D:vectors"]])

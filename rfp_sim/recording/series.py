@@ -10,7 +10,7 @@ import numpy as np
 import rerun as rr
 from rerun import ComponentColumn
 
-from rfp_sim.margins import plan_margins
+from rfp_sim.margins import node_margins
 from rfp_sim.recording.style import (
     DIRECTIONAL_EXACT,
     DIRECTIONAL_PINV,
@@ -103,10 +103,10 @@ def log_series(stream: Sink, root: str, robot: Robot, log: SimLog,
         _gapped(stream, f"{root}/margin/{leaf}", t, values)
     if traj is not None:
         for method, style in (("exact", PLANNED_EXACT), ("pinv", PLANNED_PINV)):
-            planned = plan_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
+            planned = node_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
             path = f"{root}/margin/planned_{method}"
             _points(stream, path, style, style.width)
-            send_scalars(stream, path, time_column(planned.t - traj.t[0]), planned.margin_n)
+            send_scalars(stream, path, time_column(traj.t - traj.t[0]), planned.radius_n)
     _line(stream, f"{root}/error/joint_rad", ERR_JOINT)
     send_scalars(stream, f"{root}/error/joint_rad", index, log.err_joint_rad)
     _line(stream, f"{root}/error/ee_mm", ERR_EE)

@@ -41,8 +41,8 @@ so that one weight w means the same for every objective (unscaled, g_C's ~1e-7 w
 swamped by the penalty, ~1 at w = 0.1); the penalty is further reduced where the scaled
 objective's gradient at the guess is weaker than its own (``_balance_penalty``).
 ``objective_value`` in the metadata is the paper's unscaled value f, without the penalty.
-With IPOPT and an MX objective (g_F) the Lagrangian Hessian is assembled by
-:func:`~planners.mx_hessian.mx_hessian_lagrangian`.
+With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.lagrangian_hessian`
+(each node function of the constraints differentiated once, :mod:`planners.stage_hessian`).
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
@@ -57,11 +57,12 @@ import casadi as cs
 import numpy as np
 
 from planners.initial_guess import board_path_guess, warm_start_guess
-from planners.mx_hessian import mx_hessian_lagrangian
+from planners.lagrangian_hessian import lagrangian_hessian
 from planners.objectives import build_objective
 from planners.problem import PlanningProblem
 from planners.progress import IterationWatch, ProgressPrinter
 from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
+from planners.stage_hessian import constraint_hessian
 from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
@@ -103,8 +104,8 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                          acceptable_tol=1e-3, acceptable_iter=5, acceptable_dual_inf_tol=1e10,
                          acceptable_constr_viol_tol=1e-9, acceptable_obj_change_tol=1e-5)
         opts["ipopt"] = ipopt
-        if isinstance(nlp_dict["x"], cs.MX) and "hessian_approximation" not in ipopt:
-            opts["hess_lag"] = mx_hessian_lagrangian(nlp.x, nlp.g, nlp_dict["x"], nlp_dict["f"])
+        if "hessian_approximation" not in ipopt:
+            opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"])
         return opts
     opts.update(qpsol="daqp", max_iter=int(problem.max_iter), print_header=False,
                 print_iteration=False, print_status=False, tol_pr=1e-10,
@@ -115,6 +116,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
         opts["lbfgs_memory"] = 10
     else:
         opts["hess_lag"] = ConvexifiedHessian(nlp_dict["x"], nlp_dict["f"], nlp_dict["g"],
+                                              constraint_hessian(nlp),
                                               nlp.lbg == nlp.ubg, nlp.lbx, nlp.ubx)
     return opts
 

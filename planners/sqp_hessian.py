@@ -56,26 +56,30 @@ ACTIVE_TOL = 1e-9
 class ConvexifiedHessian(cs.Callback):
     """``hess_lag`` for sqpmethod: (x, p, lam_f, lam_g) → H (nx, nx), sparse, PD.
 
+    ``hess_g`` (x, lam_g) → ∇²(λᵀg) is the constraints' Hessian
+    (:func:`planners.stage_hessian.constraint_hessian`); the objective's is taken on f.
+
     ``delta_history`` records δ at each call (for diagnostics).
     """
 
-    def __init__(self, x: Symbolic, f: Symbolic, g: Symbolic, equality: np.ndarray,
-                 lbx: np.ndarray | None = None, ubx: np.ndarray | None = None,
-                 rho: float = RHO) -> None:
+    def __init__(self, x: Symbolic, f: Symbolic, g: Symbolic, hess_g: cs.Function,
+                 equality: np.ndarray, lbx: np.ndarray | None = None,
+                 ubx: np.ndarray | None = None, rho: float = RHO) -> None:
         cs.Callback.__init__(self)
         self.nx, self.ng = x.shape[0], g.shape[0]
         self.equality = np.asarray(equality, bool)
         self.lbx = np.full(self.nx, -np.inf) if lbx is None else np.asarray(lbx, float)
         self.ubx = np.full(self.nx, np.inf) if ubx is None else np.asarray(ubx, float)
-        sym: Any = cs.MX.sym if isinstance(x, cs.MX) else cs.SX.sym
-        lam_f, lam_g = sym("lam_f"), sym("lam_g", self.ng)
-        w_g, w_x = sym("w_g", self.ng), sym("w_x", self.nx)
-        hess = cs.hessian(lam_f * f + cs.dot(lam_g, g), x)[0]
-        jac = cs.jacobian(g, x)
-        augmented = (hess + rho * cs.mtimes(jac.T, cs.mtimes(cs.diag(w_g), jac))
-                     + rho * cs.diag(w_x))
-        self._hess = cs.Function("hess_augmented", [x, lam_f, lam_g, w_g, w_x], [augmented])
-        self._row_norms2 = cs.Function("row_norms2", [x], [cs.sum2(jac**2)])
+        hess_f = cs.Function("hess_f", [x], [cs.hessian(f, x)[0]])
+        jac_fn = cs.Function("jac_g", [x], [cs.jacobian(g, x)])
+        x_mx, lam_f = cs.MX.sym("x", self.nx), cs.MX.sym("lam_f")
+        lam_g = cs.MX.sym("lam_g", self.ng)
+        w_g, w_x = cs.MX.sym("w_g", self.ng), cs.MX.sym("w_x", self.nx)
+        jac = jac_fn(x_mx)
+        augmented = (lam_f * hess_f(x_mx) + hess_g(x_mx, lam_g)
+                     + rho * cs.mtimes(jac.T, cs.mtimes(cs.diag(w_g), jac)) + rho * cs.diag(w_x))
+        self._hess = cs.Function("hess_augmented", [x_mx, lam_f, lam_g, w_g, w_x], [augmented])
+        self._row_norms2 = cs.Function("row_norms2", [x_mx], [cs.sum2(jac**2)])
         self._sp = self._hess.sparsity_out(0)
         self._ldl = cs.Linsol("pd_test", "ldl", self._sp)
         self._eye = cs.DM.eye(self.nx)

@@ -76,6 +76,20 @@ class Block:
         return cs.DM(self.scale) * self.sym
 
 
+@dataclass(frozen=True)
+class CallRows:
+    r"""Rows ``start : start + size`` of g that are :math:`W \operatorname{vec}(fn(args)) + c(x)`
+    with every argument and c affine in x: their Hessian is fn's, built once for all nodes
+    (:mod:`planners.stage_hessian`). ``weights`` W is (size, outputs), or None for I."""
+
+    start: int
+    size: int
+    fn: cs.Function
+    args: tuple[cs.SX, ...]
+    weights: np.ndarray | None = None
+    affine: cs.SX | None = None
+
+
 @dataclass
 class Transcription:
     """An NLP under construction: variable blocks and constraint rows, all SX."""
@@ -84,6 +98,7 @@ class Transcription:
     robot: Robot
     blocks: list[Block] = field(default_factory=list)
     rows: list[tuple[str, cs.SX, np.ndarray, np.ndarray]] = field(default_factory=list)
+    calls: list[CallRows] = field(default_factory=list)
 
     # ------------------------------------------------------------------ building
     def add_variable(self, name: str, shape: tuple[int, int], lb: np.ndarray | float,
@@ -104,6 +119,24 @@ class Transcription:
         k = flat.shape[0]
         self.rows.append((name, flat, np.broadcast_to(lb, (k,)).astype(float),
                           np.broadcast_to(ub, (k,)).astype(float)))
+
+    def add_call(self, name: str, fn: cs.Function, args: Sequence[cs.SX | np.ndarray],
+                 lb: np.ndarray | Sequence[float] | float,
+                 ub: np.ndarray | Sequence[float] | float, *,
+                 weights: np.ndarray | None = None, affine: cs.SX | None = None) -> cs.SX:
+        """Rows ``lb <= W vec(fn(*args)) + affine <= ub`` whose Hessian is taken per call
+        (:class:`CallRows`); ``args`` and ``affine`` must be affine in x (a non-affine
+        argument is still correct, only not cheaper). Returns the rows' expression."""
+        out = cs.vertcat(*[cs.vec(o) for o in fn.call(list(args))])
+        expr = out if weights is None else cs.mtimes(cs.DM(weights), out)
+        if affine is not None:
+            expr = expr + cs.vec(affine)
+        start = sum(r[1].shape[0] for r in self.rows)
+        self.add_constraint(name, expr, lb, ub)
+        self.calls.append(CallRows(start, expr.shape[0], fn, tuple(cs.SX(a) for a in args),
+                                   None if weights is None else np.asarray(weights, float),
+                                   None if affine is None else cs.vec(affine)))
+        return expr
 
     # ------------------------------------------------------------------ assembled NLP
     @property
@@ -196,39 +229,38 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
         accel = (v[:, k + 1] - v[:, k]) / h
         step = 0.5 * (v[:, k] + v[:, k + 1]) if trapezoidal else v[:, k]
         nlp.add_constraint(f"euler_q_{k}", q[:, k + 1] - q[:, k] - h * step, 0.0, 0.0)
-        nlp.add_constraint(f"euler_v_{k}",
-                           dyn.inverse_dynamics(q[:, k], v[:, k], accel) - tau[:, k], 0.0, 0.0)
+        nlp.add_call(f"euler_v_{k}", dyn.inverse_dynamics, (q[:, k], v[:, k], accel), 0.0, 0.0,
+                     affine=-tau[:, k])
         # (the torque defect stays in N m: a residual δ changes v_{k+1} by h M⁻¹ δ)
 
-    positions = [dyn.ee_position(q[:, k]) for k in range(M)]
-    nlp.add_constraint("ee_start", positions[0] - problem.task.p_start_m, 0.0, 0.0)
-    nlp.add_constraint("ee_end", positions[-1] - problem.task.p_end_m, 0.0, 0.0)
+    ee = dyn.ee_position
+    nlp.add_call("ee_start", ee, (q[:, 0],), problem.task.p_start_m, problem.task.p_start_m)
+    nlp.add_call("ee_end", ee, (q[:, -1],), problem.task.p_end_m, problem.task.p_end_m)
     centre, normal, u_axis, w_axis = board.center, board.normal, board.u, board.w
     first = 1 if trapezoidal else 2  # Euler: node 2 equals node 1 (q_2 = q_1 + h v_1, v_1 = 0)
-    for k in range(first, M - 1):
-        rel = positions[k] - centre
-        nlp.add_constraint(f"board_plane_{k}", cs.dot(normal, rel), 0.0, 0.0)
-        nlp.add_constraint(f"board_edges_{k}", cs.vertcat(cs.dot(u_axis, rel),
-                                                         cs.dot(w_axis, rel)),
-                           [-board.half_width_m, -board.half_height_m],
-                           [board.half_width_m, board.half_height_m])
+    for k in range(first, M - 1):  # rows n·(p − c) = 0, |u·(p − c)| <= a, |w·(p − c)| <= b
+        plane, edges = normal @ centre, np.array([u_axis @ centre, w_axis @ centre])
+        half = np.array([board.half_width_m, board.half_height_m])
+        nlp.add_call(f"board_plane_{k}", ee, (q[:, k],), plane, plane, weights=normal[None, :])
+        nlp.add_call(f"board_edges_{k}", ee, (q[:, k],), edges - half, edges + half,
+                     weights=np.vstack([u_axis, w_axis]))
 
-    hold = dyn.bias_forces(q[:, -1], zero)  # g(q_M): holding torque of the rest pose
-    nlp.add_constraint("hold_final", hold, tau_lo, tau_hi)
+    # g(q_M): holding torque of the rest pose
+    hold = nlp.add_call("hold_final", dyn.bias_forces, (q[:, -1], zero), tau_lo, tau_hi)
     before = None
     if problem.one_sided_margins:  # the acceleration jumps at each node of a trapezoidal plan
-        before = cs.horzcat(dyn.bias_forces(q[:, 0], zero), *[
-            dyn.inverse_dynamics(q[:, k], v[:, k], (v[:, k] - v[:, k - 1]) / h)
-            for k in range(1, M)])
         # the motion's torque just before each node stays within the limits too (just after
-        # node k it is τ_k, bounded as a variable)
-        nlp.add_constraint("tau_before", before[:, 1:], np.tile(tau_lo, M - 1),
-                           np.tile(tau_hi, M - 1))  # column-major: node by node
-        middle = cs.horzcat(*[  # and at the middle of each interval (q quadratic, a = a_k)
-            dyn.inverse_dynamics(q[:, k] + 0.25 * h * (v[:, k] + 0.5 * (v[:, k] + v[:, k + 1])),
-                                 0.5 * (v[:, k] + v[:, k + 1]), (v[:, k + 1] - v[:, k]) / h)
-            for k in range(M - 1)])
-        nlp.add_constraint("tau_middle", middle, np.tile(tau_lo, M - 1), np.tile(tau_hi, M - 1))
+        # node k it is τ_k, bounded as a variable), and at the middle of each interval
+        # (q quadratic, a = a_k); one call per node, in node order
+        before = cs.horzcat(dyn.bias_forces(q[:, 0], zero), *[
+            nlp.add_call(f"tau_before_{k}", dyn.inverse_dynamics,
+                         (q[:, k], v[:, k], (v[:, k] - v[:, k - 1]) / h), tau_lo, tau_hi)
+            for k in range(1, M)])
+        for k in range(M - 1):
+            v_mid = 0.5 * (v[:, k] + v[:, k + 1])
+            nlp.add_call(f"tau_middle_{k}", dyn.inverse_dynamics,
+                         (q[:, k] + 0.25 * h * (v[:, k] + v_mid), v_mid,
+                          (v[:, k + 1] - v[:, k]) / h), tau_lo, tau_hi)
     variables = TrajectoryVariables(
         q=q, v=v, tau=tau, node_tau=cs.horzcat(tau, hold),
         jacobians=tuple(dyn.ee_jacobian(q[:, k]) for k in range(M)), before_tau=before)

@@ -54,3 +54,27 @@ def test_volume_callback_gradient_matches_finite_differences(lwr):
         bm[i] -= eps
         fd = (float(cb(A, bp)) - float(cb(A, bm))) / (2 * eps)
         assert g[i] == pytest.approx(fd, rel=1e-5)
+
+
+@pytest.mark.parametrize(("objective", "integrator"), [("gA", "trapezoidal"), ("gE", "euler")])
+def test_stage_hessian_equals_casadis_hessian_of_the_whole_graph(lwr, objective, integrator):
+    """The constraints' Hessian assembled call by call = cs.hessian of λᵀg at random points."""
+    from planners.api import planning_problem
+    from planners.objectives import build_objective
+    from planners.stage_hessian import constraint_hessian
+    from planners.transcription import transcribe
+
+    _, problem = planning_problem(lwr, objective, intervals=3, integrator=integrator)
+    nlp, var = transcribe(problem, lwr)
+    build_objective(nlp, var)
+    x, g = nlp.x, nlp.g
+    lam = cs.SX.sym("lam", g.shape[0])
+    whole = cs.Function("whole", [x, lam], [cs.hessian(cs.dot(lam, g), x)[0]])
+    staged = constraint_hessian(nlp)
+    assert nlp.calls, "no rows were recorded as calls"
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        x0, l0 = rng.uniform(-1.0, 1.0, x.shape[0]), rng.normal(size=g.shape[0])
+        reference = np.asarray(whole(x0, l0))
+        assert np.abs(np.asarray(staged(x0, l0)) - reference).max() <= 1e-12 * np.abs(
+            reference).max()

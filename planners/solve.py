@@ -44,6 +44,13 @@ objective's gradient at the guess is weaker than its own (``_balance_penalty``).
 With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.lagrangian_hessian`
 (each node function of the constraints differentiated once, :mod:`planners.stage_hessian`).
 
+**Initial guess.** A warm start if given; otherwise the board-path guess of
+:mod:`planners.initial_guess`, except for g_F (not the paper-faithful baseline), which starts
+from the g_A plan of the same problem (solved first with IPOPT; its time counts in
+``build_time_s``): from the board-path guess IPOPT stalls for some cone directions (from 90°
+and 270° with the exact polytope it reaches 500 iterations, while from the g_A plan it
+converges in 40–130).
+
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
 trajectory marked ``failed`` (for ``--keep-failed``).
@@ -52,6 +59,7 @@ trajectory marked ``failed`` (for ``--keep-failed``).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import casadi as cs
 import numpy as np
@@ -172,8 +180,7 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
         term = build_paper_objective(nlp, var)
     else:
         term = build_objective(nlp, var)
-    guess = board_path_guess(robot, problem) if warm_start is None else warm_start_guess(
-        robot, problem, warm_start)
+    guess = _initial_guess(problem, robot, warm_start)
     guess.update(term.initial(guess))
     x0 = nlp.pack(guess)
     f0 = _cost_at(nlp, term, x0)
@@ -236,6 +243,22 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
             f"(max constraint violation {violation:.3g})",
             problem=problem, stats={**stats, "trajectory": traj})
     return traj
+
+
+def _initial_guess(problem: PlanningProblem, robot: Robot,
+                   warm_start: Trajectory | None) -> dict[str, np.ndarray]:
+    """The warm start if given; for g_F the g_A plan of the same problem (module docstring);
+    otherwise, or if that fails, the board-path guess."""
+    if warm_start is not None:
+        return warm_start_guess(robot, problem, warm_start)
+    if problem.objective == "gF" and problem.baseline is None:
+        start_problem = replace(problem, objective="gA", solver="ipopt", hessian="exact",
+                                smoothing=0.0)
+        try:
+            return warm_start_guess(robot, problem, solve(start_problem, robot))
+        except PlanningFailed:
+            pass
+    return board_path_guess(robot, problem)
 
 
 def term_counts(term: ObjectiveTerm) -> dict:

@@ -106,7 +106,8 @@ def log_series(stream: Sink, root: str, robot: Robot, log: SimLog,
             planned = node_margins(traj, robot, method)  # all M nodes, g(q_M) at the last
             path = f"{root}/margin/planned_{method}"
             _points(stream, path, style, style.width)
-            send_scalars(stream, path, time_column(traj.t - traj.t[0]), planned.radius_n)
+            send_scalars(stream, path, time_column(traj.t - traj.t[0]),
+                         np.asarray(planned.radius_n))
     _line(stream, f"{root}/error/joint_rad", ERR_JOINT)
     send_scalars(stream, f"{root}/error/joint_rad", index, log.err_joint_rad)
     _line(stream, f"{root}/error/ee_mm", ERR_EE)

@@ -151,6 +151,7 @@ def test_rerun_reuses_every_plan_and_gives_the_same_report(report):
     (["--workers", "0"], "--workers"),
     (["--robot", "no_such_arm"], "no_such_arm"),
     (["--quick", "--bogus"], "--bogus"),
+    (["--robot", "planar_3dof"], "no whiteboard"),
 ])
 def test_bad_options_are_one_line_and_exit_2(argv, words, tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "r"), *argv]) == 2
@@ -159,12 +160,14 @@ def test_bad_options_are_one_line_and_exit_2(argv, words, tmp_path, capsys):
     assert not (tmp_path / "r" / "README.md").exists()
 
 
-def test_out_that_is_a_file_is_refused(tmp_path, capsys):
-    target = tmp_path / "file"
-    target.write_text("x")
-    assert main(["reproduce", "--out", str(target), "--quick"]) == 2
+@pytest.mark.parametrize("out", ["file", ""])
+def test_out_that_is_a_file_or_empty_is_refused(out, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "file").write_text("x")
+    assert main(["reproduce", "--out", out, "--quick"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--out" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
 def test_quasi_static_onsets_match_the_exact_set_within_2_percent(report):

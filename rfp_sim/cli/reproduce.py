@@ -49,13 +49,20 @@ def _check_out_dir(out: Path) -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from rfp_sim.errors import RfpSimError
     from rfp_sim.reproduce.plans import load_robot
     from rfp_sim.reproduce.report import ordered_verdicts, run_report
     from rfp_sim.reproduce.section import Context
 
     out = Path(args.out)
+    if not args.out.strip():
+        raise RfpSimError("--out: empty path; name the report folder")
     _check_out_dir(out)
-    load_robot(args.robot, 0.0)  # an unknown robot is one line before any work
+    robot = load_robot(args.robot, 0.0)  # an unknown robot is one line before any work
+    if robot.whiteboard is None:
+        raise RfpSimError(f"--robot {args.robot}: has no whiteboard (task space of dimension "
+                          f"{robot.task_dim}); the report plans the paper's whiteboard task, "
+                          "choose a 7-DoF arm such as kuka_lwr4 or kuka_iiwa14")
     ctx = Context(out_dir=out, quick=args.quick, robot=args.robot, workers=args.workers,
                   use_cache=not args.no_cache)
     report = run_report(ctx, quiet=args.quiet)

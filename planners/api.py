@@ -91,16 +91,18 @@ def plan(
     *,
     warm_start: Trajectory | str | os.PathLike[str] | None = None,
     progress: bool = False,
+    history: bool = False,
     **options: Any,
 ) -> Trajectory:
     """Plan one trajectory on the robot's whiteboard.
 
     ``options`` are the keywords of :func:`planning_problem` (``intervals``, ``duration_s``,
     ``solver``, ``integrator``, ...). ``warm_start`` is a trajectory (or its file) to start
-    the solver from; ``progress`` prints the iterations.
+    the solver from; ``progress`` prints the iterations; ``history`` records them in
+    ``meta.history`` (objective and infeasibility per iterate, the paper's Fig. 6).
     """
     robot, problem = planning_problem(robot, objective, **options)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
         warm_start = Trajectory.load(warm_start)  # checked as a guess by warm_start_guess
-    return solve(problem, robot, warm_start=warm_start, progress=progress)
+    return solve(problem, robot, warm_start=warm_start, progress=progress, history=history)
 

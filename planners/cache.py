@@ -66,24 +66,30 @@ def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
 
     With ``use_cache=False`` it plans and neither reads nor writes the cache. A
     ``warm_start`` changes where the solver starts, not the problem, so a call with one
-    always plans (and does not store its result).
+    always plans (and does not store its result). ``history=True`` asks for the solver's
+    iterations in ``meta.history``: recording them does not change the plan, so it is not
+    part of the key, but an entry stored without them is planned again (and replaced by the
+    same plan with its history).
     """
     warm_start = plan_kwargs.pop("warm_start", None)
     progress = bool(plan_kwargs.pop("progress", False))
+    history = bool(plan_kwargs.pop("history", False))
     robot, problem = planning_problem(robot, objective, **plan_kwargs)
     if warm_start is not None and not isinstance(warm_start, Trajectory):
         warm_start = Trajectory.load(warm_start)  # checked as a guess by warm_start_guess
     if not use_cache or warm_start is not None:
-        return solve(problem, robot, warm_start=warm_start, progress=progress)
+        return solve(problem, robot, warm_start=warm_start, progress=progress, history=history)
     path = cache_path(robot, problem)
     try:
         if path.is_file():
-            return Trajectory.load(path, robot=robot)
+            stored = Trajectory.load(path, robot=robot)
+            if stored.meta.history is not None or not history:
+                return stored
     except RfpSimError:
         pass  # a broken or stale entry: plan again and replace it below
     except OSError as e:
         _warn(path.parent, "cannot be read", e)
-    traj = solve(problem, robot, progress=progress)
+    traj = solve(problem, robot, progress=progress, history=history)
     try:
         traj.save(path)
     except (OSError, OutputError) as e:

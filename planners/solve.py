@@ -60,7 +60,7 @@ from planners.initial_guess import board_path_guess, warm_start_guess
 from planners.mx_hessian import mx_hessian_lagrangian
 from planners.objectives import build_objective
 from planners.problem import PlanningProblem
-from planners.progress import IterationWatch, ProgressPrinter
+from planners.progress import IterationRecorder, IterationWatch, ProgressPrinter
 from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
 from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
@@ -160,8 +160,14 @@ def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray, *,
 
 
 def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | None = None,
-          progress: bool = False) -> Trajectory:
-    """Transcribe, solve and return the plan; raises PlanningFailed if it does not converge."""
+          progress: bool = False, history: bool = False) -> Trajectory:
+    """Transcribe, solve and return the plan; raises PlanningFailed if it does not converge.
+
+    ``progress`` prints a line per iteration; ``history`` records the objective and the
+    infeasibility at each iterate into ``meta.history`` (:class:`~planners.progress.
+    IterationRecorder`; one row per call: the initial point and every iteration of each
+    attempt, so ``iterations + attempts`` rows). Neither changes the solve.
+    """
     start = time.perf_counter()
     nlp, var = transcribe(problem, robot)
     if problem.baseline == "paper":
@@ -180,9 +186,14 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
         _balance_penalty(nlp, term, x0, scale)
     lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
     to_value = (1.0 if term.sense == "min" else -1.0) / scale  # solver's f -> paper's units
+    penalty = (None if term.penalty is None else
+               cs.Function("penalty", [nlp.x], [term.penalty]))  # the paper's value without it
     watch = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                             label=f"plan {problem.objective}", objective_factor=to_value)
-             if progress else IterationWatch(len(x0), len(lbg)))
+                             label=f"plan {problem.objective}", objective_factor=to_value,
+                             penalty=penalty)
+             if progress else IterationRecorder(len(x0), len(lbg), lbx, ubx, lbg, ubg,
+                                                objective_factor=to_value, penalty=penalty)
+             if history else IterationWatch(len(x0), len(lbg)))
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
     with deferred_signals():  # a signal stops the solver at its next iteration
         try:
@@ -200,6 +211,8 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
                     raw.get("success", False) and violation <= FEASIBILITY_TOL):
                 first = raw  # second attempt from x0, δ ≥ RETRY_DELTA_MIN (module docstring)
                 hessian.delta_min = RETRY_DELTA_MIN
+                if isinstance(watch, IterationRecorder):
+                    watch.new_attempt()
                 sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
                 raw = {**solver.stats()}
                 for key in ("iter_count", *(k for keys in _COUNT_KEYS.values() for k in keys)):
@@ -224,6 +237,8 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
         "objective_value": value, "objective_scale": scale,
         "max_constraint_violation": violation,
     }
+    if history and isinstance(watch, IterationRecorder):
+        stats["history"] = history_meta(watch)
     traj = to_trajectory(nlp, x, problem, robot, stats, failed=not success)
     if not success:
         why = status if raw.get("success", False) is False else (
@@ -234,6 +249,17 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
             f"(max constraint violation {violation:.3g})",
             problem=problem, stats={**stats, "trajectory": traj})
     return traj
+
+
+def history_meta(recorder: IterationRecorder) -> dict:
+    """The recorded iterations as ``meta.history`` (a non-finite value as None)."""
+    recorded = recorder.history()
+
+    def finite(values: tuple[float, ...]) -> list[float | None]:
+        return [v if np.isfinite(v) else None for v in values]
+
+    return {"objective": finite(recorded.objective),
+            "infeasibility": finite(recorded.infeasibility), "attempt": list(recorded.attempt)}
 
 
 def term_counts(term: ObjectiveTerm) -> dict:

@@ -143,6 +143,24 @@ class ConeMeta:
     vectors: tuple[tuple[float, float, float], ...] = _spec(_tuple(_direction), ())
 
 
+@dataclass(frozen=True)
+class HistoryMeta:
+    """The solver's iterates (paper's Fig. 6), one entry per call of the iteration callback:
+    the objective in the paper's units and sign, the largest bound or constraint violation,
+    and which attempt (0, or 1 for the SQP retry); None where a value was not finite."""
+
+    objective: tuple[float | None, ...] = _spec(_tuple(_optional(_float)), ())
+    infeasibility: tuple[float | None, ...] = _spec(_tuple(_optional(_float)), ())
+    attempt: tuple[int, ...] = _spec(_tuple(_int), ())
+
+    def __post_init__(self) -> None:
+        if not len(self.objective) == len(self.infeasibility) == len(self.attempt):
+            raise TrajectoryError(
+                f"meta field 'history' has {len(self.objective)} objective, "
+                f"{len(self.infeasibility)} infeasibility and {len(self.attempt)} attempt "
+                "entries; they must be equally long")
+
+
 def _nested(cls: type) -> Parse:
     def parse(value: object, name: str) -> object:
         return _from_json(cls, value, name)
@@ -193,6 +211,7 @@ class PlanMeta:
     objective_value: float | None = _spec(_optional(_float))
     objective_scale: float | None = _spec(_optional(_float))
     max_constraint_violation: float | None = _spec(_optional(_float))
+    history: HistoryMeta | None = _spec(_optional(_nested(HistoryMeta)))  # noqa: RUF009
 
     @classmethod
     def from_json(cls, obj: object) -> PlanMeta:

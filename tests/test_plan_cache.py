@@ -4,6 +4,7 @@ these tests check the cache's logic, not the planner."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 from helpers.trajectories import min_jerk
 
 import planners.cache as cache
+from rfp_sim.plan_meta import PlanMeta
 
 
 @pytest.fixture
@@ -20,9 +22,14 @@ def solves(monkeypatch, tmp_path, lwr) -> list:
     monkeypatch.setattr(cache, "_warned", set())
     calls: list = []
 
-    def fake_solve(problem, robot, *, warm_start=None, progress=False):
+    def fake_solve(problem, robot, *, warm_start=None, progress=False, history=False):
         calls.append(problem)
-        return min_jerk(robot)
+        traj = min_jerk(robot)
+        if history:  # what planners.solve adds: one row per iterate
+            meta = {**traj.meta.to_json(), "history": {
+                "objective": [2.0, 1.0], "infeasibility": [0.1, 0.0], "attempt": [0, 0]}}
+            traj = dataclasses.replace(traj, meta=PlanMeta.from_json(meta))
+        return traj
 
     monkeypatch.setattr(cache, "solve", fake_solve)
     return calls
@@ -38,6 +45,16 @@ def test_same_problem_is_reused_and_a_changed_field_is_not(solves, lwr):
     cache.cached_plan(lwr, "gA", smoothing=0.1, use_cache=False)  # asked to plan again
     assert [p.smoothing for p in solves] == [0.1, 0.2, 0.1]
     assert len(list(cache.cache_dir().glob("*.npz"))) == 2
+
+
+def test_history_is_not_in_the_key_but_an_entry_without_it_is_planned_again(solves, lwr):
+    cache.cached_plan(lwr, "gA")                       # stored without the iterations
+    recorded = cache.cached_plan(lwr, "gA", history=True)
+    assert len(solves) == 2 and recorded.meta.history is not None
+    assert cache.cached_plan(lwr, "gA").meta.history == recorded.meta.history  # replaced
+    assert cache.cached_plan(lwr, "gA", history=True).meta.history == recorded.meta.history
+    assert len(solves) == 2
+    assert len(list(cache.cache_dir().glob("*.npz"))) == 1
 
 
 def test_other_payload_is_another_entry(solves, lwr, lwr_payload):

@@ -8,10 +8,10 @@ transcription). :mod:`rfp_sim.trajectory_file` reads the file without trusting i
 The reference depends on how the plan was transcribed (``meta.integrator``):
 
 ``"euler"`` (the paper's explicit Euler, :math:`q_{k+1} = q_k + h v_k`; assumed for a file
-without the key, which predates the planners' ``"trapezoidal"`` default). No continuous motion satisfies those kinematics, so the reference is the cubic
-Hermite polynomial through (q_k, v_k) and (q_{k+1}, v_{k+1}) on each interval; v_ref and a_ref
-are its exact first and second derivatives (continuous q and v, piecewise-linear a). With
-s = (t − t_k)/h:
+without the key, which predates the planners' ``"trapezoidal"`` default). No continuous motion
+satisfies those kinematics, so the reference is the cubic Hermite polynomial through (q_k, v_k)
+and (q_{k+1}, v_{k+1}) on each interval; v_ref and a_ref are its exact first and second
+derivatives (continuous q and v, piecewise-linear a). With s = (t − t_k)/h:
 
 .. math::
 

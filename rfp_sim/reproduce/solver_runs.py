@@ -88,16 +88,23 @@ def _run(key: tuple[float, str, str, str], meta: PlanMeta, success: bool) -> Run
                history=meta.history)
 
 
+def section_plan(robot: Robot, objective: str, solver: str, derivatives: str,
+                 settings: SolverSettings, *, use_cache: bool = True) -> Trajectory:
+    """The plan of one run, with its history (the cache's key; raises PlanningFailed)."""
+    paper = derivatives == "paper"
+    return cached_plan(robot, objective, use_cache=use_cache, history=True,
+                       intervals=settings.intervals, solver=solver,
+                       max_iter=settings.paper_max_iter if paper else settings.max_iter,
+                       baseline="paper" if paper else None)
+
+
 def solve_one(robot: Robot, objective: str, solver: str, derivatives: str,
               settings: SolverSettings, *, use_cache: bool = True) -> Run:
     """Plan once (through the cache); a failed solve is a Run with ``success`` false."""
     key = (robot.payload.mass_kg if robot.payload else 0.0, solver, derivatives, objective)
-    paper = derivatives == "paper"
     try:
-        traj = cached_plan(robot, objective, use_cache=use_cache, history=True,
-                           intervals=settings.intervals, solver=solver,
-                           max_iter=settings.paper_max_iter if paper else settings.max_iter,
-                           baseline="paper" if paper else None)
+        traj = section_plan(robot, objective, solver, derivatives, settings,
+                            use_cache=use_cache)
     except PlanningFailed as e:
         last = e.stats.get("trajectory")
         if isinstance(last, Trajectory):

@@ -1,0 +1,120 @@
+"""Table 3 of the paper: the time to evaluate each objective once, at a plan's own x.
+
+Two ways per objective:
+
+* **CasADi** — the objective as the planner hands it to the solver: the CasADi ``Function``
+  of the NLP variables x that returns the cost and the constraint rows the objective adds
+  (g_D, g_E: one epigraph row per polytope row and node, where the radius lives; g_F: the
+  qhull volume callbacks of its nodes), evaluated at the x of the plan;
+* **pipeline** (g_D–g_F) — the paper's computational-geometry route at the plan's nodes
+  (:mod:`planners.baseline`): V-representation, qhull hull, then an LP for the ball or the
+  volume of hull ∩ cone, summed over the nodes.
+
+The CasADi function is called alternately at x and at x(1 + 1e-9), so that a callback's cache
+of its last point (g_F) never answers a timed call.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import NamedTuple
+
+import casadi as cs
+import numpy as np
+
+from planners.baseline import pipeline_radius, pipeline_volume
+from planners.initial_guess import warm_start_guess
+from planners.objectives import build_objective
+from planners.problem import PlanningProblem
+from planners.transcription import transcribe
+from rfp_sim.margins import node_torques
+from rfp_sim.polytope import Cone
+from rfp_sim.robot import Robot
+from rfp_sim.trajectory import Trajectory
+
+
+class ObjectiveTiming(NamedTuple):
+    objective: str
+    payload_kg: float
+    evaluated: str  # what one CasADi call computes
+    casadi_mean_ms: float
+    casadi_std_ms: float
+    pipeline_mean_ms: float | None
+    pipeline_std_ms: float | None
+    value: float  # the paper's value at the plan (CasADi's cost, sign of the paper)
+    pipeline_value: float | None
+
+
+def _stats(run: Callable[[int], object], repeats: int) -> tuple[float, float]:
+    """Mean and std [ms] of ``repeats`` calls ``run(i)``."""
+    times = []
+    for i in range(repeats):
+        start = time.perf_counter()
+        run(i)
+        times.append((time.perf_counter() - start) * 1e3)
+    return float(np.mean(times)), float(np.std(times))
+
+
+def _casadi(problem: PlanningProblem, robot: Robot, traj: Trajectory
+            ) -> tuple[cs.Function, np.ndarray, str, float]:
+    nlp, var = transcribe(problem, robot)
+    before = len(nlp.rows)
+    term = build_objective(nlp, var)
+    guess = warm_start_guess(robot, problem, traj)
+    guess.update(term.initial(guess))
+    x = nlp.pack(guess)
+    rows = [row[1] for row in nlp.rows[before:]]
+    x_mx = cs.MX.sym("x", nlp.x.shape[0])
+    sx_out = [term.cost if term.cost is not None else cs.SX(0)] + (
+        [cs.vertcat(*rows)] if rows else [])
+    sx_fn = cs.Function("objective_sx", [nlp.x], sx_out)
+    outputs = sx_fn(x_mx)
+    parts = list(outputs) if isinstance(outputs, list | tuple) else [outputs]
+    if term.mx_cost is not None:
+        parts[0] = parts[0] + term.mx_cost(x_mx)
+    fn = cs.Function("objective", [x_mx], parts)
+    count = sum(int(r.shape[0]) for r in rows)
+    what = "cost" + (f" + {count} epigraph rows" if count else "") + (
+        f" ({problem.num_points} qhull volume callbacks)" if term.mx_cost is not None else "")
+    sign = 1.0 if term.sense == "min" else -1.0
+    fn.keep_alive = term  # type: ignore[attr-defined]  # its callbacks live as long as fn
+    return fn, x, what, sign * float(fn(x)[0] if len(parts) > 1 else fn(x))
+
+
+def _pipeline(problem: PlanningProblem, robot: Robot, traj: Trajectory
+              ) -> Callable[[int], float] | None:
+    objective = problem.objective
+    if objective not in ("gD", "gE", "gF"):
+        return None
+    jac = np.stack([robot.ee_jacobian(q) for q in traj.q])  # (M, 3, n)
+    tau = node_torques(traj, robot)  # (M, n)
+    lo = robot.limits.tau_min * problem.torque_scale
+    hi = robot.limits.tau_max * problem.torque_scale
+    spec = problem.cone
+    cone = Cone.from_angle(spec.direction_deg, spec.half_angle_deg, int(spec.planes))
+
+    def run(i: int) -> float:
+        if objective == "gF":
+            return sum(pipeline_volume(J, t, lo, hi, problem.polytope, cone)
+                       for J, t in zip(jac, tau, strict=True))
+        return sum(pipeline_radius(J, t if objective == "gE" else None, lo, hi,
+                                   problem.polytope) for J, t in zip(jac, tau, strict=True))
+
+    return run
+
+
+def time_objective(problem: PlanningProblem, robot: Robot, traj: Trajectory,
+                   repeats: int) -> ObjectiveTiming:
+    """Both evaluations of ``problem.objective`` at the plan ``traj`` (module docstring)."""
+    fn, x, what, value = _casadi(problem, robot, traj)
+    shifted = x * (1.0 + 1e-9)
+    mean, std = _stats(lambda i: fn(x if i % 2 == 0 else shifted), repeats)
+    pipeline = _pipeline(problem, robot, traj)
+    p_mean = p_std = p_value = None
+    if pipeline is not None:
+        p_value = float(pipeline(0))
+        p_mean, p_std = _stats(pipeline, repeats)
+    kg = robot.payload.mass_kg if robot.payload else 0.0
+    return ObjectiveTiming(problem.objective, kg, what, mean, std, p_mean, p_std, value,
+                           p_value)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rfp_sim.fileio import write_atomic
+from rfp_sim.reproduce.figures import save, subplots
 from rfp_sim.reproduce.solver_runs import Run
 
 #: Infeasibility plotted at least this [NLP units], so exact zeros show on the log axis.
@@ -27,14 +27,8 @@ def convergence_figure(runs: Sequence[Run], out_dir: Path, name: str,
     """One row per objective: objective (left) and infeasibility (right, log) against the
     iteration, a line per run; the tolerance a solve must meet is the dotted line. Returns
     ``name`` (written atomically into ``out_dir``)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     objectives = list(dict.fromkeys(r.objective for r in runs))
-    fig, axes = plt.subplots(len(objectives), 2, figsize=(10.0, 2.6 * len(objectives)),
-                             squeeze=False)
+    fig, axes = subplots(len(objectives), 2, width_in=5.0, height_in=2.6)
     for row, objective in enumerate(objectives):
         left, right = axes[row]
         for run in (r for r in runs if r.objective == objective and r.history is not None):
@@ -57,7 +51,4 @@ def convergence_figure(runs: Sequence[Run], out_dir: Path, name: str,
             ax.set_xlabel("iteration")
             ax.grid(alpha=0.3)
         left.legend(fontsize=7)
-    fig.tight_layout()
-    write_atomic(out_dir / name, lambda f: fig.savefig(f, format="png", dpi=110))
-    plt.close(fig)
-    return name
+    return save(fig, out_dir, name)

@@ -50,11 +50,11 @@ class SolverSettings:
 
 
 FULL = SolverSettings(intervals=10, payloads_kg=(0.0, 2.0), objectives=PAPER_OBJECTIVES,
-                      solvers=("ipopt", "sqp"), max_iter=500, paper_objectives=("gD", "gE", "gF"),
-                      paper_solvers=("ipopt",), paper_max_iter=100)
-QUICK = SolverSettings(intervals=4, payloads_kg=(0.0,), objectives=("gA", "gC", "gD", "gE"),
+                      solvers=("ipopt", "sqp"), max_iter=300, paper_objectives=("gD", "gE", "gF"),
+                      paper_solvers=("ipopt",), paper_max_iter=60)
+QUICK = SolverSettings(intervals=4, payloads_kg=(0.0,), objectives=("gA", "gE"),
                        solvers=("ipopt", "sqp"), max_iter=300, paper_objectives=("gE",),
-                       paper_solvers=("ipopt",), paper_max_iter=30)
+                       paper_solvers=("ipopt",), paper_max_iter=20)
 
 
 class Run(NamedTuple):

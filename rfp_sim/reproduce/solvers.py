@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from planners.solve import FEASIBILITY_TOL
+from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.convergence_figure import convergence_figure
 from rfp_sim.reproduce.paper_tables import (
     TABLE1_SOLVE_S,
@@ -23,7 +24,7 @@ from rfp_sim.reproduce.paper_tables import (
     TABLE2_GRADIENT_EVALS,
     MeanStd,
 )
-from rfp_sim.reproduce.section import Cell, Context, SectionResult, Table, Verdict
+from rfp_sim.reproduce.section import Cell, Context, Outcome, SectionResult, Table, Verdict
 from rfp_sim.reproduce.solver_runs import FULL, QUICK, Run, SolverSettings, all_runs
 
 FIGURE = "fig6_convergence.png"
@@ -77,9 +78,8 @@ def _runs_table(runs: Sequence[Run]) -> Table:
                  "paper-faithful mode's polytope evaluations, finite differences included.")
 
 
-def _verdict(key: str, claim: str, outcome: str, evidence: str) -> Verdict:
-    extra = {"key": key} if "key" in Verdict.__dataclass_fields__ else {}
-    return Verdict(claim=claim, outcome=outcome, evidence=evidence, **extra)  # type: ignore[arg-type]
+def _verdict(key: str, outcome: Outcome, evidence: str) -> Verdict:
+    return Verdict(claim=CLAIMS[key], outcome=outcome, evidence=evidence, key=key)
 
 
 def _paper_ip_ratios() -> str:
@@ -114,9 +114,8 @@ def ip_verdict(runs: Sequence[Run]) -> Verdict:
                 losses.append(f"{objective} {kg:g} kg")
         elif not sqp.success:
             ratios.append(np.inf)  # active set did not converge where interior point did
-    claim = "interior point converges faster than active set (§7.1, Table 1)"
     if not ratios:
-        return _verdict("ip_faster", claim, "not run", "no pair of converged solves")
+        return _verdict("ip_faster", "not run", "no pair of converged solves")
     finite = [r for r in ratios if np.isfinite(r)]
     wins = len(ratios) - len(losses)
     spread = (f"active set / interior point solve time {min(finite):.2g}–{max(finite):.2g}x "
@@ -126,15 +125,14 @@ def ip_verdict(runs: Sequence[Run]) -> Verdict:
                 + (f"; active set did not converge in {unconverged}" if unconverged else "")
                 + (f"; slower for {', '.join(losses)}" if losses else "")
                 + f" (paper, Table 1: {_paper_ip_ratios()})")
-    outcome = "holds" if not losses else "partly" if wins > len(ratios) / 2 else "fails"
-    return _verdict("ip_faster", claim, outcome, evidence)
+    outcome: Outcome = ("holds" if not losses else "partly" if wins > len(ratios) / 2
+                        else "fails")
+    return _verdict("ip_faster", outcome, evidence)
 
 
 def polytope_verdict(runs: Sequence[Run]) -> Verdict:
     """g_D–g_F against g_A–g_C, interior point, per payload: the slowest simple objective
     against the fastest polytope one, with exact and with the paper's derivatives."""
-    claim = ("the polytope objectives g_D–g_F are orders of magnitude slower than g_A–g_C "
-             "(§7.4, §8, Tables 1 and 3)")
     parts, orders = [], []
     for kg in dict.fromkeys(r.payload_kg for r in runs):
         simple = [r.solve_s for r in runs if r.payload_kg == kg and r.solver == "ipopt"
@@ -156,12 +154,12 @@ def polytope_verdict(runs: Sequence[Run]) -> Verdict:
                              + (f"; {stopped} stopped unconverged, their time a lower bound"
                                 if stopped else "") + ")")
     if not parts:
-        return _verdict("polytope_slower", claim, "not run", "no interior-point solves of both")
+        return _verdict("polytope_slower", "not run", "no interior-point solves of both")
     # like for like with the paper: its g_D–g_F had finite-difference gradients
     paper_like = [o for d, o in orders if d == "paper"] or [o for _, o in orders]
     least = min(paper_like)
-    outcome = "holds" if least >= 2 else "partly" if least >= 1 else "fails"
-    return _verdict("polytope_slower", claim, outcome,
+    outcome: Outcome = "holds" if least >= 2 else "partly" if least >= 1 else "fails"
+    return _verdict("polytope_slower", outcome,
                     "; ".join(parts) + " (holds from 100x, partly from 10x; paper, Table 1, "
                     f"interior point: {_paper_polytope_ratios()})")
 
@@ -172,7 +170,8 @@ def section(ctx: Context, settings: SolverSettings | None = None) -> SectionResu
     runs = all_runs(ctx.robot, settings, use_cache=ctx.use_cache, progress=ctx.progress)
     solvers = ", ".join(_SOLVER_NAMES.get(s, s) for s in settings.solvers)
     text = (f"Solvers: {solvers}. Runs: {settings.describe()}"
-            + (" (`--quick`; the full run adds the 2 kg payload, every objective and N = 10)"
+            + (" (`--quick`: a few solves for CI; the full run has the 2 kg payload, all six "
+               "objectives, N = 10 and the paper's derivatives for g_D–g_F)"
                if ctx.quick else "")
             + ". Problem: the paper's task on the whiteboard, T = 1 s, trapezoidal "
             "transcription, no smoothing term; a failed solve is reported with its status. "

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from rfp_sim.disturbances import Impulse
+from rfp_sim.errors import RfpSimError
 from rfp_sim.margins import node_torques
 from rfp_sim.reproduce.claims import CLAIMS, DEMO_PUSH_VECTOR
 from rfp_sim.reproduce.plans import ConeDirection, load_robot, report_plan, settings
@@ -51,10 +52,15 @@ def section(ctx: Context) -> SectionResult:
     rows: list[tuple] = []
     series: dict[str, Any] = {}
     figures = [_fig9(ctx)]
+    failed: list[str] = []  # directions whose g_F did not converge, with the reason
     for cone in cfg.impulse_directions:
         ctx.progress(f"plan gF {cone.label}")
-        plans = {"gE": ge, "gF": report_plan(robot, "gF", cfg.intervals,
-                                             use_cache=ctx.use_cache, cone=cone)}
+        try:
+            gf = report_plan(robot, "gF", cfg.intervals, use_cache=ctx.use_cache, cone=cone)
+        except RfpSimError as e:
+            failed.append(f"g_F {cone.label}: {e}")
+            continue
+        plans = {"gE": ge, "gF": gf}
         runs: dict[tuple[str, str], dict[str, Any]] = {}
         for sense, sign in SENSES:
             push = Impulse(sign * cone.force_unit(), PEAK_N, CENTER_S, WIDTH_S2)
@@ -75,6 +81,8 @@ def section(ctx: Context) -> SectionResult:
                                      "t_sim_s": log.t[::10], "cmd_ratio": cmd[::10]}
         series[cone.label] = {f"{s}/{n}": v for (s, n), v in runs.items()}
         figures.append(_fig10(ctx, cone, runs, len(figures)))
+    if not rows:
+        raise RfpSimError("no g_F plan converged: " + "; ".join(failed))
     table = Table("fig10_impulse", f"The {PEAK_N:g} N impulse along g_F's direction and "
                   "opposite: peak |τ|/τ_lim", ("g_F planned for", "push", "plan",
                                                "static peak", "joint", "static nodes over",
@@ -89,10 +97,12 @@ def section(ctx: Context) -> SectionResult:
             f"force profile (impulse {Impulse(0.0, PEAK_N, CENTER_S, WIDTH_S2).impulse_ns:.2f}"
             " N s); each Fig. 10 panel shows g_E (left) and g_F (right) under the push along "
             "g_F's direction (top) and opposite (bottom): eq. 2 at the nodes (markers), the "
-            "closed-loop command (thin) and the planned torques (dotted).")
+            "closed-loop command (thin) and the planned torques (dotted)."
+            + "".join(f" Left out: {reason}." for reason in failed))
     return SectionResult(key="impulse", title="§7.3 Expected vs unexpected forces (Figs 9–10)",
                          text=text, tables=(table, demo_table), figures=tuple(figures),
-                         data={"series": series}, verdicts=(_verdict(rows), demo_verdict))
+                         data={"series": series, "not_planned": failed},
+                         verdicts=(_verdict(rows, failed), demo_verdict))
 
 
 def _closed_loop(robot: Any, traj: Any, controller: Any, push: Impulse) -> Any:
@@ -138,7 +148,7 @@ def _demo_push(ctx: Context, robot: Any, controller: Any, ge: Any,
     return table, verdict
 
 
-def _verdict(rows: list[tuple]) -> Verdict:
+def _verdict(rows: list[tuple], failed: list[str]) -> Verdict:
     """Per direction: g_F needs less static torque than g_E along its direction, and exceeds
     the limits opposite."""
     peak = {(r[0], r[1], r[2]): r[3] for r in rows}
@@ -156,7 +166,9 @@ def _verdict(rows: list[tuple]) -> Verdict:
                    f"static peak |τ|/τ_lim — {detail}; g_F below g_E along its direction in "
                    f"{len(lower)}/{len(directions)} directions, above g_E opposite in "
                    f"{len(worse)}/{len(directions)}, over the limits opposite in "
-                   f"{len(exceeds)}/{len(directions)}", key="gf_direction")
+                   f"{len(exceeds)}/{len(directions)}"
+                   + (f"; {len(failed)} more directions left out (g_F did not converge)"
+                      if failed else ""), key="gf_direction")
 
 
 def _fig9(ctx: Context) -> str:

@@ -235,7 +235,10 @@ def test_signals_end_in_one_line_and_leave_nothing(plan_file, tmp_path, argv, si
     proc.send_signal(sig)
     _, rest = proc.communicate(timeout=120)
     lines = [x for x in [*seen, *rest.splitlines()] if x.strip()]
-    others = [x for x in lines if not x.startswith(PROGRESS)]
+    # the report's §7.1 active-set solves print CasADi's LDL warnings on their own (also
+    # without a signal); they are not the interrupt's output
+    noise = ("CasADi - ",) if "reproduce" in argv else ()
+    others = [x for x in lines if not x.startswith((PROGRESS, *noise))]
     done = subprocess.CompletedProcess(cmd, proc.returncode, "", "\n".join(others))
     word = "interrupted" if sig == signal.SIGINT else "terminated"
     _refused(done, word, code=128 + sig)

@@ -1,9 +1,13 @@
 """The embedded blueprint (runs side by side, a fixed camera, the opening time window) and the
 status text of each run.
 
-Rerun 0.41's blueprint has no field for the time cursor's position (only a time selection,
-loop mode and play state), so the recording opens *playing, looped over* the window around
-the moment to review: the first saturation if a joint saturates, else the largest |f|.
+Rerun 0.41's blueprint has no field for the time cursor's position: the time panel's
+archetype (``rerun.blueprint.archetypes.TimePanelBlueprint``) holds only state, timeline,
+playback speed, fps, play state, loop mode and time selection, and the viewer reads no other
+time-panel component. (A cursor can only be set from outside the file, on a running viewer:
+``rerun.experimental.ViewerClient.set_time``.) So the recording opens *playing, looped over*
+the window around the moment to review: the first saturation if a joint saturates, else the
+largest |f|.
 """
 
 from __future__ import annotations

@@ -17,10 +17,12 @@ at construction:
 with :math:`w_p = J_i \times J_j` (m = 3) or :math:`J_i^\perp` (m = 2),
 :math:`r_k = (\tau_{max,k} - \tau_{min,k})/2` and :math:`\delta = \tau - \tau_{mid}`
 (:mod:`rfp_sim.polytope.ball`, :mod:`rfp_sim.polytope.pinv_ball`), and f admissible iff
-:math:`\tau_{min} - tol \le \tau - J^T f \le \tau_{max} + tol`. A state off this generic
-path — non-finite input, a negligible column of J, a near-singular J Jᵀ, parallel columns —
-is handed to :func:`~rfp_sim.polytope.residual_balls`, so every state gets the batched
-routines' values (and their errors).
+:math:`\tau_{min} - tol \le \tau - J^T f \le \tau_{max} + tol`, with the batched routines'
+rules for negligible columns and non-facet pairs. The rare states where those rules need more
+than a minimum — non-finite input, J = 0, τ at or beyond a limit while a column of J is
+negligible, a near-singular J Jᵀ, the smallest pinv value at a non-facet pair, an
+underflowing facet normal — are handed to :func:`~rfp_sim.polytope.residual_balls`, so
+every state gets the batched routines' values (and their errors).
 """
 
 from __future__ import annotations
@@ -100,16 +102,15 @@ class StateBalls:
         return StateBall(exact, pinv, inside)
 
     def _exact(self, norms: list[float], tau: list[float]) -> float | None:
-        """r_exact [N], or None off the generic path (J = 0; τ at or beyond a limit of a
-        negligible column, whose row decides −inf or is skipped)."""
+        """r_exact [N], or None off the generic path (J = 0; τ at or beyond a limit while a
+        column is negligible: its row may decide −inf or be skipped)."""
         negligible = ZERO_ROW_RTOL * max(norms)  # a column at most this long does not constrain
         slack = [t - lo if t - lo < hi - t else hi - t  # min(τ − τ_min, τ_max − τ) [N·m]
                  for t, lo, hi in zip(tau, self._lower, self._upper, strict=True)]
         if negligible == 0.0 or (min(norms) <= negligible and min(slack) <= 0.0):
             return None
-        # a negligible column's slack > 0 divided by ``negligible`` never decides the minimum
-        return min([s / (a if a > negligible else negligible)
-                    for s, a in zip(slack, norms, strict=True)])
+        return min([s / a if a > negligible else math.inf  # a negligible row with b > 0
+                    for s, a in zip(slack, norms, strict=True)])  # is skipped
 
     def _pinv(self, J: np.ndarray, tau: np.ndarray, norms: list[float]) -> float | None:
         """r_pinv [N] by the minors, or None off the generic path (near-singular J Jᵀ; the

@@ -75,7 +75,9 @@ def _runs_table(runs: Sequence[Run]) -> Table:
     return Table(key="solver_runs", title="Every §7.1 solve", columns=columns, rows=rows,
                  formats=formats, note="Iterations and evaluation counts are summed over the "
                  "attempts (sqpmethod retries once with damped steps). Pipeline calls count the "
-                 "paper-faithful mode's polytope evaluations, finite differences included.")
+                 "paper-faithful mode's polytope evaluations, finite differences included. Build "
+                 "time is the transcription and the solver's construction (and, for g_F with exact "
+                 "derivatives, the g_A solve it starts from).")
 
 
 def _verdict(key: str, outcome: Outcome, evidence: str) -> Verdict:
@@ -98,6 +100,18 @@ def _paper_polytope_ratios() -> str:
         slow = min(TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for o in POLYTOPE)
         parts.append(f"{slow:g} s against {simple:g} s at {kg:g} kg (>= {slow / simple:.3g}x)")
     return "; ".join(parts)
+
+
+def _iterations(runs: Sequence[Run]) -> str:
+    """Median iterations per solver over the converged exact-derivative solves (Fig. 6)."""
+    medians = []
+    for solver in ("ipopt", "sqp"):
+        counts = [r.iterations for r in runs if r.solver == solver and r.success
+                  and r.derivatives == "exact" and r.iterations is not None]
+        if counts:
+            medians.append(f"{_SOLVER_NAMES.get(solver, solver).split(' (')[0]} "
+                           f"{np.median(counts):g}")
+    return f"; median iterations: {', '.join(medians)}" if medians else ""
 
 
 def ip_verdict(runs: Sequence[Run]) -> Verdict:
@@ -124,7 +138,7 @@ def ip_verdict(runs: Sequence[Run]) -> Verdict:
     evidence = (f"interior point faster in {wins} of {len(ratios)} pairs; {spread}"
                 + (f"; active set did not converge in {unconverged}" if unconverged else "")
                 + (f"; slower for {', '.join(losses)}" if losses else "")
-                + f" (paper, Table 1: {_paper_ip_ratios()})")
+                + _iterations(runs) + f" (paper, Table 1: {_paper_ip_ratios()})")
     outcome: Outcome = ("holds" if not losses else "partly" if wins > len(ratios) / 2
                         else "fails")
     return _verdict("ip_faster", outcome, evidence)
@@ -174,7 +188,8 @@ def section(ctx: Context, settings: SolverSettings | None = None) -> SectionResu
                "objectives, N = 10 and the paper's derivatives for g_D–g_F)"
                if ctx.quick else "")
             + ". Problem: the paper's task on the whiteboard, T = 1 s, trapezoidal "
-            "transcription, no smoothing term; a failed solve is reported with its status. "
+            "transcription, no smoothing term; a failed solve is reported with its status "
+            "(it is not cached: a re-run solves it again). "
             "The paper's numbers are Knitro's with finite-difference objective gradients and "
             "L-BFGS (our `paper` derivatives), on another machine and at N = 10: compare "
             "ratios, not seconds.")

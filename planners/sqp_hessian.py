@@ -35,7 +35,10 @@ first iterations for dozens of iterations.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import casadi as cs
@@ -51,6 +54,21 @@ DELTA_MIN, DELTA_MAX, DELTA_GROWTH = 1e-8, 1e10, 4.0
 RETRY_DELTA_MIN = 1e-2
 #: A row is active when its multiplier exceeds this; a variable when this close to a bound.
 ACTIVE_TOL = 1e-9
+
+
+@contextmanager
+def _native_stderr_muted() -> Iterator[None]:
+    """Send file descriptor 2 to /dev/null for the block (CasADi's C++ warnings go there, not
+    to ``sys.stderr``); the block is a few microseconds of native code."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 class ConvexifiedHessian(cs.Callback):
@@ -108,8 +126,11 @@ class ConvexifiedHessian(cs.Callback):
         return self._sp
 
     def _positive_definite(self, H: cs.DM) -> bool:
-        self._ldl.sfact(H)
-        self._ldl.nfact(H)
+        if float(cs.mmin(cs.diag(H))) <= 0.0:  # necessary
+            return False
+        with _native_stderr_muted():  # a zero in D is an answer here, not a warning to print
+            self._ldl.sfact(H)
+            self._ldl.nfact(H)
         return self._ldl.neig(H) == 0 and self._ldl.rank(H) == self.nx
 
     def eval(self, arg: Sequence[cs.DM]) -> list[cs.DM]:

@@ -44,12 +44,14 @@ objective's gradient at the guess is weaker than its own (``_balance_penalty``).
 With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.lagrangian_hessian`
 (each node function of the constraints differentiated once, :mod:`planners.stage_hessian`).
 
-**Initial guess.** A warm start if given; otherwise the board-path guess of
-:mod:`planners.initial_guess`, except for g_F (not the paper-faithful baseline), which starts
-from the g_A plan of the same problem (solved first with IPOPT; its time counts in
-``build_time_s``): from the board-path guess IPOPT stalls for some cone directions (from 90°
-and 270° with the exact polytope it reaches 500 iterations, while from the g_A plan it
-converges in 40–130).
+**Initial guess.** A warm start if given, otherwise the board-path guess of
+:mod:`planners.initial_guess`. For g_F (not the paper-faithful baseline) a solve from the
+board-path guess that fails is repeated once from the g_A plan of the same problem (solved
+with IPOPT, no smoothing): neither start converges for every cone (without smoothing, from 90°
+and 270° with the exact polytope the board-path start reaches 500 iterations and the g_A
+start converges; with the scenarios' smoothing, downward, the reverse). The plan's
+``attempts``, ``iterations`` and ``solve_time_s`` then include the failed attempt; if both
+fail, the first failure is raised.
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
@@ -171,13 +173,39 @@ def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray, *,
 
 def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | None = None,
           progress: bool = False, history: bool = False) -> Trajectory:
-    """Transcribe, solve and return the plan; raises PlanningFailed if it does not converge.
+    """Transcribe, solve and return the plan; raises PlanningFailed if it does not converge
+    (g_F without a warm start first tries a second start, module docstring).
 
     ``progress`` prints a line per iteration; ``history`` records the objective and the
     infeasibility at each iterate into ``meta.history`` (:class:`~planners.progress.
     IterationRecorder`; one row per call: the initial point and every iteration of each
-    attempt, so ``iterations + attempts`` rows). Neither changes the solve.
+    attempt, so ``iterations + attempts`` rows; after a repeated g_F solve, whose counts
+    include the failed start, only the last start's rows). Neither changes the solve.
     """
+    try:
+        return _solve_once(problem, robot, warm_start=warm_start, progress=progress,
+                           history=history)
+    except PlanningFailed as failure:
+        if warm_start is not None or problem.objective != "gF" or problem.baseline is not None:
+            raise
+        first = failure
+        try:
+            start_plan = _solve_once(replace(problem, objective="gA", solver="ipopt",
+                                             hessian="exact", smoothing=0.0), robot)
+            traj = _solve_once(problem, robot, warm_start=start_plan, progress=progress,
+                               history=history)
+        except PlanningFailed:
+            raise first from None
+    meta, earlier = traj.meta, first.stats
+    return replace(traj, meta=replace(
+        meta, attempts=(meta.attempts or 1) + int(earlier.get("attempts", 1)),
+        iterations=(meta.iterations or 0) + int(earlier.get("iterations", 0)),
+        solve_time_s=(meta.solve_time_s or 0.0) + float(earlier.get("solve_time_s", 0.0))))
+
+
+def _solve_once(problem: PlanningProblem, robot: Robot, *,
+                warm_start: Trajectory | None = None, progress: bool = False,
+                history: bool = False) -> Trajectory:
     start = time.perf_counter()
     nlp, var = transcribe(problem, robot)
     if problem.baseline == "paper":
@@ -186,7 +214,8 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
         term = build_paper_objective(nlp, var)
     else:
         term = build_objective(nlp, var)
-    guess = _initial_guess(problem, robot, warm_start)
+    guess = board_path_guess(robot, problem) if warm_start is None else warm_start_guess(
+        robot, problem, warm_start)
     guess.update(term.initial(guess))
     x0 = nlp.pack(guess)
     f0 = _cost_at(nlp, term, x0)
@@ -269,22 +298,6 @@ def history_meta(recorder: IterationRecorder) -> dict:
 
     return {"objective": finite(recorded.objective),
             "infeasibility": finite(recorded.infeasibility), "attempt": list(recorded.attempt)}
-
-
-def _initial_guess(problem: PlanningProblem, robot: Robot,
-                   warm_start: Trajectory | None) -> dict[str, np.ndarray]:
-    """The warm start if given; for g_F the g_A plan of the same problem (module docstring);
-    otherwise, or if that fails, the board-path guess."""
-    if warm_start is not None:
-        return warm_start_guess(robot, problem, warm_start)
-    if problem.objective == "gF" and problem.baseline is None:
-        start_problem = replace(problem, objective="gA", solver="ipopt", hessian="exact",
-                                smoothing=0.0)
-        try:
-            return warm_start_guess(robot, problem, solve(start_problem, robot))
-        except PlanningFailed:
-            pass
-    return board_path_guess(robot, problem)
 
 
 def term_counts(term: ObjectiveTerm) -> dict:

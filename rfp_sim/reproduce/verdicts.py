@@ -7,10 +7,12 @@ section that did not run.
 
 **Lateral push on the whiteboard.** A force f = −350 ŷ N (a push from the left, 90°) at the EE
 point p needs at joint 1 (the vertical base axis, through the origin) the torque
-:math:`(J^T f)_1 = (p \times f)_z = -350\,p_x` N m, whatever the posture — gravity and the
-motion add nothing about a vertical axis at rest (h_1 = 0 at v = 0). On our whiteboard the EE
-stays at the board's depth p_x, so every plan needs the same |τ_1| at every node: no objective
-can make the paper's impulse from the side admissible if 350 p_x > τ_lim,1.
+:math:`(J^T f)_1 = (p \times f)_z = -350\,p_x` N m, whatever the posture; gravity adds nothing
+about a vertical axis, and the motion's own τ_1 adds to it or takes from it node by node. On
+our whiteboard the EE stays at the board's depth p_x, so every plan's push share |(J^T f)_1| is
+the same at every node. If 350 |p_x| > τ_lim,1 the paper's impulse from the side is outside
+the limits at the rest nodes (τ_1 = 0 there) and wherever the motion's τ_1 does not offset the
+excess, for every objective (the table reports that share and the limit).
 """
 
 from __future__ import annotations

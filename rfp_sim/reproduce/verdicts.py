@@ -55,8 +55,8 @@ def section(ctx: Context) -> SectionResult:
     lateral = Verdict(
         f"a {PEAK_N:g} N push from the side is admissible on our whiteboard",
         outcome_of(not any(r[4] for r in rows), not over_all),
-        f"joint 1 needs {min(r[1] for r in rows):.1f}–{max(r[2] for r in rows):.1f} N m "
-        f"against its {limit:.0f} N m limit, at {sum(r[4] for r in rows)} of "
+        f"the push alone needs {min(r[1] for r in rows):.1f}–{max(r[2] for r in rows):.1f} "
+        f"N m at joint 1 against its {limit:.0f} N m limit, at {sum(r[4] for r in rows)} of "
         f"{sum(r[5] for r in rows)} nodes of {len(rows)} plans: 350 N times the board's "
         "depth, fixed by the task, not by the objective (the paper does not give its "
         "whiteboard geometry)")

@@ -21,7 +21,9 @@ import base64
 import functools
 import http.server
 import json
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -31,6 +33,18 @@ import time
 import urllib.parse
 import urllib.request
 from pathlib import Path
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    """Terminate ``proc`` and, when it leads its own process group, the group's children."""
+    try:
+        if os.getpgid(proc.pid) == proc.pid:
+            os.killpg(proc.pid, signal.SIGTERM)
+        else:
+            proc.terminate()
+    except ProcessLookupError:
+        return
+    proc.wait(timeout=10)
 
 
 def _free_port() -> int:
@@ -143,9 +157,10 @@ def main() -> int:
     files, rrd_url = _serve_file(args.rrd)
     with tempfile.TemporaryDirectory() as profile:
         try:
-            procs.append(subprocess.Popen(
+            procs.append(subprocess.Popen(  # own process group: the `rerun` script's
                 [rerun, "--serve-web", "--port", str(grpc), "--web-viewer-port", str(web),
-                 "--bind", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                 "--bind", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                start_new_session=True))  # viewer binary is its child, stopped with it
             _wait_http(f"http://127.0.0.1:{web}/", 30.0)
             url = f"http://127.0.0.1:{web}/?url={urllib.parse.quote(rrd_url, safe='')}"
             procs.append(subprocess.Popen(
@@ -165,8 +180,7 @@ def main() -> int:
         finally:
             files.shutdown()
             for proc in reversed(procs):
-                proc.terminate()
-                proc.wait(timeout=10)
+                _stop(proc)
     for line in dict.fromkeys(e.splitlines()[0] for e in errors if e):  # first lines, once
         print(f"viewer console error: {line}")
     print(f"wrote {args.out} ({len(errors)} console errors)")

@@ -49,6 +49,7 @@ class ConeDirection:
 FRONT = ConeDirection("from the front (0°)", angle_deg=0.0)
 LEFT = ConeDirection("from the left (90°)", angle_deg=90.0)
 BACK = ConeDirection("from the back (180°)", angle_deg=180.0)
+DOWN = ConeDirection("downward (0, 0, −1)", vector=(0.0, 0.0, -1.0))
 UP = ConeDirection("upward (0, 0, +1)", vector=(0.0, 0.0, 1.0))
 
 
@@ -60,9 +61,7 @@ class Settings:
     objectives: tuple[str, ...]  # Fig. 7; g_F planned for :attr:`gf_direction`
     payloads_kg: tuple[float, ...]
     gf_direction: ConeDirection  # the g_F of the margins figures
-    # Fig. 10 (g_F planned for each; the push opposite an upward one is downward; g_F planned
-    # for a downward push reaches the planner's iteration cap from its g_A start)
-    impulse_directions: tuple[ConeDirection, ...]
+    impulse_directions: tuple[ConeDirection, ...]  # Fig. 10 (g_F planned for each)
     validation_objectives: tuple[str, ...]
     validation_instants: int  # instants per plan (spread over plan_instants)
     validation_random_directions: int  # random directions per instant (besides the worst)
@@ -79,7 +78,7 @@ class Settings:
 
 FULL = Settings(intervals=10, objectives=("gA", "gB_sym", "gC", "gD", "gE", "gF"),
                 payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
-                impulse_directions=(FRONT, LEFT, BACK, UP),
+                impulse_directions=(FRONT, LEFT, BACK, DOWN, UP),
                 validation_objectives=("gA", "gE"), validation_instants=8,
                 validation_random_directions=2)
 QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE", "gF"),

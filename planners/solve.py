@@ -10,10 +10,6 @@ Solvers (paper §7.1):
   tolerance, those runs also stop ("Solved_To_Acceptable_Level") once the objective changes
   by less than 1e-5 (relative) over 5 iterations that are feasible to 1e-9. Live progress comes
   from :class:`~planners.progress.ProgressPrinter` when asked.
-
-A SIGINT or SIGTERM during the solve is held (:func:`rfp_sim.interrupts.deferred_signals`):
-the iteration callback stops the solver at its next iteration and the signal is handled when
-the solve returns, so the native solver never sees a raising Python handler.
 * ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
   QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
   Lagrangian Hessian made positive definite for daqp by
@@ -30,6 +26,10 @@ the solve returns, so the native solver never sees a raising Python handler.
   problem). ``hessian="limited-memory"`` uses CasADi's damped BFGS, reset to its diagonal
   every 10 iterations (``lbfgs_memory``; the paper's history of 10); the paper-faithful
   baseline always does.
+
+A SIGINT or SIGTERM during the solve is held (:func:`rfp_sim.interrupts.deferred_signals`):
+the iteration callback stops the solver at its next iteration and the signal is handled when
+the solve returns, so the native solver never sees a raising Python handler.
 
 The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial
 guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for

@@ -44,6 +44,8 @@ from typing import Any
 import casadi as cs
 import numpy as np
 
+from planners.lagrangian_hessian import objective_hessian
+
 #: A CasADi SX or MX expression (the stubs type the two apart; g_F's cost is MX).
 Symbolic = Any
 
@@ -88,7 +90,7 @@ class ConvexifiedHessian(cs.Callback):
         self.equality = np.asarray(equality, bool)
         self.lbx = np.full(self.nx, -np.inf) if lbx is None else np.asarray(lbx, float)
         self.ubx = np.full(self.nx, np.inf) if ubx is None else np.asarray(ubx, float)
-        hess_f = cs.Function("hess_f", [x], [cs.hessian(f, x)[0]])
+        hess_f = objective_hessian(x, f)
         jac_fn = cs.Function("jac_g", [x], [cs.jacobian(g, x)])
         x_mx, lam_f = cs.MX.sym("x", self.nx), cs.MX.sym("lam_f")
         lam_g = cs.MX.sym("lam_g", self.ng)

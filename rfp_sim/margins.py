@@ -77,6 +77,11 @@ class NodeMargins(NamedTuple):
         """Smallest node margin [N]."""
         return float(np.min(self.margin_n))
 
+    @property
+    def area_n_s(self) -> float:
+        """Area under the margin curve over the motion [N s]: time-mean times duration."""
+        return self.motion_mean_n * float(self.t[-1] - self.t[0])
+
 
 class StateMargins(NamedTuple):
     """Each (K,): margins [N] of both methods, whether the force is admissible (exact), and

@@ -45,7 +45,7 @@ def section(ctx: Context) -> SectionResult:
                 curves[f"{payload:g}/{objective}/{method}"] = \
                     motion_margins(traj, robot, t, method).tolist()
     rows = [(p, plan_label(o, cfg.gf_direction), m, r.min_n, r.mean_n, r.motion_min_n,
-             r.motion_mean_n, r.motion_mean_n * float(r.t[-1] - r.t[0]))
+             r.motion_mean_n, r.area_n_s)
             for (p, o, m), r in margins.items()]
     table = Table("fig7_margins", "Margins of every plan [N] and area under the curve [N s]",
                   ("payload [kg]", "objective", "method", "node min [N]", "node mean [N]",

@@ -39,7 +39,7 @@ def section(ctx: Context) -> SectionResult:
                 for method in METHODS:
                     m = plan_margins(traj, robot, method)
                     nodes[objective, method] = m.margin_n
-                    auc[objective, method] = m.motion_mean_n * traj.duration
+                    auc[objective, method] = m.area_n_s
             for method in METHODS:
                 of_method = {o: auc[o, method] for o in objectives}
                 best = max(of_method, key=of_method.__getitem__)

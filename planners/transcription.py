@@ -238,12 +238,14 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
     nlp.add_call("ee_end", ee, (q[:, -1],), problem.task.p_end_m, problem.task.p_end_m)
     centre, normal, u_axis, w_axis = board.center, board.normal, board.u, board.w
     first = 1 if trapezoidal else 2  # Euler: node 2 equals node 1 (q_2 = q_1 + h v_1, v_1 = 0)
-    for k in range(first, M - 1):  # rows n·(p − c) = 0, |u·(p − c)| <= a, |w·(p − c)| <= b
-        plane, edges = normal @ centre, np.array([u_axis @ centre, w_axis @ centre])
-        half = np.array([board.half_width_m, board.half_height_m])
+    # rows n·(p − c) = 0, |u·(p − c)| <= a, |w·(p − c)| <= b, written as bounds on n·p, u·p, w·p
+    plane, edges = normal @ centre, np.array([u_axis @ centre, w_axis @ centre])
+    half, edge_axes = np.array([board.half_width_m, board.half_height_m]), np.vstack([u_axis,
+                                                                                       w_axis])
+    for k in range(first, M - 1):
         nlp.add_call(f"board_plane_{k}", ee, (q[:, k],), plane, plane, weights=normal[None, :])
         nlp.add_call(f"board_edges_{k}", ee, (q[:, k],), edges - half, edges + half,
-                     weights=np.vstack([u_axis, w_axis]))
+                     weights=edge_axes)
 
     # g(q_M): holding torque of the rest pose
     hold = nlp.add_call("hold_final", dyn.bias_forces, (q[:, -1], zero), tau_lo, tau_hi)

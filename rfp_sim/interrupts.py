@@ -49,7 +49,7 @@ class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived; ``signum`` says which."""
 
     def __init__(self, signum: int) -> None:
-        super().__init__(_WORDS.get(signal.Signals(signum), "interrupted"))
+        super().__init__(_word(signum))
         self.signum = signum
 
 

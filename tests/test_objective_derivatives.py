@@ -1,5 +1,6 @@
 """The derivative pieces of the polytope objectives against independent computations: the symbolic
-pinv rows against the LP radius, the volume callback's gradient against finite differences."""
+pinv rows against the LP radius, the volume callback's gradient and Hessian against finite
+differences."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ import pytest
 
 from planners.ball_rows import active_columns
 from planners.baseline import pipeline_radius
+from planners.node_volume import NodeRows
 from planners.objectives_volume import VolumeCallback
 from rfp_sim.polytope import largest_ball, largest_ball_lp
 from rfp_sim.polytope.cone import Cone
-from rfp_sim.polytope.symbolic_rows import pinv_rows, squared_norms
+from rfp_sim.polytope.symbolic_rows import pinv_rows, residual_rows, squared_norms
 
 
 def test_pinv_rows_give_the_zonotope_radius(lwr):
@@ -36,24 +38,43 @@ def test_pinv_rows_give_the_zonotope_radius(lwr):
             largest_ball(J, tau, lim.tau_min, lim.tau_max, "exact").radius_n, rel=1e-9)
 
 
-def test_volume_callback_gradient_matches_finite_differences(lwr):
-    q = np.array([0.0, 0.4, 0.0, -1.6, 0.0, 0.8, 0.0])
-    J = lwr.ee_jacobian(q)[:, :6]
-    tau = lwr.gravity_torques(q)[:6]
-    lo, hi = lwr.limits.tau_min[:6], lwr.limits.tau_max[:6]
-    A, b = np.vstack([J.T, -J.T]), np.concatenate([tau - lo, hi - tau])
-    cone = Cone.from_angle(0.0, 30.0)
-    cb = VolumeCallback("v", len(b), 3, cone, {})
-    A_sym, b_sym = cs.MX.sym("A", len(b), 3), cs.MX.sym("b", len(b))
-    grad = cs.Function("g", [A_sym, b_sym], [cs.gradient(cb(A_sym, b_sym), b_sym)])
-    g = np.asarray(grad(A, b)).ravel()
-    eps = 1e-3
-    for i in np.flatnonzero(g):
-        bp, bm = b.copy(), b.copy()
-        bp[i] += eps
-        bm[i] -= eps
-        fd = (float(cb(A, bp)) - float(cb(A, bm))) / (2 * eps)
-        assert g[i] == pytest.approx(fd, rel=1e-5)
+def _node_volume(robot, method: str, cone: Cone) -> tuple[VolumeCallback, cs.Function]:
+    """g_F's callback of one node and z → (V, ∇V, ∇²V) through CasADi, as the planner uses it."""
+    lim = robot.limits
+    q_sym, tau_sym = cs.SX.sym("q", 7), cs.SX.sym("tau", 7)
+    rows = residual_rows(method, robot.casadi.ee_jacobian(q_sym), tau_sym, lim.tau_min,
+                         lim.tau_max, active_columns(robot))
+    cb = VolumeCallback("v", NodeRows.from_expressions(cs.vertcat(q_sym, tau_sym), *rows),
+                        cone, {})
+    z = cs.MX.sym("z", 14)
+    hess, grad = cs.hessian(cb(z), z)
+    return cb, cs.Function("d", [z], [grad, hess])
+
+
+@pytest.mark.parametrize("method", ["exact", "pinv"])
+def test_volume_callback_derivatives_match_finite_differences(lwr, method):
+    """∇V against differences of V, and ∇²V against differences of ∇V with the polytope's
+    incidence recomputed at every point (a fresh qhull call), in z = (q, τ). The pinv zonotope
+    of the LWR has coincident facet planes at every q (joints 1–3 and 3–5 have coplanar
+    columns): differences taken in the rows (A, b) instead of z break them and gave a Hessian
+    wrong by up to 100×, on which IPOPT stalled."""
+    q = np.array([-0.39, 0.46, 0.02, -1.36, 0.003, 0.86, 0.0])
+    z0 = np.concatenate([q, lwr.gravity_torques(q)])
+    cb, derivatives = _node_volume(lwr, method, Cone.from_angle(0.0, 30.0))
+    grad, hess = (np.asarray(v) for v in derivatives(z0))
+    grad = grad.ravel()
+    assert float(cb(z0)) > 0.0 and np.linalg.norm(grad) > 0.0
+    fd_grad, fd_hess = np.zeros(14), np.zeros((14, 14))
+    for i in range(14):
+        h = 1e-6 * (1.0 + abs(z0[i]))
+        zp, zm = z0.copy(), z0.copy()
+        zp[i] += h
+        zm[i] -= h
+        fd_grad[i] = (float(cb(zp)) - float(cb(zm))) / (2 * h)
+        fd_hess[:, i] = (np.asarray(derivatives(zp)[0]).ravel()
+                         - np.asarray(derivatives(zm)[0]).ravel()) / (2 * h)
+    assert np.abs(grad - fd_grad).max() <= 1e-6 * np.abs(fd_grad).max()
+    assert np.abs(hess - fd_hess).max() <= 1e-7 * np.abs(fd_hess).max()
 
 
 @pytest.mark.parametrize(("objective", "integrator"), [("gA", "trapezoidal"), ("gE", "euler")])

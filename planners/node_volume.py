@@ -1,0 +1,128 @@
+r"""One node's g_F volume V(z) of P'(q, τ) ∩ C as a function of z = (q, τ), with its gradient
+and Hessian from one qhull call.
+
+The node's H-rep rows x(z) = (vec(A) column-major, b) come from one CasADi function of z
+(:mod:`rfp_sim.polytope.symbolic_rows`), evaluated numerically with their Jacobian
+:math:`\partial x/\partial z`. One ``HalfspaceIntersection`` fixes the incidence (the **cells**
+of :mod:`rfp_sim.polytope.volume_cells`); then
+
+.. math::
+
+    \nabla_z V = \Big(\frac{\partial x}{\partial z}\Big)^{\!\top} \nabla_x V, \qquad
+    \nabla^2_z V \, e_i \approx \frac{\nabla_z V(z + h_i e_i) - \nabla_z V(z - h_i e_i)}{2 h_i}
+    \quad \text{(cells fixed)},
+
+each perturbed gradient being a batched evaluation of the rows, their Jacobian and
+:func:`~rfp_sim.polytope.volume_cells.cell_gradient` — no further qhull call. The differences
+are taken in z, not in the rows x: a perturbation of z moves the rows the way the robot can, so
+structural degeneracies of the set stay as they are (the pinv zonotope of the LWR has three
+coincident facet planes wherever three of its Jacobian columns are coplanar, for every q); a
+perturbation of a single row breaks them, and differences in x then give a Hessian that is not
+the one of V(z) (wrong by orders of magnitude near such planes). The incidence is locally
+constant wherever V is twice differentiable, so this is the exact Hessian up to the O(h²)
+difference error.
+
+The qhull interior point is taken on the cone axis
+(:func:`~rfp_sim.polytope.halfspaces.ray_interior_points`, no LP); where the ray gives none
+(the apex is not interior: τ at a limit) :func:`~rfp_sim.polytope.volume.volume_gradient`
+finds one by its Chebyshev LP and the Hessian is left zero. An empty, flat or unbounded
+intersection has volume 0 and zero derivatives. The cone's rows are constants of the problem.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import casadi as cs
+import numpy as np
+
+from rfp_sim.errors import PolytopeError
+from rfp_sim.polytope.cone import Cone
+from rfp_sim.polytope.halfspaces import ray_interior_points
+from rfp_sim.polytope.volume import volume_gradient
+from rfp_sim.polytope.volume_cells import HESSIAN_STEP, VolumeCells, cell_gradient, volume_cells
+
+
+class NodeRows(NamedTuple):
+    """z = (q, τ) (P,) → the rows x = (vec(A) column-major, b) (R,) and ∂x/∂z (R, P), R =
+    K (m + 1); ``batch`` is the same function mapped over 2P columns (the differences)."""
+
+    single: cs.Function
+    batch: cs.Function
+    rows: int  # K
+    dim: int  # m
+
+    @classmethod
+    def from_expressions(cls, z: cs.SX, A: cs.SX, b: cs.SX) -> NodeRows:
+        """From the symbolic rows A (K, m), b (K,) of the symbol z (P,)."""
+        x = cs.vertcat(cs.vec(A), b)
+        single = cs.Function("node_rows", [z], [x, cs.jacobian(x, z)])
+        return cls(single, single.map(2 * z.shape[0]), int(A.shape[0]), int(A.shape[1]))
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A (..., K, m), b (..., K) of rows x (..., R)."""
+        K, m = self.rows, self.dim
+        A = x[..., :m * K].reshape(*x.shape[:-1], m, K)
+        return np.swapaxes(A, -1, -2), x[..., m * K:]
+
+
+class NodeVolume:
+    """V [N³], ∇_z V (P,) at one z, and the Hessian (P, P) on demand (the line search needs
+    values only)."""
+
+    def __init__(self, z: np.ndarray, rows: NodeRows, cone_rows: tuple[np.ndarray, np.ndarray],
+                 cone: Cone) -> None:
+        self.z, self.node_rows, self.cone_rows = z, rows, cone_rows
+        x, jac = (np.asarray(v) for v in rows.single(z))
+        self.jac = jac  # (R, P)
+        A, b = rows.split(x.ravel())
+        self.A, self.b = np.vstack([A, cone_rows[0]]), np.concatenate([b, cone_rows[1]])
+        self.cells: VolumeCells | None = None
+        self._hessian: np.ndarray | None = None
+        self.volume = 0.0
+        self.gradient = np.zeros(len(z))
+        try:
+            point, ok = ray_interior_points(self.A, self.b, cone.axis)
+            if ok:
+                self.cells = volume_cells(self.A, self.b, point)
+                v, dV_dA, dV_db = cell_gradient(self.A, self.b, self.cells)
+                volume = float(v)
+            else:  # apex not interior: the Chebyshev LP finds a point; no Hessian
+                grad = volume_gradient(self.A, self.b)
+                volume, dV_dA, dV_db = grad.volume, grad.dV_dA, grad.dV_db
+        except PolytopeError:  # unbounded / qhull failure at a wild iterate: no information
+            return
+        self.volume = volume
+        self.gradient = self._chain(dV_dA[None], dV_db[None], jac[None])[0]
+
+    def _chain(self, dV_dA: np.ndarray, dV_db: np.ndarray, jac: np.ndarray) -> np.ndarray:
+        """∇_z V (B, P) from ∇_x V of the node rows: dV_dA (B, K', m), dV_db (B, K'), jac
+        (B, R, P); the cone's rows (K' > K) are dropped."""
+        K = self.node_rows.rows
+        grad_x = np.concatenate([np.swapaxes(dV_dA[:, :K], -1, -2).reshape(len(dV_db), -1),
+                                 dV_db[:, :K]], axis=1)  # (B, R)
+        return np.einsum("br,brp->bp", grad_x, jac)
+
+    def hessian(self) -> np.ndarray:
+        """∇²_z V (P, P) by central differences of ∇_z V with the cells fixed."""
+        if self._hessian is not None:
+            return self._hessian
+        P = len(self.z)
+        self._hessian = np.zeros((P, P))
+        if self.cells is None:
+            return self._hessian
+        step = HESSIAN_STEP * (1.0 + np.abs(self.z))  # (P,)
+        Z = np.tile(self.z[:, None], (1, 2 * P))  # (P, 2P): +h_i e_i, then −h_i e_i
+        Z[np.arange(P), np.arange(P)] += step
+        Z[np.arange(P), P + np.arange(P)] -= step
+        xs, jacs = (np.asarray(v) for v in self.node_rows.batch(Z))
+        R = xs.shape[0]
+        A, b = self.node_rows.split(xs.T)  # (2P, K, m), (2P, K)
+        cone_A, cone_b = self.cone_rows
+        A = np.concatenate([A, np.broadcast_to(cone_A, (2 * P, *cone_A.shape))], axis=1)
+        b = np.concatenate([b, np.broadcast_to(cone_b, (2 * P, len(cone_b)))], axis=1)
+        _, dV_dA, dV_db = cell_gradient(A, b, self.cells)
+        grads = self._chain(dV_dA, dV_db, jacs.reshape(R, 2 * P, P).transpose(1, 0, 2))
+        block = (grads[:P] - grads[P:]) / (2.0 * step[:, None])  # row i: ∂∇V/∂z_i
+        self._hessian = 0.5 * (block + block.T)
+        return self._hessian

@@ -44,11 +44,15 @@ from rfp_sim.polytope.volume_cells import HESSIAN_STEP, VolumeCells, cell_gradie
 
 
 class NodeRows(NamedTuple):
-    """z = (q, τ) (P,) → the rows x = (vec(A) column-major, b) (R,) and ∂x/∂z (R, P), R =
-    K (m + 1); ``batch`` is the same function mapped over 2P columns (the differences)."""
+    """The rows x(z) = (vec(A) column-major, b) (R,) of z = (q, τ) (P,), R = K (m + 1), and
+    the chain rule (∂x/∂z)ᵀ w (P,) of a row gradient w (R,) (reverse mode: the Jacobian
+    itself is never formed); the ``*_batch`` functions are the same mapped over the 2P
+    columns of the differences."""
 
-    single: cs.Function
-    batch: cs.Function
+    rows_fn: cs.Function
+    chain_fn: cs.Function
+    rows_batch: cs.Function
+    chain_batch: cs.Function
     rows: int  # K
     dim: int  # m
 
@@ -56,14 +60,25 @@ class NodeRows(NamedTuple):
     def from_expressions(cls, z: cs.SX, A: cs.SX, b: cs.SX) -> NodeRows:
         """From the symbolic rows A (K, m), b (K,) of the symbol z (P,)."""
         x = cs.vertcat(cs.vec(A), b)
-        single = cs.Function("node_rows", [z], [x, cs.jacobian(x, z)])
-        return cls(single, single.map(2 * z.shape[0]), int(A.shape[0]), int(A.shape[1]))
+        w = cs.SX.sym("w", x.shape[0])
+        rows_fn = cs.Function("node_rows", [z], [x])
+        chain_fn = cs.Function("node_rows_vjp", [z, w], [cs.jtimes(x, z, w, True)])
+        P = z.shape[0]
+        return cls(rows_fn, chain_fn, rows_fn.map(2 * P), chain_fn.map(2 * P),
+                   int(A.shape[0]), int(A.shape[1]))
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A (..., K, m), b (..., K) of rows x (..., R)."""
         K, m = self.rows, self.dim
         A = x[..., :m * K].reshape(*x.shape[:-1], m, K)
         return np.swapaxes(A, -1, -2), x[..., m * K:]
+
+    def grad_x(self, dV_dA: np.ndarray, dV_db: np.ndarray) -> np.ndarray:
+        """∇_x V (..., R) of the node rows from dV_dA (..., K', m), dV_db (..., K'); rows
+        beyond K (the cone's) are dropped."""
+        K = self.rows
+        flat_A = np.swapaxes(dV_dA[..., :K, :], -1, -2).reshape(*dV_db.shape[:-1], -1)
+        return np.concatenate([flat_A, dV_db[..., :K]], axis=-1)
 
 
 class NodeVolume:
@@ -73,9 +88,8 @@ class NodeVolume:
     def __init__(self, z: np.ndarray, rows: NodeRows, cone_rows: tuple[np.ndarray, np.ndarray],
                  cone: Cone) -> None:
         self.z, self.node_rows, self.cone_rows = z, rows, cone_rows
-        x, jac = (np.asarray(v) for v in rows.single(z))
-        self.jac = jac  # (R, P)
-        A, b = rows.split(x.ravel())
+        x = np.asarray(rows.rows_fn(z)).ravel()  # (R,)
+        A, b = rows.split(x)
         self.A, self.b = np.vstack([A, cone_rows[0]]), np.concatenate([b, cone_rows[1]])
         self.cells: VolumeCells | None = None
         self._hessian: np.ndarray | None = None
@@ -93,15 +107,7 @@ class NodeVolume:
         except PolytopeError:  # unbounded / qhull failure at a wild iterate: no information
             return
         self.volume = volume
-        self.gradient = self._chain(dV_dA[None], dV_db[None], jac[None])[0]
-
-    def _chain(self, dV_dA: np.ndarray, dV_db: np.ndarray, jac: np.ndarray) -> np.ndarray:
-        """∇_z V (B, P) from ∇_x V of the node rows: dV_dA (B, K', m), dV_db (B, K'), jac
-        (B, R, P); the cone's rows (K' > K) are dropped."""
-        K = self.node_rows.rows
-        grad_x = np.concatenate([np.swapaxes(dV_dA[:, :K], -1, -2).reshape(len(dV_db), -1),
-                                 dV_db[:, :K]], axis=1)  # (B, R)
-        return np.einsum("br,brp->bp", grad_x, jac)
+        self.gradient = np.asarray(rows.chain_fn(z, rows.grad_x(dV_dA, dV_db))).ravel()
 
     def hessian(self) -> np.ndarray:
         """∇²_z V (P, P) by central differences of ∇_z V with the cells fixed."""
@@ -115,14 +121,13 @@ class NodeVolume:
         Z = np.tile(self.z[:, None], (1, 2 * P))  # (P, 2P): +h_i e_i, then −h_i e_i
         Z[np.arange(P), np.arange(P)] += step
         Z[np.arange(P), P + np.arange(P)] -= step
-        xs, jacs = (np.asarray(v) for v in self.node_rows.batch(Z))
-        R = xs.shape[0]
-        A, b = self.node_rows.split(xs.T)  # (2P, K, m), (2P, K)
+        rows = self.node_rows
+        A, b = rows.split(np.asarray(rows.rows_batch(Z)).T)  # (2P, K, m), (2P, K)
         cone_A, cone_b = self.cone_rows
         A = np.concatenate([A, np.broadcast_to(cone_A, (2 * P, *cone_A.shape))], axis=1)
         b = np.concatenate([b, np.broadcast_to(cone_b, (2 * P, len(cone_b)))], axis=1)
         _, dV_dA, dV_db = cell_gradient(A, b, self.cells)
-        grads = self._chain(dV_dA, dV_db, jacs.reshape(R, 2 * P, P).transpose(1, 0, 2))
+        grads = np.asarray(rows.chain_batch(Z, rows.grad_x(dV_dA, dV_db).T)).T  # (2P, P)
         block = (grads[:P] - grads[P:]) / (2.0 * step[:, None])  # row i: ∂∇V/∂z_i
         self._hessian = 0.5 * (block + block.T)
         return self._hessian

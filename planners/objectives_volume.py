@@ -44,7 +44,7 @@ class VolumeCallback(cs.Callback):
     def __init__(self, name: str, rows: NodeRows, cone: Cone, counter: dict) -> None:
         cs.Callback.__init__(self)
         self.rows, self.cone, self.counter = rows, cone, counter
-        self.size = int(rows.single.size1_in(0))  # P
+        self.size = int(rows.rows_fn.size1_in(0))  # P
         self.cone_rows = cone.halfspaces()
         self._last: tuple[bytes, NodeVolume] | None = None
         self._jac: cs.Callback | None = None

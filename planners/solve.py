@@ -14,10 +14,12 @@ Solvers (paper §7.1):
   QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
   Lagrangian Hessian made positive definite for daqp by
   :class:`~planners.sqp_hessian.ConvexifiedHessian` (an augmented Lagrangian on the active
-  set plus an inertia-correcting δ I), for g_F too (its volume block by differences of the
-  exact gradient, as with IPOPT). The line search has no step bound, so where the model is
-  flat (g_D does not depend on τ) a full step can leave the region where it is valid and the
-  multipliers blow up; when the first attempt fails, the solve is repeated once from the
+  set plus δ I, δ at least :data:`~planners.sqp_hessian.PROXIMAL` · ‖∇ₓL‖∞ and enough for
+  positive definiteness), for g_F too (its volume block by differences of the exact
+  gradient, as with IPOPT). The line search has no step bound; the floor on δ, which
+  vanishes at a KKT point, keeps the steps along directions where the model is flat short
+  (they would leave the region where it is valid). When the first attempt fails nonetheless,
+  the solve is repeated once from the
   initial guess with δ ≥ :data:`~planners.sqp_hessian.RETRY_DELTA_MIN` (every step damped,
   linear convergence), and the metadata's ``iterations`` and evaluation counts are the sums
   of both attempts (``attempts`` = 2). daqp's primal tolerance is 1e-12 (its default, 1e-6, lets

@@ -25,10 +25,22 @@ definite wherever the reduced Hessian is, once ρ is large enough — :data:`RHO
 iterates needed δ > 0 and the SQP stalled). Normalising the rows keeps the QP well
 conditioned: the rows' gradient norms differ widely (torque defects in N m against
 kinematic rows), and unnormalised, a ρ large enough for every row made daqp fail.
-:math:`\delta` is then 0, or, where the reduced Hessian is not positive definite (away from
-a local solution), the smallest :data:`DELTA_MIN` · :data:`DELTA_GROWTH`:sup:`j` for which a
-sparse LDLᵀ factorisation (CasADi's ``ldl``, AMD ordering — no BLAS, whose threads crawl on a
-loaded machine) has a positive D. δ is chosen
+:math:`\delta` is the smallest value, at least
+
+.. math:: \delta_0 = c \, \lVert \nabla_x L(x, \lambda) \rVert_\infty
+    \quad (c = :data:`PROXIMAL`; components of variables at a bound left out),
+
+for which a sparse LDLᵀ factorisation (CasADi's ``ldl``, AMD ordering — no BLAS, whose
+threads crawl on a loaded machine) of H + δI has a positive D (δ₀ · :data:`DELTA_GROWTH`:sup:`j`,
+or 0 when :math:`\delta_0 \le` :data:`DELTA_MIN` and H is already positive definite). The
+floor δ₀ is the regularised Newton step of Li, Fukushima, Qi and Yamashita (Comput. Optim.
+Appl. 28, 2004): the trajectory has directions of almost zero curvature (the redundant arm's
+self-motion changes Σ τᵀτ hardly at all), along which an undamped step is as long as the
+gradient allows — of order one or more in the scaled variables, beyond the region where the
+linearised constraints hold, so the ℓ1 line search fails and the SQP stalls (a fixed floor,
+:data:`RETRY_DELTA_MIN`, converges only linearly). With δ ≥ c‖∇L‖ a step along such a
+direction has length at most about 1/c,
+while near a KKT point ∇L → 0, δ → 0 and the step becomes Newton's again. δ is chosen
 afresh at every iterate: carrying the last δ over, as IPOPT does, kept a large δ from the
 first iterations for dozens of iterations.
 """
@@ -52,6 +64,9 @@ Symbolic = Any
 #: Weight ρ of the active rows (each normalised to unit gradient norm) and bounds.
 RHO = 1e4
 DELTA_MIN, DELTA_MAX, DELTA_GROWTH = 1e-8, 1e10, 4.0
+#: c of the floor δ ≥ c‖∇ₓL‖∞ (scaled problem): steps along flat directions ≲ 1/c; a larger c
+#: damps more and converges more slowly.
+PROXIMAL = 0.1
 #: Smallest δ of the second attempt (:mod:`planners.solve`): every step damped, none huge.
 RETRY_DELTA_MIN = 1e-2
 #: A row is active when its multiplier exceeds this; a variable when this close to a bound.
@@ -84,7 +99,8 @@ class ConvexifiedHessian(cs.Callback):
 
     def __init__(self, x: Symbolic, f: Symbolic, g: Symbolic, hess_g: cs.Function,
                  equality: np.ndarray, lbx: np.ndarray | None = None,
-                 ubx: np.ndarray | None = None, rho: float = RHO) -> None:
+                 ubx: np.ndarray | None = None, rho: float = RHO,
+                 proximal: float = PROXIMAL) -> None:
         cs.Callback.__init__(self)
         self.nx, self.ng = x.shape[0], g.shape[0]
         self.equality = np.asarray(equality, bool)
@@ -100,6 +116,10 @@ class ConvexifiedHessian(cs.Callback):
                      + rho * cs.mtimes(jac.T, cs.mtimes(cs.diag(w_g), jac)) + rho * cs.diag(w_x))
         self._hess = cs.Function("hess_augmented", [x_mx, lam_f, lam_g, w_g, w_x], [augmented])
         self._row_norms2 = cs.Function("row_norms2", [x_mx], [cs.sum2(jac**2)])
+        grad_f = cs.Function("grad_f", [x], [cs.gradient(f, x)])
+        self._grad_lag = cs.Function("grad_lag", [x_mx, lam_f, lam_g],
+                                     [lam_f * grad_f(x_mx) + cs.mtimes(jac.T, lam_g)])
+        self.proximal = proximal
         self._sp = self._hess.sparsity_out(0)
         self._ldl = cs.Linsol("pd_test", "ldl", self._sp)
         self._eye = cs.DM.eye(self.nx)
@@ -143,9 +163,12 @@ class ConvexifiedHessian(cs.Callback):
         w_g = np.where(active, 1.0 / np.maximum(norms2, 1e-12), 0.0)  # unit-norm rows
         w_x = ((x <= self.lbx + ACTIVE_TOL) | (x >= self.ubx - ACTIVE_TOL)).astype(float)
         H = cs.DM(self._hess(x, arg[2], lam_g, w_g, w_x))
+        grad = np.asarray(self._grad_lag(x, arg[2], lam_g)).ravel()  # (nx,)
+        floor = max(self.delta_min, self.proximal * float(np.max(np.abs(grad[w_x == 0.0]),
+                                                               initial=0.0)))
         delta = 0.0
-        if self.delta_min > DELTA_MIN or not self._positive_definite(H):
-            delta = self.delta_min
+        if floor > DELTA_MIN or not self._positive_definite(H):
+            delta = floor
             while delta < DELTA_MAX and not self._positive_definite(H + delta * self._eye):
                 delta *= DELTA_GROWTH
         self.delta = delta

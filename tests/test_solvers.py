@@ -77,6 +77,38 @@ def test_sqp_converges(lwr, objective):
     assert worse <= 0.02 * abs(ipopt)
 
 
+def _assert_one_sided_torques_within_limits(robot: Robot, traj: Trajectory) -> None:
+    """The motion's torque just before each node and mid-interval, by Pinocchio's inverse
+    dynamics of the piecewise-quadratic q (constant a_k = (v_{k+1} − v_k)/h per interval)."""
+    lim, h = robot.limits, np.diff(traj.t)
+    accel = np.diff(traj.v, axis=0) / h[:, None]  # (N, n)
+    torques = []
+    for k in range(len(h)):
+        half = 0.5 * h[k]
+        torques.append(robot.inverse_dynamics(traj.q[k + 1], traj.v[k + 1], accel[k]))  # before
+        torques.append(robot.inverse_dynamics(traj.q[k] + half * traj.v[k]
+                                              + 0.5 * half**2 * accel[k],
+                                              traj.v[k] + half * accel[k], accel[k]))  # middle
+    torques_nm = np.array(torques)  # (2N, n)
+    assert np.all(torques_nm <= lim.tau_max + 1e-6) and np.all(torques_nm >= lim.tau_min - 1e-6)
+
+
+def test_sqp_converges_on_the_default_transcription_at_n6(lwr):
+    """g_A at N = 6, trapezoidal with the one-sided torque rows (the default): a fixed
+    inertia-correcting δ stalled here (flat self-motion directions). The regularised step
+    (δ ≥ c‖∇L‖) converges to a feasible plan — checked with Pinocchio, not the solver's
+    report — whose Σ τᵀτ is IPOPT's on the same problem."""
+    traj = plan(lwr, "gA", intervals=6, solver="sqp")
+    assert traj.meta.success and traj.meta.integrator == "trapezoidal"
+    _assert_plan_feasible(lwr, traj)
+    _assert_one_sided_torques_within_limits(lwr, traj)
+    value = _objective_value(lwr, traj, "gA")
+    assert traj.meta.objective_value == pytest.approx(value, rel=1e-6)
+    ipopt = plan(lwr, "gA", intervals=6)
+    _assert_one_sided_torques_within_limits(lwr, ipopt)
+    assert value == pytest.approx(_objective_value(lwr, ipopt, "gA"), rel=1e-5)
+
+
 def test_sqp_limited_memory_converges(lwr):
     """The paper's setting, damped BFGS (10 pairs) in the SQP, converges for g_A."""
     traj = plan(lwr, "gA", intervals=4, solver="sqp", hessian="limited-memory", max_iter=3000)

@@ -14,7 +14,8 @@
     ones. The arm weighs 16 kg (KUKA datasheet); it is split as base 2.0 kg, links 1-4 2.6 kg
     each, link 5 1.7 kg, link 6 1.6 kg, link 7 0.3 kg. Each link is taken as a solid cylinder of
     radius 0.06 m over its segment, I_axis = m r^2 / 2, I_perp = m (3 r^2 + L^2) / 12, with its
-    centre of mass slightly off the axis toward the next joint's housing.
+    centre of mass slightly off the axis toward the next joint's housing. The bundled variant
+    kuka_lwr4_isir (kuka_lwr4_isir.toml) is this model with CAD-derived link inertials instead.
 
   Conventions: at q = 0 every body frame is aligned with the world frame and the arm points
   straight up; joint axes are z, y, z, -y, z, y, z. No damping, friction or armature, so

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rfp_sim.errors import ModelError, ModelFileError, UnknownRobotError
+from rfp_sim.model_variants import load_variant, variant_names
 from rfp_sim.scene import Payload, Whiteboard
 
 if TYPE_CHECKING:
@@ -31,9 +32,11 @@ PAYLOAD_BODY = "rfp_payload"
 
 
 def bundled_robots() -> list[str]:
-    """Names of the MJCF models shipped in the ``mjcf`` package."""
+    """Names of the models shipped in the ``mjcf`` package: its MJCF files and their variants
+    (:mod:`rfp_sim.model_variants`)."""
     files = resources.files("mjcf")
-    return sorted(p.name[:-4] for p in files.iterdir() if p.name.endswith(".xml"))
+    return sorted([p.name[:-4] for p in files.iterdir() if p.name.endswith(".xml")]
+                  + variant_names())
 
 
 def model_source(robot: str | os.PathLike[str]) -> str:
@@ -45,10 +48,13 @@ def model_source(robot: str | os.PathLike[str]) -> str:
 def resolve_model_path(robot: str | os.PathLike[str]) -> Path:
     """Path of a bundled model by name, or of a user's MJCF file.
 
+    A bundled variant resolves to the MJCF of its base (the file its model is built on).
     Raises :class:`UnknownRobotError` for a name that is neither bundled nor an existing file,
     and :class:`ModelFileError` for a path that does not exist.
     """
     text = str(robot)
+    if text in variant_names():
+        text = load_variant(text).base
     if text in bundled_robots():
         return Path(str(resources.files("mjcf").joinpath(f"{text}.xml")))
     looks_like_path = text.endswith(".xml") or os.sep in text or "/" in text
@@ -153,6 +159,7 @@ def compose(
 
     from rfp_sim.model_checks import check_compiled, check_inertials, check_xml
 
+    variant = load_variant(str(robot)) if str(robot) in variant_names() else None
     path = resolve_model_path(robot)
     check_xml(path)
     try:
@@ -164,6 +171,8 @@ def compose(
         root = mjcf.from_path(str(path))
     except (ValueError, KeyError, AttributeError, TypeError) as e:  # dm_control schema errors
         raise ModelFileError(f"dm_control cannot parse {path}: {e}") from e
+    if variant is not None:
+        variant.apply(root)
     check_inertials(root, path)
     _name_unnamed(root)
     name = root.model or path.stem

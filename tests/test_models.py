@@ -61,7 +61,7 @@ def _two_link(tmp_path, joint1='axis="0 1 0"', inertial1=GOOD_INERTIAL):
 
 
 def test_bundled_robots_listed():
-    assert bundled_robots() == ["kuka_iiwa14", "kuka_lwr4", "planar_3dof"]
+    assert bundled_robots() == ["kuka_iiwa14", "kuka_lwr4", "kuka_lwr4_isir", "planar_3dof"]
 
 
 def test_user_model_with_offset_site_loads_and_agrees(tmp_path):
@@ -203,7 +203,10 @@ def test_console_script_exit_code(tmp_path):
     assert "malformed XML" in proc.stderr
     proc = subprocess.run([sys.executable, "-m", "rfp_sim.cli", "robots"],
                           capture_output=True, text=True, check=True)
-    assert proc.stdout.split() == ["kuka_iiwa14", "kuka_lwr4", "(default)", "planar_3dof"]
+    lines = proc.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == bundled_robots()
+    assert lines[1] == "kuka_lwr4 (default)"
+    assert lines[2].startswith("kuka_lwr4_isir (variant of kuka_lwr4: ")
 
 
 @pytest.mark.parametrize(

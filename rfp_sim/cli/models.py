@@ -30,8 +30,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _robots(args: argparse.Namespace) -> int:
+    from rfp_sim.model_variants import load_variant, variant_names
+
+    variants = variant_names()
     for name in bundled_robots():
         marker = " (default)" if name == DEFAULT_ROBOT else ""
+        if name in variants:
+            variant = load_variant(name)
+            marker = f" (variant of {variant.base}: {variant.summary})"
         print(f"{name}{marker}")
     return 0
 

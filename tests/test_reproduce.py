@@ -71,7 +71,8 @@ def test_report_has_readme_figures_json_and_csv(report):
     assert solves > 0
     figures = [f for s in data["sections"] for f in s["figures"]]
     assert {"fig7_margins.png", "fig8_gd_vs_ge.png", "fig9_impulse_profile.png",
-            "fig10_torques_1.png", "validation_scatter.png"} <= set(figures)
+            "fig10_torques_1.png", "validation_scatter.png", "model_dependence.png"} \
+        <= set(figures)
     for name in figures:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"]({name})" in readme
@@ -133,6 +134,32 @@ def test_margins_are_the_lp_balls_of_the_cached_plan(report):
     row = next(r for r in sec["tables"]["fig7_margins"]["rows"]
                if r[0] == plans.PAYLOAD_KG and r[1] == "gE" and r[2] == "exact")
     np.testing.assert_allclose(row[4], np.mean(lp), rtol=1e-6)
+
+
+def _lp_node_margins(robot, traj) -> np.ndarray:
+    rest = mujoco_inverse_dynamics(robot, traj.q[-1], 0 * traj.q[-1], 0 * traj.q[-1])
+    lim = robot.limits
+    return np.array([lp_radius(robot.ee_jacobian(q), tau, lim.tau_min, lim.tau_max)
+                     for q, tau in zip(traj.q, [*traj.tau, rest], strict=True)])
+
+
+def test_model_dependence_runs_on_the_cad_inertials(report):
+    """The model section's row for kuka_lwr4_isir is that model's: its g_E − g_D mean equals
+    LPs on the CAD-inertial arm's cached plans, and differs from the estimated arm's."""
+    (result, _), _ = report
+    data = json.loads((result.readme.parent / "results.json").read_text())
+    sec = next(s for s in data["sections"] if s["key"] == "model_dependence")
+    rows = sec["tables"]["model_dependence"]["rows"]
+    assert {r[0] for r in rows} == {"kuka_lwr4", "kuka_lwr4_isir", "kuka_iiwa14"}
+    gain = {}
+    for name in ("kuka_lwr4", "kuka_lwr4_isir"):
+        robot = plans.load_robot(name, 0.0)
+        d = (_lp_node_margins(robot, plans.report_plan(robot, "gE", TINY.intervals))
+             - _lp_node_margins(robot, plans.report_plan(robot, "gD", TINY.intervals)))
+        gain[name] = d.mean()
+        row = next(r for r in rows if r[0] == name and r[1] == 0.0 and r[2] == "exact")
+        np.testing.assert_allclose(row[6], gain[name], rtol=1e-6)
+    assert abs(gain["kuka_lwr4"] - gain["kuka_lwr4_isir"]) > 0.1
 
 
 def test_rerun_reuses_every_plan_and_gives_the_same_report(report):

@@ -21,7 +21,7 @@ not g_E.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -112,24 +112,43 @@ def _closed_loop(robot: Any, traj: Any, controller: Any, push: Impulse) -> Any:
     return summarize(log, robot.limits)
 
 
-def _demo_push(ctx: Context, robot: Any, controller: Any, ge: Any,
-               intervals: int) -> tuple[Table, Verdict]:
-    """The demo's impulse on g_A and g_E: margins over the push, static and closed loop."""
+class DemoPushRun(NamedTuple):
+    """One plan under the demo's impulse: margins over the push and what the loop did."""
+
+    exact_n: float  # [N] min over the push of the exact directional margin / profile
+    pinv_n: float  # [N] the same for the pinv zonotope
+    static_peak: float  # eq. 2 peak |τ|/τ_lim at the nodes
+    closed_loop_peak: float  # peak |τ_cmd|/τ_lim in the closed loop
+    saturated_pct: float  # % of steps with a saturated joint
+    diverged: bool
+
+
+def demo_push_run(robot: Any, traj: Any, controller: Any) -> DemoPushRun:
+    """The paper's impulse along ``rfp-sim demo``'s direction on one plan (no payload)."""
     from rfp_sim.disturbances import resolve_direction
     from rfp_sim.reproduce.validation import window_prediction
     from rfp_sim.validation.pushes import ImpulsePush
 
     u = resolve_direction(DEMO_PUSH_VECTOR)
     push = Impulse(u, PEAK_N, CENTER_S, WIDTH_S2)
+    exact, pinv = window_prediction(robot, traj, u, ImpulsePush(WIDTH_S2), CENTER_S)
+    summary = _closed_loop(robot, traj, controller, push)
+    return DemoPushRun(exact, pinv, float(static_torques(traj, robot, push).peak_ratio.max()),
+                       max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_any_pct,
+                       summary.diverged)
+
+
+def _demo_push(ctx: Context, robot: Any, controller: Any, ge: Any,
+               intervals: int) -> tuple[Table, Verdict]:
+    """The demo's impulse on g_A and g_E: margins over the push, static and closed loop."""
+    from rfp_sim.disturbances import resolve_direction
+
+    u = resolve_direction(DEMO_PUSH_VECTOR)
     rows = []
     for name, traj in (("gA", report_plan(robot, "gA", intervals, use_cache=ctx.use_cache)),
                        ("gE", ge)):
         ctx.progress(f"demo push on {name}")
-        exact, pinv = window_prediction(robot, traj, u, ImpulsePush(WIDTH_S2), CENTER_S)
-        summary = _closed_loop(robot, traj, controller, push)
-        rows.append((name, exact, pinv, float(static_torques(traj, robot, push).peak_ratio.max()),
-                     max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_any_pct,
-                     summary.diverged))
+        rows.append((name, *demo_push_run(robot, traj, controller)))
     table = Table("demo_push", f"rfp-sim demo's push: {PEAK_N:g} N impulse along "
                   f"{tuple(round(float(x), 3) for x in u)}",
                   ("plan", "exact margin over the push [N]", "pinv margin over the push [N]",

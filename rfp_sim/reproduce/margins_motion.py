@@ -114,7 +114,8 @@ def _beats(table: Table) -> Verdict:
                    f"pinv improvement {detail}; exact "
                    + "; ".join(f"{r[0]:g} kg {r[2]:.1f} ± {r[3]:.1f} N"
                                for r in table.rows if r[1] == "exact")
-                   + ". Our LWR4+ inertials are an estimate and the whiteboard is ours.",
+                   + ". The whiteboard is ours and so are the LWR4+ inertials (an estimate; "
+                     "the model-dependence section repeats this on CAD inertials).",
                    key="ge_beats_gd")
 
 

@@ -64,8 +64,10 @@ def section(ctx: Context) -> SectionResult:
     missing = tuple(Verdict(text, "not run", _why_not(ctx, DECIDED_BY[key]), key=key)
                     for key, text in CLAIMS.items() if key not in decided)
     text = ("Each claim of the paper checked here, with the numbers (the verdict lines below "
-            "collect every section's). Where ours differ: the LWR4+ link inertials are an "
-            "estimate (KUKA publishes none per link) and the whiteboard is ours. The table "
+            "collect every section's). Where ours differ: the default LWR4+ link inertials are "
+            "an estimate (KUKA publishes none per link; the model-dependence section repeats "
+            "the key findings with CAD inertials and on the iiwa14) and the whiteboard is ours. "
+            "The table "
             "shows why no plan resists the paper's impulse from the side here (module "
             "docstring of `rfp_sim.reproduce.verdicts`).")
     return SectionResult(key="verdicts", title="Verdicts", text=text, tables=(table,),

@@ -10,6 +10,11 @@ The cache never fails a run: an entry that does not load (truncated, corrupt, fo
 robot) is planned again and replaced, and a cache folder that cannot be read or written
 (read-only, a file in the way) is skipped with one warning on stderr per folder.
 Entries live in ``$XDG_CACHE_HOME/rfp-sim/plans`` (default ``~/.cache/rfp-sim/plans``).
+
+With ``remember_failure=True`` a solve that does not converge is remembered too: its last
+iterate (marked failed) is stored beside the key as ``<entry>.failed.npz``, and the next call
+raises the same :class:`~rfp_sim.errors.PlanningFailed` from it without solving (a report's
+re-run). An interrupted solve raises ``Interrupted`` and is never remembered.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from planners.api import planning_problem
 from planners.problem import PlanningProblem
 from planners.solve import solve
 from rfp_sim import __version__
-from rfp_sim.errors import RfpSimError
+from rfp_sim.errors import PlanningFailed, RfpSimError
 from rfp_sim.fileio import OutputError, json_ready
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
@@ -60,8 +65,30 @@ def _warn(folder: Path, what: str, err: BaseException) -> None:
               file=sys.stderr)
 
 
+def failed_path(path: Path) -> Path:
+    """Where the failed solve of the entry ``path`` is remembered."""
+    return path.with_name(f"{path.stem}.failed.npz")
+
+
+def _remembered_failure(path: Path, robot: Robot, problem: PlanningProblem,
+                        history: bool) -> PlanningFailed | None:
+    """The failure stored at ``failed_path(path)``, or None (none, broken, or no history)."""
+    try:
+        stored = Trajectory.load(failed_path(path), robot=robot)
+    except (RfpSimError, OSError):
+        return None
+    meta = stored.meta
+    if history and meta.history is None:
+        return None
+    return PlanningFailed(
+        f"planning {problem.objective} on {robot.name} did not converge: status {meta.status} "
+        f"after {meta.iterations} iterations (a failure remembered by the plan cache; plan "
+        "without the cache to solve again)", problem=problem,
+        stats={"status": meta.status, "iterations": meta.iterations, "trajectory": stored})
+
+
 def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
-                **plan_kwargs: Any) -> Trajectory:
+                remember_failure: bool = False, **plan_kwargs: Any) -> Trajectory:
     """:func:`planners.plan` ``(robot, objective, **plan_kwargs)``, reusing a cached plan.
 
     With ``use_cache=False`` it plans and neither reads nor writes the cache. A
@@ -69,7 +96,8 @@ def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
     always plans (and does not store its result). ``history=True`` asks for the solver's
     iterations in ``meta.history``: recording them does not change the plan, so it is not
     part of the key, but an entry stored without them is planned again (and replaced by the
-    same plan with its history).
+    same plan with its history). ``remember_failure`` also stores and replays a solve that
+    did not converge (module docstring).
     """
     warm_start = plan_kwargs.pop("warm_start", None)
     progress = bool(plan_kwargs.pop("progress", False))
@@ -89,7 +117,20 @@ def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
         pass  # a broken or stale entry: plan again and replace it below
     except OSError as e:
         _warn(path.parent, "cannot be read", e)
-    traj = solve(problem, robot, progress=progress, history=history)
+    if remember_failure:
+        failure = _remembered_failure(path, robot, problem, history)
+        if failure is not None:
+            raise failure
+    try:
+        traj = solve(problem, robot, progress=progress, history=history)
+    except PlanningFailed as e:
+        last = e.stats.get("trajectory")
+        if remember_failure and isinstance(last, Trajectory):
+            try:
+                last.save(failed_path(path))
+            except (OSError, OutputError) as err:
+                _warn(path.parent, "cannot be written", err)
+        raise
     try:
         traj.save(path)
     except (OSError, OutputError) as e:

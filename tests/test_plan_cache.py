@@ -102,3 +102,36 @@ def test_read_only_cache_folder_warns_once_and_plans(solves, lwr, capsys):
         _two_plans_warn_once(solves, lwr, capsys)
     finally:
         folder.chmod(0o755)
+
+
+def test_a_remembered_failure_is_replayed_without_solving(monkeypatch, tmp_path, lwr):
+    """With remember_failure a failed solve's last iterate is stored, the next call raises the
+    same failure from it without solving, use_cache=False solves again, and a call without
+    remember_failure never sees it."""
+    from rfp_sim.errors import PlanningFailed
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    calls: list = []
+
+    def failing_solve(problem, robot, *, warm_start=None, progress=False, history=False):
+        calls.append(problem)
+        traj = min_jerk(robot)
+        meta = {**traj.meta.to_json(), "failed": True, "status": "Maximum_Iterations_Exceeded",
+                "iterations": 7}
+        last = dataclasses.replace(traj, meta=PlanMeta.from_json(meta))
+        raise PlanningFailed("did not converge", problem=problem, stats={"trajectory": last})
+
+    monkeypatch.setattr(cache, "solve", failing_solve)
+    with pytest.raises(PlanningFailed, match="did not converge"):
+        cache.cached_plan(lwr, "gA", remember_failure=True)
+    with pytest.raises(PlanningFailed, match="Maximum_Iterations_Exceeded after 7 iterations "
+                                             r"\(a failure remembered") as err:
+        cache.cached_plan(lwr, "gA", remember_failure=True)
+    assert len(calls) == 1
+    replayed = err.value.stats["trajectory"]
+    assert replayed.meta.status == "Maximum_Iterations_Exceeded" and replayed.meta.failed
+    assert [p.name.endswith(".failed.npz") for p in cache.cache_dir().glob("*.npz")] == [True]
+    for kwargs in ({"remember_failure": True, "use_cache": False}, {}):
+        with pytest.raises(PlanningFailed, match="did not converge"):
+            cache.cached_plan(lwr, "gA", **kwargs)
+    assert len(calls) == 3

@@ -67,6 +67,26 @@ def test_a_failed_solve_is_a_row_with_its_status(result):
     assert len(curve["objective_value"]) == 3 + 1
 
 
+def test_a_rerun_solves_nothing_and_reports_the_failure_again(result, monkeypatch):
+    """The failed paper-mode solve is remembered by the cache: the re-run's rows (status,
+    iterations, history) are the first run's, with no solve."""
+    import planners.cache as plan_cache
+
+    res, ctx = result
+    monkeypatch.setenv("XDG_CACHE_HOME", str(ctx.out_dir / "cache"))
+    solves: list[str] = []
+    real = plan_cache.solve
+    monkeypatch.setattr(plan_cache, "solve",
+                        lambda problem, robot, **kw: solves.append(problem.objective)
+                        or real(problem, robot, **kw))
+    again = section(ctx, settings=SMALL)
+    assert solves == []
+    before, after = ({(r["solver"], r["derivatives"], r["objective"]): (r["status"],
+                      r["iterations"], r["success"]) for r in x.data["runs"]}
+                     for x in (res, again))
+    assert after == before and not after[("ipopt", "paper", "gD")][2]
+
+
 def test_figure_and_verdicts(result):
     res, ctx = result
     assert res.figures == ("fig6_convergence.png",)

@@ -2,8 +2,9 @@
 
 Every plan is the tracked kind the scenarios and the demo use (trapezoidal transcription,
 smoothing 0.1: :func:`scenarios.inputs.tracking_plan`), on T = 1 s, through the plan cache
-(:func:`planners.cache.cached_plan`), so a re-run reuses it and the demo's plans are the
-report's. The full run uses the paper's N = 10 intervals (§7: 11 mesh points).
+(:func:`planners.cache.cached_plan`), so a re-run reuses it — and a solve that failed is
+remembered as failed — and the demo's plans are the report's. The full run uses the paper's
+N = 10 intervals (§7: 11 mesh points).
 """
 
 from __future__ import annotations
@@ -103,7 +104,8 @@ def report_plan(robot: Robot, objective: str, intervals: int, *, use_cache: bool
     naming the objective."""
     kwargs = (cone or FRONT).plan_kwargs() if objective == "gF" else {}
     try:
-        return cached_plan(robot, objective, use_cache=use_cache, intervals=intervals,
+        return cached_plan(robot, objective, use_cache=use_cache, remember_failure=True,
+                           intervals=intervals,
                            integrator=PLAN_INTEGRATOR, smoothing=PLAN_SMOOTHING, **kwargs)
     except PlanningFailed as e:
         raise RfpSimError(f"planning {objective} on {robot.name} failed: {e}") from e

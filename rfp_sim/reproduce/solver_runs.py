@@ -4,8 +4,8 @@ Every run plans the paper's problem on the report's robot (T = 1 s, the planners
 trapezoidal transcription, no smoothing term) through the plan cache with the solver's
 iteration history (``meta.history``), so a re-run reuses the plans and their Fig. 6 curves.
 A solve that does not converge is a :class:`Run` with ``success`` false and the solver's
-status, its counters and history taken from :class:`~rfp_sim.errors.PlanningFailed`; it is
-not cached, so a re-run tries it again.
+status, its counters and history taken from :class:`~rfp_sim.errors.PlanningFailed`; the
+cache remembers it too (``remember_failure``), so a re-run reports it without solving again.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def section_plan(robot: Robot, objective: str, solver: str, derivatives: str,
     """The plan of one run, with its history (the cache's key; raises PlanningFailed)."""
     paper = derivatives == "paper"
     return cached_plan(robot, objective, use_cache=use_cache, history=True,
-                       intervals=settings.intervals, solver=solver,
+                       remember_failure=True, intervals=settings.intervals, solver=solver,
                        max_iter=settings.paper_max_iter if paper else settings.max_iter,
                        baseline="paper" if paper else None)
 

@@ -189,7 +189,8 @@ def section(ctx: Context, settings: SolverSettings | None = None) -> SectionResu
                if ctx.quick else "")
             + ". Problem: the paper's task on the whiteboard, T = 1 s, trapezoidal "
             "transcription, no smoothing term; a failed solve is reported with its status "
-            "(it is not cached: a re-run solves it again). "
+            "(the cache remembers it: a re-run reports it without solving; `--no-cache` "
+            "solves again). "
             "The paper's numbers are Knitro's with finite-difference objective gradients and "
             "L-BFGS (our `paper` derivatives), on another machine and at N = 10: compare "
             "ratios, not seconds.")

@@ -32,6 +32,7 @@ import numpy as np
 
 from planners.problem import PlanningProblem
 from rfp_sim.errors import PlanningFailed
+from rfp_sim.interrupts import deferred_signals
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
 
@@ -72,8 +73,10 @@ class IkSolver:
         robot = self.robot
         target = np.asarray(target_m, float)
         q0 = seed_for(robot, target) if seed is None else np.asarray(seed, float)
-        sol = self.solver(x0=q0, p=np.concatenate([target, q0]), lbx=robot.limits.q_min,
-                          ubx=robot.limits.q_max, lbg=0.0, ubg=0.0)
+        # held: IPOPT polls Python's signals, and an interrupt it caught would be lost
+        with deferred_signals():
+            sol = self.solver(x0=q0, p=np.concatenate([target, q0]), lbx=robot.limits.q_min,
+                              ubx=robot.limits.q_max, lbg=0.0, ubg=0.0)
         q_sol = np.asarray(sol["x"]).ravel()
         miss = float(np.linalg.norm(robot.ee_position(q_sol) - target))
         if miss > tol_m:

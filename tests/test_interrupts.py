@@ -42,3 +42,27 @@ def test_a_block_without_signals_changes_nothing():
         value = 1 + 1
     assert value == 2
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_sigint_during_inverse_kinematics_waits_for_the_solver(lwr):
+    """IPOPT polls Python's signals and would swallow an interrupt it caught (the run then went
+    on): inside the IK solve the signal is held, the solve finishes, then it is raised."""
+    from planners.initial_guess import IkSolver
+
+    ik = IkSolver(lwr)
+    real, finished = ik.solver, []
+
+    def interrupted_solve(**kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # arrives inside the solve's block
+        sol = real(**kwargs)
+        finished.append(sol)
+        return sol
+
+    ik.solver = interrupted_solve
+    target = lwr.ee_position(lwr.limits.q_min * 0 + 0.3)
+    with pytest.raises(KeyboardInterrupt):
+        ik(target)
+    assert len(finished) == 1
+    ik.solver = real
+    q = ik(target)  # nothing pending afterwards: the next solve runs as usual
+    assert abs(lwr.ee_position(q) - target).max() < 1e-6

@@ -1,0 +1,94 @@
+"""g_F converges from hard cones of the benchmark's direction grid (the pinv zonotope with the
+2 kg payload, which stalled before the volume's Hessian was taken in the node variables), and
+the plan is a first-order (KKT) point of the problem, checked independently of the planner's
+derivatives: the volume's gradient by central differences of the volume of the planner's rows
+(:mod:`rfp_sim.polytope.symbolic_rows`, evaluated numerically) ∩ the cone as the convex hull of
+its vertices (:meth:`HPolytope.volume`: none of the callback's incidence, area formulas or
+differences), the constraints' Jacobian from CasADi, and multipliers of the right sign on the
+constraints within ``ACTIVE_TOL`` of a bound from a bounded least-squares fit."""
+
+from __future__ import annotations
+
+import casadi as cs
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+
+from planners import plan
+from planners.api import planning_problem
+from planners.ball_rows import active_columns
+from planners.initial_guess import warm_start_guess
+from planners.transcription import torque_limits, transcribe
+from rfp_sim.polytope import HPolytope
+from rfp_sim.polytope.symbolic_rows import residual_rows
+
+#: Distance to a bound, relative to 1 + |bound|, within which a constraint counts as active
+#: (IPOPT ends at an interior point: a bound with a small multiplier keeps a slack ~ μ/λ).
+ACTIVE_TOL = 1e-3
+
+
+def _volume_gradient(robot, problem, nlp, x: np.ndarray) -> np.ndarray:
+    """∇_x Σ_k vol(P'(q_k, τ̄_k) ∩ C_k) by central differences, node by node."""
+    tau_min, tau_max = torque_limits(problem, robot)
+    q_sym, tau_sym = cs.SX.sym("q", robot.nq), cs.SX.sym("tau", robot.nq)
+    rows = cs.Function("rows", [q_sym, tau_sym], list(residual_rows(
+        problem.polytope, robot.casadi.ee_jacobian(q_sym), tau_sym, tau_min, tau_max,
+        active_columns(robot))))
+    cones = [HPolytope(*c.halfspaces()) for c in problem.cone.cones(problem.num_points)]
+
+    def node_volumes(blocks: dict, nodes: np.ndarray) -> np.ndarray:
+        q = blocks["q"].T  # (M, n)
+        tau = np.vstack([blocks["tau"].T, robot.gravity_torques(q[-1])])  # τ̄_M = g(q_M)
+        volumes = []
+        for k in nodes:
+            A, b = (np.asarray(r) for r in rows(q[k], tau[k]))
+            volumes.append(HPolytope(A, b.ravel()).intersect(cones[k]).volume())
+        return np.array(volumes)
+
+    base = nlp.unpack(x)
+    grad = np.zeros(len(x))
+    for i in range(len(x)):
+        h = 1e-6 * (1.0 + abs(x[i]))
+        plus, minus = x.copy(), x.copy()
+        plus[i] += h
+        minus[i] -= h
+        up, down = nlp.unpack(plus), nlp.unpack(minus)
+        nodes = np.flatnonzero(np.any(up["q"] != base["q"], axis=0))  # a q_k moved
+        nodes = np.union1d(nodes, np.flatnonzero(np.any(up["tau"] != base["tau"], axis=0)))
+        if len(nodes):
+            grad[i] = np.sum(node_volumes(up, nodes) - node_volumes(down, nodes)) / (2 * h)
+    return grad
+
+
+def kkt_residual(robot, problem, traj) -> float:
+    """min over sign-feasible multipliers of ‖∇f + J_gᵀλ_g + λ_x‖∞ / ‖∇f‖∞ at the plan, for
+    the minimised f = −Σ V (unscaled)."""
+    nlp, _ = transcribe(problem, robot)
+    x = nlp.pack(warm_start_guess(robot, problem, traj))
+    grad_f = -_volume_gradient(robot, problem, nlp, x)
+    g = np.asarray(cs.Function("g", [nlp.x], [nlp.g])(x)).ravel()
+    jac = np.asarray(cs.Function("jac_g", [nlp.x], [cs.jacobian(nlp.g, nlp.x)])(x))
+    rows, lower, upper = [], [], []
+    for values, lb, ub, gradients in ((g, nlp.lbg, nlp.ubg, jac), (x, nlp.lbx, nlp.ubx,
+                                                                  np.eye(len(x)))):
+        equal = lb == ub
+        at_ub = ~equal & (ub - values <= ACTIVE_TOL * (1.0 + np.abs(ub)))
+        at_lb = ~equal & (values - lb <= ACTIVE_TOL * (1.0 + np.abs(lb)))
+        for mask, lo, hi in ((equal, -np.inf, np.inf), (at_ub, 0.0, np.inf),
+                             (at_lb, -np.inf, 0.0)):
+            rows.append(gradients[mask])
+            lower += [lo] * int(mask.sum())
+            upper += [hi] * int(mask.sum())
+    active = np.vstack(rows)  # (A, n)
+    fit = lsq_linear(active.T, -grad_f, bounds=(lower, upper))
+    return float(np.abs(grad_f + active.T @ fit.x).max() / np.abs(grad_f).max())
+
+
+@pytest.mark.parametrize("direction_deg", [0.0, 135.0])
+def test_gf_pinv_with_payload_converges_to_a_kkt_point(lwr_payload, direction_deg):
+    options = {"intervals": 10, "polytope": "pinv", "one_sided": False,
+               "cone_direction_deg": direction_deg}
+    traj = plan(lwr_payload, "gF", **options)
+    assert traj.meta.success and traj.meta.attempts == 1, traj.meta.status
+    _, problem = planning_problem(lwr_payload, "gF", **options)
+    assert kkt_residual(lwr_payload, problem, traj) <= 1e-5

@@ -13,18 +13,22 @@ iteration caps.
 
 **g_F over the direction grid** (:func:`gf_direction_grid`, run by ``--gf-grid``): the cone
 from every side 0:360:45 and from above and below, both polytope methods, both integrators,
-with and without the 2 kg payload, N = 10. Per plan: solve status, seconds (wall and CPU of
-the process), iterations, and the volume [N³] of the residual polytope within the expected
-cone C and within the reversed cone −C, summed over the nodes. ``specialisation`` pairs
-opposite directions d, −d: the g_F(d) plan's volume in C(d) against the g_F(−d) plan's volume
-in C(d). If the g_F(d) plan is the better one at its own cone while it still holds more in −C
-than in C, the imbalance is the objective's (the physics), not a local optimum.
+with and without the 2 kg payload, N = 10. Per plan: solve status, seconds (build and solve,
+wall and CPU of the process), iterations, attempts (2 when the second start from the g_A plan
+was needed), and the volume [N³] of the residual polytope within the expected cone C and
+within the reversed cone −C, summed over the nodes; the summary counts converged plans per
+method/integrator/payload and lists the failures. A line per plan goes to stderr as it ends.
+``specialisation`` pairs opposite directions d, −d: the g_F(d) plan's volume in C(d) against
+the g_F(−d) plan's volume in C(d). If the g_F(d) plan is the better one at its own cone while
+it still holds more in −C than in C, the imbalance is the objective's (the physics), not a
+local optimum.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -121,7 +125,8 @@ def _gf_row(task: tuple) -> dict:
            "payload_kg": payload, "status": meta.get("status"),
            "success": bool(meta.get("success")), "solve_s": meta.get("solve_time_s"),
            "wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu,
-           "iterations": meta.get("iterations"), "objective_value": meta.get("objective_value")}
+           "iterations": meta.get("iterations"), "attempts": meta.get("attempts"),
+           "build_s": meta.get("build_time_s"), "objective_value": meta.get("objective_value")}
     if traj is not None:
         from planners.cone_spec import ConeSpec
 
@@ -143,7 +148,12 @@ def gf_direction_grid(intervals: int, workers: int = 2) -> dict:
              for method in ("exact", "pinv") for integ in ("trapezoidal", "euler")
              for kg in (0.0, 2.0)]
     with ProcessPoolExecutor(workers) as pool:
-        rows = list(pool.map(_gf_row, tasks))
+        rows = []
+        for row in pool.map(_gf_row, tasks):  # one progress line per plan, in task order
+            rows.append(row)
+            print(f"gF {len(rows)}/{len(tasks)} {row['direction']} {row['polytope']} "
+                  f"{row['integrator']} {row['payload_kg']:g} kg: {row['status']} "
+                  f"{row['iterations']} it {row['cpu_s']:.1f} s", file=sys.stderr, flush=True)
     opposite = {f"from {a:g} deg": f"from {(a + 180) % 360:g} deg" for a in range(0, 360, 45)}
     opposite.update({"down (0, 0, -1)": "up (0, 0, 1)", "up (0, 0, 1)": "down (0, 0, -1)"})
     index = {(r["direction"], r["polytope"], r["integrator"], r["payload_kg"]): r for r in rows}
@@ -160,9 +170,20 @@ def gf_direction_grid(intervals: int, workers: int = 2) -> dict:
                 "own_plan_is_best_at_its_cone": r["expected_volume"] >= other["reversed_volume"],
                 "expected_over_reversed": r["expected_volume"] / r["reversed_volume"]})
     done = [r for r in rows if r["success"]]
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(f"{r['polytope']}/{r['integrator']}/{r['payload_kg']:g}kg", []).append(r)
     return {
         "intervals": intervals, "rows": rows, "specialisation": pairs,
         "converged": f"{len(done)}/{len(rows)}",
+        "converged_by_group": {k: f"{sum(r['success'] for r in g)}/{len(g)}"
+                               for k, g in groups.items()},
+        "first_start_converged": f"{sum(r['success'] and r['attempts'] == 1 for r in rows)}"
+                                 f"/{len(rows)}",
+        "failed": [f"{r['direction']} {r['polytope']} {r['integrator']} {r['payload_kg']:g} kg"
+                   for r in rows if not r["success"]],
+        "median_cpu_s": float(np.median([r["cpu_s"] for r in done])) if done else None,
+        "max_cpu_s": float(max(r["cpu_s"] for r in done)) if done else None,
         "median_solve_s": float(np.median([r["solve_s"] for r in done])) if done else None,
         "max_solve_s": float(max(r["solve_s"] for r in done)) if done else None,
         "own_plan_best_at_own_cone": f"{sum(p['own_plan_is_best_at_its_cone'] for p in pairs)}"

@@ -46,8 +46,9 @@ from rfp_sim.polytope.volume_cells import HESSIAN_STEP, VolumeCells, cell_gradie
 class NodeRows(NamedTuple):
     """The rows x(z) = (vec(A) column-major, b) (R,) of z = (q, τ) (P,), R = K (m + 1), and
     the chain rule (∂x/∂z)ᵀ w (P,) of a row gradient w (R,) (reverse mode: the Jacobian
-    itself is never formed); the ``*_batch`` functions are the same mapped over the 2P
-    columns of the differences."""
+    itself is never formed); the ``*_batch`` functions are the same mapped over the 2P'
+    columns of the differences, P' the entries of z the rows depend on (``active``: not q_7
+    and τ_7 of the LWR, whose EE lies on joint 7's axis)."""
 
     rows_fn: cs.Function
     chain_fn: cs.Function
@@ -55,6 +56,7 @@ class NodeRows(NamedTuple):
     chain_batch: cs.Function
     rows: int  # K
     dim: int  # m
+    active: np.ndarray  # (P',) indices into z
 
     @classmethod
     def from_expressions(cls, z: cs.SX, A: cs.SX, b: cs.SX) -> NodeRows:
@@ -63,9 +65,9 @@ class NodeRows(NamedTuple):
         w = cs.SX.sym("w", x.shape[0])
         rows_fn = cs.Function("node_rows", [z], [x])
         chain_fn = cs.Function("node_rows_vjp", [z, w], [cs.jtimes(x, z, w, True)])
-        P = z.shape[0]
-        return cls(rows_fn, chain_fn, rows_fn.map(2 * P), chain_fn.map(2 * P),
-                   int(A.shape[0]), int(A.shape[1]))
+        active = np.flatnonzero(cs.which_depends(x, z, 1, False))
+        return cls(rows_fn, chain_fn, rows_fn.map(2 * len(active)),
+                   chain_fn.map(2 * len(active)), int(A.shape[0]), int(A.shape[1]), active)
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A (..., K, m), b (..., K) of rows x (..., R)."""
@@ -117,17 +119,19 @@ class NodeVolume:
         self._hessian = np.zeros((P, P))
         if self.cells is None:
             return self._hessian
-        step = HESSIAN_STEP * (1.0 + np.abs(self.z))  # (P,)
-        Z = np.tile(self.z[:, None], (1, 2 * P))  # (P, 2P): +h_i e_i, then −h_i e_i
-        Z[np.arange(P), np.arange(P)] += step
-        Z[np.arange(P), P + np.arange(P)] -= step
         rows = self.node_rows
-        A, b = rows.split(np.asarray(rows.rows_batch(Z)).T)  # (2P, K, m), (2P, K)
+        index = rows.active  # (P',)
+        n = len(index)
+        step = HESSIAN_STEP * (1.0 + np.abs(self.z[index]))  # (P',)
+        Z = np.tile(self.z[:, None], (1, 2 * n))  # (P, 2P'): +h_i e_i, then −h_i e_i
+        Z[index, np.arange(n)] += step
+        Z[index, n + np.arange(n)] -= step
+        A, b = rows.split(np.asarray(rows.rows_batch(Z)).T)  # (2P', K, m), (2P', K)
         cone_A, cone_b = self.cone_rows
-        A = np.concatenate([A, np.broadcast_to(cone_A, (2 * P, *cone_A.shape))], axis=1)
-        b = np.concatenate([b, np.broadcast_to(cone_b, (2 * P, len(cone_b)))], axis=1)
+        A = np.concatenate([A, np.broadcast_to(cone_A, (2 * n, *cone_A.shape))], axis=1)
+        b = np.concatenate([b, np.broadcast_to(cone_b, (2 * n, len(cone_b)))], axis=1)
         _, dV_dA, dV_db = cell_gradient(A, b, self.cells)
-        grads = np.asarray(rows.chain_batch(Z, rows.grad_x(dV_dA, dV_db).T)).T  # (2P, P)
-        block = (grads[:P] - grads[P:]) / (2.0 * step[:, None])  # row i: ∂∇V/∂z_i
-        self._hessian = 0.5 * (block + block.T)
+        grads = np.asarray(rows.chain_batch(Z, rows.grad_x(dV_dA, dV_db).T)).T  # (2P', P)
+        block = ((grads[:n] - grads[n:]) / (2.0 * step[:, None]))[:, index]  # ∂²V/∂z_i∂z_j
+        self._hessian[np.ix_(index, index)] = 0.5 * (block + block.T)
         return self._hessian

@@ -99,6 +99,19 @@ def exit_code(error: KeyboardInterrupt) -> int:
     return 128 + int(getattr(error, "signum", signal.SIGINT))
 
 
+#: Exit code when stdout's reader closed the pipe: 128 + SIGPIPE, what a shell reports.
+EXIT_BROKEN_PIPE = 141
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no file descriptor behind sys.stdout (tests)
+        pass
+
+
 def guarded(prog: str, command: Callable[[], int]) -> int:
     """Run ``command``; map errors and signals to one line on stderr and an exit code.
 
@@ -113,12 +126,16 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
     code, prog_now = 0, prog
     try:
         code = int(command() or 0)
+        sys.stdout.flush()  # here, so a reader that went away is caught below, not at exit
     except KeyboardInterrupt as e:
         _state["signal"] = _state["signal"] or exit_code(e) - 128
     except RfpSimError as e:
         if not _state["signal"]:
             print(f"{_state['prog']}: error: {e}", file=sys.stderr)
             return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader went away (``| head``): stop quietly, as `cat` does
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except Exception:
         if not _state["signal"]:
             raise  # a bug: its traceback is wanted

@@ -61,6 +61,8 @@ def resolve_model_path(robot: str | os.PathLike[str]) -> Path:
     path = Path(text).expanduser()
     if path.is_file():
         return path
+    if path.is_dir():
+        raise ModelFileError(f"{text} is a folder, not an MJCF file")
     if looks_like_path:
         raise ModelFileError(f"model file not found: {text}")
     raise UnknownRobotError(
@@ -165,15 +167,19 @@ def compose(
     try:
         raw = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as e:
-        raise ModelFileError(f"MuJoCo cannot compile {path}: {e}") from e
-    check_compiled(raw, path, ee_site)
+        detail = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
+        raise ModelFileError(f"MuJoCo cannot compile {path}: {detail}") from e
+    # what error messages name: the file, or the variant and the files it is made of
+    where = path if variant is None else Path(f"{variant.name} ({path.name} with "
+                                              f"{variant.path.name})")
+    check_compiled(raw, where, ee_site)
     try:
         root = mjcf.from_path(str(path))
     except (ValueError, KeyError, AttributeError, TypeError) as e:  # dm_control schema errors
         raise ModelFileError(f"dm_control cannot parse {path}: {e}") from e
     if variant is not None:
         variant.apply(root)
-    check_inertials(root, path)
+    check_inertials(root, where)
     _name_unnamed(root)
     name = root.model or path.stem
     root.model = name
@@ -219,7 +225,8 @@ def compose(
     try:
         model = mujoco.MjModel.from_xml_string(xml, assets)
     except ValueError as e:
-        raise ModelFileError(f"the composed model of {path} does not compile: {e}") from e
+        detail = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
+        raise ModelFileError(f"the composed model of {where} does not compile: {detail}") from e
 
     prefix = f"{name}/"
     return ComposedModel(

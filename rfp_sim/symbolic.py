@@ -8,6 +8,7 @@ kinematics of the EE point, J = ∂p/∂q, which is the linear Jacobian in world
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -51,9 +52,15 @@ class CasadiDynamics:
         from adam.casadi import KinDynComputations  # heavy import, only when needed
 
         gravity = np.concatenate([mj_model.opt.gravity, np.zeros(3)])
-        kd = KinDynComputations.from_mujoco_model(
-            mj_model, joints_name_list=list(joint_names), gravity=gravity
-        )
+        with warnings.catch_warnings():
+            # adam turns each body's principal-axes quaternion into roll-pitch-yaw; at a pitch
+            # of ±90° SciPy warns of gimbal lock, but the angles it returns still give the same
+            # rotation (the views agree to 1e-8, tests/test_robot_views.py)
+            warnings.filterwarnings("ignore", message="Gimbal lock detected",
+                                    category=UserWarning)
+            kd = KinDynComputations.from_mujoco_model(
+                mj_model, joints_name_list=list(joint_names), gravity=gravity
+            )
         n = len(joint_names)
         q = cs.SX.sym("q", n)
         v = cs.SX.sym("v", n)

@@ -230,7 +230,8 @@ class Trajectory:
         if meta.robot is not None and meta.robot != robot.name:
             raise TrajectoryError(
                 f"{source} was planned for robot {meta.robot!r}, not {robot.name!r}; "
-                f"pass --robot {meta.model_source or meta.robot} or plan again"
+                f"evaluate it on that model (--robot {meta.model_source or meta.robot}, or "
+                f"robot={(meta.model_source or meta.robot)!r} in Python) or plan again"
             )
         if self.nq != robot.nq:
             raise TrajectoryError(f"{source} has {self.nq} joints; {robot.name} has {robot.nq}")

@@ -16,7 +16,7 @@ HELP = "track a plan under a sustained force from one direction"
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--magnitude", type=argtypes.non_negative, default=100.0, metavar="N",
+    p.add_argument("--magnitude", type=argtypes.force_n, default=100.0, metavar="N",
                    help="force magnitude [N], >= 0: the direction options say where it points "
                         "(default 100)")
     add_direction_options(p)

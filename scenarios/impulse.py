@@ -16,7 +16,7 @@ HELP = "track a plan while the paper's Gaussian impulse pushes the end-effector"
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--peak", type=argtypes.non_negative, default=350.0, metavar="N",
+    p.add_argument("--peak", type=argtypes.force_n, default=350.0, metavar="N",
                    help="peak force [N], >= 0: the direction options say where it points "
                         "(default 350, impulse 87.73 N s)")
     add_direction_options(p)

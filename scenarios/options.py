@@ -66,10 +66,12 @@ def recording_options(args: argparse.Namespace) -> RecordingOptions:
 
 def add_direction_options(p: argparse.ArgumentParser) -> None:
     """``--direction DEG`` (the side a push comes from) or ``--direction-vector X Y Z``."""
-    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
-                   help="side the push comes from, about +z: 0 front, 90 left (default 0)")
-    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
-                   help="force direction as a vector (overrides --direction)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
+                       help="side the push comes from, about +z: 0 front, 90 left (default 0)")
+    group.add_argument("--direction-vector", type=argtypes.finite, nargs=3,
+                       metavar=("X", "Y", "Z"), help="force direction as a vector (instead of "
+                       "--direction)")
 
 
 def direction_arg(args: argparse.Namespace) -> float | list[float]:

@@ -17,7 +17,7 @@ HELP = "track a plan under random pushes and band-limited noise (deterministic p
 def add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pushes", type=argtypes.pushes, default=3,
                    help=f"number of pushes, 0 to {argtypes.MAX_PUSHES} (default 3)")
-    p.add_argument("--peak-range", type=argtypes.non_negative, nargs=2, default=(20.0, 150.0),
+    p.add_argument("--peak-range", type=argtypes.force_n, nargs=2, default=(20.0, 150.0),
                    action=argtypes.OrderedRange, metavar=("MIN", "MAX"),
                    help="range of each push's peak [N]; overlapping pushes add (default 20 150)")
     p.add_argument("--push-duration", type=argtypes.positive, nargs=2, default=(0.05, 0.3),

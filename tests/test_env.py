@@ -206,3 +206,23 @@ print(quiet.shape, quiet.dtype, int(quiet.std() > 1), int(np.any(quiet != pushed
     assert out.stdout.split() == ["(360,", "480,", "3)", "uint8", "1", "1", "True"]
     assert (tmp_path / "episode_00001.rrd").stat().st_size > 0
     assert Trajectory.load(PLAN).duration == pytest.approx(1.0)
+
+
+def test_a_plan_file_brings_its_own_robot(tmp_path, robot_of):
+    """Without ``robot=`` an episode runs on the model the plan names (a bundled variant
+    here): the zero-action episode is ``simulate`` on that model; a study takes it too."""
+    from helpers.trajectories import min_jerk
+
+    from rfp_sim.study.runner import make_spec
+
+    variant = robot_of("kuka_lwr4_isir")
+    path = min_jerk(variant).save(tmp_path / "isir.npz")
+    env = DisturbanceEnv(trajectory=str(path), max_err_ee_m=1.0)
+    assert env.parts.robot.sha256 == variant.sha256
+    _run_to_end(env, lambda e: np.zeros(3))
+    log = simulate(variant, Trajectory.load(path), default_controller(variant))
+    assert env.parts.loop.log().equal(log)
+    with pytest.raises(RfpSimError, match="robot='kuka_lwr4_isir' in Python"):
+        DisturbanceEnv(trajectory=str(path), robot="kuka_lwr4")
+    spec = make_spec(trajectories=[path], disturbance="none")
+    assert spec.trajectories[0].trajectory.meta.model_sha256 == variant.sha256

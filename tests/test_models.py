@@ -205,6 +205,10 @@ def test_console_script_exit_code(tmp_path):
                           capture_output=True, text=True, check=True)
     lines = proc.stdout.splitlines()
     assert [line.split()[0] for line in lines] == bundled_robots()
+    listed = json.loads(subprocess.run([sys.executable, "-m", "rfp_sim.cli", "robots", "--json"],
+                                       capture_output=True, text=True, check=True).stdout)
+    assert [r["name"] for r in listed["robots"]] == bundled_robots()
+    assert {r["name"]: r["variant_of"] for r in listed["robots"]}["kuka_lwr4_isir"] == "kuka_lwr4"
     assert lines[1] == "kuka_lwr4 (default)"
     assert lines[2].startswith("kuka_lwr4_isir (variant of kuka_lwr4: ")
 
@@ -243,3 +247,27 @@ def test_degenerate_actuators_and_infinite_masses_name_the_element(tmp_path, cap
     assert main(["info", "--robot", str(path), "--ee-site", "tool"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and message in err, err
+
+
+def test_a_reader_that_goes_away_ends_quietly(tmp_path):
+    """``rfp-sim info ... | head -1``: no BrokenPipeError traceback, exit 141 (128 + SIGPIPE)."""
+    import os
+
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before the first write
+    proc = subprocess.run([sys.executable, "-m", "rfp_sim.cli", "info", "--robot", "planar_3dof"],
+                          stdout=write, stderr=subprocess.PIPE, text=True, check=False)
+    os.close(write)
+    assert proc.returncode == 141 and proc.stderr == ""
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--robot", "FOLDER"], "is a folder, not an MJCF file"),
+    (["--robot", "kuka_lwr4_isir", "--ee-site", "nope"],
+     "kuka_lwr4_isir (kuka_lwr4.xml with kuka_lwr4_isir.toml): no end-effector site 'nope'"),
+])
+def test_model_errors_name_what_the_user_gave(argv, message, tmp_path, capsys):
+    argv = [str(tmp_path) if a == "FOLDER" else a for a in argv]
+    assert main(["info", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1

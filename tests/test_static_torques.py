@@ -91,6 +91,12 @@ def test_cli_prints_the_check(setup, tmp_path, capsys):
     (["--impulse", "nan"], "argument --impulse: must be a finite number"),
     (["--impulse", "-1"], "argument --impulse"),
     (["--constant", "-40"], "argument --constant"),
+    (["--impulse", "1e300"], "argument --impulse: must be at most 1e+06 N"),
+    (["--constant", "2e6"], "argument --constant: must be at most 1e+06 N"),
+    (["--center", "5"], "--center 5 s lies outside the plan's"),
+    (["--direction", "90", "--direction-vector", "1", "0", "0"],
+     "--direction-vector: not allowed with argument --direction"),
+    (["--bogus"], "rfp-sim torques: error: unrecognized arguments: --bogus"),
 ])
 def test_cli_bad_number_exits_2(setup, tmp_path, capsys, argv, message):
     _, traj = setup
@@ -98,6 +104,22 @@ def test_cli_bad_number_exits_2(setup, tmp_path, capsys, argv, message):
     assert main(["torques", str(path), *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_robot_evaluates_the_plan_on_another_model(setup, tmp_path, capsys, robot_of):
+    """``--robot`` warns once and checks against that model's MuJoCo Jacobians and limits."""
+    _, traj = setup
+    path = traj.save(tmp_path / "mj.npz")
+    assert main(["torques", str(path), "--constant", "40", "--robot", "kuka_lwr4_isir",
+                 "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "using kuka_lwr4_isir" in captured.err and len(captured.err.splitlines()) == 1
+    out = json.loads(captured.out)
+    other = robot_of("kuka_lwr4_isir")
+    tau_mj, limit = _mujoco_check(other, traj, np.array(out["force_world_n"]))
+    last = len(traj.tau)  # the final node's holding torque is the other model's
+    np.testing.assert_allclose(out["ratio"][last], tau_mj[last] / limit, atol=1e-10)
+    assert out["robot"] == "kuka_lwr4_isir"
 
 
 def test_cli_zero_direction_exits_2(setup, tmp_path, capsys):

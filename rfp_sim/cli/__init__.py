@@ -44,8 +44,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse and run one sub-command; errors and signals end in one line (rfp_sim.interrupts)."""
     def command() -> int:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args, extra = parser.parse_known_args(argv)
         set_prog(f"rfp-sim {args.command}")
+        if extra:  # named by the sub-command that does not know them, not by rfp-sim
+            sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+            sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
         return int(args.func(args) or 0)
 
     return guarded("rfp-sim", command)

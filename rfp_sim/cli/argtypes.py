@@ -51,6 +51,9 @@ MAX_CONE_PLANES = 360
 MAX_ITERATIONS = 1_000_000
 #: Largest seed (numpy's ``default_rng`` takes any non-negative integer; 2⁶³ − 1 keeps it exact).
 MAX_SEED = 2**63 - 1
+#: Largest force magnitude [N] a push or force profile may have: a million newtons on an arm
+#: whose strongest joint holds a few hundred N m is a units mistake.
+MAX_FORCE_N = 1e6
 
 
 class UsageError(RfpSimError):
@@ -98,6 +101,14 @@ def non_negative(text: str) -> float:
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
     return value + 0.0  # -0.0 -> 0.0
+
+
+def force_n(text: str) -> float:
+    """A force magnitude [N] in [0, :data:`MAX_FORCE_N`]."""
+    value = non_negative(text)
+    if value > MAX_FORCE_N:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_FORCE_N:g} N, got {text!r}")
+    return value
 
 
 def fraction(text: str) -> float:

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("robots", help="list the bundled robot models")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_robots)
 
     p = sub.add_parser("info", help="joint names, limits, mass and EE position of a model")
@@ -33,20 +34,33 @@ def _robots(args: argparse.Namespace) -> int:
     from rfp_sim.model_variants import load_variant, variant_names
 
     variants = variant_names()
+    rows = []
     for name in bundled_robots():
-        marker = " (default)" if name == DEFAULT_ROBOT else ""
-        if name in variants:
-            variant = load_variant(name)
-            marker = f" (variant of {variant.base}: {variant.summary})"
-        print(f"{name}{marker}")
+        variant = load_variant(name) if name in variants else None
+        rows.append({"name": name, "default": name == DEFAULT_ROBOT,
+                     "variant_of": variant.base if variant else None,
+                     "summary": variant.summary if variant else None})
+    if args.json:
+        print(json.dumps({"robots": rows}))
+        return 0
+    for row in rows:
+        marker = " (default)" if row["default"] else ""
+        if row["variant_of"]:
+            marker = f" (variant of {row['variant_of']}: {row['summary']})"
+        print(f"{row['name']}{marker}")
     return 0
 
 
 def robot_info(robot: Robot) -> dict:
     """The facts ``rfp-sim info`` prints, as a JSON-ready dict."""
     lim = robot.limits
+    from rfp_sim.model_variants import load_variant, variant_names
+
+    variant = load_variant(robot.source) if robot.source in variant_names() else None
     return {
         "robot": robot.name,
+        "source": robot.source,
+        "variant_of": variant.base if variant else None,
         "nq": robot.nq,
         "joint_names": list(robot.joint_names),
         "tau_max": lim.tau_max.tolist(),
@@ -69,7 +83,8 @@ def _info(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(info))
         return 0
-    print(f"robot      {info['robot']}  ({robot.source})")
+    origin = f"variant of {info['variant_of']}" if info["variant_of"] else robot.source
+    print(f"robot      {info['robot']}  ({origin})")
     print(f"mass       {info['mass_kg']:.3f} kg (payload {info['payload_kg']:.3f} kg)")
     print(f"EE at q=0  {np.round(info['ee_position'], 4).tolist()} m")
     print(f"{'joint':<10} {'q_min °':>9} {'q_max °':>9} {'v_max °/s':>10} "

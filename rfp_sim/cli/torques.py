@@ -28,15 +28,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("torques", help="static joint torques of a plan under a force (eq. 2)")
     p.add_argument("file", metavar="PLAN", help="trajectory .npz")
     profile = p.add_mutually_exclusive_group()
-    profile.add_argument("--impulse", type=argtypes.non_negative, default=None, metavar="PEAK_N",
+    profile.add_argument("--impulse", type=argtypes.force_n, default=None, metavar="PEAK_N",
                          help="Gaussian impulse of this peak [N] (the default profile, 350 N)")
-    profile.add_argument("--constant", type=argtypes.non_negative, default=None, metavar="N",
+    profile.add_argument("--constant", type=argtypes.force_n, default=None, metavar="N",
                          help="a constant force of this magnitude [N] at every node")
     p.add_argument("--center", type=argtypes.finite, default=0.5, metavar="S",
                    help="impulse centre [s] from the plan's start (default 0.5)")
     p.add_argument("--width", type=argtypes.positive, default=0.02, metavar="S2",
                    help="impulse width w of exp(-(t - c)^2 / w) [s^2] (default 0.02)")
     add_direction_options(p)
+    p.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
+                   help="evaluate on this model instead of the one the plan names (warns)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_torques)
 
@@ -69,8 +71,13 @@ def _torques(args: argparse.Namespace) -> int:
 
     disturbance, unit, profile = _disturbance(args)
     traj = Trajectory.load(args.file)
-    robot = Robot.from_plan(traj, source=args.file)
+    robot = Robot.from_plan(traj, robot=args.robot, source=args.file)
+    if args.robot is not None:
+        traj = traj.retarget(robot)
     traj.check_robot(robot, source=args.file)
+    if args.constant is None and not 0.0 <= args.center <= traj.duration:
+        raise RfpSimError(f"--center {args.center:g} s lies outside the plan's {traj.duration:g} "
+                          "s: give the impulse's centre from the plan's start")
     check = static_torques(traj, robot, disturbance)
     if args.json:
         print(json.dumps({

@@ -5,12 +5,15 @@ disturbance and the failure bounds; the environment's constructor and ``reset(op
 take its fields as keywords (:meth:`EpisodeSettings.replace` rejects unknown ones with the list
 of valid names). The trajectory is a ``.npz`` file, a :class:`~rfp_sim.trajectory.Trajectory`,
 or, when ``trajectory`` is None, the plan of ``objective`` on the robot (made once and cached on
-disk, :func:`scenarios.inputs.tracking_plan`).
+disk, :func:`scenarios.inputs.tracking_plan`). The robot is ``robot`` when given, else the model
+the trajectory names (its ``meta.model_source``), else :data:`~rfp_sim.models.DEFAULT_ROBOT`:
+:attr:`EpisodeSettings.robot_name`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 from collections.abc import Mapping
@@ -32,13 +35,34 @@ def _positive(name: str, value: float) -> None:
         raise RfpSimError(f"{name} must be a positive finite number, got {value!r}")
 
 
+def _plan_model(trajectory: str | os.PathLike[str] | Trajectory | None) -> str | None:
+    """The model a trajectory (or its file) names; None without one or for an unreadable file
+    (loading it later says what is wrong)."""
+    if trajectory is None:
+        return None
+    if not isinstance(trajectory, Trajectory):
+        try:
+            path = os.fspath(trajectory)
+            stat = os.stat(path)
+            trajectory = _load(path, stat.st_mtime_ns, stat.st_size)
+        except (RfpSimError, OSError, TypeError):
+            return None
+    return trajectory.meta.model_source or trajectory.meta.robot
+
+
+@functools.lru_cache(maxsize=64)
+def _load(path: str, mtime_ns: int, size: int) -> Trajectory:
+    """The file at ``path`` as it is now (its time and size are the key: a rewrite reloads)."""
+    return Trajectory.load(path)
+
+
 @dataclass(frozen=True, eq=False)
 class EpisodeSettings:
     """Inputs of one tracked episode (units in the names; see the module docstring)."""
 
     trajectory: str | os.PathLike[str] | Trajectory | None = None
     objective: str = DEFAULT_OBJECTIVE
-    robot: str = DEFAULT_ROBOT
+    robot: str | None = None  # None: the trajectory's own model, else DEFAULT_ROBOT
     payload_kg: float = 0.0
     unknown_payload: bool = False  # the controller's model leaves the payload out
     bandwidth_rad_s: float = 50.0
@@ -84,6 +108,13 @@ class EpisodeSettings:
             DisturbanceSpec(self.disturbance, self.disturbance_params)
         elif self.disturbance_params:
             raise RfpSimError("disturbance_params need a disturbance name (e.g. 'impulse')")
+
+    @property
+    def robot_name(self) -> str:
+        """The robot of the episode (module docstring)."""
+        if self.robot is not None:
+            return self.robot
+        return _plan_model(self.trajectory) or DEFAULT_ROBOT
 
     @property
     def control_steps_per_action(self) -> int:

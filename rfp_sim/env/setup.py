@@ -76,9 +76,9 @@ def build(settings: EpisodeSettings) -> EpisodeParts:
     """Plant, plan, controller and loop of ``settings`` (see the module docstring)."""
     from controllers import default_controller
 
-    robot = load_robot(settings.robot, float(settings.payload_kg))
+    robot = load_robot(settings.robot_name, float(settings.payload_kg))
     traj = load_trajectory(settings, robot)
-    model = load_robot(settings.robot, 0.0) if settings.unknown_payload else None
+    model = load_robot(settings.robot_name, 0.0) if settings.unknown_payload else None
     controller = default_controller(robot, bandwidth_rad_s=settings.bandwidth_rad_s,
                                     damping=settings.damping, integral=settings.integral,
                                     model=model)

@@ -163,7 +163,7 @@ def _demo_push(ctx: Context, robot: Any, controller: Any, ge: Any,
             a_sat > 0 and e_sat == 0, a_sat > e_sat),
         f"exact margin over the push g_A {a_exact:.0f} N, g_E {e_exact:.0f} N against the "
         f"{PEAK_N:g} N peak; closed loop saturated on {a_sat:.1f} % (g_A) and {e_sat:.1f} % "
-        "(g_E) of the steps")
+        "(g_E) of the steps", key="demo_push")
     return table, verdict
 
 

@@ -18,7 +18,13 @@ import numpy as np
 
 from rfp_sim.margins import NodeMargins, motion_margins, plan_margins
 from rfp_sim.reproduce.claims import CLAIMS
-from rfp_sim.reproduce.plans import load_robot, plan_label, report_plan, settings
+from rfp_sim.reproduce.plans import (
+    load_robot,
+    model_caveat,
+    plan_label,
+    report_plan,
+    settings,
+)
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 
 METHODS = ("exact", "pinv")
@@ -52,7 +58,10 @@ def section(ctx: Context) -> SectionResult:
                    "motion min [N]", "motion mean [N]", "AUC [N s]"), tuple(rows),
                   ("{:g}", "{}", "{}", "{:.1f}", "{:.1f}", "{:.1f}", "{:.1f}", "{:.1f}"),
                   note="Node values at the node torques τ̄_k; motion min/mean over the "
-                       "continuous motion incl. both sides of every node.")
+                       "continuous motion incl. both sides of every node and the rest poses "
+                       "before the start and after the end (the held final pose g(q_M), which "
+                       "Fig. 7's curve over [0, T] does not show: a motion min below the "
+                       "curve lies there).")
     improvement = _improvement(margins, cfg.payloads_kg)
     text = (f"Objectives {', '.join(cfg.objectives)} on N = {cfg.intervals} intervals. g_F "
             f"is planned for a push {cfg.gf_direction.label} and judged here against any "
@@ -67,7 +76,7 @@ def section(ctx: Context) -> SectionResult:
                                            "before_n": r.margin_before_n.tolist(),
                                            "after_n": r.margin_after_n.tolist()}
                         for (p, o, m), r in margins.items()}},
-        verdicts=(_most_robust(rows), _beats(improvement)))
+        verdicts=(_most_robust(rows), _beats(improvement, ctx.robot)))
 
 
 def _improvement(margins: dict, payloads: tuple[float, ...]) -> Table:
@@ -103,7 +112,7 @@ def _most_robust(rows: list[tuple]) -> Verdict:
                    f"cases — {detail}", key="ge_most_robust")
 
 
-def _beats(table: Table) -> Verdict:
+def _beats(table: Table, robot: str) -> Verdict:
     pinv = [r for r in table.rows if r[1] == "pinv" and r[4] is not None]
     inside = [abs(r[2] - r[4]) <= r[5] for r in pinv]  # type: ignore[operator]
     positive = all(r[2] > 0 for r in table.rows)  # type: ignore[operator]
@@ -114,8 +123,7 @@ def _beats(table: Table) -> Verdict:
                    f"pinv improvement {detail}; exact "
                    + "; ".join(f"{r[0]:g} kg {r[2]:.1f} ± {r[3]:.1f} N"
                                for r in table.rows if r[1] == "exact")
-                   + ". The whiteboard is ours and so are the LWR4+ inertials (an estimate; "
-                     "the model-dependence section repeats this on CAD inertials).",
+                   + f". The whiteboard is ours, and {model_caveat(robot)}.",
                    key="ge_beats_gd")
 
 

@@ -170,7 +170,8 @@ def _verdict(robot: str, margin_rows: list, demo_rows: list, onset_rows: list) -
         + f"); demo push saturates g_A on {demo['gA'][3]:.1f} % and g_E on "
         f"{demo['gE'][3]:.1f} % of the steps (exact margins over the push "
         f"{demo['gA'][2]:.0f} and {demo['gE'][2]:.0f} N against 350 N); quasi-static onset "
-        f"error of the exact set at most {max(errors):.2f} % over {len(errors)} instants")
+        f"error of the exact set at most {max(errors):.2f} % over {len(errors)} "
+        f"instant{'s' if len(errors) != 1 else ''}", key=f"model:{robot}")
 
 
 def _inertials_verdict(per_robot: dict[str, Verdict], margin_rows: list) -> Verdict:
@@ -182,10 +183,12 @@ def _inertials_verdict(per_robot: dict[str, Verdict], margin_rows: list) -> Verd
                        for (name, p, m) in gain if name == estimate)
     same = outcome[estimate] == outcome[cad]
     return Verdict(
-        "the findings do not depend on the LWR4+ link inertials (estimate vs CAD)",
+        "the verdicts above do not depend on the LWR4+ link inertials (estimate vs CAD)",
         outcome_of(same, False),
-        f"{estimate} (estimate): {outcome[estimate]}; {cad} (CAD inertials): {outcome[cad]}; "
-        f"g_E − g_D improvement from the estimate to the CAD inertials: {shifts}")
+        f"compares the outcomes of the per-arm verdicts, not the numbers: {estimate} "
+        f"(estimate) {outcome[estimate]}, {cad} (CAD inertials) {outcome[cad]}; the numbers "
+        f"move — g_E − g_D improvement from the estimate to the CAD inertials: {shifts}",
+        key="model:inertials")
 
 
 def _figure(ctx: Context, robots: tuple[str, ...], curves: dict, t: np.ndarray) -> str:

@@ -111,5 +111,16 @@ def report_plan(robot: Robot, objective: str, intervals: int, *, use_cache: bool
         raise RfpSimError(f"planning {objective} on {robot.name} failed: {e}") from e
 
 
+def model_caveat(robot: str) -> str:
+    """Why the report's robot may differ from the paper's LWR4+ (one clause)."""
+    if robot == "kuka_lwr4":
+        return ("our LWR4+ link inertials are an estimate (KUKA publishes none per link; the "
+                "model-dependence section repeats the key findings with CAD inertials)")
+    if robot == "kuka_lwr4_isir":
+        return ("the LWR4+ link inertials are the CAD values of the ISIR description, not "
+                "ones identified on the paper's arm")
+    return f"the robot is {robot}, not the paper's KUKA LWR4+"
+
+
 def plan_label(objective: str, cone: ConeDirection | None = None) -> str:
     return f"{objective} {cone.label}" if objective == "gF" and cone else objective

@@ -23,6 +23,13 @@ def outcome_of(holds: bool, partly: bool) -> Outcome:
 Cell = float | int | str | bool | None
 
 
+def span(values: list[float], spec: str) -> str:
+    """``"lo–hi"`` of ``values`` formatted with ``spec`` (``".3g"``), one value when they are
+    equal as printed."""
+    lo, hi = format(min(values), spec), format(max(values), spec)
+    return lo if lo == hi else f"{lo}–{hi}"
+
+
 @dataclass(frozen=True)
 class Table:
     """One table of the report.
@@ -52,9 +59,9 @@ class Table:
 class Verdict:
     """One of the paper's claims checked here: ``outcome`` with the numbers behind it.
 
-    ``key`` names the claim among :data:`rfp_sim.reproduce.claims.CLAIMS` (empty for a
-    finding that is not one of the listed claims); the verdicts section reports every listed
-    claim no section decided as "not run".
+    ``key`` names the claim among :data:`rfp_sim.reproduce.claims.CLAIMS`, or a finding of the
+    report's own (``demo_push``, ``lateral_push``, ``model:<robot>``); the verdicts section
+    reports every listed claim no section decided as "not run".
     """
 
     claim: str

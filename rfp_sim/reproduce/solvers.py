@@ -24,7 +24,15 @@ from rfp_sim.reproduce.paper_tables import (
     TABLE2_GRADIENT_EVALS,
     MeanStd,
 )
-from rfp_sim.reproduce.section import Cell, Context, Outcome, SectionResult, Table, Verdict
+from rfp_sim.reproduce.section import (
+    Cell,
+    Context,
+    Outcome,
+    SectionResult,
+    Table,
+    Verdict,
+    span,
+)
 from rfp_sim.reproduce.solver_runs import FULL, QUICK, Run, SolverSettings, all_runs
 
 FIGURE = "fig6_convergence.png"
@@ -89,7 +97,7 @@ def _paper_ip_ratios() -> str:
     for kg in (0.0, 2.0):
         ratio = [TABLE1_SOLVE_S[(kg, "sqp", o)].mean / TABLE1_SOLVE_S[(kg, "ipopt", o)].mean
                  for o in (*SIMPLE, *POLYTOPE)]
-        parts.append(f"{min(ratio):.2g}–{max(ratio):.3g}x at {kg:g} kg")
+        parts.append(f"{span(ratio, '.2g')}x at {kg:g} kg")
     return ", ".join(parts)
 
 
@@ -132,7 +140,7 @@ def ip_verdict(runs: Sequence[Run]) -> Verdict:
         return _verdict("ip_faster", "not run", "no pair of converged solves")
     finite = [r for r in ratios if np.isfinite(r)]
     wins = len(ratios) - len(losses)
-    spread = (f"active set / interior point solve time {min(finite):.2g}–{max(finite):.2g}x "
+    spread = (f"active set / interior point solve time {span(finite, '.2g')}x "
               f"(median {np.median(finite):.2g}x)" if finite else "")
     unconverged = len(ratios) - len(finite)
     evidence = (f"interior point faster in {wins} of {len(ratios)} pairs; {spread}"
@@ -163,8 +171,8 @@ def polytope_verdict(runs: Sequence[Run]) -> Verdict:
                 orders.append((derivatives, np.log10(ratio)))
                 stopped = sum(not r.success for r in polytope)
                 parts.append(f"{kg:g} kg, {derivatives} derivatives: g_D–g_F "
-                             f"{min(slow):.3g}–{max(slow):.3g} s against g_A–g_C "
-                             f"{min(simple):.3g}–{max(simple):.3g} s (>= {ratio:.3g}x"
+                             f"{span(slow, '.3g')} s against g_A–g_C "
+                             f"{span(simple, '.3g')} s (>= {ratio:.3g}x"
                              + (f"; {stopped} stopped unconverged, their time a lower bound"
                                 if stopped else "") + ")")
     if not parts:

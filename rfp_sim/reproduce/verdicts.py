@@ -21,7 +21,13 @@ import numpy as np
 
 from rfp_sim.directions import force_direction_from_angle
 from rfp_sim.reproduce.claims import CLAIMS
-from rfp_sim.reproduce.plans import load_robot, plan_label, report_plan, settings
+from rfp_sim.reproduce.plans import (
+    load_robot,
+    model_caveat,
+    plan_label,
+    report_plan,
+    settings,
+)
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 
 #: The paper's peak force (§7.3) [N] and the side of the lateral push [deg].
@@ -59,15 +65,13 @@ def section(ctx: Context) -> SectionResult:
         f"N m at joint 1 against its {limit:.0f} N m limit, at {sum(r[4] for r in rows)} of "
         f"{sum(r[5] for r in rows)} nodes of {len(rows)} plans: 350 N times the board's "
         "depth, fixed by the task, not by the objective (the paper does not give its "
-        "whiteboard geometry)")
+        "whiteboard geometry)", key="lateral_push")
     decided = {v.key for res in ctx.earlier for v in res.verdicts if v.key}
     missing = tuple(Verdict(text, "not run", _why_not(ctx, DECIDED_BY[key]), key=key)
                     for key, text in CLAIMS.items() if key not in decided)
     text = ("Each claim of the paper checked here, with the numbers (the verdict lines below "
-            "collect every section's). Where ours differ: the default LWR4+ link inertials are "
-            "an estimate (KUKA publishes none per link; the model-dependence section repeats "
-            "the key findings with CAD inertials and on the iiwa14) and the whiteboard is ours. "
-            "The table "
+            f"collect every section's). Where ours differ: {model_caveat(ctx.robot)}, and the "
+            "whiteboard is ours. The table "
             "shows why no plan resists the paper's impulse from the side here (module "
             "docstring of `rfp_sim.reproduce.verdicts`).")
     return SectionResult(key="verdicts", title="Verdicts", text=text, tables=(table,),

@@ -45,13 +45,16 @@ class StudyInterrupted(KeyboardInterrupt):
 
 def _sources(trajectories: Sequence[str | os.PathLike[str]], objectives: Sequence[str],
              settings: EpisodeSettings) -> list[TrajectorySource]:
-    """Plans by file (label: the file's stem) and by objective (planned once, cached)."""
-    robot = load_robot(settings.robot, float(settings.payload_kg))
+    """Plans by file (label: the file's stem; each on its own model unless ``robot`` is set)
+    and by objective (planned once, cached)."""
+    payload = float(settings.payload_kg)
     out = []
     for path in trajectories:
         label = Path(path).stem
-        traj = load_trajectory(settings.replace(trajectory=path), robot)
+        of_file = settings.replace(trajectory=path)
+        traj = load_trajectory(of_file, load_robot(of_file.robot_name, payload))
         out.append(TrajectorySource(label, traj, os.fspath(path)))
+    robot = load_robot(settings.robot_name, payload)
     for objective in objectives:
         traj = load_trajectory(settings.replace(trajectory=None, objective=objective), robot)
         out.append(TrajectorySource(objective, traj, f"objective {objective}"))
@@ -150,9 +153,9 @@ def _sweep_predictions(spec: StudySpec, table: pa.Table, *, dense: bool
             or not table.num_rows:
         return {}
     s = spec.settings
-    robot = load_robot(s.robot, float(s.payload_kg))
     angles = np.arange(0.0, 360.0, 2.0) if dense else \
         np.unique(np.asarray(spec.sweep["direction"], dtype=float))
     center = float(spec.params.get("center", 0.5))
-    return {src.label: (angles, predicted_peak_n(robot, src.trajectory, center, angles))
-            for src in spec.trajectories}
+    return {src.label: (angles, predicted_peak_n(
+        load_robot(s.replace(trajectory=src.trajectory).robot_name, float(s.payload_kg)),
+        src.trajectory, center, angles)) for src in spec.trajectories}

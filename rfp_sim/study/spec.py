@@ -127,7 +127,7 @@ class StudySpec:
         return {
             "trajectories": {t.label: t.origin for t in self.trajectories},
             "trajectory_sha256": {t.label: _digest(t.trajectory) for t in self.trajectories},
-            "robot": s.robot, "payload_kg": s.payload_kg, "unknown_payload": s.unknown_payload,
+            "robot": s.robot_name, "payload_kg": s.payload_kg, "unknown_payload": s.unknown_payload,
             "controller": {"bandwidth_rad_s": s.bandwidth_rad_s, "damping": s.damping,
                            "integral": s.integral, "control_period_s": s.control_period_s},
             "dt_s": s.dt_s, "failure": {"max_err_ee_m": s.max_err_ee_m,

@@ -18,7 +18,10 @@ S_i/\lVert a_i \rVert`, :math:`\partial V/\partial a_i = -S_i \bar f_i / \lVert 
 and the Hessian is the central difference of that gradient **with the cells held fixed**: each
 perturbed gradient is a batched 3×3 solve and a sum over triangles, no further qhull call. The
 incidence is locally constant wherever V is twice differentiable (simple vertices), so this is
-the exact Hessian up to the O(h²) difference error.
+the exact Hessian up to the O(h²) difference error. Where rows coincide (a degenerate set, like
+the pinv zonotope of three coplanar Jacobian columns) perturbing one row breaks the degeneracy
+and this Hessian in (A, b) is not the one along a family that keeps it: the planner's g_F
+differentiates in its own variables instead (:mod:`planners.node_volume`).
 """
 
 from __future__ import annotations

@@ -53,7 +53,10 @@ with IPOPT, no smoothing): neither start converges for every cone (without smoot
 and 270° with the exact polytope the board-path start reaches 500 iterations and the g_A
 start converges; with the scenarios' smoothing, downward, the reverse). The plan's
 ``attempts``, ``iterations`` and ``solve_time_s`` then include the failed attempt; if both
-fail, the first failure is raised.
+fail, the first failure is raised. With IPOPT the first start stops after
+:data:`GF_FIRST_START_MAX_ITER` iterations (or ``max_iter`` if smaller): on the benchmark's 80
+g_F plans every first start that converged did so within 105 iterations, and those that did
+not were still stalled at 500.
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
@@ -86,6 +89,9 @@ from rfp_sim.trajectory import Trajectory
 #: Largest constraint violation accepted from a "successful" solve [m, rad, N m].
 FEASIBILITY_TOL = 1e-7
 
+#: IPOPT iterations of a g_F solve's first start before the second start (module docstring).
+GF_FIRST_START_MAX_ITER = 200
+
 #: Evaluation counters in the metadata ← CasADi stats keys (IPOPT, then sqpmethod, which
 #: evaluates f with g and ∇f with the constraint Jacobian in one call each).
 _COUNT_KEYS = {"f": ("n_call_nlp_f", "n_call_nlp_fg"),
@@ -105,11 +111,12 @@ def _counts(raw: dict) -> dict:
 
 
 def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
-                    watch: IterationWatch) -> dict:
+                    watch: IterationWatch, max_iter: int | None = None) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False, "iteration_callback": watch}
     if problem.solver == "ipopt":
-        ipopt = {"print_level": 0, "sb": "yes", "max_iter": int(problem.max_iter),
+        ipopt = {"print_level": 0, "sb": "yes",
+                 "max_iter": int(problem.max_iter if max_iter is None else max_iter),
                  "tol": problem.tol, "constr_viol_tol": 1e-10}
         if term.limited_memory or problem.hessian == "limited-memory":
             ipopt.update(hessian_approximation="limited-memory", limited_memory_max_history=10,
@@ -184,11 +191,14 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     attempt, so ``iterations + attempts`` rows; after a repeated g_F solve, whose counts
     include the failed start, only the last start's rows). Neither changes the solve.
     """
+    second_start = warm_start is None and problem.objective == "gF" and problem.baseline is None
+    cap = (min(int(problem.max_iter), GF_FIRST_START_MAX_ITER)
+           if second_start and problem.solver == "ipopt" else None)
     try:
         return _solve_once(problem, robot, warm_start=warm_start, progress=progress,
-                           history=history)
+                           history=history, max_iter=cap)
     except PlanningFailed as failure:
-        if warm_start is not None or problem.objective != "gF" or problem.baseline is not None:
+        if not second_start:
             raise
         first = failure
         try:
@@ -207,7 +217,7 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
 
 def _solve_once(problem: PlanningProblem, robot: Robot, *,
                 warm_start: Trajectory | None = None, progress: bool = False,
-                history: bool = False) -> Trajectory:
+                history: bool = False, max_iter: int | None = None) -> Trajectory:
     start = time.perf_counter()
     nlp, var = transcribe(problem, robot)
     if problem.baseline == "paper":
@@ -238,7 +248,8 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
     with deferred_signals():  # a signal stops the solver at its next iteration
         try:
             nlp_dict = _nlp_dict(nlp, term, scale)
-            opts = _solver_options(nlp, term, nlp_dict, watch)  # keeps its callbacks alive
+            opts = _solver_options(nlp, term, nlp_dict, watch,  # keeps its callbacks alive
+                                   max_iter)
             solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
             build_s = time.perf_counter() - start
             solve_start = time.perf_counter()

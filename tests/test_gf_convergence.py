@@ -92,3 +92,19 @@ def test_gf_pinv_with_payload_converges_to_a_kkt_point(lwr_payload, direction_de
     assert traj.meta.success and traj.meta.attempts == 1, traj.meta.status
     _, problem = planning_problem(lwr_payload, "gF", **options)
     assert kkt_residual(lwr_payload, problem, traj) <= 1e-5
+
+
+def test_gf_first_start_stops_at_its_cap_then_starts_from_the_ga_plan(monkeypatch, lwr):
+    """A first start stopped at GF_FIRST_START_MAX_ITER is followed by the second start from
+    the g_A plan, whose iterations are counted on top; the plan records the problem's own
+    max_iter."""
+    import planners.solve as solve_module
+
+    monkeypatch.setattr(solve_module, "GF_FIRST_START_MAX_ITER", 3)
+    options = {"intervals": 4, "one_sided": False}
+    traj = plan(lwr, "gF", **options)
+    assert traj.meta.success and traj.meta.attempts == 2 and traj.meta.max_iter == 500
+    start = plan(lwr, "gA", **options)
+    second = plan(lwr, "gF", warm_start=start, **options)
+    assert traj.meta.iterations == 3 + second.meta.iterations
+    assert np.allclose(traj.q, second.q)

@@ -6,8 +6,10 @@
 gradient evaluations and each run's convergence status (``convergence``, ``all_converged``);
 ``--sqp-lbfgs`` adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode
 (finite-difference gradients of the V-rep → qhull → LP pipeline, IPOPT with L-BFGS and the
-acceptable-level stop of :mod:`planners.solve`, ``--paper-max-iter`` iterations) and the
-ratio of its solve time to the exact-derivative g_E's (IPOPT), both measured in this run.
+acceptable-level stop of :mod:`planners.solve`, ``--paper-max-iter`` iterations; both in
+``paper_faithful_settings``) and the ratio of its solve time to the exact-derivative g_E's
+(IPOPT), both measured in this run (``gE_time_ratio_both_converged`` says whether both
+converged).
 Failed solves are reported with their status, not hidden. ``--quick`` uses N = 4 and smaller
 iteration caps.
 
@@ -54,7 +56,8 @@ def _run(robot: Robot, objective: str, **kwargs) -> dict:
         "baseline": kwargs.get("baseline"), "status": meta.get("status"),
         "success": bool(meta.get("success")), "solve_s": meta.get("solve_time_s"),
         "wall_s": time.perf_counter() - start, "iterations": meta.get("iterations"),
-        "function_evals": evals.get("f"), "gradient_evals": evals.get("grad_f"),
+        "attempts": meta.get("attempts"), "function_evals": evals.get("f"),
+        "gradient_evals": evals.get("grad_f"),
         "constraint_jacobian_evals": evals.get("jac_g"), "objective_value": meta.get(
             "objective_value"), "extra_evals": {k: v for k, v in evals.items() if k not in (
                 "f", "grad_f", "g", "jac_g", "hess_l")},
@@ -92,6 +95,16 @@ def paper_faithful_rows(intervals: int, cap: int) -> list[dict]:
     return [{"payload_kg": 0.0, "intervals": intervals,
              **_run(robot, obj, intervals=intervals, baseline="paper", max_iter=cap)}
             for obj in ("gD", "gE")]
+
+
+def paper_faithful_settings(cap: int) -> dict:
+    """How the paper-faithful rows were solved and when they count as converged."""
+    from planners.baseline import FD_STEP
+    from planners.solve import LIMITED_MEMORY_STOP
+
+    return {"solver": "ipopt", "hessian": "limited-memory, history 10",
+            "objective_gradient": f"forward differences, step {FD_STEP:g}, one node per call",
+            "max_iter": cap, "tol": 1e-6, "acceptable_stop": LIMITED_MEMORY_STOP}
 
 
 #: g_F grid: sides the push comes from [deg], then force vectors from above and below.
@@ -201,9 +214,11 @@ def main() -> None:
         "robot": DEFAULT_ROBOT, "intervals": intervals, "quick": args.quick, "rows": rows,
         **convergence_summary(rows),
         "paper_faithful": paper,
+        "paper_faithful_settings": paper_faithful_settings(caps["paper"]),
         "paper_faithful_converged": {r["objective"]: r["success"] for r in paper},
         "gE_time_ratio_paper_faithful_over_exact": (
             slow["solve_s"] / fast["solve_s"] if slow["solve_s"] and fast["solve_s"] else None),
+        "gE_time_ratio_both_converged": slow["success"] and fast["success"],
         "paper_table1_interior_point_s": PAPER_IP_SECONDS,
     }
     if args.json:

@@ -6,10 +6,11 @@ Solvers (paper §7.1):
   volume's own block comes from differences of its exact gradient, see
   :mod:`planners.objectives_volume`), except for the paper-faithful baseline and
   ``hessian="limited-memory"``, which use L-BFGS (``limited_memory_max_history`` 10 as in the
-  paper); as L-BFGS rarely meets the dual
-  tolerance, those runs also stop ("Solved_To_Acceptable_Level") once the objective changes
-  by less than 1e-5 (relative) over 5 iterations that are feasible to 1e-9. Live progress comes
-  from :class:`~planners.progress.ProgressPrinter` when asked.
+  paper); as L-BFGS rarely meets the dual tolerance, those runs also stop
+  ("Solved_To_Acceptable_Level") once the objective changes by less than 1e-5 (relative) over
+  5 iterations that are feasible to 1e-9 and whose scaled optimality error is below 1e-3
+  (:data:`LIMITED_MEMORY_STOP`). Live progress comes from
+  :class:`~planners.progress.ProgressPrinter` when asked.
 * ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
   QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
   Lagrangian Hessian made positive definite for daqp by
@@ -86,6 +87,13 @@ from rfp_sim.trajectory import Trajectory
 #: Largest constraint violation accepted from a "successful" solve [m, rad, N m].
 FEASIBILITY_TOL = 1e-7
 
+#: IPOPT's acceptable-level stop of the L-BFGS runs (module docstring): 5 successive iterates
+#: feasible to 1e-9, with a scaled optimality error below 1e-3 and the objective changing by
+#: less than 1e-5 (relative) from one to the next.
+LIMITED_MEMORY_STOP = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
+                       "acceptable_dual_inf_tol": 1e10, "acceptable_constr_viol_tol": 1e-9,
+                       "acceptable_obj_change_tol": 1e-5}
+
 #: Evaluation counters in the metadata ← CasADi stats keys (IPOPT, then sqpmethod, which
 #: evaluates f with g and ∇f with the constraint Jacobian in one call each).
 _COUNT_KEYS = {"f": ("n_call_nlp_f", "n_call_nlp_fg"),
@@ -113,8 +121,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                  "tol": problem.tol, "constr_viol_tol": 1e-10}
         if term.limited_memory or problem.hessian == "limited-memory":
             ipopt.update(hessian_approximation="limited-memory", limited_memory_max_history=10,
-                         acceptable_tol=1e-3, acceptable_iter=5, acceptable_dual_inf_tol=1e10,
-                         acceptable_constr_viol_tol=1e-9, acceptable_obj_change_tol=1e-5)
+                         **LIMITED_MEMORY_STOP)
         opts["ipopt"] = ipopt
         if "hessian_approximation" not in ipopt:
             opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"])

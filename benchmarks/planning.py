@@ -100,11 +100,12 @@ def paper_faithful_rows(intervals: int, cap: int) -> list[dict]:
 def paper_faithful_settings(cap: int) -> dict:
     """How the paper-faithful rows were solved and when they count as converged."""
     from planners.baseline import FD_STEP
-    from planners.solve import LIMITED_MEMORY_STOP
+    from planners.solve import PAPER_STOP
 
     return {"solver": "ipopt", "hessian": "limited-memory, history 10",
             "objective_gradient": f"forward differences, step {FD_STEP:g}, one node per call",
-            "max_iter": cap, "tol": 1e-6, "acceptable_stop": LIMITED_MEMORY_STOP}
+            "max_iter": cap, "tol": 1e-6, "acceptable_stop": PAPER_STOP,
+            "converged_means": "IPOPT Solved_To_Acceptable_Level or better, feasible to 1e-7"}
 
 
 #: g_F grid: sides the push comes from [deg], then force vectors from above and below.

@@ -9,7 +9,12 @@ Solvers (paper §7.1):
   paper); as L-BFGS rarely meets the dual tolerance, those runs also stop
   ("Solved_To_Acceptable_Level") once the objective changes by less than 1e-5 (relative) over
   5 iterations that are feasible to 1e-9 and whose scaled optimality error is below 1e-3
-  (:data:`LIMITED_MEMORY_STOP`). Live progress comes from
+  (:data:`LIMITED_MEMORY_STOP`). The paper-faithful baseline has a looser stop of its own,
+  :data:`PAPER_STOP`: its forward-difference gradients of a nonsmooth geometric pipeline
+  keep the optimality error far from any tolerance and its iterates leave the feasible set
+  again and again, so it stops once 3 successive iterates are feasible to 1e-7 (the
+  planner's acceptance, :data:`FEASIBILITY_TOL`) and the objective changes by less than
+  1e-5 (relative) — stagnation, not a KKT test. Live progress comes from
   :class:`~planners.progress.ProgressPrinter` when asked.
 * ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
   QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
@@ -93,6 +98,9 @@ FEASIBILITY_TOL = 1e-7
 LIMITED_MEMORY_STOP = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                        "acceptable_dual_inf_tol": 1e10, "acceptable_constr_viol_tol": 1e-9,
                        "acceptable_obj_change_tol": 1e-5}
+#: The paper-faithful baseline's stop (module docstring): no optimality condition.
+PAPER_STOP = {**LIMITED_MEMORY_STOP, "acceptable_tol": 1e10, "acceptable_iter": 3,
+              "acceptable_constr_viol_tol": FEASIBILITY_TOL}
 
 #: Evaluation counters in the metadata ← CasADi stats keys (IPOPT, then sqpmethod, which
 #: evaluates f with g and ∇f with the constraint Jacobian in one call each).
@@ -121,7 +129,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                  "tol": problem.tol, "constr_viol_tol": 1e-10}
         if term.limited_memory or problem.hessian == "limited-memory":
             ipopt.update(hessian_approximation="limited-memory", limited_memory_max_history=10,
-                         **LIMITED_MEMORY_STOP)
+                         **(PAPER_STOP if problem.baseline == "paper" else LIMITED_MEMORY_STOP))
         opts["ipopt"] = ipopt
         if "hessian_approximation" not in ipopt:
             opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"])

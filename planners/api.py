@@ -21,6 +21,7 @@ from planners.cone_spec import unit_rows
 from planners.problem import (
     DEFAULT_END_ST_M,
     DEFAULT_START_ST_M,
+    TORQUE_HEADROOM,
     ConeSpec,
     PlanningProblem,
     ProblemError,
@@ -50,6 +51,7 @@ def planning_problem(
     cone_planes: int = 8,
     velocity_scale: float = 1.0,
     torque_scale: float = 1.0,
+    torque_headroom: float = TORQUE_HEADROOM,
     baseline: str | None = None,
     max_iter: int = 500,
     integrator: str = "trapezoidal",
@@ -79,7 +81,8 @@ def planning_problem(
         duration_s=duration_s, task=Task(board, start_st_m, end_st_m),
         polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes,
                                           unit_rows(cone_vectors)),
-        velocity_scale=velocity_scale, torque_scale=torque_scale, solver=solver, hessian=hessian,
+        velocity_scale=velocity_scale, torque_scale=torque_scale,
+        torque_headroom=torque_headroom, solver=solver, hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
         smoothing=smoothing, one_sided=one_sided)
     return robot, problem

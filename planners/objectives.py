@@ -80,10 +80,4 @@ def build_objective(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTe
     """The term for ``nlp.problem.objective`` (fast, exact-derivative formulations)."""
     builders = {"gA": g_a, "gB": g_b, "gB_sym": g_b_sym, "gC": g_c, "gD": g_d, "gE": g_e,
                 "gF": g_f}
-    term = builders[nlp.problem.objective](nlp, var)
-    weight = nlp.problem.smoothing
-    if weight > 0.0:  # tie-break toward smooth motion, added after scaling (planners.solve)
-        h = nlp.problem.step_s
-        accel = (var.v[:, 1:] - var.v[:, :-1]) / h  # (n, M-1) [rad/s²]
-        term.penalty = weight * h * cs.sumsqr(accel)
-    return term
+    return builders[nlp.problem.objective](nlp, var)

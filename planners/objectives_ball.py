@@ -70,10 +70,10 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
             r = np.minimum(r, largest_ball(jac, before, tau_min, tau_max,
                                            problem.polytope).radius_n)
         return {"ball_radius": np.clip(np.nan_to_num(r, nan=0.0, posinf=0.0), 0.0, None)
-                [None, :] * 0.99}
+                [None, :]}
 
     value = cs.sum2(radius)
-    return ObjectiveTerm(cost=-value, value=value, sense="max", initial=initial)
+    return ObjectiveTerm(cost=-value, value=value, sense="max", initial=initial, interior=0.99)
 
 
 def g_d(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:

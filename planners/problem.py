@@ -37,6 +37,8 @@ BASELINES = (None, "paper")
 #: Default task: p_I and p_F in whiteboard coordinates (s, t) [m].
 DEFAULT_START_ST_M = (-0.25, 0.0)
 DEFAULT_END_ST_M = (0.25, 0.0)
+#: Fraction of the torque limits the plan leaves to the tracking controller's feedback.
+TORQUE_HEADROOM = 0.15
 
 
 class ProblemError(RfpSimError):
@@ -107,12 +109,15 @@ class PlanningProblem:
     torque on both sides of each node, where a trapezoidal plan's acceleration jumps, and
     makes g_E count both sides, so that the planned margin is the one the simulation meets;
     g_F counts both sides only with ``one_sided=True``.
-    ``smoothing`` w adds :math:`w \sum_k h \lVert a_k \rVert^2` to the minimised cost, in
-    the objective's units per rad²/s³ (0, the paper's problem, by default). The ball
-    objectives are flat in the motion of joints whose columns hardly bound the ball (the
-    LWR's wrist), so the optimiser may leave them zig-zagging from node to node; a small
-    weight picks the smooth motion among the (nearly) equally robust ones. The reported
-    objective value excludes it.
+    ``smoothing`` ε ∈ [0, 1) asks for the smoothest motion (least :math:`\sum_k h \lVert a_k
+    \rVert^2`) among the plans that keep at least 1 − ε of the objective's improvement over
+    the g_A plan of the same problem (:mod:`planners.tie_break`; 0, the paper's problem, by
+    default). The ball objectives are flat in the motion of joints whose columns hardly bound
+    the ball (the LWR's wrist), so the optimiser may leave them zig-zagging from node to node.
+    ``torque_headroom`` r ∈ [0, 1) bounds every planned torque (τ_k, g(q_M) and the one-sided
+    torques) by (1 − r)(τ_min, τ_max), leaving r of each limit to the tracking controller's
+    feedback, while the objectives' residuals and margins keep the full limits (0 is the
+    paper's bound; the default :data:`TORQUE_HEADROOM`).
     """
 
     robot: str = DEFAULT_ROBOT
@@ -125,6 +130,7 @@ class PlanningProblem:
     cone: ConeSpec = field(default_factory=ConeSpec)
     velocity_scale: float = 1.0
     torque_scale: float = 1.0
+    torque_headroom: float = TORQUE_HEADROOM
     solver: str = "ipopt"
     hessian: str = "exact"
     baseline: str | None = None
@@ -142,8 +148,10 @@ class PlanningProblem:
             raise ProblemError("one_sided margins apply to trapezoidal plans (an Euler plan's "
                                "node torque is not the torque of a motion); use "
                                "integrator='trapezoidal' or one_sided=False")
-        if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
-            raise ProblemError(f"smoothing must be >= 0, got {self.smoothing!r}")
+        for name in ("smoothing", "torque_headroom"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0.0 <= value < 1.0):
+                raise ProblemError(f"{name} must be a fraction in [0, 1), got {value!r}")
         _choice(self.polytope, METHODS, "polytope method")
         _choice(self.solver, SOLVERS, "solver")
         _choice(self.hessian, HESSIANS, "hessian")
@@ -190,7 +198,8 @@ class PlanningProblem:
             "polytope": self.polytope if self.objective in POLYTOPE_OBJECTIVES else None,
             "cone": asdict(self.cone) if self.objective == "gF" else None,
             "task": self.task.to_meta(), "velocity_scale": self.velocity_scale,
-            "torque_scale": self.torque_scale, "solver": self.solver,
+            "torque_scale": self.torque_scale, "torque_headroom": self.torque_headroom,
+            "solver": self.solver,
             "hessian": "limited-memory" if self.baseline else self.hessian,
             "baseline": self.baseline, "max_iter": int(self.max_iter), "tol": self.tol,
             "integrator": self.integrator, "smoothing": self.smoothing,

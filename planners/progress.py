@@ -8,11 +8,10 @@ returns and the held signal is handled in Python (see :func:`planners.solve.solv
 :class:`IterationRecorder` also keeps, per iteration, the objective and the infeasibility
 (the history of the paper's Fig. 6), and :class:`ProgressPrinter` prints each as one line
 (iteration, objective, infeasibility). The infeasibility is the largest violation of the
-constraint rows and variable bounds at the iterate, in the NLP's own units; the objective is in
-the paper's units and sign: the solver's scaled cost, less the ``smoothing`` term when its
-function ``penalty`` of x is given, times ``objective_factor``. The solvers call the callback
-once at the initial point and once after every iteration, so an attempt of ``i`` iterations
-records ``i + 1`` rows.
+constraint rows and variable bounds at the iterate, in the NLP's own units; the objective is
+the solver's cost times ``objective_factor`` (the paper's units and sign for a plan's solve).
+The solvers call the callback once at the initial point and once after every iteration, so an
+attempt of ``i`` iterations records ``i + 1`` rows.
 """
 
 from __future__ import annotations
@@ -82,10 +81,8 @@ class IterationRecorder(IterationWatch):
     """Records objective and infeasibility at every iterate (and still stops on a signal)."""
 
     def __init__(self, nx: int, ng: int, lbx: np.ndarray, ubx: np.ndarray, lbg: np.ndarray,
-                 ubg: np.ndarray, objective_factor: float = 1.0,
-                 penalty: cs.Function | None = None) -> None:
+                 ubg: np.ndarray, objective_factor: float = 1.0) -> None:
         self.objective_factor = objective_factor
-        self.penalty = penalty
         self.bounds = (lbx, ubx, lbg, ubg)
         self.attempt = 0
         self.rows: list[tuple[float, float, int]] = []
@@ -102,8 +99,8 @@ class IterationRecorder(IterationWatch):
         lbx, ubx, lbg, ubg = self.bounds
         infeasibility = max(0.0, float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
                             float(np.max(np.maximum(lbx - x, x - ubx), initial=0.0)))
-        cost = float(values["f"]) - (float(self.penalty(x)) if self.penalty is not None else 0.0)
-        self.rows.append((cost * self.objective_factor, infeasibility, self.attempt))
+        self.rows.append((float(values["f"]) * self.objective_factor, infeasibility,
+                          self.attempt))
 
     def history(self) -> IterationHistory:
         """What was recorded so far."""
@@ -117,10 +114,10 @@ class ProgressPrinter(IterationRecorder):
 
     def __init__(self, nx: int, ng: int, lbx: np.ndarray, ubx: np.ndarray, lbg: np.ndarray,
                  ubg: np.ndarray, stream: TextIO | None = None, label: str = "plan",
-                 objective_factor: float = 1.0, penalty: cs.Function | None = None) -> None:
+                 objective_factor: float = 1.0) -> None:
         self.stream = stream or sys.stderr
         self.label = label
-        super().__init__(nx, ng, lbx, ubx, lbg, ubg, objective_factor, penalty)
+        super().__init__(nx, ng, lbx, ubx, lbg, ubg, objective_factor)
 
     def on_iteration(self, values: dict[str, cs.DM]) -> None:
         super().on_iteration(values)

@@ -33,14 +33,9 @@ the solve returns, so the native solver never sees a raising Python handler.
 
 The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial
 guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for
-g_C), and only then is the smoothing tie-break :math:`w \sum_k h \lVert a_k \rVert^2` added:
-
-.. math:: F(x) = \sigma f(x) + w \textstyle\sum_k h \lVert a_k \rVert^2
-
-so that one weight w means the same for every objective (unscaled, g_C's ~1e-7 would be
-swamped by the penalty, ~1 at w = 0.1); the penalty is further reduced where the scaled
-objective's gradient at the guess is weaker than its own (``_balance_penalty``).
-``objective_value`` in the metadata is the paper's unscaled value f, without the penalty.
+g_C); ``objective_value`` in the metadata is the paper's unscaled value f. A problem with
+``smoothing`` > 0 is solved by :func:`planners.tie_break.smoothed_solve` (this solve without
+it, then the smoothest plan that keeps its gain).
 With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.lagrangian_hessian`
 (each node function of the constraints differentiated once, :mod:`planners.stage_hessian`).
 
@@ -102,7 +97,7 @@ def _counts(raw: dict) -> dict:
     return out
 
 
-def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
+def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                     watch: IterationWatch) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False, "iteration_callback": watch}
@@ -131,43 +126,21 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
     return opts
 
 
-def _sx_cost(term: ObjectiveTerm, scale: float, *, penalty: bool = True) -> cs.SX:
-    """σ·cost (+ the smoothing penalty), the SX part of the minimised F."""
-    cost = scale * term.cost if term.cost is not None else cs.SX(0)
-    return cost + term.penalty if penalty and term.penalty is not None else cost
-
-
-def _nlp_dict(nlp: Transcription, term: ObjectiveTerm, scale: float, *,
-              penalty: bool = True) -> dict:
+def cost_nlp(nlp: Transcription, term: ObjectiveTerm, scale: float) -> dict:
+    """``nlpsol``'s {x, f = σ·cost, g}: SX, or MX when the cost goes through callbacks."""
     x, g = nlp.x, nlp.g
+    sx_cost = scale * term.cost if term.cost is not None else cs.SX(0)
     if term.mx_cost is None:
-        return {"x": x, "f": _sx_cost(term, scale, penalty=penalty), "g": g}
+        return {"x": x, "f": sx_cost, "g": g}
     x_mx = cs.MX.sym("x", x.shape[0])
     g_mx = cs.Function("constraints", [x], [g])(x_mx)
-    f_mx = scale * term.mx_cost(x_mx) + cs.Function(
-        "cost_sx", [x], [_sx_cost(term, scale, penalty=penalty)])(x_mx)
+    f_mx = scale * term.mx_cost(x_mx) + cs.Function("cost_sx", [x], [sx_cost])(x_mx)
     return {"x": x_mx, "f": f_mx, "g": g_mx}
 
 
-def _balance_penalty(nlp: Transcription, term: ObjectiveTerm, x0: np.ndarray,
-                     scale: float) -> None:
-    """Multiply the penalty by min(1, ‖∇(σf)(x_0)‖ / ‖∇p(x_0)‖): at the initial guess the
-    tie-break of weight w pulls at most w times as hard as the scaled objective (an objective
-    that is flat there relative to its value, like g_C, is not swamped)."""
-    nlp_dict = _nlp_dict(nlp, term, scale, penalty=False)
-    grad_f = cs.Function("grad_f0", [nlp_dict["x"]], [cs.gradient(nlp_dict["f"],
-                                                                 nlp_dict["x"])])(x0)
-    assert term.penalty is not None
-    grad_p = cs.Function("grad_p0", [nlp.x], [cs.gradient(term.penalty, nlp.x)])(x0)
-    norm_f, norm_p = float(cs.norm_2(grad_f)), float(cs.norm_2(grad_p))
-    if np.isfinite(norm_f) and norm_f > 0.0 and norm_p > 0.0:
-        term.penalty = term.penalty * min(1.0, norm_f / norm_p)
-
-
-def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray, *,
-             penalty: bool = False) -> float:
-    """The unscaled cost at the solver's x, without the penalty unless asked."""
-    nlp_dict = _nlp_dict(nlp, term, 1.0, penalty=penalty)
+def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray) -> float:
+    """The unscaled cost at the solver's x."""
+    nlp_dict = cost_nlp(nlp, term, 1.0)
     return float(cs.Function("f0", [nlp_dict["x"]], [nlp_dict["f"]])(x))
 
 
@@ -182,6 +155,11 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     attempt, so ``iterations + attempts`` rows; after a repeated g_F solve, whose counts
     include the failed start, only the last start's rows). Neither changes the solve.
     """
+    if problem.smoothing > 0.0:
+        from planners.tie_break import smoothed_solve  # (which calls this solve first)
+
+        return smoothed_solve(problem, robot, warm_start=warm_start, progress=progress,
+                              history=history)
     try:
         return _solve_once(problem, robot, warm_start=warm_start, progress=progress,
                            history=history)
@@ -216,27 +194,22 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
         term = build_objective(nlp, var)
     guess = board_path_guess(robot, problem) if warm_start is None else warm_start_guess(
         robot, problem, warm_start)
-    guess.update(term.initial(guess))
+    guess.update(term.start(guess))
     x0 = nlp.pack(guess)
     f0 = _cost_at(nlp, term, x0)
     scale = problem.num_points / abs(f0) if np.isfinite(f0) and abs(f0) > 1e-12 else 1.0
-    if term.penalty is not None:
-        _balance_penalty(nlp, term, x0, scale)
     lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
     to_value = (1.0 if term.sense == "min" else -1.0) / scale  # solver's f -> paper's units
-    penalty = (None if term.penalty is None else
-               cs.Function("penalty", [nlp.x], [term.penalty]))  # the paper's value without it
     watch = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                             label=f"plan {problem.objective}", objective_factor=to_value,
-                             penalty=penalty)
+                             label=f"plan {problem.objective}", objective_factor=to_value)
              if progress else IterationRecorder(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                                                objective_factor=to_value, penalty=penalty)
+                                                objective_factor=to_value)
              if history else IterationWatch(len(x0), len(lbg)))
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
     with deferred_signals():  # a signal stops the solver at its next iteration
         try:
-            nlp_dict = _nlp_dict(nlp, term, scale)
-            opts = _solver_options(nlp, term, nlp_dict, watch)  # keeps its callbacks alive
+            nlp_dict = cost_nlp(nlp, term, scale)
+            opts = solver_options(nlp, term, nlp_dict, watch)  # keeps its callbacks alive
             solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
             build_s = time.perf_counter() - start
             solve_start = time.perf_counter()
@@ -262,8 +235,7 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
             solve_s = time.perf_counter() - solve_start
         except RuntimeError as e:  # (a held signal, handled as the block ends, wins)
             raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
-    # the paper's value, without the penalty
-    value = float(sol["f"]) / scale if term.penalty is None else _cost_at(nlp, term, x)
+    value = float(sol["f"]) / scale  # the paper's units
     value = value if term.sense == "min" else -value
     status = str(raw.get("return_status", "unknown"))
     success = bool(raw.get("success", False)) and violation <= FEASIBILITY_TOL

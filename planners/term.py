@@ -13,10 +13,10 @@ import numpy as np
 class ObjectiveTerm:
     """Minimised ``cost`` (SX, or built on MX by ``mx_cost``) and the paper's ``value``.
 
-    ``initial`` fills extra variable blocks from a guess of the trajectory blocks;
-    ``limited_memory`` asks the solver for an L-BFGS Hessian (objectives through callbacks);
-    ``penalty`` is the smoothing tie-break, added by the solver *after* the cost is scaled
-    (:mod:`planners.solve`).
+    ``initial`` fills extra variable blocks from a guess of the trajectory blocks with their
+    tight values (at which ``cost`` is the objective of the guess); the solver starts them at
+    ``interior`` times those (:meth:`start`), strictly inside their constraints.
+    ``limited_memory`` asks the solver for an L-BFGS Hessian (objectives through callbacks).
     """
 
     cost: cs.SX | None
@@ -26,4 +26,8 @@ class ObjectiveTerm:
         default=lambda guess: {})
     mx_cost: Callable[[cs.MX], cs.MX] | None = None
     limited_memory: bool = False
-    penalty: cs.SX | None = None
+    interior: float = 1.0
+
+    def start(self, guess: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The extra blocks the solver starts from: ``interior`` × ``initial(guess)``."""
+        return {name: self.interior * block for name, block in self.initial(guess).items()}

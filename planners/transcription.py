@@ -212,7 +212,7 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
     n, M, h = robot.nq, problem.num_points, problem.step_s
     board = problem.task.whiteboard
     v_max = lim.v_max * problem.velocity_scale
-    tau_lo, tau_hi = lim.tau_min * problem.torque_scale, lim.tau_max * problem.torque_scale
+    tau_lo, tau_hi = torque_bounds(problem, robot)
 
     nlp = Transcription(problem, robot)
     tau_ref = np.maximum(np.abs(tau_lo), np.abs(tau_hi))  # (n,) [N m]
@@ -270,6 +270,15 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
 
 
 def torque_limits(problem: PlanningProblem, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """(τ_min, τ_max) [N m] after ``torque_scale``, each (n,)."""
+    """(τ_min, τ_max) [N m] after ``torque_scale``, each (n,): the limits the objectives'
+    residuals and margins are measured against."""
     s = problem.torque_scale
     return robot.limits.tau_min * s, robot.limits.tau_max * s
+
+
+def torque_bounds(problem: PlanningProblem, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The planned torques' bounds (1 − r)(τ_min, τ_max) [N m], each (n,): the fraction r =
+    ``torque_headroom`` of the limits is left to the tracking controller's feedback."""
+    tau_min, tau_max = torque_limits(problem, robot)
+    keep = 1.0 - problem.torque_headroom
+    return keep * tau_min, keep * tau_max

@@ -190,6 +190,7 @@ class PlanMeta:
     cone: ConeMeta | None = _spec(_optional(_nested(ConeMeta)))  # noqa: RUF009
     velocity_scale: float | None = _spec(_optional(_float))
     torque_scale: float | None = _spec(_optional(_float))
+    torque_headroom: float | None = _spec(_optional(_float))  # fraction of τ_lim left to feedback
     smoothing: float | None = _spec(_optional(_float))
     one_sided: bool | None = _spec(_optional(_bool))  # both sides of each node bounded / counted
     solver: str | None = _spec(_optional(_str))

@@ -17,9 +17,10 @@ from rfp_sim.trajectory import Trajectory
 #: Objective planned when a scenario gets neither ``--traj`` nor ``--objective``.
 DEFAULT_OBJECTIVE = "gE"
 #: Plans made on the fly are tracked, so they use the transcription whose motion the
-#: simulator reproduces with the planned torques (see :mod:`planners.transcription`), with a
-#: small tie-break toward smooth motion (``PlanningProblem.smoothing``).
-PLAN_INTEGRATOR, PLAN_SMOOTHING = "trapezoidal", 0.1
+#: simulator reproduces with the planned torques (see :mod:`planners.transcription`), as the
+#: smoothest motion that keeps 95 % of the objective's gain over g_A
+#: (``PlanningProblem.smoothing``).
+PLAN_INTEGRATOR, PLAN_SMOOTHING = "trapezoidal", 0.05
 
 
 def tracking_plan(robot: Robot, objective: str, *, use_cache: bool = True) -> Trajectory:

@@ -16,6 +16,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=argtypes.seed)
     p.add_argument("--n", type=argtypes.intervals)
     p.add_argument("--dur", type=argtypes.sim_duration)
+    p.add_argument("--eps", type=argtypes.share)
     p.add_argument("--range", type=argtypes.finite, nargs=2, action=argtypes.OrderedRange)
     return p
 
@@ -23,6 +24,7 @@ def _parser() -> argparse.ArgumentParser:
 @pytest.mark.parametrize("argv, expected", [
     (["--x", "2.5"], ("x", 2.5)), (["--k", "0"], ("k", 0)), (["--seed", "7"], ("seed", 7)),
     (["--n", "2"], ("n", 2)), (["--dur", "600"], ("dur", 600.0)),
+    (["--eps", "0"], ("eps", 0.0)), (["--eps", "0.999"], ("eps", 0.999)),
     (["--range", "-1", "1"], ("range", (-1.0, 1.0))), (["--range", "3", "3"], ("range", (3., 3.))),
 ])
 def test_accepts(argv: list[str], expected: tuple[str, object]) -> None:
@@ -38,6 +40,7 @@ def test_accepts(argv: list[str], expected: tuple[str, object]) -> None:
     (["--n", "1"], "--n: must be an integer from 2"),
     (["--n", str(argtypes.MAX_INTERVALS + 1)], "--n: must be an integer from 2"),
     (["--dur", "601"], "--dur: must be at most 600"), (["--dur", "-1"], "--dur: must be a pos"),
+    (["--eps", "1"], "--eps: must lie in [0, 1)"), (["--eps", "-0.1"], "--eps: must lie in"),
     (["--range", "2", "1"], "--range: MIN must not exceed MAX"),
     (["--range", "0", "nan"], "--range: must be a finite"),
 ])

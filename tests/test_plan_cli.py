@@ -25,18 +25,20 @@ def test_plan_and_margins_cli(tmp_path, capsys):
     # the default trapezoidal plan bounds both one-sided margins at every node
     sides = np.minimum(margins["margin_before_n"], margins["margin_after_n"])
     assert float(np.sum(sides)) == pytest.approx(meta["objective_value"], rel=1e-6)
-    assert margins["motion_min_margin_n"] == pytest.approx(float(np.min(sides)), rel=1e-3)
+    # the nodes are points of the motion; between them it dips a little lower (trapezoidal)
+    node_min = float(np.min(sides))
+    assert 0.98 * node_min <= margins["motion_min_margin_n"] <= node_min * (1 + 1e-9)
 
 
 def test_trapezoidal_cli_plan_is_its_own_motion(tmp_path, capsys):
     """--integrator trapezoidal --no-one-sided: q_{k+1} − q_k = h (v_k + v_{k+1})/2 at every
-    node; the smoothing term leaves the reported objective equal to the sum of the margins."""
+    node; the smoothing tie-break reports the plan's objective: the sum of its margins."""
     out = tmp_path / "ge.npz"
     assert main(["plan", "--objective", "gE", "--intervals", "6", "--integrator", "trapezoidal",
                  "--no-one-sided",
-                 "--smoothing", "0.1", "--out", str(out), "--json"]) == 0
+                 "--smoothing", "0.05", "--out", str(out), "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
-    assert meta["integrator"] == "trapezoidal" and meta["smoothing"] == 0.1
+    assert meta["integrator"] == "trapezoidal" and meta["smoothing"] == 0.05
     traj = Trajectory.load(out)
     h = np.diff(traj.t)[:, None]
     np.testing.assert_allclose(np.diff(traj.q, axis=0), h * (traj.v[1:] + traj.v[:-1]) / 2,

@@ -9,6 +9,7 @@ import pytest
 from helpers.oracles import lp_radius
 
 from controllers import default_controller
+from planners.problem import TORQUE_HEADROOM
 from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
 from rfp_sim.sim import simulate
@@ -83,7 +84,10 @@ def test_mujoco_reintegration_task_and_bounds(planned, robots, objective):
         lim = robot.limits
         assert np.all(traj.q >= lim.q_min - 1e-9) and np.all(traj.q <= lim.q_max + 1e-9)
         assert np.all(np.abs(traj.v) <= lim.v_max + 1e-9)
-        assert np.all(traj.tau >= lim.tau_min - 1e-9) and np.all(traj.tau <= lim.tau_max + 1e-9)
+        keep = 1.0 - TORQUE_HEADROOM  # the default headroom left to the controller
+        torques = np.vstack([traj.tau, robot.gravity_torques(traj.q[-1])])  # τ_k, g(q_M)
+        assert np.all(torques >= keep * lim.tau_min - 1e-9)
+        assert np.all(torques <= keep * lim.tau_max + 1e-9)
         np.testing.assert_allclose(traj.v[[0, -1]], 0.0, atol=1e-9)
 
 
@@ -138,15 +142,11 @@ def test_gb_as_written_pushes_torques_to_the_negative_limits(planned, robots):
     assert np.abs(as_written).mean() > 3 * np.abs(corrected).mean()
 
 
-@pytest.mark.parametrize("objective", [
-    *(o for o in OBJECTIVES if o != "gB"), "gF",
-    pytest.param("gB", marks=pytest.mark.xfail(strict=True, reason="eq. 15 as written drives "
-                                               "the torques onto their limits; feedback then "
-                                               "saturates (7.7 % of joint-steps with 2 kg)")),
-])
+@pytest.mark.parametrize("objective", [*OBJECTIVES, "gF"])
 def test_default_plans_are_tracked_without_saturation(planned, robots, objective):
-    """Every objective's plan with the default (trapezoidal) transcription: computed torque
-    follows it in MuJoCo without a push and no joint's torque saturates."""
+    """Every objective's plan with the default (trapezoidal) transcription and torque
+    headroom: computed torque follows it in MuJoCo without a push and no joint's torque
+    saturates (g_B as written too, whose torques ride the headroom's bounds)."""
     for kg, robot in robots.items():
         traj = planned[(objective, kg)]
         assert traj.integrator == "trapezoidal"

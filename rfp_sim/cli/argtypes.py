@@ -108,6 +108,14 @@ def fraction(text: str) -> float:
     return value
 
 
+def share(text: str) -> float:
+    """A finite number in [0, 1) (a share given up or kept back)."""
+    value = _number(text)
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"must lie in [0, 1), got {text!r}")
+    return value + 0.0  # -0.0 -> 0.0
+
+
 def _integer(text: str) -> int:
     try:
         return int(text, 10)

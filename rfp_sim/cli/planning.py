@@ -29,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         INTEGRATORS,
         OBJECTIVES,
         SOLVERS,
+        TORQUE_HEADROOM,
     )
     from rfp_sim.polytope import METHODS
 
@@ -83,9 +84,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="bound the motion's torque on both sides of each node, where a "
                         "trapezoidal plan's acceleration jumps, and count both in gE (default "
                         "on for trapezoidal); gF counts both sides only with --one-sided")
-    p.add_argument("--smoothing", type=argtypes.non_negative, default=0.0, metavar="W",
-                   help="add W·Σ h‖a_k‖² to the cost: picks a smooth motion where the "
-                        "objective is flat (default 0, the paper's problem)")
+    p.add_argument("--smoothing", type=argtypes.share, default=0.0, metavar="EPS",
+                   help="plan the smoothest motion (least Σ h‖a_k‖²) that keeps 1 - EPS of "
+                        "the objective's improvement over the gA plan (default 0, the "
+                        "paper's problem)")
+    p.add_argument("--torque-headroom", type=argtypes.share, default=TORQUE_HEADROOM,
+                   metavar="R", help="plan every torque within (1 - R) of its limits, leaving "
+                                     f"R to the controller's feedback (default {TORQUE_HEADROOM:g};"
+                                     " 0 is the paper's bound)")
     p.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
     p.add_argument("--json", action="store_true", help="print the metadata as one JSON object")
     p.add_argument("--keep-failed", action="store_true",
@@ -129,6 +135,7 @@ def _plan(args: argparse.Namespace) -> int:
                     cone_direction_deg=args.direction, cone_vectors=cone_vectors,
                     cone_half_angle_deg=args.half_angle, cone_planes=args.cone_planes,
                     velocity_scale=args.velocity_scale, torque_scale=args.torque_scale,
+                    torque_headroom=args.torque_headroom,
                     baseline=args.baseline, warm_start=args.warm_start,
                     max_iter=args.max_iter, integrator=args.integrator,
                     one_sided=args.one_sided,

@@ -1,8 +1,8 @@
 """The plans the report's sections evaluate, and what ``--quick`` changes.
 
 Every plan is the tracked kind the scenarios and the demo use (trapezoidal transcription,
-smoothing 0.1: :func:`scenarios.inputs.tracking_plan`), on T = 1 s, through the plan cache
-(:func:`planners.cache.cached_plan`), so a re-run reuses it and the demo's plans are the
+the smoothing tie-break: :func:`scenarios.inputs.tracking_plan`), on T = 1 s, through the plan
+cache (:func:`planners.cache.cached_plan`), so a re-run reuses it and the demo's plans are the
 report's. The full run uses the paper's N = 10 intervals (§7: 11 mesh points).
 """
 

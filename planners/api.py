@@ -21,6 +21,7 @@ from planners.cone_spec import unit_rows
 from planners.problem import (
     DEFAULT_END_ST_M,
     DEFAULT_START_ST_M,
+    RANGE_HEADROOM_RAD,
     TORQUE_HEADROOM,
     ConeSpec,
     PlanningProblem,
@@ -52,6 +53,7 @@ def planning_problem(
     velocity_scale: float = 1.0,
     torque_scale: float = 1.0,
     torque_headroom: float = TORQUE_HEADROOM,
+    range_headroom_rad: float = RANGE_HEADROOM_RAD,
     baseline: str | None = None,
     max_iter: int = 500,
     integrator: str = "trapezoidal",
@@ -82,7 +84,8 @@ def planning_problem(
         polytope=polytope, cone=ConeSpec(cone_direction_deg, cone_half_angle_deg, cone_planes,
                                           unit_rows(cone_vectors)),
         velocity_scale=velocity_scale, torque_scale=torque_scale,
-        torque_headroom=torque_headroom, solver=solver, hessian=hessian,
+        torque_headroom=torque_headroom, range_headroom_rad=range_headroom_rad, solver=solver,
+        hessian=hessian,
         baseline=baseline, max_iter=max_iter, integrator=integrator,
         smoothing=smoothing, one_sided=one_sided)
     return robot, problem

@@ -39,6 +39,8 @@ DEFAULT_START_ST_M = (-0.25, 0.0)
 DEFAULT_END_ST_M = (0.25, 0.0)
 #: Fraction of the torque limits the plan leaves to the tracking controller's feedback.
 TORQUE_HEADROOM = 0.15
+#: Distance the plan keeps from each end of the joint range [rad] (the simulator's limit).
+RANGE_HEADROOM_RAD = 0.02
 
 
 class ProblemError(RfpSimError):
@@ -117,7 +119,9 @@ class PlanningProblem:
     ``torque_headroom`` r ∈ [0, 1) bounds every planned torque (τ_k, g(q_M) and the one-sided
     torques) by (1 − r)(τ_min, τ_max), leaving r of each limit to the tracking controller's
     feedback, while the objectives' residuals and margins keep the full limits (0 is the
-    paper's bound; the default :data:`TORQUE_HEADROOM`).
+    paper's bound; the default :data:`TORQUE_HEADROOM`). ``range_headroom_rad`` keeps every
+    q_k that far inside the joint range [rad], where the simulated joint's limit acts (0: the
+    full range; default :data:`RANGE_HEADROOM_RAD`).
     """
 
     robot: str = DEFAULT_ROBOT
@@ -131,6 +135,7 @@ class PlanningProblem:
     velocity_scale: float = 1.0
     torque_scale: float = 1.0
     torque_headroom: float = TORQUE_HEADROOM
+    range_headroom_rad: float = RANGE_HEADROOM_RAD
     solver: str = "ipopt"
     hessian: str = "exact"
     baseline: str | None = None
@@ -164,6 +169,9 @@ class PlanningProblem:
         _positive(self.duration_s, "duration_s")
         for name in ("velocity_scale", "torque_scale"):
             _positive(getattr(self, name), name)
+        if not (np.isfinite(self.range_headroom_rad) and self.range_headroom_rad >= 0):
+            raise ProblemError(f"range_headroom_rad must be a non-negative angle [rad], got "
+                               f"{self.range_headroom_rad!r}")
         if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise ProblemError(f"payload_kg must be a non-negative mass, got {self.payload_kg!r}")
         if self.objective == "gF":
@@ -199,6 +207,7 @@ class PlanningProblem:
             "cone": asdict(self.cone) if self.objective == "gF" else None,
             "task": self.task.to_meta(), "velocity_scale": self.velocity_scale,
             "torque_scale": self.torque_scale, "torque_headroom": self.torque_headroom,
+            "range_headroom_rad": self.range_headroom_rad,
             "solver": self.solver,
             "hessian": "limited-memory" if self.baseline else self.hessian,
             "baseline": self.baseline, "max_iter": int(self.max_iter), "tol": self.tol,

@@ -42,9 +42,9 @@ With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.l
 **Initial guess.** A warm start if given, otherwise the board-path guess of
 :mod:`planners.initial_guess`. For g_F (not the paper-faithful baseline) a solve from the
 board-path guess that fails is repeated once from the g_A plan of the same problem (solved
-with IPOPT, no smoothing): neither start converges for every cone (without smoothing, from 90°
-and 270° with the exact polytope the board-path start reaches 500 iterations and the g_A
-start converges; with the scenarios' smoothing, downward, the reverse). The plan's
+with IPOPT, no smoothing): neither start converges for every cone (from 90° and 270° with
+the exact polytope the board-path start reached 500 iterations and the g_A start converged,
+with the paper's torque bounds). The plan's
 ``attempts``, ``iterations`` and ``solve_time_s`` then include the failed attempt; if both
 fail, the first failure is raised.
 

@@ -216,7 +216,8 @@ def transcribe(problem: PlanningProblem, robot: Robot) -> tuple[Transcription, T
 
     nlp = Transcription(problem, robot)
     tau_ref = np.maximum(np.abs(tau_lo), np.abs(tau_hi))  # (n,) [N m]
-    q = nlp.add_variable("q", (n, M), lim.q_min[:, None], lim.q_max[:, None])
+    inset = problem.range_headroom_rad
+    q = nlp.add_variable("q", (n, M), (lim.q_min + inset)[:, None], (lim.q_max - inset)[:, None])
     v = nlp.add_variable("v", (n, M), -v_max[:, None], v_max[:, None])
     tau = nlp.add_variable("tau", (n, M - 1), tau_lo[:, None], tau_hi[:, None],
                            scale=tau_ref[:, None])

@@ -191,6 +191,7 @@ class PlanMeta:
     velocity_scale: float | None = _spec(_optional(_float))
     torque_scale: float | None = _spec(_optional(_float))
     torque_headroom: float | None = _spec(_optional(_float))  # fraction of τ_lim left to feedback
+    range_headroom_rad: float | None = _spec(_optional(_float))  # q kept inside the range by it
     smoothing: float | None = _spec(_optional(_float))
     one_sided: bool | None = _spec(_optional(_bool))  # both sides of each node bounded / counted
     solver: str | None = _spec(_optional(_str))

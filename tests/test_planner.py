@@ -9,7 +9,7 @@ import pytest
 from helpers.oracles import lp_radius
 
 from controllers import default_controller
-from planners.problem import TORQUE_HEADROOM
+from planners.problem import RANGE_HEADROOM_RAD, TORQUE_HEADROOM
 from rfp_sim.margins import node_torques
 from rfp_sim.robot import Robot
 from rfp_sim.sim import simulate
@@ -82,7 +82,9 @@ def test_mujoco_reintegration_task_and_bounds(planned, robots, objective):
         assert np.all(np.abs(board.plane_distance(sites)) < 1e-6)
         assert np.all(board.contains(sites, tol_m=1e-6))
         lim = robot.limits
-        assert np.all(traj.q >= lim.q_min - 1e-9) and np.all(traj.q <= lim.q_max + 1e-9)
+        inset = RANGE_HEADROOM_RAD  # the default distance kept from the joint range's ends
+        assert np.all(traj.q >= lim.q_min + inset - 1e-9)
+        assert np.all(traj.q <= lim.q_max - inset + 1e-9)
         assert np.all(np.abs(traj.v) <= lim.v_max + 1e-9)
         keep = 1.0 - TORQUE_HEADROOM  # the default headroom left to the controller
         torques = np.vstack([traj.tau, robot.gravity_torques(traj.q[-1])])  # τ_k, g(q_M)

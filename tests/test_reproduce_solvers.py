@@ -43,7 +43,8 @@ def test_runs_table_holds_the_plans_own_counters_and_history(result, lwr, monkey
     for solver in ("ipopt", "sqp"):
         row = runs[(solver, "exact", "gA")]
         # the cached plan, read back from its file (no new solve: the cache holds it)
-        traj = cached_plan(lwr, "gA", intervals=3, solver=solver, max_iter=300, history=True)
+        traj = cached_plan(lwr, "gA", intervals=3, solver=solver, max_iter=300, history=True,
+                           torque_headroom=0.0, range_headroom_rad=0.0)  # as the section
         assert row["converged"] and row["iterations"] == traj.meta.iterations
         assert row["f evals"] == traj.meta.n_evals["f"]
         assert row["solve [s]"] == traj.meta.solve_time_s

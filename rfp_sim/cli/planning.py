@@ -28,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         HESSIANS,
         INTEGRATORS,
         OBJECTIVES,
+        RANGE_HEADROOM_RAD,
         SOLVERS,
         TORQUE_HEADROOM,
     )
@@ -92,6 +93,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    metavar="R", help="plan every torque within (1 - R) of its limits, leaving "
                                      f"R to the controller's feedback (default {TORQUE_HEADROOM:g};"
                                      " 0 is the paper's bound)")
+    p.add_argument("--range-headroom", type=argtypes.non_negative, default=RANGE_HEADROOM_RAD,
+                   metavar="RAD", help="keep every q_k this far inside its joint range [rad] "
+                                       f"(default {RANGE_HEADROOM_RAD:g}; 0 the full range)")
     p.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
     p.add_argument("--json", action="store_true", help="print the metadata as one JSON object")
     p.add_argument("--keep-failed", action="store_true",
@@ -136,6 +140,7 @@ def _plan(args: argparse.Namespace) -> int:
                     cone_half_angle_deg=args.half_angle, cone_planes=args.cone_planes,
                     velocity_scale=args.velocity_scale, torque_scale=args.torque_scale,
                     torque_headroom=args.torque_headroom,
+                    range_headroom_rad=args.range_headroom,
                     baseline=args.baseline, warm_start=args.warm_start,
                     max_iter=args.max_iter, integrator=args.integrator,
                     one_sided=args.one_sided,

@@ -30,4 +30,4 @@ CLAIMS: dict[str, str] = {
 #: margins over the push lie on either side of 350 N, and the closed loop saturates g_A (and
 #: throws its EE off the path) without diverging, so the demo's runs both finish. Directions
 #: with a wider gap make g_A diverge; a side push separates nothing (the verdicts section).
-DEMO_PUSH_VECTOR = (3.0, 1.0, 2.0)
+DEMO_PUSH_VECTOR = (3.0, 1.0, 3.0)

@@ -1,9 +1,9 @@
 """The solves of the report's §7.1: one plan per objective, solver, payload and derivative mode.
 
 Every run plans the paper's problem on the report's robot (T = 1 s, the planners' default
-trapezoidal transcription, the paper's torque bounds without headroom, no smoothing) through
-the plan cache with the solver's iteration history (``meta.history``), so a re-run reuses the
-plans and their Fig. 6 curves.
+trapezoidal transcription, the paper's torque and joint bounds without headroom, no
+smoothing) through the plan cache with the solver's iteration history (``meta.history``), so
+a re-run reuses the plans and their Fig. 6 curves.
 A solve that does not converge is a :class:`Run` with ``success`` false and the solver's
 status, its counters and history taken from :class:`~rfp_sim.errors.PlanningFailed`; it is
 not cached, so a re-run tries it again.
@@ -96,7 +96,8 @@ def section_plan(robot: Robot, objective: str, solver: str, derivatives: str,
     return cached_plan(robot, objective, use_cache=use_cache, history=True,
                        intervals=settings.intervals, solver=solver,
                        max_iter=settings.paper_max_iter if paper else settings.max_iter,
-                       baseline="paper" if paper else None, torque_headroom=0.0)
+                       baseline="paper" if paper else None, torque_headroom=0.0,
+                       range_headroom_rad=0.0)
 
 
 def solve_one(robot: Robot, objective: str, solver: str, derivatives: str,

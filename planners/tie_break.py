@@ -23,9 +23,10 @@ joints) the smoothness is gained for free. Nothing is traded when there is no im
 give up (Δ ≤ 0, and g_A itself): the plan is the unsmoothed one. If the third solve fails,
 the unsmoothed plan is returned with a warning (its ``meta.smoothing`` is 0).
 
-The third solve uses IPOPT's exact Hessian (the objective's part from
-:func:`~planners.lagrangian_hessian.lagrangian_hessian`, weighted by the multiplier of the
-retention row), or L-BFGS where the problem asks for it, whatever the problem's solver. The
+The third solve starts at x* (IPOPT options :data:`WARM_START`) and uses IPOPT's exact
+Hessian (the objective's part from :func:`~planners.lagrangian_hessian.lagrangian_hessian`,
+weighted by the multiplier of the retention row), or L-BFGS where the problem asks for it,
+whatever the problem's solver. The
 plan's ``iterations``, ``attempts``, ``solve_time_s`` and ``build_time_s`` count all three
 solves; ``n_evals`` and ``history`` are the first solve's, ``status`` the third's.
 """
@@ -49,6 +50,11 @@ from rfp_sim.errors import RfpSimWarning
 from rfp_sim.interrupts import deferred_signals
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
+
+#: IPOPT options for the third solve, which starts at the feasible optimum x*: variables on
+#: their bounds are pushed into the interior by 1e-8 only (IPOPT's default, 1e-2, moves them
+#: far enough to break the equality rows), and the barrier starts small.
+WARM_START = {"bound_push": 1e-8, "bound_frac": 1e-8, "mu_init": 1e-4}
 
 
 def smoothness(problem: PlanningProblem, var: TrajectoryVariables) -> cs.SX:
@@ -150,6 +156,7 @@ def _smoothing_solver(nlp: Transcription, term: ObjectiveTerm, var: TrajectoryVa
              if progress else IterationWatch(len(x_star), len(lbg)))
     opts = solver_options(nlp, term, {"x": x, "f": cost["f"] / improvement, "g": cost["g"]},
                           watch)
+    opts["ipopt"].update(WARM_START)
     if "hess_lag" in opts:
         opts["hess_lag"] = _with_retention_row(opts["hess_lag"], nlp.x, smooth_scaled,
                                                len(nlp.lbg))

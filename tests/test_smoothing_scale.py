@@ -22,6 +22,7 @@ def _roughness(traj) -> float:
     return float(np.sum(h * (np.diff(traj.v, axis=0) / h) ** 2))
 
 
+@pytest.mark.filterwarnings("error::rfp_sim.errors.RfpSimWarning")  # the third solve converged
 @pytest.mark.parametrize(("objective", "intervals"), CASES)
 def test_smoothed_plan_keeps_the_improvement_over_ga(lwr, plans, objective, intervals):
     assert 0.0 < PLAN_SMOOTHING <= 0.1

@@ -19,7 +19,9 @@ problem's ``smoothing``:
 
 so the smoothed plan keeps at least 1 − ε of the improvement over g_A, whatever the
 objective's unit or size. Where the objective is flat (the ball objectives in the LWR's wrist
-joints) the smoothness is gained for free. Nothing is traded when there is no improvement to
+joints) the smoothness is gained for free. The third solve is local: started at x* with the
+bounds active there barely relaxed (:data:`WARM_START`), it usually ends at a smoother plan
+near x* that keeps more than 1 − ε. Nothing is traded when there is no improvement to
 give up (Δ ≤ 0, and g_A itself): the plan is the unsmoothed one. If the third solve fails,
 the unsmoothed plan is returned with a warning (its ``meta.smoothing`` is 0).
 

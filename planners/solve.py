@@ -37,7 +37,7 @@ The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the i
 guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for
 g_C); ``objective_value`` in the metadata is the paper's unscaled value f. A problem with
 ``smoothing`` > 0 is solved by :func:`planners.tie_break.smoothed_solve` (this solve without
-it, then the smoothest plan that keeps its gain).
+it, then a smoothest plan that keeps 1 − ε of its gain over g_A).
 With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.lagrangian_hessian`
 (each node function of the constraints differentiated once, :mod:`planners.stage_hessian`).
 

@@ -6,10 +6,16 @@ Solvers (paper §7.1):
   volume's own block comes from differences of its exact gradient, see
   :mod:`planners.objectives_volume`), except for the paper-faithful baseline and
   ``hessian="limited-memory"``, which use L-BFGS (``limited_memory_max_history`` 10 as in the
-  paper); as L-BFGS rarely meets the dual
-  tolerance, those runs also stop ("Solved_To_Acceptable_Level") once the objective changes
-  by less than 1e-5 (relative) over 5 iterations that are feasible to 1e-9. Live progress comes
-  from :class:`~planners.progress.ProgressPrinter` when asked.
+  paper); as L-BFGS rarely meets the dual tolerance, those runs also stop
+  ("Solved_To_Acceptable_Level") once the objective changes by less than 1e-5 (relative) over
+  5 iterations that are feasible to 1e-9 and whose scaled optimality error is below 1e-3
+  (:data:`LIMITED_MEMORY_STOP`). The paper-faithful baseline has a looser stop of its own,
+  :data:`PAPER_STOP`: its forward-difference gradients of a nonsmooth geometric pipeline
+  keep the optimality error far from any tolerance and its iterates leave the feasible set
+  again and again, so it stops once 3 successive iterates are feasible to 1e-7 (the
+  planner's acceptance, :data:`FEASIBILITY_TOL`) and the objective changes by less than
+  1e-5 (relative) — stagnation, not a KKT test. Live progress comes from
+  :class:`~planners.progress.ProgressPrinter` when asked.
 * ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
   QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
   Lagrangian Hessian made positive definite for daqp by
@@ -35,23 +41,18 @@ the solve returns, so the native solver never sees a raising Python handler.
 
 The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial
 guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for
-g_C), and only then is the smoothing tie-break :math:`w \sum_k h \lVert a_k \rVert^2` added:
-
-.. math:: F(x) = \sigma f(x) + w \textstyle\sum_k h \lVert a_k \rVert^2
-
-so that one weight w means the same for every objective (unscaled, g_C's ~1e-7 would be
-swamped by the penalty, ~1 at w = 0.1); the penalty is further reduced where the scaled
-objective's gradient at the guess is weaker than its own (``_balance_penalty``).
-``objective_value`` in the metadata is the paper's unscaled value f, without the penalty.
+g_C); ``objective_value`` in the metadata is the paper's unscaled value f. A problem with
+``smoothing`` > 0 is solved by :func:`planners.tie_break.smoothed_solve` (this solve without
+it, then a smoothest plan that keeps 1 − ε of its gain over g_A).
 With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.lagrangian_hessian`
 (each node function of the constraints differentiated once, :mod:`planners.stage_hessian`).
 
 **Initial guess.** A warm start if given, otherwise the board-path guess of
 :mod:`planners.initial_guess`. For g_F (not the paper-faithful baseline) a solve from the
 board-path guess that fails is repeated once from the g_A plan of the same problem (solved
-with IPOPT, no smoothing): neither start converges for every cone (without smoothing, from 90°
-and 270° with the exact polytope the board-path start reaches 500 iterations and the g_A
-start converges; with the scenarios' smoothing, downward, the reverse). The plan's
+with IPOPT, no smoothing): neither start converges for every cone (from 90° and 270° with
+the exact polytope the board-path start reached 500 iterations and the g_A start converged,
+with the paper's torque bounds). The plan's
 ``attempts``, ``iterations`` and ``solve_time_s`` then include the failed attempt; if both
 fail, the first failure is raised. With IPOPT the first start stops after
 :data:`GF_FIRST_START_MAX_ITER` iterations (or ``max_iter`` if smaller): on the benchmark's 80
@@ -92,6 +93,16 @@ FEASIBILITY_TOL = 1e-7
 #: IPOPT iterations of a g_F solve's first start before the second start (module docstring).
 GF_FIRST_START_MAX_ITER = 200
 
+#: IPOPT's acceptable-level stop of the L-BFGS runs (module docstring): 5 successive iterates
+#: feasible to 1e-9, with a scaled optimality error below 1e-3 and the objective changing by
+#: less than 1e-5 (relative) from one to the next.
+LIMITED_MEMORY_STOP = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
+                       "acceptable_dual_inf_tol": 1e10, "acceptable_constr_viol_tol": 1e-9,
+                       "acceptable_obj_change_tol": 1e-5}
+#: The paper-faithful baseline's stop (module docstring): no optimality condition.
+PAPER_STOP = {**LIMITED_MEMORY_STOP, "acceptable_tol": 1e10, "acceptable_iter": 3,
+              "acceptable_constr_viol_tol": FEASIBILITY_TOL}
+
 #: Evaluation counters in the metadata ← CasADi stats keys (IPOPT, then sqpmethod, which
 #: evaluates f with g and ∇f with the constraint Jacobian in one call each).
 _COUNT_KEYS = {"f": ("n_call_nlp_f", "n_call_nlp_fg"),
@@ -110,8 +121,8 @@ def _counts(raw: dict) -> dict:
     return out
 
 
-def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
-                    watch: IterationWatch, max_iter: int | None = None) -> dict:
+def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
+                   watch: IterationWatch, max_iter: int | None = None) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False, "iteration_callback": watch}
     if problem.solver == "ipopt":
@@ -120,8 +131,7 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                  "tol": problem.tol, "constr_viol_tol": 1e-10}
         if term.limited_memory or problem.hessian == "limited-memory":
             ipopt.update(hessian_approximation="limited-memory", limited_memory_max_history=10,
-                         acceptable_tol=1e-3, acceptable_iter=5, acceptable_dual_inf_tol=1e10,
-                         acceptable_constr_viol_tol=1e-9, acceptable_obj_change_tol=1e-5)
+                         **(PAPER_STOP if problem.baseline == "paper" else LIMITED_MEMORY_STOP))
         opts["ipopt"] = ipopt
         if "hessian_approximation" not in ipopt:
             opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"])
@@ -140,43 +150,21 @@ def _solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
     return opts
 
 
-def _sx_cost(term: ObjectiveTerm, scale: float, *, penalty: bool = True) -> cs.SX:
-    """σ·cost (+ the smoothing penalty), the SX part of the minimised F."""
-    cost = scale * term.cost if term.cost is not None else cs.SX(0)
-    return cost + term.penalty if penalty and term.penalty is not None else cost
-
-
-def _nlp_dict(nlp: Transcription, term: ObjectiveTerm, scale: float, *,
-              penalty: bool = True) -> dict:
+def cost_nlp(nlp: Transcription, term: ObjectiveTerm, scale: float) -> dict:
+    """``nlpsol``'s {x, f = σ·cost, g}: SX, or MX when the cost goes through callbacks."""
     x, g = nlp.x, nlp.g
+    sx_cost = scale * term.cost if term.cost is not None else cs.SX(0)
     if term.mx_cost is None:
-        return {"x": x, "f": _sx_cost(term, scale, penalty=penalty), "g": g}
+        return {"x": x, "f": sx_cost, "g": g}
     x_mx = cs.MX.sym("x", x.shape[0])
     g_mx = cs.Function("constraints", [x], [g])(x_mx)
-    f_mx = scale * term.mx_cost(x_mx) + cs.Function(
-        "cost_sx", [x], [_sx_cost(term, scale, penalty=penalty)])(x_mx)
+    f_mx = scale * term.mx_cost(x_mx) + cs.Function("cost_sx", [x], [sx_cost])(x_mx)
     return {"x": x_mx, "f": f_mx, "g": g_mx}
 
 
-def _balance_penalty(nlp: Transcription, term: ObjectiveTerm, x0: np.ndarray,
-                     scale: float) -> None:
-    """Multiply the penalty by min(1, ‖∇(σf)(x_0)‖ / ‖∇p(x_0)‖): at the initial guess the
-    tie-break of weight w pulls at most w times as hard as the scaled objective (an objective
-    that is flat there relative to its value, like g_C, is not swamped)."""
-    nlp_dict = _nlp_dict(nlp, term, scale, penalty=False)
-    grad_f = cs.Function("grad_f0", [nlp_dict["x"]], [cs.gradient(nlp_dict["f"],
-                                                                 nlp_dict["x"])])(x0)
-    assert term.penalty is not None
-    grad_p = cs.Function("grad_p0", [nlp.x], [cs.gradient(term.penalty, nlp.x)])(x0)
-    norm_f, norm_p = float(cs.norm_2(grad_f)), float(cs.norm_2(grad_p))
-    if np.isfinite(norm_f) and norm_f > 0.0 and norm_p > 0.0:
-        term.penalty = term.penalty * min(1.0, norm_f / norm_p)
-
-
-def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray, *,
-             penalty: bool = False) -> float:
-    """The unscaled cost at the solver's x, without the penalty unless asked."""
-    nlp_dict = _nlp_dict(nlp, term, 1.0, penalty=penalty)
+def _cost_at(nlp: Transcription, term: ObjectiveTerm, x: np.ndarray) -> float:
+    """The unscaled cost at the solver's x."""
+    nlp_dict = cost_nlp(nlp, term, 1.0)
     return float(cs.Function("f0", [nlp_dict["x"]], [nlp_dict["f"]])(x))
 
 
@@ -191,6 +179,11 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
     attempt, so ``iterations + attempts`` rows; after a repeated g_F solve, whose counts
     include the failed start, only the last start's rows). Neither changes the solve.
     """
+    if problem.smoothing > 0.0:
+        from planners.tie_break import smoothed_solve  # (which calls this solve first)
+
+        return smoothed_solve(problem, robot, warm_start=warm_start, progress=progress,
+                              history=history)
     second_start = warm_start is None and problem.objective == "gF" and problem.baseline is None
     cap = (min(int(problem.max_iter), GF_FIRST_START_MAX_ITER)
            if second_start and problem.solver == "ipopt" else None)
@@ -228,28 +221,23 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
         term = build_objective(nlp, var)
     guess = board_path_guess(robot, problem) if warm_start is None else warm_start_guess(
         robot, problem, warm_start)
-    guess.update(term.initial(guess))
+    guess.update(term.start(guess))
     x0 = nlp.pack(guess)
     f0 = _cost_at(nlp, term, x0)
     scale = problem.num_points / abs(f0) if np.isfinite(f0) and abs(f0) > 1e-12 else 1.0
-    if term.penalty is not None:
-        _balance_penalty(nlp, term, x0, scale)
     lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
     to_value = (1.0 if term.sense == "min" else -1.0) / scale  # solver's f -> paper's units
-    penalty = (None if term.penalty is None else
-               cs.Function("penalty", [nlp.x], [term.penalty]))  # the paper's value without it
     watch = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                             label=f"plan {problem.objective}", objective_factor=to_value,
-                             penalty=penalty)
+                             label=f"plan {problem.objective}", objective_factor=to_value)
              if progress else IterationRecorder(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                                                objective_factor=to_value, penalty=penalty)
+                                                objective_factor=to_value)
              if history else IterationWatch(len(x0), len(lbg)))
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
     with deferred_signals():  # a signal stops the solver at its next iteration
         try:
-            nlp_dict = _nlp_dict(nlp, term, scale)
-            opts = _solver_options(nlp, term, nlp_dict, watch,  # keeps its callbacks alive
-                                   max_iter)
+            nlp_dict = cost_nlp(nlp, term, scale)
+            opts = solver_options(nlp, term, nlp_dict, watch,  # keeps its callbacks alive
+                                  max_iter)
             solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
             build_s = time.perf_counter() - start
             solve_start = time.perf_counter()
@@ -275,8 +263,7 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
             solve_s = time.perf_counter() - solve_start
         except RuntimeError as e:  # (a held signal, handled as the block ends, wins)
             raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
-    # the paper's value, without the penalty
-    value = float(sol["f"]) / scale if term.penalty is None else _cost_at(nlp, term, x)
+    value = float(sol["f"]) / scale  # the paper's units
     value = value if term.sense == "min" else -value
     status = str(raw.get("return_status", "unknown"))
     success = bool(raw.get("success", False)) and violation <= FEASIBILITY_TOL

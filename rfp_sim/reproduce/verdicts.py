@@ -28,7 +28,14 @@ from rfp_sim.reproduce.plans import (
     report_plan,
     settings,
 )
-from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
+from rfp_sim.reproduce.section import (
+    Context,
+    SectionResult,
+    Table,
+    Verdict,
+    outcome_of,
+    span,
+)
 
 #: The paper's peak force (§7.3) [N] and the side of the lateral push [deg].
 PEAK_N, LATERAL_DEG = 350.0, 90.0
@@ -61,7 +68,7 @@ def section(ctx: Context) -> SectionResult:
     lateral = Verdict(
         f"a {PEAK_N:g} N push from the side is admissible on our whiteboard",
         outcome_of(not any(r[4] for r in rows), not over_all),
-        f"the push alone needs {min(r[1] for r in rows):.1f}–{max(r[2] for r in rows):.1f} "
+        f"the push alone needs {span([r[1] for r in rows] + [r[2] for r in rows], '.1f')} "
         f"N m at joint 1 against its {limit:.0f} N m limit, at {sum(r[4] for r in rows)} of "
         f"{sum(r[5] for r in rows)} nodes of {len(rows)} plans: 350 N times the board's "
         "depth, fixed by the task, not by the objective (the paper does not give its "

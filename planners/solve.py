@@ -49,12 +49,13 @@ With the exact Hessian, IPOPT gets it from :func:`~planners.lagrangian_hessian.l
 
 **Initial guess.** A warm start if given, otherwise the board-path guess of
 :mod:`planners.initial_guess`. For g_F (not the paper-faithful baseline) a solve from the
-board-path guess that fails is repeated once from the g_A plan of the same problem (solved
-with IPOPT, no smoothing): neither start converges for every cone (from 90° and 270° with
-the exact polytope the board-path start reached 500 iterations and the g_A start converged,
-with the paper's torque bounds). The plan's
-``attempts``, ``iterations`` and ``solve_time_s`` then include the failed attempt; if both
-fail, the first failure is raised. With IPOPT the first start stops after
+board-path guess that fails is repeated from the g_A plan of the same problem (solved with
+IPOPT, no smoothing) and, if that fails too, from its g_E plan (:data:`GF_RESTART_FROM`):
+no single start converges for every cone (from 90° and 270° with the exact polytope the
+board-path start reached 500 iterations and the g_A start converged; from 270°, exact, Euler,
+2 kg, both failed and the g_E start converged in 35 iterations). The plan's ``attempts``,
+``iterations`` and ``solve_time_s`` then include the failed attempts; if all fail, the first
+failure is raised. With IPOPT the first start stops after
 :data:`GF_FIRST_START_MAX_ITER` iterations (or ``max_iter`` if smaller): on the benchmark's 80
 g_F plans every first start that converged did so within 105 iterations, and those that did
 not were still stalled at 500.
@@ -90,6 +91,8 @@ from rfp_sim.trajectory import Trajectory
 #: Largest constraint violation accepted from a "successful" solve [m, rad, N m].
 FEASIBILITY_TOL = 1e-7
 
+#: The plans a g_F solve restarts from, in order, when its first start fails (module docstring).
+GF_RESTART_FROM = ("gA", "gE")
 #: IPOPT iterations of a g_F solve's first start before the second start (module docstring).
 GF_FIRST_START_MAX_ITER = 200
 
@@ -194,18 +197,24 @@ def solve(problem: PlanningProblem, robot: Robot, *, warm_start: Trajectory | No
         if not second_start:
             raise
         first = failure
+    spent = [first.stats]  # the failed attempts, counted into the plan that converges
+    for start_objective in GF_RESTART_FROM:
         try:
-            start_plan = _solve_once(replace(problem, objective="gA", solver="ipopt",
+            start_plan = _solve_once(replace(problem, objective=start_objective, solver="ipopt",
                                              hessian="exact", smoothing=0.0), robot)
             traj = _solve_once(problem, robot, warm_start=start_plan, progress=progress,
                                history=history)
-        except PlanningFailed:
-            raise first from None
-    meta, earlier = traj.meta, first.stats
+            break
+        except PlanningFailed as failure:
+            spent.append(failure.stats)
+    else:
+        raise first from None
+    meta = traj.meta
     return replace(traj, meta=replace(
-        meta, attempts=(meta.attempts or 1) + int(earlier.get("attempts", 1)),
-        iterations=(meta.iterations or 0) + int(earlier.get("iterations", 0)),
-        solve_time_s=(meta.solve_time_s or 0.0) + float(earlier.get("solve_time_s", 0.0))))
+        meta, attempts=(meta.attempts or 1) + sum(int(e.get("attempts", 1)) for e in spent),
+        iterations=(meta.iterations or 0) + sum(int(e.get("iterations", 0)) for e in spent),
+        solve_time_s=(meta.solve_time_s or 0.0)
+        + sum(float(e.get("solve_time_s", 0.0)) for e in spent)))
 
 
 def _solve_once(problem: PlanningProblem, robot: Robot, *,

@@ -108,3 +108,28 @@ def test_gf_first_start_stops_at_its_cap_then_starts_from_the_ga_plan(monkeypatc
     second = plan(lwr, "gF", warm_start=start, **options)
     assert traj.meta.iterations == 3 + second.meta.iterations
     assert np.allclose(traj.q, second.q)
+
+
+def test_gf_restarts_from_the_ge_plan_when_the_ga_start_fails(monkeypatch, lwr):
+    """If the start from the g_A plan fails as well, the solve restarts from the g_E plan;
+    every failed attempt's iterations are counted and the plan is the g_E-started one."""
+    import planners.solve as solve_module
+    from rfp_sim.errors import PlanningFailed
+
+    real = solve_module._solve_once
+    monkeypatch.setattr(solve_module, "GF_FIRST_START_MAX_ITER", 3)
+
+    def ga_start_fails(problem, robot, *, warm_start=None, **kw):
+        if warm_start is not None and warm_start.meta.objective == "gA":
+            raise PlanningFailed("the g_A start fails here",
+                                 stats={"attempts": 1, "iterations": 7, "solve_time_s": 0.0})
+        return real(problem, robot, warm_start=warm_start, **kw)
+
+    monkeypatch.setattr(solve_module, "_solve_once", ga_start_fails)
+    options = {"intervals": 4, "one_sided": False}
+    traj = plan(lwr, "gF", **options)
+    assert traj.meta.success and traj.meta.attempts == 3
+    monkeypatch.setattr(solve_module, "_solve_once", real)
+    from_ge = plan(lwr, "gF", warm_start=plan(lwr, "gE", **options), **options)
+    assert traj.meta.iterations == 3 + 7 + from_ge.meta.iterations
+    assert np.allclose(traj.q, from_ge.q)

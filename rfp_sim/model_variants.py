@@ -69,10 +69,20 @@ class ModelVariant:
         root.model = self.name
 
 
+def package_names(suffix: str) -> list[str]:
+    """Stems of the files ending in ``suffix`` in the ``mjcf`` package, sorted."""
+    files = resources.files("mjcf")
+    return sorted(p.name[: -len(suffix)] for p in files.iterdir() if p.name.endswith(suffix))
+
+
 def variant_names() -> list[str]:
     """Names of the variants shipped in the ``mjcf`` package."""
-    files = resources.files("mjcf")
-    return sorted(p.name[: -len(SUFFIX)] for p in files.iterdir() if p.name.endswith(SUFFIX))
+    return package_names(SUFFIX)
+
+
+def bundled_variant(name: str) -> ModelVariant | None:
+    """The bundled variant ``name``, or None if ``name`` is not one."""
+    return load_variant(name) if name in variant_names() else None
 
 
 def _numbers(value: object, count: int, where: str) -> tuple[float, ...]:
@@ -109,8 +119,7 @@ def read_variant(path: Path) -> ModelVariant:
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise ModelFileError(f"{path}: not a readable TOML file ({e})") from e
     base, summary, tables = data.get("base"), data.get("summary", ""), data.get("inertial")
-    bases = sorted(p.name[:-4] for p in resources.files("mjcf").iterdir()
-                   if p.name.endswith(".xml"))
+    bases = package_names(".xml")
     if base not in bases:
         raise ModelFileError(f"{path}: base {base!r} is not a bundled MJCF; bundled: "
                              f"{', '.join(bases)}")

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rfp_sim.errors import ModelError, ModelFileError, UnknownRobotError
-from rfp_sim.model_variants import load_variant, variant_names
+from rfp_sim.model_variants import bundled_variant, package_names, variant_names
 from rfp_sim.scene import Payload, Whiteboard
 
 if TYPE_CHECKING:
@@ -34,9 +34,7 @@ PAYLOAD_BODY = "rfp_payload"
 def bundled_robots() -> list[str]:
     """Names of the models shipped in the ``mjcf`` package: its MJCF files and their variants
     (:mod:`rfp_sim.model_variants`)."""
-    files = resources.files("mjcf")
-    return sorted([p.name[:-4] for p in files.iterdir() if p.name.endswith(".xml")]
-                  + variant_names())
+    return sorted(package_names(".xml") + variant_names())
 
 
 def model_source(robot: str | os.PathLike[str]) -> str:
@@ -53,8 +51,9 @@ def resolve_model_path(robot: str | os.PathLike[str]) -> Path:
     and :class:`ModelFileError` for a path that does not exist.
     """
     text = str(robot)
-    if text in variant_names():
-        text = load_variant(text).base
+    variant = bundled_variant(text)
+    if variant is not None:
+        text = variant.base
     if text in bundled_robots():
         return Path(str(resources.files("mjcf").joinpath(f"{text}.xml")))
     looks_like_path = text.endswith(".xml") or os.sep in text or "/" in text
@@ -161,8 +160,8 @@ def compose(
 
     from rfp_sim.model_checks import check_compiled, check_inertials, check_xml
 
-    variant = load_variant(str(robot)) if str(robot) in variant_names() else None
-    path = resolve_model_path(robot)
+    variant = bundled_variant(str(robot))
+    path = resolve_model_path(robot if variant is None else variant.base)
     check_xml(path)
     try:
         raw = mujoco.MjModel.from_xml_path(str(path))

@@ -31,12 +31,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _robots(args: argparse.Namespace) -> int:
-    from rfp_sim.model_variants import load_variant, variant_names
+    from rfp_sim.model_variants import bundled_variant
 
-    variants = variant_names()
     rows = []
     for name in bundled_robots():
-        variant = load_variant(name) if name in variants else None
+        variant = bundled_variant(name)
         rows.append({"name": name, "default": name == DEFAULT_ROBOT,
                      "variant_of": variant.base if variant else None,
                      "summary": variant.summary if variant else None})
@@ -54,9 +53,9 @@ def _robots(args: argparse.Namespace) -> int:
 def robot_info(robot: Robot) -> dict:
     """The facts ``rfp-sim info`` prints, as a JSON-ready dict."""
     lim = robot.limits
-    from rfp_sim.model_variants import load_variant, variant_names
+    from rfp_sim.model_variants import bundled_variant
 
-    variant = load_variant(robot.source) if robot.source in variant_names() else None
+    variant = bundled_variant(robot.source)
     return {
         "robot": robot.name,
         "source": robot.source,

@@ -129,16 +129,13 @@ def _demo_rows(ctx: Context, name: str, plans: dict) -> list[tuple]:
 
 
 def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
-    from rfp_sim.reproduce.validation import MIN_T_S, Probe, run_probe
-    from rfp_sim.validation.instants import plan_instants, reference_at, worst_direction
+    from rfp_sim.reproduce.validation import Probe, run_probe, spread_instants
+    from rfp_sim.validation.instants import reference_at, worst_direction
 
     robot = load_robot(name, 0.0)
-    instants = [i for i in plan_instants(traj) if i.t_s >= MIN_T_S]
     count = ONSET_INSTANTS[0 if ctx.quick else 1]
-    pick = np.unique(np.linspace(0, len(instants) - 1, count + 2)[1:-1].round()).astype(int)
     rows = []
-    for i in pick:
-        t_s, side = instants[i]
+    for t_s, side in spread_instants(traj, count, interior=True):
         ctx.progress(f"{name}: onset at t = {t_s:.2f} s")
         u = worst_direction(robot, reference_at(traj, t_s, side))
         out = run_probe(Probe(name, "gE", traj, t_s, side, u, "worst", "quasi-static"))

@@ -39,7 +39,7 @@ from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import load_robot, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 from rfp_sim.trajectory import Trajectory
-from rfp_sim.validation.instants import plan_instants, reference_at, worst_direction
+from rfp_sim.validation.instants import Instant, plan_instants, reference_at, worst_direction
 from rfp_sim.validation.onset import OnsetResult, predicted_margins, saturation_onset
 from rfp_sim.validation.pushes import ImpulsePush, RampPush
 
@@ -101,6 +101,16 @@ def window_prediction(robot: Any, traj: Trajectory, u: np.ndarray, push: Any,
     return best[0], best[1]
 
 
+def spread_instants(traj: Trajectory, count: int, *,
+                    interior: bool = False) -> list[Instant]:
+    """``count`` instants of :func:`plan_instants` from :data:`MIN_T_S` on,
+    spread evenly over them: the first and last included, or (``interior``) both left out."""
+    instants = [i for i in plan_instants(traj) if i.t_s >= MIN_T_S]
+    points = np.linspace(0, len(instants) - 1, count + 2 if interior else count)
+    pick = np.unique((points[1:-1] if interior else points).round()).astype(int)
+    return [instants[i] for i in pick]
+
+
 def run_probe(probe: Probe) -> Outcome:
     robot = load_robot(probe.robot, 0.0)
     push = RampPush(rise_s=0.15) if probe.regime == "quasi-static" else ImpulsePush()
@@ -118,10 +128,7 @@ def probes(ctx: Context) -> list[Probe]:
     out = []
     for name in cfg.validation_objectives:
         traj = report_plan(robot, name, cfg.intervals, use_cache=ctx.use_cache)
-        instants = [i for i in plan_instants(traj) if i.t_s >= MIN_T_S]
-        pick = np.unique(np.linspace(0, len(instants) - 1, cfg.validation_instants).round())
-        for i in pick.astype(int):
-            t_s, side = instants[i]
+        for t_s, side in spread_instants(traj, cfg.validation_instants):
             dirs = [("worst", worst_direction(robot, reference_at(traj, t_s, side)))]
             for _ in range(cfg.validation_random_directions):
                 u = rng.normal(size=3)

@@ -80,6 +80,7 @@ from planners.problem import PlanningProblem
 from planners.progress import IterationRecorder, IterationWatch, ProgressPrinter
 from planners.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
 from planners.stage_hessian import constraint_hessian
+from planners.stage_jacobian import constraint_jacobian, objective_constraint_jacobian
 from planners.term import ObjectiveTerm
 from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
@@ -136,6 +137,7 @@ def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
             ipopt.update(hessian_approximation="limited-memory", limited_memory_max_history=10,
                          **(PAPER_STOP if problem.baseline == "paper" else LIMITED_MEMORY_STOP))
         opts["ipopt"] = ipopt
+        opts["jac_g"] = constraint_jacobian(nlp)
         if "hessian_approximation" not in ipopt:
             opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"])
         return opts
@@ -146,7 +148,8 @@ def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
     if term.limited_memory or problem.hessian == "limited-memory":
         opts["hessian_approximation"] = "limited-memory"
         opts["lbfgs_memory"] = 10
-    else:
+    opts["jac_fg"] = objective_constraint_jacobian(nlp, nlp_dict["x"], nlp_dict["f"])
+    if "hessian_approximation" not in opts:
         opts["hess_lag"] = ConvexifiedHessian(nlp_dict["x"], nlp_dict["f"], nlp_dict["g"],
                                               constraint_hessian(nlp),
                                               nlp.lbg == nlp.ubg, nlp.lbx, nlp.ubx)

@@ -1,14 +1,7 @@
 r"""The constraints' Hessian :math:`\nabla^2_{xx} (\lambda^\top g)`, assembled call by call.
 
-Most rows of the transcription are a node function of a few affine arguments — inverse
-dynamics of :math:`(q_k, v_k, a_k)`, forward kinematics of :math:`q_k` — recorded by
-:meth:`~planners.transcription.Transcription.add_call` as :class:`~planners.transcription.CallRows`:
-
-.. math::
-
-    g_R(x) = W \operatorname{vec} f(z(x)) + c(x), \qquad z(x) = T x + z_0
-
-with T constant. Their Hessian contribution is
+For the rows :math:`g_R(x) = W \operatorname{vec} f(z(x)) + c(x)`, :math:`z(x) = T x + z_0`,
+of :mod:`planners.call_groups` the Hessian contribution is
 
 .. math::
 
@@ -24,26 +17,16 @@ CasADi would generate from the whole graph, with fewer operations to build and t
 from __future__ import annotations
 
 import casadi as cs
-import numpy as np
 
-from planners.transcription import CallRows, Transcription
+from planners.call_groups import Call, call_multipliers, group_calls, stacked_inputs
+from planners.transcription import Transcription
 
 
 def _node_hessian(fn: cs.Function) -> cs.Function:
     """(z, μ) → ∇²_zz (μᵀ vec fn(z)), z the stacked vec'd inputs of ``fn``."""
-    inputs = [cs.SX.sym(f"z{i}", fn.size_in(i)) for i in range(fn.n_in())]
-    z = cs.vertcat(*[cs.vec(a) for a in inputs])
-    out = cs.vertcat(*[cs.vec(o) for o in fn.call(inputs)])
+    _, z, out = stacked_inputs(fn)
     mu = cs.SX.sym("mu", out.shape[0])
     return cs.Function(f"hess_{fn.name()}", [z, mu], [cs.hessian(cs.dot(mu, out), z)[0]])
-
-
-def _affine_map(z: cs.SX, x: cs.SX) -> cs.DM | None:
-    """T = ∂z/∂x if z is affine in x (T constant), else None."""
-    jac = cs.jacobian(z, x)
-    if cs.depends_on(jac, x):
-        return None
-    return cs.evalf(jac)
 
 
 def constraint_hessian(nlp: Transcription) -> cs.Function:
@@ -56,38 +39,27 @@ def constraint_hessian(nlp: Transcription) -> cs.Function:
     nx, ng = x_sx.shape[0], g.shape[0]
     lam_sx = cs.SX.sym("lam_g", ng)
     x, lam = cs.MX.sym("x", nx), cs.MX.sym("lam_g", ng)
-    covered = np.zeros(ng, dtype=bool)
-    groups: dict[int, list[tuple[CallRows, cs.SX, cs.DM]]] = {}
-    for call in nlp.calls:
-        z = cs.vertcat(*[cs.vec(a) for a in call.args])
-        T = _affine_map(z, x_sx)
-        if T is None or (call.affine is not None and _affine_map(call.affine, x_sx) is None):
-            continue  # not of the form: left to the generic Hessian of the rest
-        groups.setdefault(id(call.fn), []).append((call, z, T))
-        covered[call.start:call.start + call.size] = True
+    calls = group_calls(nlp)
     hessian = cs.MX(nx, nx)
-    for members in groups.values():
-        hessian = hessian + _group_hessian(members, x_sx, lam_sx, x, lam)
-    rest = np.flatnonzero(~covered).tolist()
-    if rest:
+    for group in calls.groups:
+        hessian = hessian + _group_hessian(group, x_sx, lam_sx, x, lam)
+    if calls.rest:
         rest_fn = cs.Function("hess_rest", [x_sx, lam_sx], [
-            cs.hessian(cs.dot(lam_sx[rest], g[rest]), x_sx)[0]])
+            cs.hessian(cs.dot(lam_sx[calls.rest], g[calls.rest]), x_sx)[0]])
         hessian = hessian + rest_fn(x, lam)
     return cs.Function("hess_g", [x, lam], [hessian], ["x", "lam_g"], ["hess_g"])
 
 
-def _group_hessian(members: list[tuple[CallRows, cs.SX, cs.DM]], x_sx: cs.SX, lam_sx: cs.SX,
-                   x: cs.MX, lam: cs.MX) -> cs.MX:
+def _group_hessian(group: tuple[Call, ...], x_sx: cs.SX, lam_sx: cs.SX, x: cs.MX,
+                   lam: cs.MX) -> cs.MX:
     """Σ_c T_cᵀ ∇²_zz(μ_cᵀ f)(z_c) T_c over the calls of one node function f."""
-    fn = members[0][0].fn
-    mus = [lam_sx[c.start:c.start + c.size] if c.weights is None
-           else cs.mtimes(cs.DM(c.weights).T, lam_sx[c.start:c.start + c.size])
-           for c, _, _ in members]
+    fn = group[0].rows.fn
     args = cs.Function("stage_args", [x_sx, lam_sx],
-                       [cs.horzcat(*[z for _, z, _ in members]), cs.horzcat(*mus)])
+                       [cs.horzcat(*[c.z for c in group]),
+                        cs.horzcat(*call_multipliers(group, lam_sx))])
     Z, MU = args(x, lam)  # (nz, m), (outputs, m)
     nz = Z.shape[0]
-    inner = _node_hessian(fn).map(len(members))(Z, MU)  # (nz, nz·m)
-    T_all = cs.vertcat(*[T for _, _, T in members])  # (nz·m, nx), constant
+    inner = _node_hessian(fn).map(len(group))(Z, MU)  # (nz, nz·m)
+    T_all = cs.vertcat(*[c.T for c in group])  # (nz·m, nx), constant
     blocks = cs.diagcat(*cs.horzsplit(inner, nz))
     return cs.mtimes(T_all.T, cs.mtimes(blocks, T_all))

@@ -42,6 +42,7 @@ from dataclasses import asdict, replace
 import casadi as cs
 import numpy as np
 
+from planners.lagrangian_hessian import Symbolic
 from planners.objectives import build_objective
 from planners.problem import PlanningProblem
 from planners.progress import IterationWatch, ProgressPrinter
@@ -159,10 +160,22 @@ def _smoothing_solver(nlp: Transcription, term: ObjectiveTerm, var: TrajectoryVa
     opts = solver_options(nlp, term, {"x": x, "f": cost["f"] / improvement, "g": cost["g"]},
                           watch)
     opts["ipopt"].update(WARM_START)
+    opts["jac_g"] = _jacobian_with_retention_row(opts["jac_g"], x, g[len(nlp.lbg)])
     if "hess_lag" in opts:
         opts["hess_lag"] = _with_retention_row(opts["hess_lag"], nlp.x, smooth_scaled,
                                                len(nlp.lbg))
     return cs.nlpsol("smoothing", "ipopt", {"x": x, "f": f, "g": g}, opts), lbg, ubg, opts
+
+
+def _jacobian_with_retention_row(jac_g: cs.Function, x: Symbolic, row: Symbolic) -> cs.Function:
+    """``jac_g`` of the third solve: the plan's rows' (call by call), then the retention row's
+    gradient from its own graph (SX, or MX through g_F's callbacks)."""
+    retention = cs.Function("retention", [x], [row, cs.gradient(row, x).T])
+    x_mx, p = cs.MX.sym("x", x.shape[0]), cs.MX.sym("p", 0, 1)
+    g, jac = jac_g(x_mx, p)
+    r, grad = retention(x_mx)
+    return cs.Function("jac_g", [x_mx, p], [cs.vertcat(g, r), cs.vertcat(jac, grad)],
+                       ["x", "p"], ["g", "jac_g_x"])
 
 
 def _with_retention_row(hess_cost: cs.Function, x_sx: cs.SX, smooth: cs.SX,

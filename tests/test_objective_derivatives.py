@@ -99,3 +99,38 @@ def test_stage_hessian_equals_casadis_hessian_of_the_whole_graph(lwr, objective,
         reference = np.asarray(whole(x0, l0))
         assert np.abs(np.asarray(staged(x0, l0)) - reference).max() <= 1e-12 * np.abs(
             reference).max()
+
+
+@pytest.mark.parametrize(("objective", "integrator", "one_sided"),
+                         [("gA", "trapezoidal", None), ("gE", "euler", None),
+                          ("gE", "trapezoidal", True)])
+def test_stage_jacobian_equals_casadis_jacobian_of_the_whole_graph(lwr, objective, integrator,
+                                                                   one_sided):
+    """The constraint Jacobian assembled call by call = cs.jacobian of g at random points, and
+    its sparsity holds every nonzero of the whole-graph Jacobian."""
+    from planners.api import planning_problem
+    from planners.objectives import build_objective
+    from planners.stage_jacobian import constraint_jacobian, objective_constraint_jacobian
+    from planners.transcription import transcribe
+
+    _, problem = planning_problem(lwr, objective, intervals=3, integrator=integrator,
+                                  one_sided=one_sided)
+    nlp, var = transcribe(problem, lwr)
+    term = build_objective(nlp, var)
+    x, g = nlp.x, nlp.g
+    whole = cs.Function("whole", [x], [g, cs.jacobian(g, x), term.cost, cs.gradient(term.cost, x)])
+    staged = constraint_jacobian(nlp)
+    with_f = objective_constraint_jacobian(nlp, x, term.cost)
+    ref_sparsity = cs.jacobian(g, x).sparsity()
+    assert ref_sparsity.is_subset(staged.sparsity_out(1))
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        x0 = rng.uniform(-1.0, 1.0, x.shape[0])
+        g_ref, jac_ref, f_ref, grad_ref = (np.asarray(cs.densify(v)) for v in whole(x0))
+        g_val, jac = (np.asarray(cs.densify(v)) for v in staged(x0, []))
+        assert np.array_equal(g_val, g_ref)
+        assert np.abs(jac - jac_ref).max() <= 1e-12 * np.abs(jac_ref).max()
+        f_val, grad, g_val2, jac2 = (np.asarray(cs.densify(v)) for v in with_f(x0, []))
+        assert f_val == pytest.approx(f_ref, rel=1e-12)
+        assert np.abs(grad - grad_ref).max() <= 1e-12 * max(np.abs(grad_ref).max(), 1e-300)
+        assert np.array_equal(g_val2, g_val) and np.array_equal(jac2, jac)

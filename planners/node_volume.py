@@ -1,32 +1,37 @@
-r"""One node's g_F volume V(z) of P'(q, τ) ∩ C as a function of z = (q, τ), with its gradient
-and Hessian from one qhull call.
+r"""g_F's volumes V(z_k) of P'(q, τ) ∩ C_k at all nodes at once, z_k = (q_k, τ_k), with their
+gradients and Hessians from one qhull call per node.
 
-The node's H-rep rows x(z) = (vec(A) column-major, b) come from one CasADi function of z
-(:mod:`rfp_sim.polytope.symbolic_rows`), evaluated numerically with their Jacobian
-:math:`\partial x/\partial z`. One ``HalfspaceIntersection`` fixes the incidence (the **cells**
-of :mod:`rfp_sim.polytope.volume_cells`); then
+Each node's H-rep rows x(z) = (vec(A) column-major, b) come from one CasADi function of z
+(:mod:`rfp_sim.polytope.symbolic_rows`), evaluated for all nodes together (``map``). One
+``HalfspaceIntersection`` per node fixes its incidence (the **cells** of
+:mod:`rfp_sim.polytope.volume_cells`); the nodes' cells are then joined into one set of
+cells over the stacked rows of all nodes — the volume formula only couples rows that meet at
+a vertex, so one batched :func:`~rfp_sim.polytope.volume_cells.cell_gradient` gives every
+node's row gradient, and
 
 .. math::
 
-    \nabla_z V = \Big(\frac{\partial x}{\partial z}\Big)^{\!\top} \nabla_x V, \qquad
-    \nabla^2_z V \, e_i \approx \frac{\nabla_z V(z + h_i e_i) - \nabla_z V(z - h_i e_i)}{2 h_i}
-    \quad \text{(cells fixed)},
+    \nabla_{z_k} V = \Big(\frac{\partial x}{\partial z}\Big)^{\!\top} \nabla_x V(z_k), \qquad
+    \nabla^2_{z_k} V \, e_i \approx
+    \frac{\nabla_z V(z_k + h_{ik} e_i) - \nabla_z V(z_k - h_{ik} e_i)}{2 h_{ik}}
+    \quad \text{(cells fixed)}.
 
-each perturbed gradient being a batched evaluation of the rows, their Jacobian and
-:func:`~rfp_sim.polytope.volume_cells.cell_gradient` — no further qhull call. The differences
-are taken in z, not in the rows x: a perturbation of z moves the rows the way the robot can, so
-structural degeneracies of the set stay as they are (the pinv zonotope of the LWR has three
-coincident facet planes wherever three of its Jacobian columns are coplanar, for every q); a
-perturbation of a single row breaks them, and differences in x then give a Hessian that is not
-the one of V(z) (wrong by orders of magnitude near such planes). The incidence is locally
-constant wherever V is twice differentiable, so this is the exact Hessian up to the O(h²)
-difference error.
+The nodes are independent, so the i-th difference of every node is taken in the same batch
+(2P' batched gradients for all nodes, P' the entries of z the rows depend on), no further
+qhull call. The differences are taken in z, not in the rows x: a perturbation of z moves the
+rows the way the robot can, so structural degeneracies of the set stay as they are (the pinv
+zonotope of the LWR has three coincident facet planes wherever three of its Jacobian columns
+are coplanar, for every q); a perturbation of a single row breaks them, and differences in x
+then give a Hessian that is not the one of V(z) (wrong by orders of magnitude near such
+planes). The incidence is locally constant wherever V is twice differentiable, so this is the
+exact Hessian up to the O(h²) difference error.
 
 The qhull interior point is taken on the cone axis
 (:func:`~rfp_sim.polytope.halfspaces.ray_interior_points`, no LP); where the ray gives none
 (the apex is not interior: τ at a limit) :func:`~rfp_sim.polytope.volume.volume_gradient`
-finds one by its Chebyshev LP and the Hessian is left zero. An empty, flat or unbounded
-intersection has volume 0 and zero derivatives. The cone's rows are constants of the problem.
+finds one by its Chebyshev LP and that node's Hessian is left zero. An empty, flat or
+unbounded intersection has volume 0 and zero derivatives. The cones' rows are constants of
+the problem.
 """
 
 from __future__ import annotations
@@ -46,14 +51,11 @@ from rfp_sim.polytope.volume_cells import HESSIAN_STEP, VolumeCells, cell_gradie
 class NodeRows(NamedTuple):
     """The rows x(z) = (vec(A) column-major, b) (R,) of z = (q, τ) (P,), R = K (m + 1), and
     the chain rule (∂x/∂z)ᵀ w (P,) of a row gradient w (R,) (reverse mode: the Jacobian
-    itself is never formed); the ``*_batch`` functions are the same mapped over the 2P'
-    columns of the differences, P' the entries of z the rows depend on (``active``: not q_7
-    and τ_7 of the LWR, whose EE lies on joint 7's axis)."""
+    itself is never formed). ``active``: the P' entries of z the rows depend on (not q_7 and
+    τ_7 of the LWR, whose EE lies on joint 7's axis)."""
 
     rows_fn: cs.Function
     chain_fn: cs.Function
-    rows_batch: cs.Function
-    chain_batch: cs.Function
     rows: int  # K
     dim: int  # m
     active: np.ndarray  # (P',) indices into z
@@ -66,8 +68,12 @@ class NodeRows(NamedTuple):
         rows_fn = cs.Function("node_rows", [z], [x])
         chain_fn = cs.Function("node_rows_vjp", [z, w], [cs.jtimes(x, z, w, True)])
         active = np.flatnonzero(cs.which_depends(x, z, 1, False))
-        return cls(rows_fn, chain_fn, rows_fn.map(2 * len(active)),
-                   chain_fn.map(2 * len(active)), int(A.shape[0]), int(A.shape[1]), active)
+        return cls(rows_fn, chain_fn, int(A.shape[0]), int(A.shape[1]), active)
+
+    @property
+    def size(self) -> int:
+        """P, the entries of z."""
+        return int(self.rows_fn.size1_in(0))
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A (..., K, m), b (..., K) of rows x (..., R)."""
@@ -83,55 +89,119 @@ class NodeRows(NamedTuple):
         return np.concatenate([flat_A, dV_db[..., :K]], axis=-1)
 
 
-class NodeVolume:
-    """V [N³], ∇_z V (P,) at one z, and the Hessian (P, P) on demand (the line search needs
-    values only)."""
+class NodeMaps(NamedTuple):
+    """The rows and the chain rule of :class:`NodeRows` mapped over the nodes (``nodes``)
+    and over the nodes × the 2P' differences of the Hessian (``differences``)."""
 
-    def __init__(self, z: np.ndarray, rows: NodeRows, cone_rows: tuple[np.ndarray, np.ndarray],
-                 cone: Cone) -> None:
-        self.z, self.node_rows, self.cone_rows = z, rows, cone_rows
-        x = np.asarray(rows.rows_fn(z)).ravel()  # (R,)
-        A, b = rows.split(x)
-        self.A, self.b = np.vstack([A, cone_rows[0]]), np.concatenate([b, cone_rows[1]])
-        self.cells: VolumeCells | None = None
-        self._hessian: np.ndarray | None = None
-        self.volume = 0.0
-        self.gradient = np.zeros(len(z))
-        try:
-            point, ok = ray_interior_points(self.A, self.b, cone.axis)
-            if ok:
-                self.cells = volume_cells(self.A, self.b, point)
-                v, dV_dA, dV_db = cell_gradient(self.A, self.b, self.cells)
-                volume = float(v)
-            else:  # apex not interior: the Chebyshev LP finds a point; no Hessian
-                grad = volume_gradient(self.A, self.b)
-                volume, dV_dA, dV_db = grad.volume, grad.dV_dA, grad.dV_db
-        except PolytopeError:  # unbounded / qhull failure at a wild iterate: no information
-            return
+    rows_nodes: cs.Function
+    chain_nodes: cs.Function
+    rows_differences: cs.Function
+    chain_differences: cs.Function
+
+    @classmethod
+    def build(cls, rows: NodeRows, nodes: int) -> NodeMaps:
+        count = 2 * len(rows.active) * nodes
+        return cls(rows.rows_fn.map(nodes), rows.chain_fn.map(nodes), rows.rows_fn.map(count),
+                   rows.chain_fn.map(count))
+
+
+def join_cells(cells: list[VolumeCells], rows_each: int) -> VolumeCells:
+    """The cells of several nodes over their stacked rows (node j's rows at j·rows_each)."""
+    vertex_offset = np.cumsum([0] + [len(c.vertex_rows) for c in cells[:-1]])
+    return VolumeCells(
+        np.concatenate([c.vertex_rows + j * rows_each for j, c in enumerate(cells)]),
+        np.concatenate([c.triangles + vertex_offset[j] for j, c in enumerate(cells)]),
+        np.concatenate([c.facet + j * rows_each for j, c in enumerate(cells)]))
+
+
+class NodeVolumes:
+    """Σ_k V(z_k) [N³], ∇V (P, nodes) at one Z = (z_1 … z_nodes) (P, nodes), and the
+    Hessians (nodes, P, P) on demand (the line search needs values only)."""
+
+    def __init__(self, Z: np.ndarray, rows: NodeRows, maps: NodeMaps,
+                 cone_rows: list[tuple[np.ndarray, np.ndarray]], cones: list[Cone]) -> None:
+        self.Z, self.node_rows, self.maps, self.cone_rows = Z, rows, maps, cone_rows
+        nodes = Z.shape[1]
+        A, b = rows.split(np.asarray(maps.rows_nodes(Z)).T)  # (nodes, K, m), (nodes, K)
+        self.A = np.concatenate([A, np.stack([c[0] for c in cone_rows])], axis=1)  # (nodes, K', m)
+        self.b = np.concatenate([b, np.stack([c[1] for c in cone_rows])], axis=1)
+        axes = np.stack([c.axis for c in cones])  # (nodes, m)
+        points, ok = _ray_points(self.A, self.b, axes)
+        dV_dA, dV_db = np.zeros_like(self.A), np.zeros_like(self.b)
+        volume, cells, self.cell_nodes = 0.0, [], []
+        for k in range(nodes):
+            try:
+                if ok[k]:
+                    cells.append(volume_cells(self.A[k], self.b[k], points[k]))
+                    self.cell_nodes.append(k)
+                else:  # apex not interior: the Chebyshev LP finds a point; no Hessian
+                    grad = volume_gradient(self.A[k], self.b[k])
+                    volume += grad.volume
+                    dV_dA[k], dV_db[k] = grad.dV_dA, grad.dV_db
+            except PolytopeError:  # unbounded / qhull failure at a wild iterate: nothing
+                continue
+        self.qhull_calls = nodes
+        self.cells = join_cells(cells, self.A.shape[1]) if cells else None
+        if self.cells is not None:
+            sel = self.cell_nodes
+            v, gA, gb = cell_gradient(self.A[sel].reshape(-1, rows.dim), self.b[sel].ravel(),
+                                      self.cells)
+            volume += float(v)
+            dV_dA[sel] = gA.reshape(len(sel), -1, rows.dim)
+            dV_db[sel] = gb.reshape(len(sel), -1)
         self.volume = volume
-        self.gradient = np.asarray(rows.chain_fn(z, rows.grad_x(dV_dA, dV_db))).ravel()
+        self.gradient = np.asarray(maps.chain_nodes(Z, rows.grad_x(dV_dA, dV_db).T))  # (P, nodes)
+        self._hessians: np.ndarray | None = None
 
-    def hessian(self) -> np.ndarray:
-        """∇²_z V (P, P) by central differences of ∇_z V with the cells fixed."""
-        if self._hessian is not None:
-            return self._hessian
-        P = len(self.z)
-        self._hessian = np.zeros((P, P))
+    def hessians(self) -> np.ndarray:
+        """∇²_z V(z_k) (nodes, P, P) by central differences of ∇_z V with the cells fixed."""
+        if self._hessians is not None:
+            return self._hessians
+        rows, Z = self.node_rows, self.Z
+        P, nodes = Z.shape
+        self._hessians = np.zeros((nodes, P, P))
         if self.cells is None:
-            return self._hessian
-        rows = self.node_rows
+            return self._hessians
         index = rows.active  # (P',)
         n = len(index)
-        step = HESSIAN_STEP * (1.0 + np.abs(self.z[index]))  # (P',)
-        Z = np.tile(self.z[:, None], (1, 2 * n))  # (P, 2P'): +h_i e_i, then −h_i e_i
-        Z[index, np.arange(n)] += step
-        Z[index, n + np.arange(n)] -= step
-        A, b = rows.split(np.asarray(rows.rows_batch(Z)).T)  # (2P', K, m), (2P', K)
-        cone_A, cone_b = self.cone_rows
-        A = np.concatenate([A, np.broadcast_to(cone_A, (2 * n, *cone_A.shape))], axis=1)
-        b = np.concatenate([b, np.broadcast_to(cone_b, (2 * n, len(cone_b)))], axis=1)
-        _, dV_dA, dV_db = cell_gradient(A, b, self.cells)
-        grads = np.asarray(rows.chain_batch(Z, rows.grad_x(dV_dA, dV_db).T)).T  # (2P', P)
-        block = ((grads[:n] - grads[n:]) / (2.0 * step[:, None]))[:, index]  # ∂²V/∂z_i∂z_j
-        self._hessian[np.ix_(index, index)] = 0.5 * (block + block.T)
-        return self._hessian
+        step = HESSIAN_STEP * (1.0 + np.abs(Z[index]))  # (P', nodes)
+        pert = np.tile(Z[:, :, None], (1, 1, 2 * n))  # (P, nodes, 2P'): +h_i e_i, then −h_i e_i
+        pert[index, :, np.arange(n)] += step
+        pert[index, :, n + np.arange(n)] -= step
+        Zs = pert.reshape(P, -1)  # (P, nodes·2P'), node-major
+        A, b = rows.split(np.asarray(self.maps.rows_differences(Zs)).T)  # (nodes·2P', K, m)
+        A = A.reshape(nodes, 2 * n, *A.shape[1:])
+        b = b.reshape(nodes, 2 * n, -1)
+        sel = self.cell_nodes
+        cone_A = np.stack([self.cone_rows[k][0] for k in sel])  # (S, C, m)
+        cone_b = np.stack([self.cone_rows[k][1] for k in sel])
+        A_sel = np.concatenate([A[sel], np.broadcast_to(cone_A[:, None], (len(sel), 2 * n,
+                                                                          *cone_A.shape[1:]))],
+                               axis=2).swapaxes(0, 1)  # (2P', S, K', m)
+        b_sel = np.concatenate([b[sel], np.broadcast_to(cone_b[:, None], (len(sel), 2 * n,
+                                                                          cone_b.shape[1]))],
+                               axis=2).swapaxes(0, 1)  # (2P', S, K')
+        rows_each = A_sel.shape[2]
+        _, gA, gb = cell_gradient(A_sel.reshape(2 * n, -1, rows.dim), b_sel.reshape(2 * n, -1),
+                                  self.cells)
+        dV_dA = np.zeros((nodes, 2 * n, rows_each, rows.dim))
+        dV_db = np.zeros((nodes, 2 * n, rows_each))
+        dV_dA[sel] = gA.reshape(2 * n, len(sel), rows_each, rows.dim).swapaxes(0, 1)
+        dV_db[sel] = gb.reshape(2 * n, len(sel), rows_each).swapaxes(0, 1)
+        W = rows.grad_x(dV_dA, dV_db).reshape(nodes * 2 * n, -1).T  # (R, nodes·2P')
+        grads = np.asarray(self.maps.chain_differences(Zs, W)).reshape(P, nodes, 2 * n)
+        for k in sel:
+            block = ((grads[index, k, :n] - grads[index, k, n:]) / (2.0 * step[:, k])).T
+            self._hessians[k][np.ix_(index, index)] = 0.5 * (block + block.T)
+        return self._hessians
+
+
+def _ray_points(A: np.ndarray, b: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Interior points on each node's cone axis: A (nodes, K', m), axes (nodes, m); one
+    batched call when the cone is the same at every node."""
+    if np.all(axes == axes[0]):
+        return ray_interior_points(A, b, axes[0])
+    points, ok = np.zeros(axes.shape), np.zeros(len(axes), dtype=bool)
+    for k in range(len(axes)):
+        points[k], ok[k] = ray_interior_points(A[k], b[k], axes[k])
+    return points, ok

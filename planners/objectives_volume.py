@@ -1,21 +1,26 @@
 r"""g_F (eq. 19): Σ volume of the residual force polytope ∩ the cone of expected forces.
 
 The volume has no closed form, so it enters the NLP through one CasADi
-:class:`VolumeCallback` per node, a function of the node's z = (q_k, τ̄_k): inside, the
+:class:`VolumeCallback` for all nodes, a function of the nodes' z_k = (q_k, τ̄_k): inside, the
 symbolic rows of :mod:`rfp_sim.polytope.symbolic_rows` (:math:`A = [J^\top; -J^\top]`,
 :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]` for ``exact``, the pinv zonotope rows
 otherwise) are evaluated with their Jacobian and the cone rows (constant, b = 0) stacked
-below. :class:`~planners.node_volume.NodeVolume` gives, from one qhull call per node and
-point, V, its exact gradient (through the rows' Jacobian)
+below. :class:`~planners.node_volume.NodeVolumes` gives, from one qhull call per node and
+point and batched linear algebra over the nodes, V, its exact gradient (through the rows'
+Jacobian)
 
 .. math::
 
     \frac{\partial V}{\partial b_i} = \frac{S_i}{\lVert a_i \rVert}, \qquad
     \frac{\partial V}{\partial a_i} = -\frac{S_i \bar f_i}{\lVert a_i \rVert}
 
-and its Hessian in z (differences of that gradient in z with the polytope's incidence held
-fixed, no further qhull call), so IPOPT runs with the exact Hessian of the Lagrangian. The
-last point's result is cached, so f, ∇f and ∇²f at one iterate share one qhull call.
+and its Hessian in z, block diagonal over the nodes (differences of that gradient in z with
+the polytopes' incidence held fixed, no further qhull call), so IPOPT runs with the exact
+Hessian of the Lagrangian. The last point's result is cached, so f, ∇f and ∇²f at one
+iterate share one qhull call per node. One callback rather than one per node: CasADi's
+construction of the solver and each evaluation cross into Python once, not once per node.
+The plan's ``n_evals`` count the callback's evaluations (``volume_f``, ``volume_grad``,
+``volume_hess``) and the qhull calls (``volume_qhull``, one per node and point).
 
 **Cone.** :class:`~planners.cone_spec.ConeSpec`: one direction (an angle or a 3-D force vector)
 or one per node, C(t_k). **One-sided.** With ``one_sided=True`` (explicitly: it doubles the
@@ -31,7 +36,7 @@ import casadi as cs
 import numpy as np
 
 from planners.ball_rows import active_columns
-from planners.node_volume import NodeRows, NodeVolume
+from planners.node_volume import NodeMaps, NodeRows, NodeVolumes
 from planners.term import ObjectiveTerm
 from planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.polytope.cone import Cone
@@ -39,24 +44,32 @@ from rfp_sim.polytope.symbolic_rows import residual_rows
 
 
 class VolumeCallback(cs.Callback):
-    """V(z) [N³] of P'(q, τ) ∩ cone at one node, z = (q, τ) (P,)."""
+    """Σ_k V(z_k) [N³] of P'(q_k, τ_k) ∩ C_k over the nodes, input vec(Z), Z = (z_1 …
+    z_nodes) (P, nodes), z = (q, τ)."""
 
-    def __init__(self, name: str, rows: NodeRows, cone: Cone, counter: dict) -> None:
+    def __init__(self, name: str, rows: NodeRows, cones: Sequence[Cone], counter: dict) -> None:
         cs.Callback.__init__(self)
-        self.rows, self.cone, self.counter = rows, cone, counter
-        self.size = int(rows.rows_fn.size1_in(0))  # P
-        self.cone_rows = cone.halfspaces()
-        self._last: tuple[bytes, NodeVolume] | None = None
+        self.rows, self.cones, self.counter = rows, list(cones), counter
+        self.nodes = len(self.cones)
+        self.size = rows.size * self.nodes  # P · nodes
+        self.cone_rows = [cone.halfspaces() for cone in self.cones]
+        self.maps = NodeMaps.build(rows, self.nodes)
+        mask = np.zeros((rows.size, rows.size))
+        mask[np.ix_(rows.active, rows.active)] = 1.0
+        #: block-diagonal Hessian sparsity: each node's active entries of z
+        self.hessian_sparsity = cs.diagcat(*[cs.sparsify(cs.DM(mask))] * self.nodes).sparsity()
+        self._last: tuple[bytes, NodeVolumes] | None = None
         self._jac: cs.Callback | None = None
         self.construct(name, {})
 
-    def derivatives(self, z: object) -> NodeVolume:
-        """The node's volume at z, computed once per point."""
+    def derivatives(self, z: object) -> NodeVolumes:
+        """The nodes' volumes at vec(Z) = z, computed once per point."""
         z_np = np.asarray(z, dtype=float).ravel()
         key = z_np.tobytes()
         if self._last is None or self._last[0] != key:
-            self.counter["volume_qhull"] = self.counter.get("volume_qhull", 0) + 1
-            self._last = (key, NodeVolume(z_np, self.rows, self.cone_rows, self.cone))
+            Z = z_np.reshape(self.nodes, self.rows.size).T  # (P, nodes)
+            self._last = (key, NodeVolumes(Z, self.rows, self.maps, self.cone_rows, self.cones))
+            self.counter["volume_qhull"] = self.counter.get("volume_qhull", 0) + self.nodes
         return self._last[1]
 
     def get_n_in(self) -> int:
@@ -86,7 +99,7 @@ class VolumeCallback(cs.Callback):
 
 
 class _VolumeJacobian(cs.Callback):
-    """Jacobian of :class:`VolumeCallback`: inputs (z, V), output ∇_z V (1, P)."""
+    """Jacobian of :class:`VolumeCallback`: inputs (z, V), output ∇_z V (1, P · nodes)."""
 
     def __init__(self, name: str, parent: VolumeCallback, opts: dict) -> None:
         cs.Callback.__init__(self)
@@ -106,10 +119,19 @@ class _VolumeJacobian(cs.Callback):
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         return cs.Sparsity.dense(1, self.parent.size)
 
+    def has_jac_sparsity(self, oind: int, iind: int) -> bool:
+        return True
+
+    def get_jac_sparsity(self, oind: int, iind: int, symmetric: bool) -> cs.Sparsity:
+        """Block diagonal in z (nodes are independent), nothing in V: without it CasADi
+        takes ∇²V dense and colours the Hessian with P · nodes directions."""
+        p = self.parent
+        return p.hessian_sparsity if iind == 0 else cs.Sparsity(p.size, 1)
+
     def eval(self, arg: Sequence[cs.DM]) -> list:
         p = self.parent
         p.counter["volume_grad"] = p.counter.get("volume_grad", 0) + 1
-        return [cs.DM(p.derivatives(arg[0]).gradient).T]
+        return [cs.DM(p.derivatives(arg[0]).gradient.ravel(order="F")[None, :])]
 
     def has_jacobian(self) -> bool:
         return True
@@ -121,8 +143,8 @@ class _VolumeJacobian(cs.Callback):
 
 
 class _VolumeHessian(cs.Callback):
-    """Jacobian of :class:`_VolumeJacobian`: inputs (z, V, ∇V), outputs ∇²_z V (P, P) and
-    its (zero) dependence on the V input."""
+    """Jacobian of :class:`_VolumeJacobian`: inputs (z, V, ∇V), outputs ∇²_z V (block
+    diagonal, one (P, P) block per node) and its (zero) dependence on the V input."""
 
     def __init__(self, name: str, parent: VolumeCallback, opts: dict) -> None:
         cs.Callback.__init__(self)
@@ -141,12 +163,16 @@ class _VolumeHessian(cs.Callback):
 
     def get_sparsity_out(self, i: int) -> cs.Sparsity:
         P = self.parent.size
-        return cs.Sparsity.dense(P, P) if i == 0 else cs.Sparsity(P, 1)
+        return self.parent.hessian_sparsity if i == 0 else cs.Sparsity(P, 1)
 
     def eval(self, arg: Sequence[cs.DM]) -> list:
         p = self.parent
         p.counter["volume_hess"] = p.counter.get("volume_hess", 0) + 1
-        return [cs.DM(p.derivatives(arg[0]).hessian()), cs.DM(cs.Sparsity(p.size, 1))]
+        blocks = p.derivatives(arg[0]).hessians()  # (nodes, P, P)
+        active = p.rows.active
+        # nonzeros column by column: node by node, then its active columns and rows
+        values = blocks[:, active][:, :, active].transpose(0, 2, 1).ravel()
+        return [cs.DM(p.hessian_sparsity, values), cs.DM(cs.Sparsity(p.size, 1))]
 
 
 def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
@@ -169,16 +195,14 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
     q_fn = cs.Function("node_q", [nlp.x], [var.q])
     torques_fn = cs.Function("node_torques", [nlp.x], [cs.horzcat(*sides)])  # (n, M·sides)
     counter: dict = {}
-    callbacks = [VolumeCallback(f"volume_{s}_{k}", node_rows, cones[k], counter)
-                 for s in range(len(sides)) for k in range(M)]
+    callbacks = [VolumeCallback("volumes", node_rows, [cones[k % M] for k in range(M * len(sides))],
+                                counter)]
     weight = 1.0 / len(sides)
 
     def mx_cost(x_mx: cs.MX) -> cs.MX:
-        q, torques = q_fn(x_mx), torques_fn(x_mx)
-        total = cs.MX(0)
-        for i, cb in enumerate(callbacks):
-            total += cb(cs.vertcat(q[:, i % M], torques[:, i]))
-        return -weight * total
+        q, torques = q_fn(x_mx), torques_fn(x_mx)  # (n, M), (n, M·sides)
+        Z = cs.vertcat(cs.repmat(q, 1, len(sides)), torques)  # (P, M·sides)
+        return -weight * callbacks[0](cs.vec(Z))
 
     term = ObjectiveTerm(cost=None, value=None, sense="max", mx_cost=mx_cost,
                          limited_memory=False)

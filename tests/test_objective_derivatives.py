@@ -45,7 +45,7 @@ def _node_volume(robot, method: str, cone: Cone) -> tuple[VolumeCallback, cs.Fun
     rows = residual_rows(method, robot.casadi.ee_jacobian(q_sym), tau_sym, lim.tau_min,
                          lim.tau_max, active_columns(robot))
     cb = VolumeCallback("v", NodeRows.from_expressions(cs.vertcat(q_sym, tau_sym), *rows),
-                        cone, {})
+                        [cone], {})
     z = cs.MX.sym("z", 14)
     hess, grad = cs.hessian(cb(z), z)
     return cb, cs.Function("d", [z], [grad, hess])
@@ -75,6 +75,64 @@ def test_volume_callback_derivatives_match_finite_differences(lwr, method):
                          - np.asarray(derivatives(zm)[0]).ravel()) / (2 * h)
     assert np.abs(grad - fd_grad).max() <= 1e-6 * np.abs(fd_grad).max()
     assert np.abs(hess - fd_hess).max() <= 1e-7 * np.abs(fd_hess).max()
+
+
+@pytest.mark.parametrize("method", ["exact"])
+def test_one_volume_callback_for_many_nodes(lwr, method):
+    """The batched callback of g_F over nodes with different cones against independent
+    volumes node by node: the V-rep pipeline (hull of the vertices ∩ cone) at three interior
+    states — the value is their sum, the gradient their central differences, the Hessian
+    block diagonal with each block the single-node callback's — and, for a fourth node with τ
+    at a limit (no interior apex: the Chebyshev LP's point), the numeric H-rep's volume."""
+    from planners.baseline import pipeline_volume
+    from rfp_sim.polytope import HPolytope, residual_halfspaces
+
+    lim = lwr.limits
+    q_sym, tau_sym = cs.SX.sym("q", 7), cs.SX.sym("tau", 7)
+    rows = NodeRows.from_expressions(cs.vertcat(q_sym, tau_sym), *residual_rows(
+        method, lwr.casadi.ee_jacobian(q_sym), tau_sym, lim.tau_min, lim.tau_max,
+        active_columns(lwr)))
+    cones = [Cone.from_angle(0.0, 30.0), Cone.from_vector(np.array([0.3, -0.2, -1.0]), 25.0),
+             Cone.from_angle(200.0, 30.0), Cone.from_angle(90.0, 30.0)]
+    qs = [np.array([-0.39, 0.46, 0.02, -1.36, 0.003, 0.86, 0.0]),
+          np.array([0.2, 0.8, -0.3, -1.1, 0.4, 0.5, 0.1]),
+          np.array([-0.1, 0.3, 0.5, -1.6, -0.2, 1.0, 0.0]),
+          np.array([0.3, 0.6, 0.1, -1.2, 0.1, 0.7, 0.0])]
+    taus = [lwr.gravity_torques(q) * s for q, s in zip(qs, (1.0, 0.5, 1.0, 1.0), strict=True)]
+    taus[3][1] = lim.tau_max[1]  # joint 2 at its limit
+    nodes = [np.concatenate([q, t]) for q, t in zip(qs, taus, strict=True)]
+    z0 = np.concatenate(nodes)
+    cb = VolumeCallback("v", rows, cones, {})
+    z = cs.MX.sym("z", 56)
+    hess, grad = cs.hessian(cb(z), z)
+    grad, hess = (np.asarray(cs.densify(v)) for v in cs.Function("d", [z], [grad, hess])(z0))
+
+    def pipeline(zk: np.ndarray, k: int) -> float:
+        return pipeline_volume(lwr.ee_jacobian(zk[:7]), zk[7:], lim.tau_min, lim.tau_max,
+                               method, cones[k])
+
+    A, b = residual_halfspaces(lwr.ee_jacobian(qs[3]), taus[3], lim.tau_min, lim.tau_max, method)
+    cone_A, cone_b = cones[3].halfspaces()
+    at_limit = HPolytope(np.vstack([A, cone_A]), np.concatenate([b, cone_b])).volume()
+    rel = 1e-9 if method == "exact" else 1e-4  # pinv: |D| smoothed (symbolic_rows.ABS_RTOL)
+    assert at_limit > 0.0
+    assert float(cb(z0)) == pytest.approx(
+        sum(pipeline(nodes[k], k) for k in range(3)) + at_limit, rel=rel)
+    fd_grad = np.zeros(42)
+    for i in range(42):
+        k, j = divmod(i, 14)
+        h = 1e-6 * (1.0 + abs(z0[i]))
+        up, down = nodes[k].copy(), nodes[k].copy()
+        up[j] += h
+        down[j] -= h
+        fd_grad[i] = (pipeline(up, k) - pipeline(down, k)) / (2 * h)
+    assert np.abs(grad.ravel()[:42] - fd_grad).max() <= 10 * rel * np.abs(fd_grad).max()
+    for k in range(4):
+        span = slice(14 * k, 14 * (k + 1))
+        _, derivatives = _node_volume(lwr, method, cones[k])
+        block = np.asarray(derivatives(nodes[k])[1])
+        assert np.abs(hess[span, span] - block).max() <= 1e-9 * max(np.abs(block).max(), 1.0)
+        assert not np.delete(hess[span], np.arange(14 * k, 14 * (k + 1)), axis=1).any()
 
 
 @pytest.mark.parametrize(("objective", "integrator"), [("gA", "trapezoidal"), ("gE", "euler")])

@@ -41,7 +41,7 @@ HESSIAN_STEP = 1e-6
 
 class VolumeCells(NamedTuple):
     """Fixed incidence: vertex rows (V, 3), triangles (T, 3) of vertex indices, and the row
-    (facet) of each triangle (T,)."""
+    (facet) of each triangle (T,), grouped by facet."""
 
     vertex_rows: np.ndarray
     triangles: np.ndarray
@@ -111,6 +111,21 @@ def volume_cells(A: np.ndarray, b: np.ndarray, interior: np.ndarray) -> VolumeCe
     return VolumeCells(vertex_rows, triangles.reshape(-1, 3), facet[k])
 
 
+def _facet_sums(values: np.ndarray, facet: np.ndarray, rows: int) -> np.ndarray:
+    """Σ over the triangles of each facet, (..., T) → (..., K): a segment sum over the last
+    axis (the triangles come grouped by facet), not a product with a (T, K) incidence matrix,
+    which would hand a large product to a multi-threaded BLAS for a few thousand additions."""
+    out = np.zeros((*values.shape[:-1], rows))
+    if len(facet) == 0:
+        return out
+    if np.any(facet[1:] < facet[:-1]):  # not grouped (cells built elsewhere): group them
+        order = np.argsort(facet, kind="stable")
+        values, facet = values[..., order], facet[order]
+    start = np.flatnonzero(np.r_[True, facet[1:] != facet[:-1]])  # (F,) first triangle of each
+    out[..., facet[start]] = np.add.reduceat(values, start, axis=-1)
+    return out
+
+
 def cell_gradient(A: np.ndarray, b: np.ndarray, cells: VolumeCells
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """V (...,), dV/dA (..., K, 3), dV/db (..., K) of batched (A, b) with the cells fixed."""
@@ -120,11 +135,10 @@ def cell_gradient(A: np.ndarray, b: np.ndarray, cells: VolumeCells
     safe = np.where(norms > 0.0, norms, 1.0)
     unit = A[..., cells.facet, :] / safe[..., cells.facet, None]  # (..., T, 3)
     area = 0.5 * np.einsum("...ti,...ti->...t", _cross(p1 - p0, p2 - p0), unit)  # (..., T)
-    incidence = np.zeros((len(cells.facet), A.shape[-2]))
-    incidence[np.arange(len(cells.facet)), cells.facet] = 1.0  # (T, K)
-    S = area @ incidence  # (..., K)
-    moment = np.swapaxes(np.swapaxes(area[..., None] * (p0 + p1 + p2) / 3.0, -1, -2)
-                         @ incidence, -1, -2)  # (..., K, 3)
+    S = _facet_sums(area, cells.facet, A.shape[-2])  # (..., K)
+    moment = np.swapaxes(_facet_sums(np.swapaxes(area[..., None] * (p0 + p1 + p2) / 3.0,
+                                                 -1, -2), cells.facet, A.shape[-2]),
+                         -1, -2)  # (..., K, 3)
     dV_db = S / safe
     volume = np.sum(dV_db * b, axis=-1) / 3.0
     return volume, -moment / safe[..., None], dV_db

@@ -5,7 +5,7 @@ Two ways per objective:
 * **CasADi** — the objective as the planner hands it to the solver: the CasADi ``Function``
   of the NLP variables x that returns the cost and the constraint rows the objective adds
   (g_D, g_E: one epigraph row per polytope row and node, where the radius lives; g_F: the
-  qhull volume callbacks of its nodes), evaluated at the x of the plan;
+  qhull volume callback over its nodes), evaluated at the x of the plan;
 * **pipeline** (g_D–g_F) — the paper's computational-geometry route at the plan's nodes
   (:mod:`planners.baseline`): V-representation, qhull hull, then an LP for the ball or the
   volume of hull ∩ cone, summed over the nodes.
@@ -76,7 +76,8 @@ def _casadi(problem: PlanningProblem, robot: Robot, traj: Trajectory
     fn = cs.Function("objective", [x_mx], parts)
     count = sum(int(r.shape[0]) for r in rows)
     what = "cost" + (f" + {count} epigraph rows" if count else "") + (
-        f" ({problem.num_points} qhull volume callbacks)" if term.mx_cost is not None else "")
+        f" (qhull volumes of {problem.num_points} nodes in one callback)"
+        if term.mx_cost is not None else "")
     sign = 1.0 if term.sense == "min" else -1.0
     fn.keep_alive = term  # type: ignore[attr-defined]  # its callbacks live as long as fn
     return fn, x, what, sign * float(fn(x)[0] if len(parts) > 1 else fn(x))

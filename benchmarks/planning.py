@@ -28,18 +28,22 @@ local optimum.
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
+from rfp_sim.blas_threads import single_threaded_blas
 
-import numpy as np
+single_threaded_blas()  # before NumPy and CasADi load OpenBLAS, as the command line does
 
-from planners import OBJECTIVES, plan
-from rfp_sim.errors import PlanningFailed
-from rfp_sim.models import DEFAULT_ROBOT
-from rfp_sim.robot import Robot
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from planners import OBJECTIVES, plan  # noqa: E402
+from rfp_sim.errors import PlanningFailed  # noqa: E402
+from rfp_sim.models import DEFAULT_ROBOT  # noqa: E402
+from rfp_sim.robot import Robot  # noqa: E402
 
 #: Paper, Table 1 (Knitro, i7-6700K, no payload, interior point) [s], for reference.
 PAPER_IP_SECONDS = {"gA": 0.07, "gB": 0.08, "gC": 0.11, "gD": 150.46, "gE": 261.66,

@@ -72,11 +72,15 @@ def install(prog: str) -> None:
         signal.signal(sig, _handler)
 
 
+def started_as_command_line() -> bool:
+    """Whether this process is ``rfp-sim`` or ``python -m …`` (not a library user's)."""
+    return bool(sys.argv) and Path(sys.argv[0]).name in _ENTRY_POINTS
+
+
 def install_for_entry_point(prog: str) -> None:
     """:func:`install`, but only when this process was started as a command line (and not
     already: the first entry point names the program)."""
-    if sys.argv and Path(sys.argv[0]).name in _ENTRY_POINTS \
-            and signal.getsignal(signal.SIGTERM) is not _handler:
+    if started_as_command_line() and signal.getsignal(signal.SIGTERM) is not _handler:
         install(prog)
 
 

@@ -244,3 +244,20 @@ def test_signals_end_in_one_line_and_leave_nothing(plan_file, tmp_path, argv, si
     _refused(done, word, code=128 + sig)
     assert "Traceback" not in rest
     assert not (tmp_path / "out").exists() or _files(tmp_path / "out") == []
+
+
+def test_command_lines_run_openblas_single_threaded_unless_told(monkeypatch):
+    """The entry points set OPENBLAS_NUM_THREADS=1 for themselves and their children, keep a
+    value the user set, and leave a library user's process alone."""
+    from rfp_sim.blas_threads import OPENBLAS_THREADS_VARIABLE, single_threaded_blas
+
+    monkeypatch.delenv(OPENBLAS_THREADS_VARIABLE, raising=False)
+    monkeypatch.setattr(sys, "argv", ["/usr/bin/python", "script.py"])
+    single_threaded_blas(only_command_line=True)
+    assert OPENBLAS_THREADS_VARIABLE not in os.environ
+    monkeypatch.setattr(sys, "argv", ["/venv/bin/rfp-sim", "plan"])
+    single_threaded_blas(only_command_line=True)
+    assert os.environ[OPENBLAS_THREADS_VARIABLE] == "1"
+    monkeypatch.setenv(OPENBLAS_THREADS_VARIABLE, "4")
+    single_threaded_blas(only_command_line=True)
+    assert os.environ[OPENBLAS_THREADS_VARIABLE] == "4"

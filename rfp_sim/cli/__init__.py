@@ -7,9 +7,11 @@ whose ``func`` default takes the parsed arguments and returns an exit code. Any
 
 from __future__ import annotations
 
+from rfp_sim.blas_threads import single_threaded_blas
 from rfp_sim.interrupts import install_for_entry_point
 
 install_for_entry_point("rfp-sim")  # first: Ctrl-C while importing is one line too
+single_threaded_blas(only_command_line=True)  # before NumPy and CasADi load OpenBLAS
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402

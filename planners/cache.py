@@ -3,8 +3,10 @@
 :func:`cached_plan` builds the :class:`~planners.problem.PlanningProblem` that
 :func:`planners.plan` would solve and hashes all of its fields (``dataclasses.asdict``, so a
 field added to the problem is part of the key without touching this module), together with
-the composed model (its MJCF text, payload and scene parts included) and the package version.
-A plan is reused only when all of them match.
+the composed model (its MJCF text, payload and scene parts included), the package version and
+a digest of the source of the code that computes a plan (:func:`planning_code_digest`: the
+``planners`` and ``rfp_sim`` packages), so an edited or upgraded planner never reuses a plan
+of the old one. A plan is reused only when all of them match.
 
 The cache never fails a run: an entry that does not load (truncated, corrupt, for another
 robot) is planned again and replaced, and a cache folder that cannot be read or written
@@ -20,6 +22,7 @@ re-run). An interrupted solve raises ``Interrupted`` and is never remembered.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -27,6 +30,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import planners
+import rfp_sim
 from planners.api import planning_problem
 from planners.problem import PlanningProblem
 from planners.solve import solve
@@ -45,10 +50,24 @@ def cache_dir() -> Path:
     return Path(root) / "rfp-sim" / "plans"
 
 
+@functools.cache
+def planning_code_digest() -> str:
+    """SHA-256 of the ``.py`` files of the ``planners`` and ``rfp_sim`` packages (by path)."""
+    digest = hashlib.sha256()
+    for package in (planners, rfp_sim):
+        root = Path(str(package.__file__)).parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root.parent).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(robot: Robot, problem: PlanningProblem) -> str:
-    """Hex digest of every field of ``problem``, the composed model and the package version."""
+    """Hex digest of every field of ``problem``, the composed model, the package version and
+    the planning code."""
     key = {"problem": json_ready(dataclasses.asdict(problem)),
-           "model_sha256": robot.sha256, "source": robot.source, "version": __version__}
+           "model_sha256": robot.sha256, "source": robot.source, "version": __version__,
+           "code": planning_code_digest()}
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=repr).encode()).hexdigest()
 
 

@@ -135,3 +135,15 @@ def test_a_remembered_failure_is_replayed_without_solving(monkeypatch, tmp_path,
         with pytest.raises(PlanningFailed, match="did not converge"):
             cache.cached_plan(lwr, "gA", **kwargs)
     assert len(calls) == 3
+
+
+def test_the_key_follows_the_planning_code(lwr, monkeypatch):
+    """An edit of the planner's source changes the key: a plan of other code is not reused."""
+    import planners.cache as cache
+    from planners.api import planning_problem
+
+    _, problem = planning_problem(lwr, "gA", intervals=3)
+    before = cache.cache_key(lwr, problem)
+    assert cache.cache_key(lwr, problem) == before  # stable within a run
+    monkeypatch.setattr(cache, "planning_code_digest", lambda: "edited")
+    assert cache.cache_key(lwr, problem) != before

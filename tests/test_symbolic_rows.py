@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rfp_sim.polytope import residual_halfspaces
-from rfp_sim.polytope.symbolic_rows import ABS_EPS, residual_rows
+from rfp_sim.polytope.symbolic_rows import ABS_FLOOR, ABS_RTOL, residual_rows
 
 
 def _unit(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -34,8 +34,11 @@ def test_symbolic_rows_equal_numeric_rows(method):
         sym_A, sym_b, sym_norm = _unit(A_sym, b_sym.ravel())
         num_A, num_b, _ = _unit(*residual_halfspaces(J, tau, tau_min, tau_max, method))
         assert len(sym_b) == len(num_b)
-        # pinv: |D| smoothed from below by at most ABS_EPS, offsets by Σρ·ABS_EPS/‖n‖
-        slack = np.sum(0.5 * (tau_max - tau_min)) * ABS_EPS / sym_norm if method == "pinv" \
+        # pinv: |D| smoothed from below by at most ε ≤ δ‖J‖_F max‖J_i × J_j‖ + floor,
+        # offsets by Σρ·ε/‖n‖
+        eps = ABS_RTOL * np.linalg.norm(J) * max(np.linalg.norm(np.cross(J[:, i], J[:, j]))
+                                                for i in range(n) for j in range(n)) + ABS_FLOOR
+        slack = np.sum(0.5 * (tau_max - tau_min)) * eps / sym_norm if method == "pinv" \
             else np.zeros_like(sym_b)
         for a, b, gap in zip(sym_A, sym_b, slack, strict=True):
             match = np.argmax(num_A @ a)

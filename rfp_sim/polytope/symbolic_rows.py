@@ -29,8 +29,15 @@ generators are :math:`g_k = \rho_k A J_k` (:math:`\rho_k` the half-width of join
 with :math:`D_{ijk} = (J_i \times J_j) \cdot J_k` (from :math:`(Aa) \times (Ab) = \det A \,
 A^{-\top} (a \times b)`). The support rows are
 :math:`\pm n_{ij} \cdot f \le \pm n_{ij} \cdot c + \sum_k \rho_k |D_{ijk}|`. The absolute value
-is smoothed as :math:`\sqrt{D^2 + \epsilon^2} - \epsilon \le |D|`, which can only *under*-state
-the offset (a conservative radius, by at most :math:`\sum_k \rho_k \epsilon / \lVert n \rVert`).
+is smoothed as :math:`\sqrt{D^2 + \epsilon_{ij}^2} - \epsilon_{ij} \le |D|`, which can only
+*under*-state the offset (a conservative set), by at most
+:math:`\sum_k \rho_k \epsilon_{ij} / \lVert n_{ij} \rVert` in distance. The smoothing is
+relative to the pair, :math:`\epsilon_{ij} = \delta \lVert J_i \times J_j \rVert \lVert J
+\rVert_F` (δ = :data:`ABS_RTOL`; :math:`\lVert J_i \times J_j \rVert \lVert J \rVert_F` bounds
+every :math:`|D_{ijk}|`), so the distance error is at most
+:math:`\delta \lVert J \rVert_F \sum_k \rho_k / \sigma_{min}(J J^\top)` whatever the pair: an
+absolute ε shrank the facets of nearly parallel column pairs, whose D are small, by a share of
+their distance (4 N of 208 N, 4 % of the volume ∩ a cone, on an LWR pose with ε = 1e-6 m³).
 Only m = 3 is supported (the whiteboard task).
 
 ``columns`` selects the joints that enter: structurally zero columns of J (the EE on a joint's
@@ -48,8 +55,10 @@ import numpy as np
 
 from rfp_sim.errors import PolytopeError
 
-#: Smoothing of |D| in the pinv rows [m³].
-ABS_EPS = 1e-6
+#: Smoothing of |D| in the pinv rows, relative to the bound ‖J_i × J_j‖ ‖J‖_F of |D_ijk|.
+ABS_RTOL = 1e-6
+#: Floor of the smoothing [m³]: keeps it differentiable where J_i ∥ J_j.
+ABS_FLOOR = 1e-12
 
 
 class Rows(NamedTuple):
@@ -59,8 +68,9 @@ class Rows(NamedTuple):
     b: cs.SX
 
 
-def _smooth_abs(x: cs.SX) -> cs.SX:
-    return cs.sqrt(x * x + ABS_EPS**2) - ABS_EPS
+def _smooth_abs(x: cs.SX, eps: cs.SX) -> cs.SX:
+    """√(x² + ε²) − ε ≤ |x|."""
+    return cs.sqrt(x * x + eps * eps) - eps
 
 
 def exact_rows(J: cs.SX, tau: cs.SX, tau_min: np.ndarray, tau_max: np.ndarray,
@@ -82,13 +92,15 @@ def pinv_rows(J: cs.SX, tau: cs.SX, tau_min: np.ndarray, tau_max: np.ndarray,
     rho = 0.5 * (tau_max - tau_min)  # (n,)
     centre_tau = tau - 0.5 * (tau_max + tau_min)  # (n,)
     gram = cs.mtimes(J, J.T)  # (3, 3)
+    size_sq = cs.sumsqr(J[:, list(columns)])  # ‖J‖_F² [m²]
     normals, offsets = [], []
     for i, j in combinations(columns, 2):
         cross = cs.cross(J[:, i], J[:, j])
         normal = cs.mtimes(gram, cross)  # (3,)
         triple = [cs.dot(cross, J[:, k]) for k in columns]  # D_ijk
+        eps = cs.sqrt(ABS_RTOL**2 * cs.sumsqr(cross) * size_sq + ABS_FLOOR**2)  # ε_ij [m³]
         shift = sum(d * centre_tau[k] for d, k in zip(triple, columns, strict=True))
-        spread = sum(rho[k] * _smooth_abs(d)
+        spread = sum(rho[k] * _smooth_abs(d, eps)
                      for d, k in zip(triple, columns, strict=True) if k not in (i, j))
         normals += [normal.T, -normal.T]
         offsets += [spread + shift, spread - shift]

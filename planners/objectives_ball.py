@@ -44,17 +44,39 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
     M = problem.num_points
     tau_ref = float(np.max(np.maximum(np.abs(tau_min), np.abs(tau_max))))
     radius = nlp.add_variable("ball_radius", (1, M), 0.0, np.inf)
-    zero = cs.SX.zeros(robot.nq)
-    sides = [var.node_tau] if not residual else [var.node_tau] + (
-        [var.before_tau] if var.before_tau is not None else [])
-    for k in range(M):
-        for side, torques in enumerate(sides):
-            tau_k = torques[:, k] if residual else zero
-            A, b = residual_rows(problem.polytope, var.jacobians[k], tau_k, tau_min, tau_max,
-                                 columns)
-            norms = cs.sqrt(squared_norms(A) + NORM_EPS**2)
-            nlp.add_constraint(f"ball_{k}_{side}", (radius[0, k] * norms - b) / tau_ref,
-                               -np.inf, 0.0)
+    # one node function of (q, τ, s), and one of (q, v, a, s) with τ = ID(q, v, a) inside for
+    # the torques that are not variables (g(q_M); just before each node), called at every
+    # node with arguments affine in x: their derivatives are built once for all nodes
+    # (planners.stage_jacobian, planners.stage_hessian)
+    q_s, v_s, a_s = (cs.SX.sym(name, robot.nq) for name in ("q", "v", "a"))
+    tau_s, s_s = cs.SX.sym("tau", robot.nq), cs.SX.sym("s")
+
+    def rows_of(tau: cs.SX) -> cs.SX:
+        A, b = residual_rows(problem.polytope, robot.casadi.ee_jacobian(q_s), tau, tau_min,
+                             tau_max, columns)
+        return (s_s * cs.sqrt(squared_norms(A) + NORM_EPS**2) - b) / tau_ref
+
+    zero = np.zeros(robot.nq)
+    if not residual:
+        rows = cs.Function("ball_rows", [q_s, s_s], [rows_of(cs.SX.zeros(robot.nq))])
+        for k in range(M):
+            nlp.add_call(f"ball_{k}_0", rows, (var.q[:, k], radius[0, k]), -np.inf, 0.0)
+    else:
+        rows = cs.Function("ball_rows", [q_s, tau_s, s_s], [rows_of(tau_s)])
+        rows_dyn = cs.Function("ball_rows_dynamics", [q_s, v_s, a_s, s_s], [
+            rows_of(robot.casadi.inverse_dynamics(q_s, v_s, a_s))])
+        q, v, h = var.q, var.v, problem.step_s
+        for k in range(M):
+            if k < M - 1:  # τ_k, a variable
+                nlp.add_call(f"ball_{k}_0", rows, (q[:, k], var.tau[:, k], radius[0, k]),
+                             -np.inf, 0.0)
+            else:  # g(q_M) = ID(q_M, 0, 0)
+                nlp.add_call(f"ball_{k}_0", rows_dyn, (q[:, k], zero, zero, radius[0, k]),
+                             -np.inf, 0.0)
+            if var.before_tau is not None:  # g(q_1), then ID(q_k, v_k, a_{k−1})
+                v_k, a_k = (zero, zero) if k == 0 else (v[:, k], (v[:, k] - v[:, k - 1]) / h)
+                nlp.add_call(f"ball_{k}_1", rows_dyn, (q[:, k], v_k, a_k, radius[0, k]),
+                             -np.inf, 0.0)
 
     def initial(guess: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         q = guess["q"].T  # (M, n)

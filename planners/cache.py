@@ -50,16 +50,20 @@ def cache_dir() -> Path:
     return Path(root) / "rfp-sim" / "plans"
 
 
-@functools.cache
-def planning_code_digest() -> str:
-    """SHA-256 of the ``.py`` files of the ``planners`` and ``rfp_sim`` packages (by path)."""
+def source_digest(roots: list[Path]) -> str:
+    """SHA-256 of the ``.py`` files under the package folders ``roots``, with their paths."""
     digest = hashlib.sha256()
-    for package in (planners, rfp_sim):
-        root = Path(str(package.__file__)).parent
+    for root in roots:
         for path in sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root.parent).as_posix().encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+@functools.cache
+def planning_code_digest() -> str:
+    """:func:`source_digest` of the ``planners`` and ``rfp_sim`` packages (once a process)."""
+    return source_digest([Path(str(package.__file__)).parent for package in (planners, rfp_sim)])
 
 
 def cache_key(robot: Robot, problem: PlanningProblem) -> str:

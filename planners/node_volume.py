@@ -140,7 +140,6 @@ class NodeVolumes:
                     dV_dA[k], dV_db[k] = grad.dV_dA, grad.dV_db
             except PolytopeError:  # unbounded / qhull failure at a wild iterate: nothing
                 continue
-        self.qhull_calls = nodes
         self.cells = join_cells(cells, self.A.shape[1]) if cells else None
         if self.cells is not None:
             sel = self.cell_nodes

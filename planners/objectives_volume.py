@@ -4,10 +4,10 @@ The volume has no closed form, so it enters the NLP through one CasADi
 :class:`VolumeCallback` for all nodes, a function of the nodes' z_k = (q_k, τ̄_k): inside, the
 symbolic rows of :mod:`rfp_sim.polytope.symbolic_rows` (:math:`A = [J^\top; -J^\top]`,
 :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]` for ``exact``, the pinv zonotope rows
-otherwise) are evaluated with their Jacobian and the cone rows (constant, b = 0) stacked
-below. :class:`~planners.node_volume.NodeVolumes` gives, from one qhull call per node and
-point and batched linear algebra over the nodes, V, its exact gradient (through the rows'
-Jacobian)
+otherwise) are evaluated, the cone rows (constant, b = 0) stacked below, and the gradient
+chained through the rows' Jacobian in reverse mode.
+:class:`~planners.node_volume.NodeVolumes` gives, from one qhull call per node and point and
+batched linear algebra over the nodes, V, its exact gradient
 
 .. math::
 
@@ -20,7 +20,9 @@ Hessian of the Lagrangian. The last point's result is cached, so f, ∇f and ∇
 iterate share one qhull call per node. One callback rather than one per node: CasADi's
 construction of the solver and each evaluation cross into Python once, not once per node.
 The plan's ``n_evals`` count the callback's evaluations (``volume_f``, ``volume_grad``,
-``volume_hess``) and the qhull calls (``volume_qhull``, one per node and point).
+``volume_hess``; each covers all nodes) and the nodes' volume computations (``volume_qhull``,
+one per node and point: a qhull call, or the Chebyshev LP and qhull where the apex is not
+interior).
 
 **Cone.** :class:`~planners.cone_spec.ConeSpec`: one direction (an angle or a 3-D force vector)
 or one per node, C(t_k). **One-sided.** With ``one_sided=True`` (explicitly: it doubles the
@@ -195,17 +197,17 @@ def g_f(nlp: Transcription, var: TrajectoryVariables) -> ObjectiveTerm:
     q_fn = cs.Function("node_q", [nlp.x], [var.q])
     torques_fn = cs.Function("node_torques", [nlp.x], [cs.horzcat(*sides)])  # (n, M·sides)
     counter: dict = {}
-    callbacks = [VolumeCallback("volumes", node_rows, [cones[k % M] for k in range(M * len(sides))],
-                                counter)]
+    volumes = VolumeCallback("volumes", node_rows,
+                             [cones[k % M] for k in range(M * len(sides))], counter)
     weight = 1.0 / len(sides)
 
     def mx_cost(x_mx: cs.MX) -> cs.MX:
         q, torques = q_fn(x_mx), torques_fn(x_mx)  # (n, M), (n, M·sides)
         Z = cs.vertcat(cs.repmat(q, 1, len(sides)), torques)  # (P, M·sides)
-        return -weight * callbacks[0](cs.vec(Z))
+        return -weight * volumes(cs.vec(Z))
 
     term = ObjectiveTerm(cost=None, value=None, sense="max", mx_cost=mx_cost,
                          limited_memory=False)
     term.counter = counter  # type: ignore[attr-defined]
-    term.callbacks = callbacks  # type: ignore[attr-defined]  # keep alive while solving
+    term.callbacks = [volumes]  # type: ignore[attr-defined]  # keep alive while solving
     return term

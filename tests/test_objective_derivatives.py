@@ -82,10 +82,11 @@ def test_volume_callback_derivatives_match_finite_differences(lwr, method):
 @pytest.mark.parametrize("method", ["exact", "pinv"])
 def test_one_volume_callback_for_many_nodes(lwr, method):
     """The batched callback of g_F over nodes with different cones against independent
-    volumes node by node: the V-rep pipeline (hull of the vertices ∩ cone) at three interior
-    states — the value is their sum, the gradient their central differences, the Hessian
-    block diagonal with each block the single-node callback's — and, for a fourth node with τ
-    at a limit (no interior apex: the Chebyshev LP's point), the numeric H-rep's volume."""
+    volumes node by node — the V-rep pipeline (hull of the vertices ∩ cone) at three interior
+    states and, for a fourth node with τ at a limit (no interior apex: the Chebyshev LP's
+    point), the numeric H-rep's volume: the value is their sum, the gradient their central
+    differences, and the Hessian block diagonal with each block the single-node callback's
+    (itself checked against differences of the gradient with fresh qhull calls above)."""
     from planners.baseline import pipeline_volume
     from rfp_sim.polytope import HPolytope, residual_halfspaces
 
@@ -113,22 +114,26 @@ def test_one_volume_callback_for_many_nodes(lwr, method):
         return pipeline_volume(lwr.ee_jacobian(zk[:7]), zk[7:], lim.tau_min, lim.tau_max,
                                method, cones[k])
 
-    A, b = residual_halfspaces(lwr.ee_jacobian(qs[3]), taus[3], lim.tau_min, lim.tau_max, method)
-    cone_A, cone_b = cones[3].halfspaces()
-    at_limit = HPolytope(np.vstack([A, cone_A]), np.concatenate([b, cone_b])).volume()
+    def numeric(zk: np.ndarray, k: int) -> float:  # the numeric H-rep ∩ cone (any τ)
+        A, b = residual_halfspaces(lwr.ee_jacobian(zk[:7]), zk[7:], lim.tau_min, lim.tau_max,
+                                   method)
+        cone_A, cone_b = cones[k].halfspaces()
+        return HPolytope(np.vstack([A, cone_A]), np.concatenate([b, cone_b])).volume()
+
+    reference = [pipeline, pipeline, pipeline, numeric]  # node 3: no V-rep at a limit
     rel = 1e-9 if method == "exact" else 1e-4  # pinv: |D| smoothed (symbolic_rows.ABS_RTOL)
-    assert at_limit > 0.0
-    assert float(cb(z0)) == pytest.approx(
-        sum(pipeline(nodes[k], k) for k in range(3)) + at_limit, rel=rel)
-    fd_grad = np.zeros(42)
-    for i in range(42):
+    assert numeric(nodes[3], 3) > 0.0
+    assert float(cb(z0)) == pytest.approx(sum(reference[k](nodes[k], k) for k in range(4)),
+                                          rel=rel)
+    fd_grad = np.zeros(56)
+    for i in range(56):
         k, j = divmod(i, 14)
         h = 1e-6 * (1.0 + abs(z0[i]))
         up, down = nodes[k].copy(), nodes[k].copy()
         up[j] += h
         down[j] -= h
-        fd_grad[i] = (pipeline(up, k) - pipeline(down, k)) / (2 * h)
-    assert np.abs(grad.ravel()[:42] - fd_grad).max() <= 10 * rel * np.abs(fd_grad).max()
+        fd_grad[i] = (reference[k](up, k) - reference[k](down, k)) / (2 * h)
+    assert np.abs(grad.ravel() - fd_grad).max() <= 10 * rel * np.abs(fd_grad).max()
     for k in range(4):
         span = slice(14 * k, 14 * (k + 1))
         _, derivatives = _node_volume(lwr, method, cones[k])
@@ -194,3 +199,68 @@ def test_stage_jacobian_equals_casadis_jacobian_of_the_whole_graph(lwr, objectiv
         assert f_val == pytest.approx(f_ref, rel=1e-12)
         assert np.abs(grad - grad_ref).max() <= 1e-12 * max(np.abs(grad_ref).max(), 1e-300)
         assert np.array_equal(g_val2, g_val) and np.array_equal(jac2, jac)
+
+
+def test_pinv_volume_where_two_jacobian_columns_are_parallel(lwr):
+    """The board path's first pose has q_3 = q_5 = 0 up to rounding, so J_1 ∥ J_3: that pair's
+    pinv rows have a ≈ 0 and b = ±1e-16. Such a row is void, not a violated one (it once
+    made the node's set count as empty, volume 0): the callback's volume at the two first
+    nodes of the planner's initial guess equals the V-rep pipeline's."""
+    from planners.api import planning_problem
+    from planners.baseline import pipeline_volume
+    from planners.initial_guess import board_path_guess
+
+    _, problem = planning_problem(lwr, "gF", intervals=3, polytope="pinv", one_sided=False)
+    guess = board_path_guess(lwr, problem)
+    lim = lwr.limits
+    q_sym, tau_sym = cs.SX.sym("q", 7), cs.SX.sym("tau", 7)
+    rows = NodeRows.from_expressions(cs.vertcat(q_sym, tau_sym), *residual_rows(
+        "pinv", lwr.casadi.ee_jacobian(q_sym), tau_sym, lim.tau_min, lim.tau_max,
+        active_columns(lwr)))
+    cone = Cone.from_angle(0.0, 30.0)
+    qs, taus = guess["q"].T[:2], guess["tau"].T[:2]
+    J0 = lwr.ee_jacobian(qs[0])
+    assert np.linalg.norm(np.cross(J0[:, 0], J0[:, 2])) < 1e-12 * np.linalg.norm(J0) ** 2
+    cb = VolumeCallback("v", rows, [cone, cone], {})
+    value = float(cb(np.concatenate([np.concatenate([q, t]) for q, t in zip(qs, taus,
+                                                                            strict=True)])))
+    reference = sum(pipeline_volume(lwr.ee_jacobian(q), t, lim.tau_min, lim.tau_max, "pinv",
+                                    cone) for q, t in zip(qs, taus, strict=True))
+    assert value == pytest.approx(reference, rel=1e-4)  # pinv: |D| smoothed (ABS_RTOL)
+
+
+def test_one_sided_gf_counts_both_sides_of_every_node(lwr):
+    """g_F with one_sided=True at an arbitrary x: −cost = ½ Σ_k [V(q_k, τ̄_k) + V(q_k, τ⁻_k)],
+    with the numeric H-rep volumes at the node torque (τ_k, g(q_M) at the end) and at the
+    torque just before the node (g(q_1), then ID(q_k, v_k, a_{k−1})) from the robot's own
+    dynamics."""
+    from planners.api import planning_problem
+    from planners.initial_guess import board_path_guess
+    from planners.objectives import build_objective
+    from planners.transcription import transcribe
+    from rfp_sim.polytope import HPolytope, residual_halfspaces
+
+    _, problem = planning_problem(lwr, "gF", intervals=3, one_sided=True,
+                                  cone_direction_deg=45.0)
+    nlp, var = transcribe(problem, lwr)
+    term = build_objective(nlp, var)
+    guess = board_path_guess(lwr, problem)
+    rng = np.random.default_rng(4)
+    guess["v"][:, 1:-1] += rng.normal(scale=0.05, size=guess["v"][:, 1:-1].shape)
+    guess["tau"] += rng.normal(scale=2.0, size=guess["tau"].shape)
+    x_mx = cs.MX.sym("x", nlp.x.shape[0])
+    value = -float(cs.Function("f", [x_mx], [term.mx_cost(x_mx)])(nlp.pack(guess)))
+    lim, h = lwr.limits, problem.step_s
+    cone_A, cone_b = Cone.from_angle(45.0, 30.0).halfspaces()
+
+    def volume(q: np.ndarray, tau: np.ndarray) -> float:
+        A, b = residual_halfspaces(lwr.ee_jacobian(q), tau, lim.tau_min, lim.tau_max, "exact")
+        return HPolytope(np.vstack([A, cone_A]), np.concatenate([b, cone_b])).volume()
+
+    q, v, tau = guess["q"].T, guess["v"].T, guess["tau"].T  # (M, n), (M, n), (M−1, n)
+    M = len(q)
+    node = [tau[k] for k in range(M - 1)] + [lwr.gravity_torques(q[-1])]
+    before = [lwr.gravity_torques(q[0])] + [
+        lwr.inverse_dynamics(q[k], v[k], (v[k] - v[k - 1]) / h) for k in range(1, M)]
+    reference = 0.5 * sum(volume(q[k], node[k]) + volume(q[k], before[k]) for k in range(M))
+    assert value == pytest.approx(reference, rel=1e-9)

@@ -137,13 +137,22 @@ def test_a_remembered_failure_is_replayed_without_solving(monkeypatch, tmp_path,
     assert len(calls) == 3
 
 
-def test_the_key_follows_the_planning_code(lwr, monkeypatch):
-    """An edit of the planner's source changes the key: a plan of other code is not reused."""
+def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
+    """The key holds a digest of the planning code's sources: editing a .py file changes the
+    digest (other files do not), and a changed digest changes the key."""
     import planners.cache as cache
     from planners.api import planning_problem
 
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "a.py").write_text("X = 1\n")
+    (package / "sub" / "b.py").write_text("Y = 2\n")
+    first = cache.source_digest([package])
+    (package / "notes.txt").write_text("not code")
+    assert cache.source_digest([package]) == first
+    (package / "sub" / "b.py").write_text("Y = 3\n")
+    assert cache.source_digest([package]) != first
     _, problem = planning_problem(lwr, "gA", intervals=3)
     before = cache.cache_key(lwr, problem)
-    assert cache.cache_key(lwr, problem) == before  # stable within a run
     monkeypatch.setattr(cache, "planning_code_digest", lambda: "edited")
     assert cache.cache_key(lwr, problem) != before

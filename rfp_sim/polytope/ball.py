@@ -13,7 +13,8 @@ r >= 0). r < 0 means τ is already outside its limits; it is never clamped.
 
 Zero-norm rows — a zero column of J, or one negligible against the largest (relative
 :data:`~rfp_sim.polytope.halfspaces.ZERO_ROW_RTOL`, e.g. a joint axis through the EE point):
-ignored when b >= 0; when b < 0 no force can fix the violation and the radius is ``-inf``. If
+ignored unless b < 0 beyond rounding (:func:`~rfp_sim.polytope.halfspaces.violated_zero_rows`);
+then no force can fix the violation and the radius is ``-inf``. If
 no row constrains (J = 0, exact) the radius is ``+inf``. For an infinite radius ``direction``
 is the zero vector.
 """
@@ -33,7 +34,7 @@ from rfp_sim.polytope.force import (
     pinv_frame,
     residual_halfspaces,
 )
-from rfp_sim.polytope.halfspaces import convex_hull, row_norms
+from rfp_sim.polytope.halfspaces import convex_hull, row_norms, violated_zero_rows
 from rfp_sim.polytope.pinv_ball import minors_ball
 from rfp_sim.polytope.zonotope import frame_ball
 
@@ -50,7 +51,7 @@ def halfspace_ball(A: np.ndarray, b: np.ndarray) -> Ball:
     norms, used = row_norms(A)  # (..., K)
     with np.errstate(divide="ignore", invalid="ignore"):
         distance = np.where(used, b / np.where(used, norms, 1.0),
-                            np.where(b < 0.0, -np.inf, np.inf))  # (..., K)
+                            np.where(violated_zero_rows(b, used), -np.inf, np.inf))  # (..., K)
     batch = distance.reshape(-1, distance.shape[-1])  # (M, K)
     points = np.arange(batch.shape[0])
     worst = batch.argmin(axis=-1)  # (M,)
@@ -122,7 +123,7 @@ def halfspace_ball_lp(A: np.ndarray, b: np.ndarray) -> Ball:
 
     norms, used = row_norms(A)  # (K,)
     m = A.shape[1]
-    if np.any(b[~used] < 0.0):
+    if np.any(violated_zero_rows(b, used)):
         return Ball(-np.inf, np.zeros(m))
     if not np.any(used):
         return Ball(np.inf, np.zeros(m))

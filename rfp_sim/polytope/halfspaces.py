@@ -47,10 +47,23 @@ def row_norms(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return norms, norms > ZERO_ROW_RTOL * largest
 
 
+def violated_zero_rows(b: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """Negligible rows (not ``used``) that make the set empty (..., K): 0 · f <= b_i with
+
+    .. math:: b_i < -\\text{ZERO\\_ROW\\_RTOL} \\cdot \\max_j |b_j|
+
+    A negligible row's b of rounding size and either sign is void, not a violation: the pinv
+    rows of two parallel Jacobian columns have a ≈ 0 and b = ±1e-16 of rounding.
+    """
+    scale = np.max(np.abs(b), axis=-1, keepdims=True) if b.shape[-1] else b
+    return ~used & (b < -ZERO_ROW_RTOL * scale)
+
+
 def rows_in_use(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Rows that constrain, and whether a negligible row with b < 0 makes the set empty."""
+    """Rows that constrain, and whether a negligible row makes the set empty
+    (:func:`violated_zero_rows`)."""
     _, used = row_norms(A)  # (K,)
-    return A[used], b[used], bool(np.any(b[~used] < 0.0))
+    return A[used], b[used], bool(np.any(violated_zero_rows(b, used)))
 
 
 def chebyshev_ball(A: np.ndarray, b: np.ndarray) -> ChebyshevBall | None:
@@ -98,7 +111,8 @@ def ray_interior_points(A: np.ndarray, b: np.ndarray,
     """
     norms, used = row_norms(A)  # (..., K)
     safe = np.where(used, norms, 1.0)
-    offset = np.where(used, b / safe, np.where(b < 0.0, -np.inf, np.inf))  # (..., K)
+    offset = np.where(used, b / safe, np.where(violated_zero_rows(b, used), -np.inf,
+                                               np.inf))  # (..., K)
     slope = np.where(used, (A @ direction) / safe, 0.0)  # (..., K)
     with np.errstate(divide="ignore", invalid="ignore"):
         exit_t = np.min(np.where(slope > 0.0, offset / np.where(slope > 0.0, slope, 1.0),

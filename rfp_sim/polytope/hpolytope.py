@@ -31,6 +31,7 @@ from rfp_sim.polytope.halfspaces import (
     halfspace_vertices,
     row_norms,
     rows_in_use,
+    violated_zero_rows,
 )
 
 
@@ -123,7 +124,8 @@ class HPolytope:
         if x0.shape != (self.dim,):
             raise PolytopeError(f"interior_point must have shape ({self.dim},), got {x0.shape}")
         _, used = row_norms(self.A)
-        if not (np.all(self.A[used] @ x0 < self.b[used]) and np.all(self.b[~used] >= 0.0)):
+        if not (np.all(self.A[used] @ x0 < self.b[used])
+                and not np.any(violated_zero_rows(self.b, used))):
             raise PolytopeError("interior_point is not strictly inside the polytope")
 
     @functools.cached_property

@@ -35,7 +35,10 @@ is smoothed as :math:`\sqrt{D^2 + \epsilon_{ij}^2} - \epsilon_{ij} \le |D|`, whi
 relative to the pair, :math:`\epsilon_{ij} = \delta \lVert J_i \times J_j \rVert \lVert J
 \rVert_F` (δ = :data:`ABS_RTOL`; :math:`\lVert J_i \times J_j \rVert \lVert J \rVert_F` bounds
 every :math:`|D_{ijk}|`), so the distance error is at most
-:math:`\delta \lVert J \rVert_F \sum_k \rho_k / \sigma_{min}(J J^\top)` whatever the pair: an
+:math:`\delta \lVert J \rVert_F \sum_k \rho_k / \sigma_{min}(J J^\top)` plus the floor's
+:math:`\sum_k \rho_k \epsilon_0 / \lVert n_{ij} \rVert` (ε₀ = :data:`ABS_FLOOR`, which
+matters only for nearly parallel columns, where the row's normal vanishes and the row is void:
+:func:`~rfp_sim.polytope.halfspaces.violated_zero_rows`): an
 absolute ε shrank the facets of nearly parallel column pairs, whose D are small, by a share of
 their distance (4 N of 208 N, 4 % of the volume ∩ a cone, on an LWR pose with ε = 1e-6 m³).
 Only m = 3 is supported (the whiteboard task).

@@ -30,6 +30,7 @@ from rfp_sim.polytope.halfspaces import (
     halfspace_vertices,
     ray_interior_points,
     row_norms,
+    violated_zero_rows,
 )
 from rfp_sim.polytope.hpolytope import HPolytope
 from rfp_sim.polytope.pinv_ball import well_posed_gram
@@ -115,7 +116,7 @@ def cone_volume(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray, tau_
     b = np.concatenate([b, np.broadcast_to(cone_b, (len(b), len(cone_b)))], axis=-1)
     interior, ok = ray_interior_points(A, b, cone.axis)  # (M, m), (M,)
     _, used = row_norms(A)  # (M, K + k) drop unused pinv and negligible rows once
-    violated_zero_row = np.any((b < 0.0) & ~used, axis=1)  # before pruning
+    violated_zero_row = np.any(violated_zero_rows(b, used), axis=1)  # before pruning
     used[:, :cutting.shape[1]] &= cutting
     volumes = np.array([0.0 if violated_zero_row[p] else  # a violated zero row
                         _bounded_volume(A[p][used[p]], b[p][used[p]],

@@ -41,7 +41,7 @@ HESSIAN_STEP = 1e-6
 
 class VolumeCells(NamedTuple):
     """Fixed incidence: vertex rows (V, 3), triangles (T, 3) of vertex indices, and the row
-    (facet) of each triangle (T,), grouped by facet."""
+    (facet) of each triangle (T,), sorted by facet."""
 
     vertex_rows: np.ndarray
     triangles: np.ndarray
@@ -113,12 +113,12 @@ def volume_cells(A: np.ndarray, b: np.ndarray, interior: np.ndarray) -> VolumeCe
 
 def _facet_sums(values: np.ndarray, facet: np.ndarray, rows: int) -> np.ndarray:
     """Σ over the triangles of each facet, (..., T) → (..., K): a segment sum over the last
-    axis (the triangles come grouped by facet), not a product with a (T, K) incidence matrix,
+    axis (the triangles come sorted by facet), not a product with a (T, K) incidence matrix,
     which would hand a large product to a multi-threaded BLAS for a few thousand additions."""
     out = np.zeros((*values.shape[:-1], rows))
     if len(facet) == 0:
         return out
-    if np.any(facet[1:] < facet[:-1]):  # not grouped (cells built elsewhere): group them
+    if np.any(facet[1:] < facet[:-1]):  # not sorted (cells built elsewhere): sort them
         order = np.argsort(facet, kind="stable")
         values, facet = values[..., order], facet[order]
     start = np.flatnonzero(np.r_[True, facet[1:] != facet[:-1]])  # (F,) first triangle of each

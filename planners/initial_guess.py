@@ -23,6 +23,14 @@ kinematic defects.
   needs a feasible start on this problem (from the joint-space guess its QPs blow up).
 * :func:`ik_guess`: IK at p_I and p_F only, linear in joint space; violates v_1 = 0 and the
   board constraints between the end nodes.
+
+**g_F with the pinv polytope.** The zonotope's volume
+:math:`8 \sum_{i<j<k} \rho_i \rho_j \rho_k |\det(g_i, g_j, g_k)|` has a kink wherever two
+generators are parallel, and the seed's zeros (q_3 = q_5 = 0) make J_1 ∥ J_3 on the LWR: its
+board path would start exactly on the kink. For that problem every seed joint is moved by
+:data:`PINV_VOLUME_SEED_OFFSET_RAD` first (the guess still satisfies every equality). Measured
+on 12 pinv g_F plans at N = 10 (0°, 90°, 315°; both integrators and payloads): median 62 → 44
+iterations, and the one plan that needed a second start no longer does.
 """
 
 from __future__ import annotations
@@ -38,6 +46,8 @@ from rfp_sim.trajectory import Trajectory
 
 #: Seed of the IK (7-DoF arms) [rad]; joint 1 is replaced by the target's azimuth.
 SEED_CONFIGURATION = np.array([0.0, 0.4, 0.0, -1.6, 0.0, 0.8, 0.0])
+#: Offset of every seed joint [rad] for g_F with the pinv polytope (module docstring).
+PINV_VOLUME_SEED_OFFSET_RAD = 1e-3
 
 
 def seed_for(robot: Robot, target_m: np.ndarray) -> np.ndarray:
@@ -141,6 +151,9 @@ def board_path_guess(robot: Robot, problem: PlanningProblem) -> dict[str, np.nda
     ik = IkSolver(robot)
     p0, p1 = problem.task.p_start_m, problem.task.p_end_m
     q, seed = [], None
+    if problem.objective == "gF" and problem.polytope == "pinv":  # off the kink (module doc)
+        seed = np.clip(seed_for(robot, p0) + PINV_VOLUME_SEED_OFFSET_RAD, robot.limits.q_min,
+                       robot.limits.q_max)
     for s in timing(problem.num_points):
         seed = ik(p0 + s * (p1 - p0), seed=seed)
         q.append(seed)

@@ -133,3 +133,24 @@ def test_gf_restarts_from_the_ge_plan_when_the_ga_start_fails(monkeypatch, lwr):
     from_ge = plan(lwr, "gF", warm_start=plan(lwr, "gE", **options), **options)
     assert traj.meta.iterations == 3 + 7 + from_ge.meta.iterations
     assert np.allclose(traj.q, from_ge.q)
+
+
+def test_pinv_gf_starts_off_the_zonotope_kink(lwr):
+    """The board-path guess of the default seed has J_1 ∥ J_3 at its first node (a kink of the
+    pinv volume); the pinv g_F guess has no two parallel active columns at any node and still
+    puts the EE on p_I and p_F."""
+    from planners.initial_guess import board_path_guess
+
+    def smallest_sine(q: np.ndarray) -> float:
+        J = lwr.ee_jacobian(q)[:, list(active_columns(lwr))]
+        unit = J / np.linalg.norm(J, axis=0)
+        return min(float(np.linalg.norm(np.cross(unit[:, i], unit[:, j])))
+                   for i in range(unit.shape[1]) for j in range(i + 1, unit.shape[1]))
+
+    _, default = planning_problem(lwr, "gF", intervals=6, polytope="exact")
+    _, pinv = planning_problem(lwr, "gF", intervals=6, polytope="pinv")
+    assert smallest_sine(board_path_guess(lwr, default)["q"][:, 0]) < 1e-9
+    q = board_path_guess(lwr, pinv)["q"]
+    assert min(smallest_sine(qk) for qk in q.T) > 1e-4
+    for node, target in ((0, pinv.task.p_start_m), (-1, pinv.task.p_end_m)):
+        assert np.linalg.norm(lwr.ee_position(q[:, node]) - target) < 1e-8

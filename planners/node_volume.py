@@ -29,7 +29,8 @@ exact Hessian up to the O(h²) difference error.
 The qhull interior point is taken on the cone axis
 (:func:`~rfp_sim.polytope.halfspaces.ray_interior_points`, no LP); where the ray gives none
 (the apex is not interior: τ at a limit) :func:`~rfp_sim.polytope.volume.volume_gradient`
-finds one by its Chebyshev LP and that node's Hessian is left zero. An empty, flat or
+finds one by its Chebyshev LP and that node's Hessian is left zero, as it is where a
+difference meets a singular vertex (nearly coincident planes). An empty, flat or
 unbounded intersection has volume 0 and zero derivatives. The cones' rows are constants of
 the problem.
 """
@@ -181,8 +182,9 @@ class NodeVolumes:
                                                                           cone_b.shape[1]))],
                                axis=2).swapaxes(0, 1)  # (2P', S, K')
         rows_each = A_sel.shape[2]
-        _, gA, gb = cell_gradient(A_sel.reshape(2 * n, -1, rows.dim), b_sel.reshape(2 * n, -1),
-                                  self.cells)
+        with np.errstate(divide="ignore", invalid="ignore"):  # singular: handled below
+            _, gA, gb = cell_gradient(A_sel.reshape(2 * n, -1, rows.dim),
+                                      b_sel.reshape(2 * n, -1), self.cells)
         dV_dA = np.zeros((nodes, 2 * n, rows_each, rows.dim))
         dV_db = np.zeros((nodes, 2 * n, rows_each))
         dV_dA[sel] = gA.reshape(2 * n, len(sel), rows_each, rows.dim).swapaxes(0, 1)
@@ -191,6 +193,8 @@ class NodeVolumes:
         grads = np.asarray(self.maps.chain_differences(Zs, W)).reshape(P, nodes, 2 * n)
         for k in sel:
             block = ((grads[index, k, :n] - grads[index, k, n:]) / (2.0 * step[:, k])).T
+            if not np.all(np.isfinite(block)):  # a perturbed vertex's three rows became
+                continue  # singular (nearly coincident planes): no Hessian, as for an LP node
             self._hessians[k][np.ix_(index, index)] = 0.5 * (block + block.T)
         return self._hessians
 

@@ -202,15 +202,15 @@ def test_stage_jacobian_equals_casadis_jacobian_of_the_whole_graph(lwr, objectiv
 
 
 def test_pinv_volume_where_two_jacobian_columns_are_parallel(lwr):
-    """The board path's first pose has q_3 = q_5 = 0 up to rounding, so J_1 ∥ J_3: that pair's
-    pinv rows have a ≈ 0 and b = ±1e-16. Such a row is void, not a violated one (it once
-    made the node's set count as empty, volume 0): the callback's volume at the two first
-    nodes of the planner's initial guess equals the V-rep pipeline's."""
+    """The default board path's first pose has q_3 = q_5 = 0 up to rounding, so J_1 ∥ J_3:
+    that pair's pinv rows have a ≈ 0 and b = ±1e-16. Such a row is void, not a violated one
+    (it once made the node's set count as empty, volume 0): the callback's volume at the two
+    first nodes of that guess equals the V-rep pipeline's."""
     from planners.api import planning_problem
     from planners.baseline import pipeline_volume
     from planners.initial_guess import board_path_guess
 
-    _, problem = planning_problem(lwr, "gF", intervals=3, polytope="pinv", one_sided=False)
+    _, problem = planning_problem(lwr, "gE", intervals=3)  # the default seed (not pinv g_F's)
     guess = board_path_guess(lwr, problem)
     lim = lwr.limits
     q_sym, tau_sym = cs.SX.sym("q", 7), cs.SX.sym("tau", 7)

@@ -26,6 +26,7 @@ from typing import IO
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
+from rfp_sim.interrupts import raise_if_interrupted
 
 #: Permissions of a finished file (``mkstemp`` creates its temporary file as 0o600).
 FILE_MODE = 0o644
@@ -82,6 +83,7 @@ def atomic_path(path: PathLike) -> Iterator[Path]:
         raise OutputError(f"cannot write {target}: {_reason(e)}") from e
     try:
         yield Path(tmp)
+        raise_if_interrupted()  # a signal whose exception an extension swallowed: no file
         _check_target(target)  # it may have appeared meanwhile
         os.chmod(tmp, FILE_MODE)
         os.replace(tmp, target)

@@ -156,6 +156,17 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
     return code
 
 
+def raise_if_interrupted() -> None:
+    """Raise :class:`Interrupted` if a signal arrived under :func:`guarded` but its exception
+    was swallowed. CasADi's SWIG conversions catch whatever a Python function they call
+    raises (``DM_from_array`` while adam builds the symbolic dynamics), KeyboardInterrupt
+    included, and the command would run on to the end. Called where that would do harm: as a
+    :func:`deferred_signals` block (a solve) begins and before
+    :func:`rfp_sim.fileio.atomic_path` puts a file in place."""
+    if _state["guarded"] and _state["signal"]:
+        raise Interrupted(_state["signal"])
+
+
 _pending: list[int] = []
 
 
@@ -176,6 +187,7 @@ def deferred_signals() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    raise_if_interrupted()
     held: dict[int, Callable[[int, FrameType | None], object]] = {
         int(sig): h for sig in _SIGNALS if callable(h := signal.getsignal(sig))}
 

@@ -66,3 +66,48 @@ def test_a_sigint_during_inverse_kinematics_waits_for_the_solver(lwr):
     ik.solver = real
     q = ik(target)  # nothing pending afterwards: the next solve runs as usual
     assert abs(lwr.ee_position(q) - target).max() < 1e-6
+
+
+def test_a_swallowed_interrupt_still_stops_the_command_before_it_writes(tmp_path, capsys):
+    """CasADi's SWIG conversions swallow a KeyboardInterrupt raised inside a Python function
+    they call, so a command could run on to the end and write its output after a Ctrl-C. The
+    next solve (a deferred_signals block) or file (atomic_path) raises it again: the command
+    ends 130 with one line and leaves no file."""
+    import numpy as np
+
+    from rfp_sim.fileio import atomic_path
+    from rfp_sim.interrupts import guarded
+
+    reached = []
+
+    def command() -> int:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            sum(range(10000))  # the handler raises here, between bytecodes
+        except KeyboardInterrupt:
+            reached.append("swallowed")  # what CasADi's typemap does with it
+        with atomic_path(tmp_path / "out.npy") as tmp, open(tmp, "wb") as f:
+            np.save(f, np.zeros(3))
+        reached.append("wrote")
+        return 0
+
+    before = signal.getsignal(signal.SIGINT)
+    assert guarded("prog", command) == 130
+    assert reached == ["swallowed"]
+    assert list(tmp_path.iterdir()) == []
+    assert capsys.readouterr().err.strip() == "prog: interrupted"
+    assert signal.getsignal(signal.SIGINT) is before
+    reached.clear()
+
+    def solve() -> int:  # and a solve does not start either
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            sum(range(10000))
+        except KeyboardInterrupt:
+            reached.append("swallowed")
+        with deferred_signals():
+            reached.append("solving")
+        return 0
+
+    assert guarded("prog", solve) == 130
+    assert reached == ["swallowed"]

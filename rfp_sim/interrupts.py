@@ -42,7 +42,7 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _WORDS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
 #: Script names whose start-up installs the handlers (``python -m`` shows ``-m`` meanwhile).
 _ENTRY_POINTS = ("-m", "rfp-sim")
-_state: dict = {"prog": "rfp-sim", "guarded": 0, "signal": 0}
+_state: dict = {"prog": "rfp-sim", "guarded": 0, "signal": 0, "handled": 0}
 
 
 class Interrupted(KeyboardInterrupt):
@@ -126,7 +126,7 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
     install(prog)
     one_line_warnings()
     _state["guarded"] += 1
-    _state["signal"] = 0
+    _state["signal"] = _state["handled"] = 0
     code, prog_now = 0, prog
     try:
         code = int(command() or 0)
@@ -163,8 +163,14 @@ def raise_if_interrupted() -> None:
     included, and the command would run on to the end. Called where that would do harm: as a
     :func:`deferred_signals` block (a solve) begins and before
     :func:`rfp_sim.fileio.atomic_path` puts a file in place."""
-    if _state["guarded"] and _state["signal"]:
+    if _state["guarded"] and _state["signal"] and not _state["handled"]:
         raise Interrupted(_state["signal"])
+
+
+def interrupt_handled() -> None:
+    """Tell :func:`raise_if_interrupted` that the command caught the interrupt on purpose and
+    winds down itself (``rfp-sim study`` writes the finished episodes, then reports)."""
+    _state["handled"] = 1
 
 
 _pending: list[int] = []

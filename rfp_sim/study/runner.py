@@ -26,6 +26,7 @@ from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import load_robot, load_trajectory
 from rfp_sim.errors import RfpSimError
 from rfp_sim.fileio import write_json_atomic
+from rfp_sim.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
 from rfp_sim.study.plots import failure_rate_plot, sweep_polar_plot
 from rfp_sim.study.prediction import predicted_peak_n
@@ -116,6 +117,7 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
             bar.update(1)
     except KeyboardInterrupt:
         interrupted = True
+        interrupt_handled()  # the finished episodes are written below, then reported
     finally:
         bar.close()
         store.close()

@@ -24,11 +24,13 @@ from planners.transcription import CallRows, Transcription
 
 
 class Call(NamedTuple):
-    """One call of a group: its rows, its stacked argument z (nz,) and T = ∂z/∂x (nz, nx)."""
+    """One call of a group: its rows, its stacked argument z (nz,), T = ∂z/∂x (nz, nx) and
+    ∂c/∂x (size, nx) of its affine part c (None without one)."""
 
     rows: CallRows
     z: cs.SX
     T: cs.DM
+    affine_jacobian: cs.DM | None
 
 
 class CallGroups(NamedTuple):
@@ -47,16 +49,19 @@ def affine_map(z: cs.SX, x: cs.SX) -> cs.DM | None:
 
 
 def group_calls(nlp: Transcription) -> CallGroups:
-    """The calls whose arguments and affine part are affine in x, by node function."""
+    """The calls whose arguments and affine part are affine in x, by node function (built
+    once per solver and shared by :mod:`planners.stage_jacobian` and
+    :mod:`planners.stage_hessian`: the affinity checks differentiate every call)."""
     x_sx = nlp.x
     covered = np.zeros(nlp.g.shape[0], dtype=bool)
     groups: dict[int, list[Call]] = {}
     for call in nlp.calls:
         z = cs.vertcat(*[cs.vec(a) for a in call.args])
         T = affine_map(z, x_sx)
-        if T is None or (call.affine is not None and affine_map(call.affine, x_sx) is None):
+        C = None if call.affine is None else affine_map(call.affine, x_sx)
+        if T is None or (call.affine is not None and C is None):
             continue  # not of the form: left to the generic derivatives of the rest
-        groups.setdefault(id(call.fn), []).append(Call(call, z, T))
+        groups.setdefault(id(call.fn), []).append(Call(call, z, T, C))
         covered[call.start:call.start + call.size] = True
     return CallGroups(tuple(tuple(g) for g in groups.values()),
                       np.flatnonzero(~covered).tolist())

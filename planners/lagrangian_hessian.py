@@ -17,6 +17,7 @@ from typing import Any
 
 import casadi as cs
 
+from planners.call_groups import CallGroups
 from planners.stage_hessian import constraint_hessian
 from planners.transcription import Transcription
 
@@ -29,9 +30,11 @@ def objective_hessian(x: Symbolic, f: Symbolic) -> cs.Function:
     return cs.Function("hess_f", [x], [cs.hessian(f, x)[0]])
 
 
-def lagrangian_hessian(nlp: Transcription, x: Symbolic, f: Symbolic) -> cs.Function:
-    """``hess_lag`` (x, p, lam_f, lam_g) → triu ∇²L for the NLP (x, f, nlp.g)."""
-    hess_f, hess_g = objective_hessian(x, f), constraint_hessian(nlp)
+def lagrangian_hessian(nlp: Transcription, x: Symbolic, f: Symbolic,
+                       calls: CallGroups | None = None) -> cs.Function:
+    """``hess_lag`` (x, p, lam_f, lam_g) → triu ∇²L for the NLP (x, f, nlp.g); ``calls`` as
+    for :func:`~planners.stage_hessian.constraint_hessian`."""
+    hess_f, hess_g = objective_hessian(x, f), constraint_hessian(nlp, calls)
     x_mx, p = cs.MX.sym("x", x.shape[0]), cs.MX.sym("p", 0, 1)
     lam_f, lam_g = cs.MX.sym("lam_f"), cs.MX.sym("lam_g", nlp.g.shape[0])
     hess = lam_f * hess_f(x_mx) + hess_g(x_mx, lam_g)

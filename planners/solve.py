@@ -73,6 +73,7 @@ from dataclasses import replace
 import casadi as cs
 import numpy as np
 
+from planners.call_groups import group_calls
 from planners.initial_guess import board_path_guess, warm_start_guess
 from planners.lagrangian_hessian import lagrangian_hessian
 from planners.objectives import build_objective
@@ -129,6 +130,7 @@ def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
                    watch: IterationWatch, max_iter: int | None = None) -> dict:
     problem = nlp.problem
     opts: dict = {"print_time": False, "iteration_callback": watch}
+    calls = group_calls(nlp)  # once, for the constraints' Jacobian and Hessian
     if problem.solver == "ipopt":
         ipopt = {"print_level": 0, "sb": "yes",
                  "max_iter": int(problem.max_iter if max_iter is None else max_iter),
@@ -137,9 +139,9 @@ def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
             ipopt.update(hessian_approximation="limited-memory", limited_memory_max_history=10,
                          **(PAPER_STOP if problem.baseline == "paper" else LIMITED_MEMORY_STOP))
         opts["ipopt"] = ipopt
-        opts["jac_g"] = constraint_jacobian(nlp)
+        opts["jac_g"] = constraint_jacobian(nlp, calls)
         if "hessian_approximation" not in ipopt:
-            opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"])
+            opts["hess_lag"] = lagrangian_hessian(nlp, nlp_dict["x"], nlp_dict["f"], calls)
         return opts
     opts.update(qpsol="daqp", max_iter=int(problem.max_iter), print_header=False,
                 print_iteration=False, print_status=False, tol_pr=1e-10,
@@ -148,10 +150,10 @@ def solver_options(nlp: Transcription, term: ObjectiveTerm, nlp_dict: dict,
     if term.limited_memory or problem.hessian == "limited-memory":
         opts["hessian_approximation"] = "limited-memory"
         opts["lbfgs_memory"] = 10
-    opts["jac_fg"] = objective_constraint_jacobian(nlp, nlp_dict["x"], nlp_dict["f"])
+    opts["jac_fg"] = objective_constraint_jacobian(nlp, nlp_dict["x"], nlp_dict["f"], calls)
     if "hessian_approximation" not in opts:
         opts["hess_lag"] = ConvexifiedHessian(nlp_dict["x"], nlp_dict["f"], nlp_dict["g"],
-                                              constraint_hessian(nlp),
+                                              constraint_hessian(nlp, calls),
                                               nlp.lbg == nlp.ubg, nlp.lbx, nlp.ubx)
     return opts
 

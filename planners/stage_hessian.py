@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import casadi as cs
 
-from planners.call_groups import Call, call_multipliers, group_calls, stacked_inputs
+from planners.call_groups import Call, CallGroups, call_multipliers, group_calls, stacked_inputs
 from planners.transcription import Transcription
 
 
@@ -29,8 +29,9 @@ def _node_hessian(fn: cs.Function) -> cs.Function:
     return cs.Function(f"hess_{fn.name()}", [z, mu], [cs.hessian(cs.dot(mu, out), z)[0]])
 
 
-def constraint_hessian(nlp: Transcription) -> cs.Function:
-    """``hess_g`` (x, lam_g) → ∇²_xx (λᵀ g(x)) (nx, nx), full symmetric.
+def constraint_hessian(nlp: Transcription, calls: CallGroups | None = None) -> cs.Function:
+    """``hess_g`` (x, lam_g) → ∇²_xx (λᵀ g(x)) (nx, nx), full symmetric; ``calls`` are
+    :func:`~planners.call_groups.group_calls` of ``nlp`` (found here if not given).
 
     The calls of one node function are evaluated together (``map``); the result is an MX
     function of SX pieces.
@@ -39,7 +40,7 @@ def constraint_hessian(nlp: Transcription) -> cs.Function:
     nx, ng = x_sx.shape[0], g.shape[0]
     lam_sx = cs.SX.sym("lam_g", ng)
     x, lam = cs.MX.sym("x", nx), cs.MX.sym("lam_g", ng)
-    calls = group_calls(nlp)
+    calls = group_calls(nlp) if calls is None else calls
     hessian = cs.MX(nx, nx)
     for group in calls.groups:
         hessian = hessian + _group_hessian(group, x_sx, lam_sx, x, lam)

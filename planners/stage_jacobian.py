@@ -21,7 +21,7 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.call_groups import Call, group_calls, stacked_inputs
+from planners.call_groups import Call, CallGroups, group_calls, stacked_inputs
 from planners.lagrangian_hessian import Symbolic
 from planners.transcription import Transcription
 
@@ -46,18 +46,19 @@ def _group_jacobian(group: tuple[Call, ...], x_sx: cs.SX, x: cs.MX, ng: int) -> 
         rows = slice(c.rows.start, c.rows.start + c.rows.size)
         cols = slice(i * outputs, (i + 1) * outputs)
         place[rows, cols] = np.eye(outputs) if c.rows.weights is None else c.rows.weights
-        if c.rows.affine is not None:
-            affine[rows, :] = cs.evalf(cs.jacobian(c.rows.affine, x_sx))
+        if c.affine_jacobian is not None:
+            affine[rows, :] = c.affine_jacobian
     T_all = cs.sparsify(cs.vertcat(*[c.T for c in group]))  # (nz·m, nx), constant
     return cs.mtimes(cs.sparsify(cs.DM(place)), cs.mtimes(blocks, T_all)) + cs.sparsify(affine)
 
 
-def constraint_jacobian(nlp: Transcription) -> cs.Function:
-    """``jac_g`` (x, p) → (g, ∂g/∂x) for the NLP (nlp.x, ·, nlp.g), an MX function."""
+def constraint_jacobian(nlp: Transcription, calls: CallGroups | None = None) -> cs.Function:
+    """``jac_g`` (x, p) → (g, ∂g/∂x) for the NLP (nlp.x, ·, nlp.g), an MX function; ``calls``
+    are :func:`~planners.call_groups.group_calls` of ``nlp`` (found here if not given)."""
     x_sx, g = nlp.x, nlp.g
     nx, ng = x_sx.shape[0], g.shape[0]
     x, p = cs.MX.sym("x", nx), cs.MX.sym("p", 0, 1)
-    calls = group_calls(nlp)
+    calls = group_calls(nlp) if calls is None else calls
     jac = cs.MX(ng, nx)
     for group in calls.groups:
         jac = jac + _group_jacobian(group, x_sx, x, ng)
@@ -70,11 +71,12 @@ def constraint_jacobian(nlp: Transcription) -> cs.Function:
     return cs.Function("jac_g", [x, p], [g_mx, jac], ["x", "p"], ["g", "jac_g_x"])
 
 
-def objective_constraint_jacobian(nlp: Transcription, x: Symbolic, f: Symbolic) -> cs.Function:
+def objective_constraint_jacobian(nlp: Transcription, x: Symbolic, f: Symbolic,
+                                  calls: CallGroups | None = None) -> cs.Function:
     """``jac_fg`` (x, p) → (f, ∇f, g, ∂g/∂x) for ``sqpmethod``: the objective's gradient from
     its own graph (SX, or MX through g_F's callbacks), the constraints' as above."""
     grad_f = cs.Function("grad_f", [x], [f, cs.gradient(f, x)])
-    jac_g = constraint_jacobian(nlp)
+    jac_g = constraint_jacobian(nlp, calls)
     x_mx, p = cs.MX.sym("x", x.shape[0]), cs.MX.sym("p", 0, 1)
     f_val, grad = grad_f(x_mx)
     g_val, jac = jac_g(x_mx, p)

@@ -57,7 +57,7 @@ board-path start reached 500 iterations and the g_A start converged; from 270°,
 ``iterations`` and ``solve_time_s`` then include the failed attempts; if all fail, the first
 failure is raised. With IPOPT the first start stops after
 :data:`GF_FIRST_START_MAX_ITER` iterations (or ``max_iter`` if smaller): on the benchmark's 80
-g_F plans every first start that converged did so within 105 iterations, and those that did
+g_F plans every first start that converged did so within 123 iterations, and those that did
 not were still stalled at 500.
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the

@@ -120,12 +120,13 @@ class NodeVolumes:
     Hessians (nodes, P, P) on demand (the line search needs values only)."""
 
     def __init__(self, Z: np.ndarray, rows: NodeRows, maps: NodeMaps,
-                 cone_rows: list[tuple[np.ndarray, np.ndarray]], cones: list[Cone]) -> None:
-        self.Z, self.node_rows, self.maps, self.cone_rows = Z, rows, maps, cone_rows
+                 cone_rows: tuple[np.ndarray, np.ndarray], cones: list[Cone]) -> None:
+        """``cone_rows``: each node's cone rows, A (nodes, C, m) and b (nodes, C)."""
+        self.Z, self.node_rows, self.maps = Z, rows, maps
         nodes = Z.shape[1]
         A, b = rows.split(np.asarray(maps.rows_nodes(Z)).T)  # (nodes, K, m), (nodes, K)
-        self.A = np.concatenate([A, np.stack([c[0] for c in cone_rows])], axis=1)  # (nodes, K', m)
-        self.b = np.concatenate([b, np.stack([c[1] for c in cone_rows])], axis=1)
+        self.A = np.concatenate([A, cone_rows[0]], axis=1)  # (nodes, K', m): the cones' last
+        self.b = np.concatenate([b, cone_rows[1]], axis=1)
         axes = np.stack([c.axis for c in cones])  # (nodes, m)
         points, ok = _ray_points(self.A, self.b, axes)
         dV_dA, dV_db = np.zeros_like(self.A), np.zeros_like(self.b)
@@ -170,17 +171,12 @@ class NodeVolumes:
         pert[index, :, n + np.arange(n)] -= step
         Zs = pert.reshape(P, -1)  # (P, nodes·2P'), node-major
         A, b = rows.split(np.asarray(self.maps.rows_differences(Zs)).T)  # (nodes·2P', K, m)
-        A = A.reshape(nodes, 2 * n, *A.shape[1:])
-        b = b.reshape(nodes, 2 * n, -1)
-        sel = self.cell_nodes
-        cone_A = np.stack([self.cone_rows[k][0] for k in sel])  # (S, C, m)
-        cone_b = np.stack([self.cone_rows[k][1] for k in sel])
-        A_sel = np.concatenate([A[sel], np.broadcast_to(cone_A[:, None], (len(sel), 2 * n,
-                                                                          *cone_A.shape[1:]))],
-                               axis=2).swapaxes(0, 1)  # (2P', S, K', m)
-        b_sel = np.concatenate([b[sel], np.broadcast_to(cone_b[:, None], (len(sel), 2 * n,
-                                                                          cone_b.shape[1]))],
-                               axis=2).swapaxes(0, 1)  # (2P', S, K')
+        sel, K = self.cell_nodes, rows.rows
+        # the nodes' full rows at each difference: the perturbed K rows, then the cones'
+        A_sel = np.repeat(self.A[sel][None], 2 * n, axis=0)  # (2P', S, K', m)
+        b_sel = np.repeat(self.b[sel][None], 2 * n, axis=0)  # (2P', S, K')
+        A_sel[:, :, :K] = A.reshape(nodes, 2 * n, K, rows.dim)[sel].swapaxes(0, 1)
+        b_sel[:, :, :K] = b.reshape(nodes, 2 * n, K)[sel].swapaxes(0, 1)
         rows_each = A_sel.shape[2]
         with np.errstate(divide="ignore", invalid="ignore"):  # singular: handled below
             _, gA, gb = cell_gradient(A_sel.reshape(2 * n, -1, rows.dim),

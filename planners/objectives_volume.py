@@ -54,7 +54,9 @@ class VolumeCallback(cs.Callback):
         self.rows, self.cones, self.counter = rows, list(cones), counter
         self.nodes = len(self.cones)
         self.size = rows.size * self.nodes  # P · nodes
-        self.cone_rows = [cone.halfspaces() for cone in self.cones]
+        halfspaces = [cone.halfspaces() for cone in self.cones]
+        self.cone_rows = (np.stack([h[0] for h in halfspaces]),  # (nodes, C, m), (nodes, C)
+                          np.stack([h[1] for h in halfspaces]))
         self.maps = NodeMaps.build(rows, self.nodes)
         mask = np.zeros((rows.size, rows.size))
         mask[np.ix_(rows.active, rows.active)] = 1.0

@@ -34,7 +34,12 @@ from rfp_sim.polytope.force import (
     pinv_frame,
     residual_halfspaces,
 )
-from rfp_sim.polytope.halfspaces import convex_hull, row_norms, violated_zero_rows
+from rfp_sim.polytope.halfspaces import (
+    convex_hull,
+    row_distances,
+    row_norms,
+    violated_zero_rows,
+)
 from rfp_sim.polytope.pinv_ball import minors_ball
 from rfp_sim.polytope.zonotope import frame_ball
 
@@ -48,10 +53,7 @@ class Ball(NamedTuple):
 
 def halfspace_ball(A: np.ndarray, b: np.ndarray) -> Ball:
     """Origin-centred ball of a batched H-rep; A (..., K, m), b (..., K) → radius (...)."""
-    norms, used = row_norms(A)  # (..., K)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        distance = np.where(used, b / np.where(used, norms, 1.0),
-                            np.where(violated_zero_rows(b, used), -np.inf, np.inf))  # (..., K)
+    norms, _, distance = row_distances(A, b)  # (..., K)
     batch = distance.reshape(-1, distance.shape[-1])  # (M, K)
     points = np.arange(batch.shape[0])
     worst = batch.argmin(axis=-1)  # (M,)

@@ -59,6 +59,17 @@ def violated_zero_rows(b: np.ndarray, used: np.ndarray) -> np.ndarray:
     return ~used & (b < -ZERO_ROW_RTOL * scale)
 
 
+def row_distances(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row norms and used mask (:func:`row_norms`) and the rows' distances b_i / ‖a_i‖ from
+    the origin (..., K); a negligible row's is −inf when it empties the set
+    (:func:`violated_zero_rows`), +inf when it is void."""
+    norms, used = row_norms(A)  # (..., K)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distance = np.where(used, b / np.where(used, norms, 1.0),
+                            np.where(violated_zero_rows(b, used), -np.inf, np.inf))
+    return norms, used, distance
+
+
 def rows_in_use(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     """Rows that constrain, and whether a negligible row makes the set empty
     (:func:`violated_zero_rows`)."""
@@ -109,10 +120,8 @@ def ray_interior_points(A: np.ndarray, b: np.ndarray,
     limit), the ray never leaves the set, or the best slack is below
     ``FLAT_RTOL * (1 + t_exit)``.
     """
-    norms, used = row_norms(A)  # (..., K)
+    norms, used, offset = row_distances(A, b)  # (..., K)
     safe = np.where(used, norms, 1.0)
-    offset = np.where(used, b / safe, np.where(violated_zero_rows(b, used), -np.inf,
-                                               np.inf))  # (..., K)
     slope = np.where(used, (A @ direction) / safe, 0.0)  # (..., K)
     with np.errstate(divide="ignore", invalid="ignore"):
         exit_t = np.min(np.where(slope > 0.0, offset / np.where(slope > 0.0, slope, 1.0),

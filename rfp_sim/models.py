@@ -140,6 +140,11 @@ def _ee_frame_body(root: mjcf.RootElement, site: mjcf.Element) -> str:
     return EE_FRAME_BODY
 
 
+def _one_line(error: Exception) -> str:
+    """MuJoCo's multi-line compiler message as one line, its lines joined by "; "."""
+    return "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
+
+
 def compose(
     robot: str | os.PathLike[str] = DEFAULT_ROBOT,
     *,
@@ -166,8 +171,7 @@ def compose(
     try:
         raw = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as e:
-        detail = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
-        raise ModelFileError(f"MuJoCo cannot compile {path}: {detail}") from e
+        raise ModelFileError(f"MuJoCo cannot compile {path}: {_one_line(e)}") from e
     # what error messages name: the file, or the variant and the files it is made of
     where = path if variant is None else Path(f"{variant.name} ({path.name} with "
                                               f"{variant.path.name})")
@@ -224,8 +228,8 @@ def compose(
     try:
         model = mujoco.MjModel.from_xml_string(xml, assets)
     except ValueError as e:
-        detail = "; ".join(line.strip() for line in str(e).splitlines() if line.strip())
-        raise ModelFileError(f"the composed model of {where} does not compile: {detail}") from e
+        raise ModelFileError(f"the composed model of {where} does not compile: "
+                             f"{_one_line(e)}") from e
 
     prefix = f"{name}/"
     return ComposedModel(

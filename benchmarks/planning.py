@@ -16,10 +16,11 @@ iteration caps.
 **g_F over the direction grid** (:func:`gf_direction_grid`, run by ``--gf-grid``): the cone
 from every side 0:360:45 and from above and below, both polytope methods, both integrators,
 with and without the 2 kg payload, N = 10. Per plan: solve status, seconds (build and solve,
-wall and CPU of the process), iterations, attempts (2 when the second start from the g_A plan
-was needed), and the volume [N³] of the residual polytope within the expected cone C and
-within the reversed cone −C, summed over the nodes; the summary counts converged plans per
-method/integrator/payload and lists the failures. A line per plan goes to stderr as it ends.
+wall and CPU of the process), iterations, attempts (2 when the start from the g_A plan
+was needed, 3 when the g_E plan's was too), and the volume [N³] of the residual polytope
+within the expected cone C and within the reversed cone −C, summed over the nodes; the
+summary counts converged plans per method/integrator/payload (and those within 3 s of CPU)
+and lists the failures. A line per plan goes to stderr as it ends.
 ``specialisation`` pairs opposite directions d, −d: the g_F(d) plan's volume in C(d) against
 the g_F(−d) plan's volume in C(d). If the g_F(d) plan is the better one at its own cone while
 it still holds more in −C than in C, the imbalance is the objective's (the physics), not a
@@ -202,6 +203,7 @@ def gf_direction_grid(intervals: int, workers: int = 2) -> dict:
                    for r in rows if not r["success"]],
         "median_cpu_s": float(np.median([r["cpu_s"] for r in done])) if done else None,
         "max_cpu_s": float(max(r["cpu_s"] for r in done)) if done else None,
+        "cpu_s_within_3": f"{sum(r['success'] and r['cpu_s'] <= 3.0 for r in rows)}/{len(rows)}",
         "median_solve_s": float(np.median([r["solve_s"] for r in done])) if done else None,
         "max_solve_s": float(max(r["solve_s"] for r in done)) if done else None,
         "own_plan_best_at_own_cone": f"{sum(p['own_plan_is_best_at_its_cone'] for p in pairs)}"

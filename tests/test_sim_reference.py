@@ -1,18 +1,18 @@
-"""``simulate`` reproduces, bit for bit, the arrays it gave before the stepping core
-(:class:`rfp_sim.sim.ClosedLoop`) was split out of it.
+"""``simulate`` reproduces the arrays of seven reference runs, to floating-point reordering.
 
-``tests/data/sim_reference.json`` holds a SHA-256 of every array of seven runs recorded with the
-earlier single-loop ``simulate`` (commit 0eaab57): a planned g_E under the paper's impulse,
-random pushes with noise, a runaway and a MuJoCo-instability divergence, feedforward PD with a
-4 ms zero-order hold and an unknown payload, a run without margins or the half-step reference,
-and the planar arm under a constant force. ``sim_reference_rows.npz`` keeps every 25th row of a
-few arrays (to show where a mismatch starts) and the random run's force table (so a later change
-of how pushes are drawn does not move this test); the g_E plan is stored as a trajectory file.
+The runs: a planned g_E under the paper's impulse, random pushes with noise, a runaway and a
+MuJoCo-instability divergence, feedforward PD with a 4 ms zero-order hold and an unknown
+payload, a run without margins or the half-step reference, and the planar arm under a constant
+force. ``tests/data/sim_reference.json`` holds each run's step counts and divergence verdict
+(compared exactly); ``sim_reference_rows.npz`` holds every ``EVERY``-th row of every array the
+log has (compared with the tolerances below) and the random run's force table, so a later
+change of how pushes are drawn does not move this test. The g_E plan is stored as a trajectory
+file. ``tests/data/make_sim_reference.py`` regenerates both files when a change of behaviour is
+intended.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -29,6 +29,15 @@ from rfp_sim.trajectory import Trajectory
 DATA = Path(__file__).parent / "data"
 REFERENCE = json.loads((DATA / "sim_reference.json").read_text())
 ROWS = np.load(DATA / "sim_reference_rows.npz")
+EVERY = 10  # rows kept per array: enough to show where a mismatch starts, small enough to ship
+
+# The same code on another CPU (or another BLAS/MuJoCo build of the same version) may order
+# floating-point sums differently, which moves results by a few ulp (2e-16 absolute was seen
+# on an AVX-512 EPYC). The closed loop is stable, so such differences stay near rounding size;
+# in the runaway run they grow by the loop's divergence, still far below 1e-9 of each array's
+# scale before the divergence stop. A real change of behaviour moves values by far more.
+RTOL = 1e-9
+ATOL_OF_SCALE = 1e-9  # absolute tolerance, as a share of the array's largest finite |value|
 
 
 class Table(Disturbance):
@@ -42,10 +51,6 @@ class Table(Disturbance):
         return np.where((rows < len(self.forces))[:, None],
                         self.forces[np.minimum(rows, len(self.forces) - 1)], 0.0)
 
-
-def _digest(a: np.ndarray) -> str:
-    a = np.ascontiguousarray(a)
-    return hashlib.sha256(str(a.dtype).encode() + str(a.shape).encode() + a.tobytes()).hexdigest()
 
 
 def _ct(robot: Robot) -> ComputedTorque:
@@ -78,6 +83,21 @@ def _run(name: str, lwr: Robot, robot_of):
                     Constant(180.0, 40.0), SimConfig(duration_s=0.5))
 
 
+def _assert_close(actual: np.ndarray, reference: np.ndarray, key: str) -> None:
+    """Booleans, integers and non-finite entries exactly; floats to ``RTOL`` and a share of
+    the array's scale (see the module's tolerance note)."""
+    assert actual.shape == reference.shape, key
+    if actual.dtype.kind != "f":
+        np.testing.assert_array_equal(actual, reference, err_msg=key)
+        return
+    finite = np.isfinite(reference)
+    np.testing.assert_array_equal(np.isfinite(actual), finite, err_msg=f"{key}: non-finite")
+    np.testing.assert_array_equal(actual[~finite], reference[~finite], err_msg=key)
+    scale = float(np.max(np.abs(reference[finite]), initial=0.0))
+    np.testing.assert_allclose(actual[finite], reference[finite], rtol=RTOL,
+                               atol=ATOL_OF_SCALE * scale, err_msg=key)
+
+
 @pytest.mark.parametrize("name", sorted(REFERENCE))
 def test_simulate_arrays_are_unchanged(name, lwr, robot_of):
     ref = REFERENCE[name]
@@ -85,8 +105,8 @@ def test_simulate_arrays_are_unchanged(name, lwr, robot_of):
     assert (log.steps_completed, log.steps_planned, log.diverged, log.divergence_reason) == \
         (ref["steps_completed"], ref["steps_planned"], ref["diverged"], ref["divergence_reason"])
     arrays = log.arrays()
-    for key in ("q", "tau_cmd", "margin_exact_n"):
-        np.testing.assert_array_equal(arrays[key][::25], ROWS[f"{name}/{key}"], err_msg=key)
-    assert set(ref["hashes"]) <= set(arrays)  # arrays added since (directional margins) are new
-    changed = [k for k, h in ref["hashes"].items() if _digest(arrays[k]) != h]
-    assert not changed, f"arrays differ from the recorded run: {changed}"
+    stored = {key.split("/", 1)[1] for key in ROWS.files if key.startswith(f"{name}/")}
+    stored.discard("f_ext_table")
+    assert stored == set(arrays), "the log's arrays differ from the reference's (regenerate?)"
+    for key in sorted(stored):
+        _assert_close(arrays[key][::EVERY], ROWS[f"{name}/{key}"], key)

@@ -2,7 +2,7 @@
 
 A two-link arm beside N static boxes (each body with an ``<inertial>`` and an unnamed geom).
 dm_control names an unnamed element while writing the XML by scanning all elements of its kind,
-so composing is quadratic in N; :func:`rfp_sim.models.compose` names them in one pass first.
+so composing is quadratic in N; :func:`rfp_sim.model.compose.compose` names them in one pass first.
 Both are timed side by side in one run (``--sizes``); ``ratio`` is unnamed / named.
 
     python benchmarks/model_loading.py --json --sizes 250 500 1000
@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from unittest import mock
 
-from rfp_sim import models
+from rfp_sim.model import compose as models
 
 
 def scene(n_static: int) -> str:

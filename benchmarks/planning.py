@@ -6,7 +6,7 @@
 gradient evaluations and each run's convergence status (``convergence``, ``all_converged``);
 ``--sqp-lbfgs`` adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode
 (finite-difference gradients of the V-rep → qhull → LP pipeline, IPOPT with L-BFGS and the
-acceptable-level stop of :mod:`planners.solve`, ``--paper-max-iter`` iterations; both in
+acceptable-level stop of :mod:`planners.solve.single`, ``--paper-max-iter`` iterations; both in
 ``paper_faithful_settings``) and the ratio of its solve time to the exact-derivative g_E's
 (IPOPT), both measured in this run (``gE_time_ratio_both_converged`` says whether both
 converged).
@@ -29,7 +29,7 @@ local optimum.
 
 from __future__ import annotations
 
-from rfp_sim.blas_threads import single_threaded_blas
+from rfp_sim.process.blas_threads import single_threaded_blas
 
 single_threaded_blas()  # before NumPy and CasADi load OpenBLAS, as the command line does
 
@@ -43,8 +43,8 @@ import numpy as np  # noqa: E402
 
 from planners import OBJECTIVES, plan  # noqa: E402
 from rfp_sim.errors import PlanningFailed  # noqa: E402
-from rfp_sim.models import DEFAULT_ROBOT  # noqa: E402
-from rfp_sim.robot import Robot  # noqa: E402
+from rfp_sim.model.compose import DEFAULT_ROBOT  # noqa: E402
+from rfp_sim.model.robot import Robot  # noqa: E402
 
 #: Paper, Table 1 (Knitro, i7-6700K, no payload, interior point) [s], for reference.
 PAPER_IP_SECONDS = {"gA": 0.07, "gB": 0.08, "gC": 0.11, "gD": 150.46, "gE": 261.66,
@@ -108,8 +108,8 @@ def paper_faithful_rows(intervals: int, cap: int) -> list[dict]:
 
 def paper_faithful_settings(cap: int) -> dict:
     """How the paper-faithful rows were solved and when they count as converged."""
-    from planners.baseline import FD_STEP
-    from planners.solve import PAPER_STOP
+    from planners.objectives.paper_baseline import FD_STEP
+    from planners.solve.single import PAPER_STOP
 
     return {"solver": "ipopt", "hessian": "limited-memory, history 10",
             "objective_gradient": f"forward differences, step {FD_STEP:g}, one node per call",
@@ -125,8 +125,8 @@ GF_DIRECTIONS: tuple[tuple[str, object], ...] = (
 
 def _gf_row(task: tuple) -> dict:
     """One g_F plan of the grid and its expected / reversed cone volumes."""
-    from planners.ball_rows import active_columns
-    from rfp_sim.margins import node_torques
+    from planners.objectives.ball_rows import active_columns
+    from rfp_sim.plan.margins import node_torques
     from rfp_sim.polytope import Cone, cone_volume
 
     label, direction, method, integrator, payload, intervals = task

@@ -24,12 +24,12 @@ import numpy as np
 from timing import best_of
 
 from controllers import ComputedTorque, design_gains
-from rfp_sim.disturbances import Impulse
-from rfp_sim.models import DEFAULT_ROBOT
+from rfp_sim.disturbance.profiles import Impulse
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
-from rfp_sim.robot import Robot
 from rfp_sim.sim import SimConfig, simulate
-from rfp_sim.trajectory import Trajectory
 
 STEPS, DT = 1000, 1e-3
 

@@ -4,10 +4,9 @@
 1 and 2 local worker processes and on a 2-worker Dask ``LocalCluster`` (wall time including
 the pool or cluster start, and for Dask also from its first to its last row), and the
 speed-up 1 → 2 workers; (2) the environment's ``step`` against the bare
-:meth:`rfp_sim.sim.ClosedLoop.step` over the same action period and force, per step; (3)
-``simulate`` against the single-loop version before the stepping core was split out
-(``benchmarks/simulate_before.py``), interleaved. The machine's load average is recorded
-beside the numbers: other processes on a shared machine skew the worker speed-up most.
+:meth:`rfp_sim.sim.ClosedLoop.step` over the same action period and force, per step. The
+machine's load average is recorded beside the numbers: other processes on a shared machine
+skew the worker speed-up most.
 
     python benchmarks/study.py --json
 """
@@ -26,13 +25,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from simulate_before import load as load_simulate_before
-from timing import best_of
 
-from controllers import default_controller
-from rfp_sim.disturbances import Impulse
 from rfp_sim.env import DisturbanceEnv
-from rfp_sim.sim import simulate
 from rfp_sim.study import make_spec
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
 
@@ -99,24 +93,6 @@ def _env_overhead(repeat: int) -> dict[str, float]:
             "env_over_bare_whole_episode": float(e_whole / b_whole)}
 
 
-def _simulate_vs_before(repeat: int) -> dict[str, float | None]:
-    env = DisturbanceEnv(trajectory=str(PLAN))
-    robot, traj = env.parts.robot, env.parts.trajectory
-    controller = default_controller(robot)
-    before = load_simulate_before()
-    push = Impulse(90.0, 200.0)
-    now = lambda: simulate(robot, traj, controller, push)  # noqa: E731
-    if before is None:
-        return {"simulate_s": best_of(now, repeat), "before_s": None, "ratio": None}
-    old = lambda: before(robot, traj, controller, push)  # noqa: E731
-    assert now().equal(old())  # type: ignore[attr-defined]
-    t_now, t_old = [], []
-    for _ in range(repeat):
-        t_now.append(best_of(now, 1))
-        t_old.append(best_of(old, 1))
-    return {"simulate_s": min(t_now), "before_s": min(t_old), "ratio": min(t_now) / min(t_old)}
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -124,7 +100,6 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
     load_before = os.getloadavg()
-    sim = _simulate_vs_before(args.repeat)
     env = _env_overhead(args.repeat)
     one = _study_rate(LocalBackend(1), args.episodes, 1)
     two = _study_rate(LocalBackend(2), args.episodes, 1)
@@ -134,14 +109,12 @@ def main() -> None:
         "load_average_1_5_15_min": {"start": list(load_before), "end": list(os.getloadavg())},
         "study": {"local_1_worker": one, "local_2_workers": two, "dask_localcluster_2": dask,
                   "speedup_1_to_2_workers": two["episodes_per_s"] / one["episodes_per_s"]},
-        "env_step": env, "simulate_vs_before": sim,
-        "targets": {"speedup_1_to_2_workers_min": 1.7, "env_over_bare_max": 1.5,
-                    "simulate_ratio_max": 1.1},
+        "env_step": env,
+        "targets": {"speedup_1_to_2_workers_min": 1.7, "env_over_bare_max": 1.5},
     }
     result["targets_met"] = {
         "speedup": result["study"]["speedup_1_to_2_workers"] >= 1.7,
         "env_over_bare": env["env_over_bare"] <= 1.5,
-        "simulate_ratio": sim["ratio"] is not None and sim["ratio"] <= 1.1,
     }
     if args.json:
         print(json.dumps(result, indent=2))
@@ -150,7 +123,7 @@ def main() -> None:
           f"(2), {dask['episodes_per_s']:.2f} (Dask 2); speed-up "
           f"{result['study']['speedup_1_to_2_workers']:.2f}x")
     print(f"env step {env['env_us_per_step']:.0f} us vs bare {env['bare_us_per_step']:.0f} us "
-          f"({env['env_over_bare']:.2f}x); simulate / before {sim['ratio']}")
+          f"({env['env_over_bare']:.2f}x)")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from controllers.saturation import TorqueSaturation
 from rfp_sim.sim.controller import ControlOutput
 
 if TYPE_CHECKING:
-    from rfp_sim.trajectory import Reference
+    from rfp_sim.plan.trajectory import Reference
 
 
 class TorqueController(ABC):

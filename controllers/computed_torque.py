@@ -27,7 +27,7 @@ import pinocchio as pin
 from controllers.base import TorqueController
 from controllers.gains import PDGains
 from controllers.saturation import TorqueSaturation
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
 
 
 class ComputedTorque(TorqueController):

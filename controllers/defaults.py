@@ -8,7 +8,7 @@ from controllers.computed_torque import ComputedTorque
 from controllers.gains import design_gains
 
 if TYPE_CHECKING:
-    from rfp_sim.robot import Robot
+    from rfp_sim.model.robot import Robot
 
 
 def default_controller(robot: Robot, *, bandwidth_rad_s: float = 50.0, damping: float = 1.0,

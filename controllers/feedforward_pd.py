@@ -17,7 +17,7 @@ from controllers.base import TorqueController
 from controllers.gains import PDGains
 from controllers.saturation import TorqueSaturation
 from rfp_sim.errors import RfpSimError
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
 
 
 class FeedforwardPD(TorqueController):

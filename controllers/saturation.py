@@ -35,7 +35,7 @@ class TorqueSaturation:
 
     @classmethod
     def from_robot(cls, robot: object) -> TorqueSaturation:
-        """The actuator limits of a :class:`~rfp_sim.robot.Robot`."""
+        """The actuator limits of a :class:`~rfp_sim.model.robot.Robot`."""
         limits = robot.limits  # type: ignore[attr-defined]
         return cls(limits.tau_min, limits.tau_max)
 

@@ -1,11 +1,12 @@
 """Offline trajectory optimisation of the paper's §6: direct transcription, g_A–g_F, IPOPT/SQP.
 
 Modules: :mod:`~planners.problem` (what to plan), :mod:`~planners.transcription` (the NLP),
-:mod:`~planners.objectives` / :mod:`~planners.objectives_ball` /
-:mod:`~planners.objectives_volume` (costs), :mod:`~planners.solve` (solvers → Trajectory),
-:mod:`~planners.initial_guess`, :mod:`~planners.baseline` (paper-faithful derivatives),
+:mod:`~planners.objectives.build` / :mod:`~planners.objectives.ball` /
+:mod:`~planners.objectives.volume` (costs), :mod:`~planners.solve.single` (solvers → Trajectory),
+:mod:`~planners.initial_guess`, :mod:`~planners.objectives.paper_baseline` (paper-faithful
+derivatives),
 :mod:`~planners.cache` (plans reused across runs). The robot a plan was made for is
-``Robot.from_plan``; its margins are :mod:`rfp_sim.margins`.
+:func:`rfp_sim.plan.plant.robot_for_plan`; its margins are :mod:`rfp_sim.plan.margins`.
 
 ``planners.plan`` and ``planners.planning_problem`` (:mod:`planners.api`) are imported on first
 use, so that the problem's names (``planners.problem``) load without CasADi.

@@ -4,7 +4,7 @@ the closed-loop scenarios.
 .. code-block:: python
 
     from planners import plan
-    traj = plan("kuka_lwr4", "gE", payload_kg=2.0)      # -> rfp_sim.trajectory.Trajectory
+    traj = plan("kuka_lwr4", "gE", payload_kg=2.0)      # -> rfp_sim.plan.trajectory.Trajectory
     traj.save("ge.npz")
 
 Raises :class:`~rfp_sim.errors.PlanningFailed` (with ``.problem`` and ``.stats``; the last
@@ -29,9 +29,9 @@ from planners.problem import (
     Task,
 )
 from planners.solve import solve
-from rfp_sim.models import DEFAULT_ROBOT
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 
 
 def planning_problem(

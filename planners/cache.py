@@ -37,9 +37,9 @@ from planners.problem import PlanningProblem
 from planners.solve import solve
 from rfp_sim import __version__
 from rfp_sim.errors import PlanningFailed, RfpSimError
-from rfp_sim.fileio import OutputError, json_ready
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.process.files import OutputError, json_ready
 
 _warned: set[Path] = set()  # folders already reported as unusable in this process
 

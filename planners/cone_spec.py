@@ -1,7 +1,8 @@
 r"""The cone of expected forces of g_F: one direction, or one per node (a time-varying C(t_k)).
 
 A direction is either a horizontal angle naming the side a push comes *from*
-(:func:`rfp_sim.directions.force_direction_from_angle`, 0° = from the front, force along −x) or
+(:func:`rfp_sim.disturbance.directions.force_direction_from_angle`, 0° = from the front, force
+along −x) or
 a 3-D **force vector** (no sign flip; e.g. (0, 0, −1) for a load pressing down). With
 ``vectors`` of length M the cone at node k is :math:`C(t_k)` around the k-th vector;
 :func:`swept_vectors` builds such a list from a start and an end vector,
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfp_sim.directions import force_direction_from_angle
+from rfp_sim.disturbance.directions import force_direction_from_angle
 from rfp_sim.errors import RfpSimError
 from rfp_sim.polytope.cone import Cone
 

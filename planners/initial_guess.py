@@ -40,9 +40,9 @@ import numpy as np
 
 from planners.problem import PlanningProblem
 from rfp_sim.errors import PlanningFailed
-from rfp_sim.interrupts import deferred_signals
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.process.interrupts import deferred_signals
 
 #: Seed of the IK (7-DoF arms) [rad]; joint 1 is replaced by the target's azimuth.
 SEED_CONFIGURATION = np.array([0.0, 0.4, 0.0, -1.6, 0.0, 0.8, 0.0])

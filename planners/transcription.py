@@ -16,7 +16,7 @@ Variables (M = N + 1 mesh points, h = T / N): :math:`q_k, v_k` for k = 1..M and
   :math:`q_{k+1} - q_k - \tfrac{h}{2}(v_k + v_{k+1}) = 0`, exact for the constant acceleration
   :math:`a_k = (v_{k+1} - v_k)/h` of the (unchanged, explicit) dynamics defect. The plan is then
   a real motion — piecewise-quadratic q — and τ_k is exactly its inverse dynamics at t_k, which
-  is what :meth:`rfp_sim.trajectory.Trajectory.sample` reproduces for the simulator. Explicit
+  is what :meth:`rfp_sim.plan.trajectory.Trajectory.sample` reproduces for the simulator. Explicit
   Euler's kinematics admit no such motion: a smooth reference through its nodes needs torques
   that differ from the planned τ_k (tens of N m at N = 10).
 
@@ -38,10 +38,10 @@ motion, jumps at every node: just after node k it is τ_k, just before it
 When :attr:`~planners.problem.PlanningProblem.one_sided_margins` holds, these are
 ``before_tau``; they and the torque at the middle of each interval are kept within the
 torque limits like τ_k, and g_E / g_F use both sides
-(:mod:`rfp_sim.margins` reports both).
+(:mod:`rfp_sim.plan.margins` reports both).
 
 **Node torques.** τ_M does not exist; objectives that sum over all M nodes (g_B, g_E, g_F)
-use :math:`\bar\tau_M = g(q_M)`, the convention of :mod:`rfp_sim.margins` (``node_tau``).
+use :math:`\bar\tau_M = g(q_M)`, the convention of :mod:`rfp_sim.plan.margins` (``node_tau``).
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ import casadi as cs
 import numpy as np
 
 from planners.problem import PlanningProblem
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
 
 
 @dataclass
@@ -80,7 +80,7 @@ class Block:
 class CallRows:
     r"""Rows ``start : start + size`` of g that are :math:`W \operatorname{vec}(fn(args)) + c(x)`
     with every argument and c affine in x: their Hessian is fn's, built once for all nodes
-    (:mod:`planners.stage_hessian`). ``weights`` W is (size, outputs), or None for I."""
+    (:mod:`planners.derivatives.stage_hessian`). ``weights`` W is (size, outputs), or None for I."""
 
     start: int
     size: int

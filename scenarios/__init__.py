@@ -1,7 +1,6 @@
-"""Closed-loop scenarios: ``python -m scenarios.<name>`` or ``rfp-sim scenario <name>``."""
+"""Closed-loop scenarios: ``rfp-sim scenario <name>`` or ``python -m scenarios.<name>``.
 
-from rfp_sim.blas_threads import single_threaded_blas
-from rfp_sim.interrupts import install_for_entry_point
-
-install_for_entry_point("scenarios")  # before the heavy imports: Ctrl-C there is one line too
-single_threaded_blas(only_command_line=True)  # before NumPy and CasADi load OpenBLAS
+Each module defines one scenario for :mod:`rfp_sim.experiment.run`: ``NAME``, ``HELP``,
+``add_options(parser)`` and ``make_disturbance(args, rng, duration_s)``. Its top level imports
+nothing heavy, so that ``python -m`` sets up the process before NumPy loads.
+"""

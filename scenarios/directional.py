@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
-import numpy as np
+from rfp_sim.options import argtypes
+from rfp_sim.options.scenario import add_direction_options, direction_arg
 
-from rfp_sim.cli import argtypes
-from rfp_sim.disturbances import Disturbance, Step
-from scenarios.options import add_direction_options, direction_arg
+if TYPE_CHECKING:
+    import numpy as np
+
+    from rfp_sim.disturbance.profiles import Disturbance
 
 NAME = "directional"
 HELP = "track a plan under a sustained force from one direction"
@@ -30,11 +33,13 @@ def add_options(p: argparse.ArgumentParser) -> None:
 
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
                      duration_s: float) -> Disturbance:
+    from rfp_sim.disturbance.profiles import Step
+
     direction = direction_arg(args)
     return Step(direction, args.magnitude, args.onset, args.rise, args.end)
 
 
 if __name__ == "__main__":
-    from scenarios.run import main
+    from rfp_sim.experiment.run import command_line
 
-    sys.exit(main(sys.modules[__name__]))
+    sys.exit(command_line(sys.modules[__name__]))

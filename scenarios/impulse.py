@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
-import numpy as np
+from rfp_sim.options import argtypes
+from rfp_sim.options.scenario import add_direction_options, direction_arg
 
-from rfp_sim.cli import argtypes
-from rfp_sim.disturbances import Disturbance, Impulse
-from scenarios.options import add_direction_options, direction_arg
+if TYPE_CHECKING:
+    import numpy as np
+
+    from rfp_sim.disturbance.profiles import Disturbance
 
 NAME = "impulse"
 HELP = "track a plan while the paper's Gaussian impulse pushes the end-effector"
@@ -28,11 +31,13 @@ def add_options(p: argparse.ArgumentParser) -> None:
 
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
                      duration_s: float) -> Disturbance:
+    from rfp_sim.disturbance.profiles import Impulse
+
     direction = direction_arg(args)
     return Impulse(direction, args.peak, args.center, args.width)
 
 
 if __name__ == "__main__":
-    from scenarios.run import main
+    from rfp_sim.experiment.run import command_line
 
-    sys.exit(main(sys.modules[__name__]))
+    sys.exit(command_line(sys.modules[__name__]))

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
-import numpy as np
+from rfp_sim.options import argtypes
 
-from rfp_sim.cli import argtypes
-from rfp_sim.disturbances import Disturbance, Noise, RandomPushes
+if TYPE_CHECKING:
+    import numpy as np
+
+    from rfp_sim.disturbance.profiles import Disturbance
 
 NAME = "random"
 HELP = "track a plan under random pushes and band-limited noise (deterministic per --seed)"
@@ -32,6 +35,8 @@ def add_options(p: argparse.ArgumentParser) -> None:
 
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
                      duration_s: float) -> Disturbance:
+    from rfp_sim.disturbance.profiles import Noise, RandomPushes
+
     pushes = RandomPushes.draw(rng, args.pushes, window_s=(0.0, duration_s),
                                peak_per_push_n=tuple(args.peak_range),
                                duration_range_s=tuple(args.push_duration),
@@ -44,6 +49,6 @@ def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
 
 
 if __name__ == "__main__":
-    from scenarios.run import main
+    from rfp_sim.experiment.run import command_line
 
-    sys.exit(main(sys.modules[__name__]))
+    sys.exit(command_line(sys.modules[__name__]))

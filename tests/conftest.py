@@ -10,8 +10,8 @@ from collections.abc import Callable
 
 import pytest
 
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 
 PAYLOAD_KG = 2.0  # the paper's payload
 

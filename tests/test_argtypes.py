@@ -6,7 +6,7 @@ import argparse
 
 import pytest
 
-from rfp_sim.cli import argtypes
+from rfp_sim.options import argtypes
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -22,8 +22,8 @@ import pytest
 from helpers.trajectories import min_jerk
 
 from rfp_sim.cli import main
-from rfp_sim.robot import Robot
-from scenarios.run import main as scenario_main
+from rfp_sim.experiment.run import main as scenario_main
+from rfp_sim.model.robot import Robot
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -247,17 +247,30 @@ def test_signals_end_in_one_line_and_leave_nothing(plan_file, tmp_path, argv, si
 
 
 def test_command_lines_run_openblas_single_threaded_unless_told(monkeypatch):
-    """The entry points set OPENBLAS_NUM_THREADS=1 for themselves and their children, keep a
-    value the user set, and leave a library user's process alone."""
-    from rfp_sim.blas_threads import OPENBLAS_THREADS_VARIABLE, single_threaded_blas
+    """The entry points set OPENBLAS_NUM_THREADS=1 for themselves and their children and keep
+    a value the user set; importing the library (the command line's modules and the scenario
+    scripts included) sets nothing and installs no signal handler."""
+    import signal
+    import subprocess
 
+    from rfp_sim.process.blas_threads import OPENBLAS_THREADS_VARIABLE
+    from rfp_sim.process.command_line import start_command_line
+
+    probe = ("import os, signal, sys; import rfp_sim.cli, scenarios.impulse, scenarios.random, "
+             "rfp_sim.experiment.run; print(os.environ.get('OPENBLAS_NUM_THREADS'), "
+             "signal.getsignal(signal.SIGTERM) is signal.SIG_DFL, 'numpy' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k != OPENBLAS_THREADS_VARIABLE}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out == ["None", "True", "False"]  # nothing set, nothing installed, NumPy not loaded
     monkeypatch.delenv(OPENBLAS_THREADS_VARIABLE, raising=False)
-    monkeypatch.setattr(sys, "argv", ["/usr/bin/python", "script.py"])
-    single_threaded_blas(only_command_line=True)
-    assert OPENBLAS_THREADS_VARIABLE not in os.environ
-    monkeypatch.setattr(sys, "argv", ["/venv/bin/rfp-sim", "plan"])
-    single_threaded_blas(only_command_line=True)
-    assert os.environ[OPENBLAS_THREADS_VARIABLE] == "1"
-    monkeypatch.setenv(OPENBLAS_THREADS_VARIABLE, "4")
-    single_threaded_blas(only_command_line=True)
-    assert os.environ[OPENBLAS_THREADS_VARIABLE] == "4"
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        start_command_line("rfp-sim test")
+        assert os.environ[OPENBLAS_THREADS_VARIABLE] == "1"
+        monkeypatch.setenv(OPENBLAS_THREADS_VARIABLE, "4")
+        start_command_line("rfp-sim test")
+        assert os.environ[OPENBLAS_THREADS_VARIABLE] == "4"
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)

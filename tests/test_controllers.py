@@ -9,8 +9,8 @@ import pytest
 
 from controllers import ComputedTorque, FeedforwardPD, PDGains, TorqueSaturation, design_gains
 from rfp_sim.errors import RfpSimError
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Reference
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Reference
 
 
 @pytest.fixture(scope="module")

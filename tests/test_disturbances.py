@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from rfp_sim.disturbances import Constant, Impulse, Noise, RandomPushes, Step
+from rfp_sim.disturbance.profiles import Constant, Impulse, Noise, RandomPushes, Step
 
 T = np.arange(0.0, 1.0, 1e-4)
 

@@ -15,12 +15,12 @@ from gymnasium.utils.env_checker import check_env
 
 import rfp_sim  # noqa: F401  (registers rfp_sim/Disturbance-v0)
 from controllers import default_controller
-from rfp_sim.disturbances import Constant
+from rfp_sim.disturbance.profiles import Constant
 from rfp_sim.env import DisturbanceEnv
 from rfp_sim.errors import RfpSimError
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import largest_ball_lp
 from rfp_sim.sim import simulate
-from rfp_sim.trajectory import Trajectory
 
 ENV_ID = "rfp_sim/Disturbance-v0"
 PLAN = Path(__file__).parent / "data" / "sim_reference_ge.npz"  # a g_E plan, 1 s
@@ -213,7 +213,7 @@ def test_a_plan_file_brings_its_own_robot(tmp_path, robot_of):
     here): the zero-action episode is ``simulate`` on that model; a study takes it too."""
     from helpers.trajectories import min_jerk
 
-    from rfp_sim.study.runner import make_spec
+    from rfp_sim.study.run_study import make_spec
 
     variant = robot_of("kuka_lwr4_isir")
     path = min_jerk(variant).save(tmp_path / "isir.npz")

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from planners import plan
-from planners.ball_rows import active_columns
 from planners.cone_spec import ConeError, ConeSpec, swept_vectors
+from planners.objectives.ball_rows import active_columns
 from rfp_sim.cli import main
-from rfp_sim.margins import node_torques
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.margins import node_torques
 from rfp_sim.polytope import Cone, cone_volume
-from rfp_sim.robot import Robot
 
 
 def _volumes(robot: Robot, traj, vectors: np.ndarray) -> np.ndarray:

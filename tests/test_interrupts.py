@@ -1,4 +1,5 @@
-"""A signal inside :func:`rfp_sim.interrupts.deferred_signals` is held until the block ends."""
+"""A signal inside :func:`rfp_sim.process.interrupts.deferred_signals` is held until the block
+ends."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import signal
 
 import pytest
 
-from rfp_sim.interrupts import deferred_signals, signal_pending
+from rfp_sim.process.interrupts import deferred_signals, signal_pending
 
 
 def test_a_held_sigint_lets_the_block_finish_then_raises_keyboard_interrupt():
@@ -75,8 +76,8 @@ def test_a_swallowed_interrupt_still_stops_the_command_before_it_writes(tmp_path
     ends 130 with one line and leaves no file."""
     import numpy as np
 
-    from rfp_sim.fileio import atomic_path
-    from rfp_sim.interrupts import guarded
+    from rfp_sim.process.files import atomic_path
+    from rfp_sim.process.interrupts import guarded
 
     reached = []
 

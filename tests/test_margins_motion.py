@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rfp_sim.margins import plan_margins
+from rfp_sim.plan.margins import plan_margins
 from rfp_sim.polytope import largest_ball
 
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from rfp_sim.errors import ModelFileError
-from rfp_sim.model_variants import ModelVariant, read_variant, variant_names
-from rfp_sim.models import bundled_robots, resolve_model_path
+from rfp_sim.model.compose import bundled_robots, resolve_model_path
+from rfp_sim.model.variants import ModelVariant, read_variant, variant_names
 
 VARIANT = "kuka_lwr4_isir"
 

@@ -20,8 +20,8 @@ from rfp_sim.errors import (
     UnknownRobotError,
     UnsupportedJointError,
 )
-from rfp_sim.models import bundled_robots
-from rfp_sim.robot import Robot
+from rfp_sim.model.compose import bundled_robots
+from rfp_sim.model.robot import Robot
 
 TWO_LINK = """
 <mujoco model="two_link">

@@ -8,10 +8,10 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from planners.ball_rows import active_columns
-from planners.baseline import pipeline_radius
-from planners.node_volume import NodeRows
-from planners.objectives_volume import VolumeCallback
+from planners.objectives.ball_rows import active_columns
+from planners.objectives.node_volume import NodeRows
+from planners.objectives.paper_baseline import pipeline_radius
+from planners.objectives.volume import VolumeCallback
 from rfp_sim.polytope import largest_ball, largest_ball_lp
 from rfp_sim.polytope.cone import Cone
 from rfp_sim.polytope.symbolic_rows import pinv_rows, residual_rows, squared_norms
@@ -87,7 +87,7 @@ def test_one_volume_callback_for_many_nodes(lwr, method):
     point), the numeric H-rep's volume: the value is their sum, the gradient their central
     differences, and the Hessian block diagonal with each block the single-node callback's
     (itself checked against differences of the gradient with fresh qhull calls above)."""
-    from planners.baseline import pipeline_volume
+    from planners.objectives.paper_baseline import pipeline_volume
     from rfp_sim.polytope import HPolytope, residual_halfspaces
 
     lim = lwr.limits
@@ -146,8 +146,8 @@ def test_one_volume_callback_for_many_nodes(lwr, method):
 def test_stage_hessian_equals_casadis_hessian_of_the_whole_graph(lwr, objective, integrator):
     """The constraints' Hessian assembled call by call = cs.hessian of λᵀg at random points."""
     from planners.api import planning_problem
-    from planners.objectives import build_objective
-    from planners.stage_hessian import constraint_hessian
+    from planners.derivatives.stage_hessian import constraint_hessian
+    from planners.objectives.build import build_objective
     from planners.transcription import transcribe
 
     _, problem = planning_problem(lwr, objective, intervals=3, integrator=integrator)
@@ -174,8 +174,11 @@ def test_stage_jacobian_equals_casadis_jacobian_of_the_whole_graph(lwr, objectiv
     """The constraint Jacobian assembled call by call = cs.jacobian of g at random points, and
     its sparsity holds every nonzero of the whole-graph Jacobian."""
     from planners.api import planning_problem
-    from planners.objectives import build_objective
-    from planners.stage_jacobian import constraint_jacobian, objective_constraint_jacobian
+    from planners.derivatives.stage_jacobian import (
+        constraint_jacobian,
+        objective_constraint_jacobian,
+    )
+    from planners.objectives.build import build_objective
     from planners.transcription import transcribe
 
     _, problem = planning_problem(lwr, objective, intervals=3, integrator=integrator,
@@ -207,8 +210,8 @@ def test_pinv_volume_where_two_jacobian_columns_are_parallel(lwr):
     (it once made the node's set count as empty, volume 0): the callback's volume at the two
     first nodes of that guess equals the V-rep pipeline's."""
     from planners.api import planning_problem
-    from planners.baseline import pipeline_volume
     from planners.initial_guess import board_path_guess
+    from planners.objectives.paper_baseline import pipeline_volume
 
     _, problem = planning_problem(lwr, "gE", intervals=3)  # the default seed (not pinv g_F's)
     guess = board_path_guess(lwr, problem)
@@ -236,7 +239,7 @@ def test_one_sided_gf_counts_both_sides_of_every_node(lwr):
     dynamics."""
     from planners.api import planning_problem
     from planners.initial_guess import board_path_guess
-    from planners.objectives import build_objective
+    from planners.objectives.build import build_objective
     from planners.transcription import transcribe
     from rfp_sim.polytope import HPolytope, residual_halfspaces
 

@@ -12,7 +12,7 @@ import pytest
 from helpers.trajectories import min_jerk
 
 import planners.cache as cache
-from rfp_sim.plan_meta import PlanMeta
+from rfp_sim.plan.meta import PlanMeta
 
 
 @pytest.fixture
@@ -25,7 +25,7 @@ def solves(monkeypatch, tmp_path, lwr) -> list:
     def fake_solve(problem, robot, *, warm_start=None, progress=False, history=False):
         calls.append(problem)
         traj = min_jerk(robot)
-        if history:  # what planners.solve adds: one row per iterate
+        if history:  # what planners.solve.single adds: one row per iterate
             meta = {**traj.meta.to_json(), "history": {
                 "objective": [2.0, 1.0], "infeasibility": [0.1, 0.0], "attempt": [0, 0]}}
             traj = dataclasses.replace(traj, meta=PlanMeta.from_json(meta))

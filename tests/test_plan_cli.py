@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rfp_sim.cli import main
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.plan.trajectory import Trajectory
 
 
 def test_plan_and_margins_cli(tmp_path, capsys):

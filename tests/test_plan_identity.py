@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from helpers.oracles import lp_radius
 
-from rfp_sim.models import resolve_model_path
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.compose import resolve_model_path
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 
 
 def rfp_sim(*argv: str) -> subprocess.CompletedProcess:

@@ -10,10 +10,10 @@ from helpers.oracles import lp_radius
 
 from controllers import default_controller
 from planners.problem import RANGE_HEADROOM_RAD, TORQUE_HEADROOM
-from rfp_sim.margins import node_torques
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.margins import node_torques
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import simulate
-from rfp_sim.trajectory import Trajectory
 
 OBJECTIVES = ("gA", "gB", "gB_sym", "gC", "gD", "gE")
 #: Also planned with the paper's explicit Euler (the default is trapezoidal) and smoothing.

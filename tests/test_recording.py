@@ -15,9 +15,9 @@ from scipy.spatial import ConvexHull
 from test_polytope_directional import lp_exit
 
 from controllers import ComputedTorque, design_gains
-from rfp_sim.disturbances import Impulse, Step
+from rfp_sim.disturbance.profiles import Impulse, Step
 from rfp_sim.errors import RfpSimError
-from rfp_sim.margins import node_torques
+from rfp_sim.plan.margins import node_torques
 from rfp_sim.polytope import largest_ball_lp, residual_force_polytope
 from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
 from rfp_sim.sim import simulate

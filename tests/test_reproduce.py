@@ -20,6 +20,7 @@ from helpers.oracles import lp_radius, mujoco_inverse_dynamics
 import planners.cache as plan_cache
 from rfp_sim.cli import main
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import cached_robot
 from rfp_sim.reproduce import plans
 from rfp_sim.reproduce.report import SECTION_MODULES, cell_text, run_report
 from rfp_sim.reproduce.section import Context
@@ -44,7 +45,7 @@ def report(tmp_path_factory):
     root = tmp_path_factory.mktemp("reproduce")
     mp.setenv("XDG_CACHE_HOME", str(root / "xdg"))
     mp.setattr(plans, "QUICK", TINY)
-    plans.load_robot.cache_clear()
+    cached_robot.cache_clear()
     solves: list[str] = []
     real = plan_cache.solve
 
@@ -124,7 +125,7 @@ def test_margins_are_the_lp_balls_of_the_cached_plan(report):
     (result, _), _ = report
     data = json.loads((result.readme.parent / "results.json").read_text())
     sec = next(s for s in data["sections"] if s["key"] == "margins_along_motion")
-    robot = plans.load_robot("kuka_lwr4", plans.PAYLOAD_KG)
+    robot = cached_robot("kuka_lwr4", plans.PAYLOAD_KG)
     traj = plans.report_plan(robot, "gE", TINY.intervals)
     rest = mujoco_inverse_dynamics(robot, traj.q[-1], 0 * traj.q[-1], 0 * traj.q[-1])
     lim = robot.limits
@@ -153,7 +154,7 @@ def test_model_dependence_runs_on_the_cad_inertials(report):
     assert {r[0] for r in rows} == {"kuka_lwr4", "kuka_lwr4_isir", "kuka_iiwa14"}
     gain = {}
     for name in ("kuka_lwr4", "kuka_lwr4_isir"):
-        robot = plans.load_robot(name, 0.0)
+        robot = cached_robot(name, 0.0)
         d = (_lp_node_margins(robot, plans.report_plan(robot, "gE", TINY.intervals))
              - _lp_node_margins(robot, plans.report_plan(robot, "gD", TINY.intervals)))
         gain[name] = d.mean()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import planners.progress as progress
+import planners.solve.progress as progress
 from planners import plan
 from planners.cache import cached_plan
 from rfp_sim.errors import PlanningFailed

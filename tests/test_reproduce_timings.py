@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from rfp_sim.margins import node_torques
+from rfp_sim.plan.margins import node_torques
 from rfp_sim.reproduce.polytope_timing import CONE, OPERATIONS
 from rfp_sim.reproduce.section import Context
 from rfp_sim.reproduce.solver_runs import SolverSettings, section_plan

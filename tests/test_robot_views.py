@@ -11,8 +11,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rfp_sim.models import bundled_robots
-from rfp_sim.robot import Robot
+from rfp_sim.model.compose import bundled_robots
+from rfp_sim.model.robot import Robot
 
 N_STATES = 100
 TOL = 1e-8

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from rfp_sim.errors import ModelError
-from rfp_sim.robot import Robot
-from rfp_sim.scene import Payload, Whiteboard
+from rfp_sim.model.robot import Robot
+from rfp_sim.model.scene import Payload, Whiteboard
 
 
 def _ik(robot: Robot, target: np.ndarray, q0: np.ndarray, iters: int = 200) -> np.ndarray:

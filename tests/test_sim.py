@@ -10,11 +10,11 @@ from helpers.oracles import lp_radius
 from helpers.trajectories import min_jerk
 
 from controllers import ComputedTorque, TorqueSaturation, design_gains
-from rfp_sim.disturbances import Impulse, Noise, RandomPushes, Step
+from rfp_sim.disturbance.profiles import Impulse, Noise, RandomPushes, Step
 from rfp_sim.errors import SimulationError
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.sim import SimConfig, StepHooks, simulate, summarize
-from scenarios.inputs import PLAN_INTEGRATOR, PLAN_SMOOTHING
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def robot(lwr) -> Robot:
 @pytest.fixture(scope="module")
 def planned(robot, plans):
     """g_A and g_E on the default task (N = 10, T = 1 s), with the paper's Euler and with
-    the trapezoidal transcription the scenarios use (``scenarios.inputs``); the session's
+    the trapezoidal transcription the scenarios use (``rfp_sim.experiment.inputs``); the session's
     plans, shared with ``test_planner.py``."""
     out = {obj: plans(robot, obj, integrator="euler") for obj in ("gA", "gE")}
     for obj in ("gA", "gE"):

@@ -15,7 +15,7 @@ import pytest
 from helpers.trajectories import Q_START, hold
 
 from controllers import ComputedTorque, design_gains
-from rfp_sim.disturbances import Step
+from rfp_sim.disturbance.profiles import Step
 from rfp_sim.polytope import largest_ball
 from rfp_sim.sim import simulate
 

@@ -21,10 +21,10 @@ import pytest
 from helpers.trajectories import hold, min_jerk
 
 from controllers import ComputedTorque, FeedforwardPD, design_gains
-from rfp_sim.disturbances import Constant, Disturbance, Impulse, Step
-from rfp_sim.robot import Robot
+from rfp_sim.disturbance.profiles import Constant, Disturbance, Impulse, Step
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import SimConfig, simulate
-from rfp_sim.trajectory import Trajectory
 
 DATA = Path(__file__).parent / "data"
 REFERENCE = json.loads((DATA / "sim_reference.json").read_text())

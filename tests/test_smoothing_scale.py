@@ -1,4 +1,4 @@
-"""The smoothing tie-break keeps every objective's improvement over g_A (planners.tie_break):
+"""The smoothing tie-break keeps every objective's improvement over g_A (planners.solve.tie_break):
 with ``smoothing`` ε the smoothed plan keeps at least 1 − ε of the unsmoothed plan's gain
 over the g_A plan, in the objective evaluated numerically here, and is smoother."""
 
@@ -10,7 +10,7 @@ from helpers.objective_values import objective_value
 
 from planners import plan
 from planners.problem import PlanningProblem, ProblemError
-from scenarios.inputs import PLAN_SMOOTHING
+from rfp_sim.plan.tracked import PLAN_SMOOTHING
 
 #: (objective, N): g_F at a coarser grid (its volumes are the slow part of the suite).
 CASES = [("gA", 6), ("gB", 6), ("gB_sym", 6), ("gC", 6), ("gD", 6), ("gE", 6), ("gF", 4)]

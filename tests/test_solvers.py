@@ -7,10 +7,10 @@ import pytest
 from helpers.oracles import lp_radius
 
 from planners import plan
-from planners.ball_rows import active_columns
+from planners.objectives.ball_rows import active_columns
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope.cone import Cone
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
 
 
 def test_warm_start_reproduces_the_plan(lwr):
@@ -118,7 +118,7 @@ def test_sqp_limited_memory_converges(lwr):
 
 def test_gf_converges_and_beats_ge_on_its_cone(lwr):
     """g_F maximises the cone ∩ residual-polytope volume: larger than g_E's on that cone."""
-    from rfp_sim.margins import node_torques
+    from rfp_sim.plan.margins import node_torques
     from rfp_sim.polytope.volume import cone_volume
 
     cone = Cone.from_angle(0.0, 30.0)

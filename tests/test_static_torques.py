@@ -17,10 +17,10 @@ from helpers.trajectories import min_jerk
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.cli import main
-from rfp_sim.disturbances import Impulse, resolve_direction
-from rfp_sim.robot import Robot
+from rfp_sim.disturbance.profiles import Impulse, resolve_direction
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.static_torques import static_torques, torque_ratio
 from rfp_sim.sim import SimConfig, StepHooks, simulate, summarize
-from rfp_sim.static_torques import static_torques, torque_ratio
 
 
 @pytest.fixture(scope="module")

@@ -20,13 +20,13 @@ from scipy.stats import binomtest
 
 from controllers import default_controller
 from rfp_sim.cli import main as cli_main
-from rfp_sim.disturbance_specs import DisturbanceSpec
+from rfp_sim.disturbance.specs import DisturbanceSpec
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import simulate
 from rfp_sim.sim.failure import FailureCriteria, FailureMonitor
 from rfp_sim.study import run_study
 from rfp_sim.study.backends import DaskBackend
 from rfp_sim.study.summary import wilson_interval
-from rfp_sim.trajectory import Trajectory
 
 PLAN = Path(__file__).parent / "data" / "sim_reference_ge.npz"
 STUDY = {"disturbance": "random", "params": {"peak_max": 400.0, "noise_std": 0.0},

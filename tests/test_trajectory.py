@@ -13,7 +13,7 @@ import pytest
 from helpers.oracles import mujoco_inverse_dynamics
 
 from rfp_sim.errors import RfpSimError, TrajectoryError
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.plan.trajectory import Trajectory
 
 
 def _plan(integrator: str = "euler", seed: int = 0, n: int = 7) -> Trajectory:

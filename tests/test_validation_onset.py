@@ -18,8 +18,8 @@ from helpers.trajectories import Q_START, bang_bang, hold
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import Robot
 from rfp_sim.polytope import largest_ball
-from rfp_sim.robot import Robot
 from rfp_sim.validation.instants import plan_instants, reference_at, worst_direction
 from rfp_sim.validation.onset import predicted_margins, saturation_onset
 from rfp_sim.validation.pushes import ImpulsePush, RampPush

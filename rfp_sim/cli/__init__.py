@@ -7,22 +7,17 @@ whose ``func`` default takes the parsed arguments and returns an exit code. Any
 
 from __future__ import annotations
 
-from rfp_sim.blas_threads import single_threaded_blas
-from rfp_sim.interrupts import install_for_entry_point
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
 
-install_for_entry_point("rfp-sim")  # first: Ctrl-C while importing is one line too
-single_threaded_blas(only_command_line=True)  # before NumPy and CasADi load OpenBLAS
-
-import argparse  # noqa: E402
-import importlib  # noqa: E402
-import sys  # noqa: E402
-from collections.abc import Sequence  # noqa: E402
-
-from rfp_sim.cli.argtypes import Parser  # noqa: E402
-from rfp_sim.interrupts import guarded, set_prog  # noqa: E402
+from rfp_sim.options.argtypes import Parser
+from rfp_sim.process.command_line import start_command_line
+from rfp_sim.process.interrupts import guarded, set_prog
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
-COMMAND_MODULES = ("models", "planning", "torques", "scenarios", "demo", "study", "reproduce")
+COMMAND_MODULES = ("robots", "planning", "torques", "scenarios", "demo", "study", "reproduce")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,7 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Parse and run one sub-command; errors and signals end in one line (rfp_sim.interrupts)."""
+    """Parse and run one sub-command; errors and signals end in one line
+    (rfp_sim.process.interrupts). Callable in-process (it installs no signal handler); the
+    ``rfp-sim`` program is :func:`entry_point`."""
     def command() -> int:
         parser = build_parser()
         args, extra = parser.parse_known_args(argv)
@@ -57,5 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     return guarded("rfp-sim", command)
 
 
+def entry_point() -> int:
+    """The ``rfp-sim`` program: :func:`~rfp_sim.process.command_line.start_command_line`, then
+    :func:`main`; the sub-commands' modules, and NumPy with them, are imported after it."""
+    start_command_line("rfp-sim")
+    return main()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry_point())

@@ -1,5 +1,5 @@
 import sys
 
-from rfp_sim.cli import main
+from rfp_sim.cli import entry_point
 
-sys.exit(main())
+sys.exit(entry_point())

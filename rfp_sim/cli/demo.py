@@ -18,16 +18,16 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from rfp_sim.cli import argtypes
-from rfp_sim.fileio import check_outputs
-from rfp_sim.models import DEFAULT_ROBOT
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.options import argtypes
+from rfp_sim.options.scenario import add_recording_options
+from rfp_sim.process.files import check_outputs
 from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
-from scenarios.options import add_recording_options
 
 if TYPE_CHECKING:
-    from rfp_sim.robot import Robot
+    from rfp_sim.model.robot import Robot
+    from rfp_sim.plan.trajectory import Trajectory
     from rfp_sim.sim import RunSummary, SimLog
-    from rfp_sim.trajectory import Trajectory
 
 DEMO_OBJECTIVES = ("gA", "gE")
 SIDES_DEG = (0.0, 90.0, 180.0, 270.0)
@@ -55,10 +55,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from rfp_sim.robot import Robot
-    from scenarios.inputs import tracking_plan
-    from scenarios.options import recording_options
-    from scenarios.outputs import Run, write_outputs
+    from planners.tracking import tracking_plan
+    from rfp_sim.experiment.outputs import Run, write_outputs
+    from rfp_sim.model.robot import Robot
+    from rfp_sim.options.scenario import recording_options
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload)
@@ -90,7 +90,7 @@ def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
           peak_n: float) -> SimLog:
     """Track ``traj`` with the default controller under the impulse along ``direction``."""
     from controllers import default_controller
-    from rfp_sim.disturbances import Impulse
+    from rfp_sim.disturbance.profiles import Impulse
     from rfp_sim.sim import SimConfig, simulate
 
     return simulate(robot, traj, default_controller(robot), Impulse(direction, peak_n),
@@ -100,8 +100,8 @@ def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
 def _who_resists(robot: Robot, plans: dict[str, Trajectory],
                  direction: float | tuple[float, ...], peak_n: float) -> str:
     """Each plan's exact directional margin over the impulse [N] and which plans resist it."""
-    from rfp_sim.disturbances import Impulse, resolve_direction
-    from rfp_sim.reproduce.validation import window_prediction
+    from rfp_sim.disturbance.profiles import Impulse, resolve_direction
+    from rfp_sim.reproduce.onset_validation import window_prediction
     from rfp_sim.validation.pushes import ImpulsePush
 
     u = resolve_direction(direction)

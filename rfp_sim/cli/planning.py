@@ -14,11 +14,12 @@ import sys
 
 import numpy as np
 
-from rfp_sim.cli import argtypes, cone_options
+from rfp_sim.cli import cone_options
 from rfp_sim.errors import PlanningFailed, RfpSimError
-from rfp_sim.fileio import check_outputs
-from rfp_sim.models import DEFAULT_ROBOT
-from rfp_sim.scene import Whiteboard
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.model.scene import Whiteboard
+from rfp_sim.options import argtypes
+from rfp_sim.process.files import check_outputs
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -125,7 +126,7 @@ def _board(args: argparse.Namespace) -> Whiteboard | bool:
 
 def _plan(args: argparse.Namespace) -> int:
     from planners import plan
-    from rfp_sim.robot import Robot
+    from rfp_sim.model.robot import Robot
 
     check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot,
                                         "--direction-file": args.direction_file})
@@ -167,13 +168,13 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _margins(args: argparse.Namespace) -> int:
-    from rfp_sim.margins import plan_margins
-    from rfp_sim.plan_limits import limit_violations
-    from rfp_sim.robot import Robot
-    from rfp_sim.trajectory import Trajectory
+    from rfp_sim.plan.limits import limit_violations
+    from rfp_sim.plan.margins import plan_margins
+    from rfp_sim.plan.plant import robot_for_plan
+    from rfp_sim.plan.trajectory import Trajectory
 
     traj = Trajectory.load(args.file)
-    robot = Robot.from_plan(traj, robot=args.robot, source=args.file)
+    robot = robot_for_plan(traj, robot=args.robot, source=args.file)
     if args.robot is not None:
         traj = traj.retarget(robot)
     traj.check_robot(robot, source=args.file)

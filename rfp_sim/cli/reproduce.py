@@ -13,8 +13,8 @@ import argparse
 import os
 from pathlib import Path
 
-from rfp_sim.cli import argtypes
-from rfp_sim.models import DEFAULT_ROBOT
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.options import argtypes
 
 #: Largest ``--workers``.
 MAX_WORKERS = 64
@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _check_out_dir(out: Path) -> None:
     """The folder is (or can be made) a directory we can write into, before any work."""
     from rfp_sim.errors import RfpSimError
-    from rfp_sim.fileio import check_outputs
+    from rfp_sim.process.files import check_outputs
 
     if out.exists() and not out.is_dir():
         raise RfpSimError(f"--out {out}: exists and is not a directory; name a folder")
@@ -50,7 +50,7 @@ def _check_out_dir(out: Path) -> None:
 
 def _reproduce(args: argparse.Namespace) -> int:
     from rfp_sim.errors import RfpSimError
-    from rfp_sim.reproduce.plans import load_robot
+    from rfp_sim.model.robot import cached_robot
     from rfp_sim.reproduce.report import ordered_verdicts, run_report
     from rfp_sim.reproduce.section import Context
 
@@ -58,7 +58,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     if not args.out.strip():
         raise RfpSimError("--out: empty path; name the report folder")
     _check_out_dir(out)
-    robot = load_robot(args.robot, 0.0)  # an unknown robot is one line before any work
+    robot = cached_robot(args.robot, 0.0)  # an unknown robot is one line before any work
     if robot.whiteboard is None:
         raise RfpSimError(f"--robot {args.robot}: has no whiteboard (task space of dimension "
                           f"{robot.task_dim}); the report plans the paper's whiteboard task, "

@@ -10,7 +10,7 @@ SCENARIOS = ("impulse", "directional", "random")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from scenarios.options import build_parser
+    from rfp_sim.options.scenario import build_parser
 
     p = sub.add_parser("scenario", help="track a plan in MuJoCo under a disturbance")
     names = p.add_subparsers(dest="scenario", metavar="NAME", required=True)
@@ -22,6 +22,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace, scenario: ModuleType) -> int:
-    from scenarios.run import run
+    from rfp_sim.experiment.run import run
 
     return run(args, scenario)

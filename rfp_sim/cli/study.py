@@ -12,7 +12,7 @@ import sys
 import types
 from typing import NoReturn
 
-from rfp_sim.cli import argtypes
+from rfp_sim.options import argtypes
 
 MAX_EPISODES = 1_000_000
 MAX_SWEEP_VALUES = 100_000
@@ -106,7 +106,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from rfp_sim.study.runner import StudyInterrupted, backend_for, execute, make_spec
+    from rfp_sim.study.run_study import StudyInterrupted, backend_for, execute, make_spec
 
     settings = {"payload_kg": args.payload, "unknown_payload": args.unknown_payload,
                 "bandwidth_rad_s": args.bandwidth, "damping": args.damping,

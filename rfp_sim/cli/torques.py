@@ -1,7 +1,7 @@
 """``rfp-sim torques PLAN``: the paper's static check (eq. 2) of a plan under a force profile.
 
 Prints, per node and joint, τ_k − J_kᵀ f(t_k) normalised by the torque limits (±1 on them; see
-:mod:`rfp_sim.static_torques`), the peak per joint and the nodes and joints that exceed the
+:mod:`rfp_sim.plan.static_torques`), the peak per joint and the nodes and joints that exceed the
 limits. The force profile is the paper's impulse (default: 350 N centred at 0.5 s, width
 0.02 s²) or a constant force; its direction is a side (``--direction DEG``, the side the push
 comes from) or a vector (``--direction-vector X Y Z``, the force itself). Exit 0 whether or not
@@ -14,14 +14,14 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
-from rfp_sim.cli import argtypes
 from rfp_sim.errors import RfpSimError
-from scenarios.options import add_direction_options, direction_arg
+from rfp_sim.options import argtypes
+from rfp_sim.options.scenario import add_direction_options, direction_arg
 
 if TYPE_CHECKING:
     import numpy as np
 
-    from rfp_sim.disturbances import Disturbance
+    from rfp_sim.disturbance.profiles import Disturbance
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _disturbance(args: argparse.Namespace) -> tuple[Disturbance, np.ndarray, dict]:
     """The force profile of the options, its unit direction (3,) and a description."""
-    from rfp_sim.disturbances import Constant, Impulse, resolve_direction
+    from rfp_sim.disturbance.profiles import Constant, Impulse, resolve_direction
 
     direction = direction_arg(args)
     try:
@@ -65,13 +65,13 @@ def _disturbance(args: argparse.Namespace) -> tuple[Disturbance, np.ndarray, dic
 def _torques(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from rfp_sim.robot import Robot
-    from rfp_sim.static_torques import static_torques
-    from rfp_sim.trajectory import Trajectory
+    from rfp_sim.plan.plant import robot_for_plan
+    from rfp_sim.plan.static_torques import static_torques
+    from rfp_sim.plan.trajectory import Trajectory
 
     disturbance, unit, profile = _disturbance(args)
     traj = Trajectory.load(args.file)
-    robot = Robot.from_plan(traj, robot=args.robot, source=args.file)
+    robot = robot_for_plan(traj, robot=args.robot, source=args.file)
     if args.robot is not None:
         traj = traj.retarget(robot)
     traj.check_robot(robot, source=args.file)

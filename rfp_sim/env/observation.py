@@ -12,7 +12,7 @@ key                 shape    value
 ``f_ext_n``         (3,)     force on the EE during the last physics step, world axes [N]
 ==================  =======  ===============================================================
 
-τ_req = M(q) a_ref + h(q, v) of the current state (:mod:`rfp_sim.margins`). Bounds: q within
+τ_req = M(q) a_ref + h(q, v) of the current state (:mod:`rfp_sim.plan.margins`). Bounds: q within
 its joint range widened by π, v within the divergence speed bound (the loop stops beyond it),
 EE error within ±:data:`EE_ERROR_BOUND_M`, margins within ±:data:`MARGIN_BOUND_N` and forces
 within ±:data:`FORCE_BOUND_N`; values are clipped into the bounds (only a diverging or
@@ -27,8 +27,8 @@ import math
 import gymnasium
 import numpy as np
 
+from rfp_sim.model.robot import Robot
 from rfp_sim.polytope.state_balls import StateBall, StateBalls
-from rfp_sim.robot import Robot
 from rfp_sim.sim import ClosedLoop
 
 EE_ERROR_BOUND_M = 10.0
@@ -63,7 +63,7 @@ def observation_space(robot: Robot, speed_bound_rad_s: np.ndarray) -> gymnasium.
 
 class CurrentMargins:
     """Exact and pinv margins [N] of one state of a loop and whether a force is in its exact
-    admissible set: :func:`rfp_sim.margins.state_margins` of that row (the same closed forms,
+    admissible set: :func:`rfp_sim.plan.margins.state_margins` of that row (the same closed forms,
     :class:`~rfp_sim.polytope.state_balls.StateBalls`), from the Jacobian and τ_req the loop
     stored."""
 

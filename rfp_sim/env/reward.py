@@ -34,7 +34,7 @@ import numpy as np
 
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.errors import RfpSimError
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
 
 
 class ActionError(RfpSimError):

@@ -3,10 +3,10 @@
 :class:`EpisodeSettings` names the plant, the plan, the controller, the timing, the scripted
 disturbance and the failure bounds; the environment's constructor and ``reset(options=...)``
 take its fields as keywords (:meth:`EpisodeSettings.replace` rejects unknown ones with the list
-of valid names). The trajectory is a ``.npz`` file, a :class:`~rfp_sim.trajectory.Trajectory`,
+of valid names). The trajectory is a ``.npz`` file, a :class:`~rfp_sim.plan.trajectory.Trajectory`,
 or, when ``trajectory`` is None, the plan of ``objective`` on the robot (made once and cached on
-disk, :func:`scenarios.inputs.tracking_plan`). The robot is ``robot`` when given, else the model
-the trajectory names (its ``meta.model_source``), else :data:`~rfp_sim.models.DEFAULT_ROBOT`:
+disk, :func:`planners.tracking.tracking_plan`). The robot is ``robot`` when given, else the model
+the trajectory names (its ``meta.model_source``), else :data:`~rfp_sim.model.compose.DEFAULT_ROBOT`:
 :attr:`EpisodeSettings.robot_name`.
 """
 
@@ -20,14 +20,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from rfp_sim.disturbance_specs import DisturbanceSpec, Value
-from rfp_sim.disturbances import Disturbance
+from rfp_sim.disturbance.profiles import Disturbance
+from rfp_sim.disturbance.specs import DisturbanceSpec, Value
 from rfp_sim.errors import RfpSimError
-from rfp_sim.models import DEFAULT_ROBOT
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.plan.tracked import DEFAULT_OBJECTIVE
+from rfp_sim.plan.trajectory import Trajectory
 
 ACTION_MODES = ("force", "torque")
-DEFAULT_OBJECTIVE = "gE"
 
 
 def _positive(name: str, value: float) -> None:

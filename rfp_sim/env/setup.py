@@ -3,7 +3,7 @@
 The plant, the controller's model, the trajectory and the :class:`~rfp_sim.sim.ClosedLoop`
 are made once per distinct setting and reused across episodes (loading a robot composes its
 MJCF and builds Pinocchio; planning takes a solve). Robots are kept per process in
-:func:`load_robot`'s cache, so study workers load each model once.
+:func:`~rfp_sim.model.robot.cached_robot`'s cache, so study workers load each model once.
 """
 
 from __future__ import annotations
@@ -14,22 +14,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfp_sim.disturbance_specs import DisturbanceSpec
-from rfp_sim.disturbances import Disturbance
+from rfp_sim.disturbance.profiles import Disturbance
+from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.errors import RfpSimError
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot, cached_robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.buffers import planned_ee
 from rfp_sim.sim.failure import FailureCriteria
 from rfp_sim.sim.loop import DisturbanceDraw
-from rfp_sim.trajectory import Trajectory
-
-
-@functools.lru_cache(maxsize=16)
-def load_robot(name: str, payload_kg: float) -> Robot:
-    """The robot ``name`` with a payload of ``payload_kg`` [kg] (0: none), cached."""
-    return Robot.load(name, payload=payload_kg if payload_kg > 0 else None)
 
 
 def load_trajectory(settings: EpisodeSettings, robot: Robot) -> Trajectory:
@@ -43,7 +37,7 @@ def load_trajectory(settings: EpisodeSettings, robot: Robot) -> Trajectory:
             raise RfpSimError(f"trajectory file {os.fspath(traj)!r} does not exist; give a .npz "
                               "written by `rfp-sim plan`, or an objective to plan")
         return Trajectory.load(traj, robot=robot)
-    from scenarios.inputs import tracking_plan
+    from planners.tracking import tracking_plan
 
     return tracking_plan(robot, settings.objective, use_cache=settings.use_cache)
 
@@ -76,9 +70,9 @@ def build(settings: EpisodeSettings) -> EpisodeParts:
     """Plant, plan, controller and loop of ``settings`` (see the module docstring)."""
     from controllers import default_controller
 
-    robot = load_robot(settings.robot_name, float(settings.payload_kg))
+    robot = cached_robot(settings.robot_name, float(settings.payload_kg))
     traj = load_trajectory(settings, robot)
-    model = load_robot(settings.robot_name, 0.0) if settings.unknown_payload else None
+    model = cached_robot(settings.robot_name, 0.0) if settings.unknown_payload else None
     controller = default_controller(robot, bandwidth_rad_s=settings.bandwidth_rad_s,
                                     damping=settings.damping, integral=settings.integral,
                                     model=model)

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import check_force, check_inputs, check_method
+from rfp_sim.polytope._checks import check_force, check_inputs, check_method
 from rfp_sim.polytope.force import (
     METHODS,
     admissible_unchecked,

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfp_sim.directions import force_direction_from_angle, unit_vector
+from rfp_sim.disturbance.directions import force_direction_from_angle, unit_vector
 from rfp_sim.errors import PolytopeError, RfpSimError
 from rfp_sim.polytope.hpolytope import HPolytope
 
@@ -66,7 +66,8 @@ class Cone:
                    dim: int = 3, circumscribed: bool = False) -> Cone:
         """Cone around a push coming *from* the horizontal angle ``direction_deg`` [deg].
 
-        The axis is :func:`rfp_sim.directions.force_direction_from_angle`, e.g. 0° → (−1, 0, 0).
+        The axis is :func:`rfp_sim.disturbance.directions.force_direction_from_angle`, e.g. 0° →
+        (−1, 0, 0).
         """
         try:
             axis = force_direction_from_angle(direction_deg, dim)

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import check_force, check_inputs, check_method
+from rfp_sim.polytope._checks import check_force, check_inputs, check_method
 from rfp_sim.polytope.force import METHODS, exact_halfspaces, pinv_frame
 from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL, row_norms
 from rfp_sim.polytope.pinv_ball import minors_rows

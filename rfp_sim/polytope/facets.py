@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import check_inputs
+from rfp_sim.polytope._checks import check_inputs
 from rfp_sim.polytope.force import exact_halfspaces
 from rfp_sim.polytope.halfspaces import row_norms
 

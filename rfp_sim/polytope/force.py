@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import (
+from rfp_sim.polytope._checks import (
     check_force,
     check_inputs,
     check_limits,

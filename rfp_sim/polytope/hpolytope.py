@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import finite_array
+from rfp_sim.polytope._checks import finite_array
 from rfp_sim.polytope.errors import DegeneratePolytopeError, UnboundedPolytopeError
 from rfp_sim.polytope.halfspaces import (
     FLAT_RTOL,

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import check_limits
+from rfp_sim.polytope._checks import check_limits
 from rfp_sim.polytope.ball import residual_balls
 from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL
 from rfp_sim.polytope.pinv_ball import GRAM_RTOL

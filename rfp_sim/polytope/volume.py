@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import check_inputs
+from rfp_sim.polytope._checks import check_inputs
 from rfp_sim.polytope.cone import Cone
 from rfp_sim.polytope.errors import UnboundedPolytopeError
 from rfp_sim.polytope.force import residual_halfspaces

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import PolytopeError
-from rfp_sim.polytope._validation import finite_array
+from rfp_sim.polytope._checks import finite_array
 from rfp_sim.polytope.hpolytope import HPolytope
 
 #: Singular values below ``RANK_RTOL`` × the largest are treated as zero.

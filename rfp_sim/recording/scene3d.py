@@ -17,6 +17,7 @@ import pyarrow as pa
 import rerun as rr
 from rerun.encodings import Vec3DBatch
 
+from rfp_sim.model.robot import Robot
 from rfp_sim.polytope.facets import exact_facet_mesh
 from rfp_sim.recording.series import TIMELINE, Sink, time_column
 from rfp_sim.recording.style import (
@@ -26,7 +27,6 @@ from rfp_sim.recording.style import (
     POLYTOPE_EDGE_RGB,
     POLYTOPE_RGBA,
 )
-from rfp_sim.robot import Robot
 from rfp_sim.sim.log import SimLog
 
 #: Arrow type of a batch of 3-D line strips (rerun's LineStrip3D component).

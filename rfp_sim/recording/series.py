@@ -10,7 +10,9 @@ import numpy as np
 import rerun as rr
 from rerun import ComponentColumn
 
-from rfp_sim.margins import node_margins
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.margins import node_margins
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.recording.style import (
     DIRECTIONAL_EXACT,
     DIRECTIONAL_PINV,
@@ -26,9 +28,7 @@ from rfp_sim.recording.style import (
     SeriesStyle,
     joint_colors,
 )
-from rfp_sim.robot import Robot
 from rfp_sim.sim.log import SimLog
-from rfp_sim.trajectory import Trajectory
 
 TIMELINE = "sim_time"
 

@@ -14,13 +14,13 @@ import rerun as rr
 from rerun import ComponentColumn
 
 from rfp_sim.errors import RfpSimError
-from rfp_sim.fileio import atomic_path
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.process.files import atomic_path
 from rfp_sim.recording.layout import blueprint, status_text
 from rfp_sim.recording.scene3d import log_scene
 from rfp_sim.recording.series import log_series
-from rfp_sim.robot import Robot
 from rfp_sim.sim.log import SimLog
-from rfp_sim.trajectory import Trajectory
 
 
 class RunRecord(NamedTuple):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from rfp_sim.fileio import write_atomic
+from rfp_sim.process.files import write_atomic
 
 #: Resolution of every figure [dots per inch].
 DPI = 110

@@ -6,7 +6,7 @@ direction û (87.73 N s). For each cone direction of the run, g_F is planned for
 ("opposite"), without payload:
 
 * **statically**, as the paper did: :math:`\tau_k - J_k^T f(t_k)` at the nodes normalised by
-  the limits (eq. 2, :func:`rfp_sim.static_torques.static_torques`); a trajectory *exceeds*
+  the limits (eq. 2, :func:`rfp_sim.plan.static_torques.static_torques`); a trajectory *exceeds*
   when some |ρ| > 1;
 * **in the closed loop**: the plan tracked in MuJoCo by the scenarios' default computed-torque
   controller with torque saturation (:func:`rfp_sim.sim.simulate`), the peak of the commanded
@@ -15,7 +15,7 @@ direction û (87.73 N s). For each cone direction of the run, g_F is planned for
 The same impulse along ``rfp-sim demo``'s direction
 (:data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR`) is run on g_A and g_E with their exact and
 pinv directional margins over the push (the minimum of s*(t)/p(t),
-:func:`rfp_sim.reproduce.validation.window_prediction`): the demo's push must saturate g_A and
+:func:`rfp_sim.reproduce.onset_validation.window_prediction`): the demo's push must saturate g_A and
 not g_E.
 """
 
@@ -25,13 +25,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from rfp_sim.disturbances import Impulse
+from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.errors import RfpSimError
-from rfp_sim.margins import node_torques
+from rfp_sim.model.robot import cached_robot
+from rfp_sim.plan.margins import node_torques
+from rfp_sim.plan.static_torques import static_torques, torque_ratio
 from rfp_sim.reproduce.claims import CLAIMS, DEMO_PUSH_VECTOR
-from rfp_sim.reproduce.plans import ConeDirection, load_robot, report_plan, settings
+from rfp_sim.reproduce.plans import ConeDirection, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
-from rfp_sim.static_torques import static_torques, torque_ratio
 
 #: The paper's test impulse (§7.3, Fig. 9): peak [N], centre [s], width [s²].
 PEAK_N, CENTER_S, WIDTH_S2 = 350.0, 0.5, 0.02
@@ -46,7 +47,7 @@ def section(ctx: Context) -> SectionResult:
     from rfp_sim.sim import SimConfig, simulate, summarize
 
     cfg = settings(ctx.quick)
-    robot = load_robot(ctx.robot, 0.0)
+    robot = cached_robot(ctx.robot, 0.0)
     controller = default_controller(robot)
     ge = report_plan(robot, "gE", cfg.intervals, use_cache=ctx.use_cache)
     rows: list[tuple] = []
@@ -125,8 +126,8 @@ class DemoPushRun(NamedTuple):
 
 def demo_push_run(robot: Any, traj: Any, controller: Any) -> DemoPushRun:
     """The paper's impulse along ``rfp-sim demo``'s direction on one plan (no payload)."""
-    from rfp_sim.disturbances import resolve_direction
-    from rfp_sim.reproduce.validation import window_prediction
+    from rfp_sim.disturbance.profiles import resolve_direction
+    from rfp_sim.reproduce.onset_validation import window_prediction
     from rfp_sim.validation.pushes import ImpulsePush
 
     u = resolve_direction(DEMO_PUSH_VECTOR)
@@ -141,7 +142,7 @@ def demo_push_run(robot: Any, traj: Any, controller: Any) -> DemoPushRun:
 def _demo_push(ctx: Context, robot: Any, controller: Any, ge: Any,
                intervals: int) -> tuple[Table, Verdict]:
     """The demo's impulse on g_A and g_E: margins over the push, static and closed loop."""
-    from rfp_sim.disturbances import resolve_direction
+    from rfp_sim.disturbance.profiles import resolve_direction
 
     u = resolve_direction(DEMO_PUSH_VECTOR)
     rows = []

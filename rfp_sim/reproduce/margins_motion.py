@@ -1,7 +1,7 @@
 r"""Section 2 — Figs 7 and 8: the margin along the motion of every objective.
 
 For every objective, payload (none, 2 kg) and polytope method (``exact``, ``pinv``; the paper
-used pinv) the plan's margins (:func:`rfp_sim.margins.plan_margins`): the largest force from
+used pinv) the plan's margins (:func:`rfp_sim.plan.margins.plan_margins`): the largest force from
 any direction the arm can resist while it moves, at the node torques and along the motion
 (both one-sided values at each node, the continuous minimum and time-mean). The **area under
 the curve** is :math:`\int_0^T r(t)\,dt` [N s] of the continuous margin r(t) (the time-mean
@@ -16,16 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rfp_sim.margins import NodeMargins, motion_margins, plan_margins
+from rfp_sim.model.robot import cached_robot
+from rfp_sim.plan.margins import NodeMargins, motion_margins, plan_margins
 from rfp_sim.reproduce.claims import CLAIMS
-from rfp_sim.reproduce.plans import (
-    load_robot,
-    model_caveat,
-    plan_label,
-    report_plan,
-    settings,
-)
-from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
+from rfp_sim.reproduce.plans import model_caveat, plan_label, report_plan, settings
+from rfp_sim.reproduce.section import Cell, Context, SectionResult, Table, Verdict, outcome_of
 
 METHODS = ("exact", "pinv")
 #: The paper's g_E − g_D improvement [N] (mean, std) per payload [kg] (§7.2.2).
@@ -40,7 +35,7 @@ def section(ctx: Context) -> SectionResult:
     curves: dict[str, list[float]] = {}
     t_curve = np.linspace(0.0, 1.0, CURVE_POINTS)
     for payload in cfg.payloads_kg:
-        robot = load_robot(ctx.robot, payload)
+        robot = cached_robot(ctx.robot, payload)
         for objective in cfg.objectives:
             ctx.progress(f"plan {objective}, {payload:g} kg")
             traj = report_plan(robot, objective, cfg.intervals, use_cache=ctx.use_cache,
@@ -80,9 +75,9 @@ def section(ctx: Context) -> SectionResult:
 
 
 def _improvement(margins: dict, payloads: tuple[float, ...]) -> Table:
-    rows = []
+    rows: list[tuple[Cell, ...]] = []
     for payload in payloads:
-        paper = PAPER_IMPROVEMENT_N.get(payload, (None, None))
+        paper: tuple[float | None, float | None] = PAPER_IMPROVEMENT_N.get(payload, (None, None))
         for method in METHODS:
             d = margins[payload, "gE", method].margin_n - margins[payload, "gD", method].margin_n
             rows.append((payload, method, float(np.mean(d)), float(np.std(d)), *paper))

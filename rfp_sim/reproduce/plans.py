@@ -1,7 +1,7 @@
 """The plans the report's sections evaluate, and what ``--quick`` changes.
 
 Every plan is the tracked kind the scenarios and the demo use (trapezoidal transcription,
-the smoothing tie-break: :func:`scenarios.inputs.tracking_plan`), on T = 1 s, through the plan
+the smoothing tie-break: :func:`planners.tracking.tracking_plan`), on T = 1 s, through the plan
 cache (:func:`planners.cache.cached_plan`), so a re-run reuses it — and a solve that failed is
 remembered as failed — and the demo's plans are the report's. The full run uses the paper's
 N = 10 intervals (§7: 11 mesh points).
@@ -10,15 +10,14 @@ N = 10 intervals (§7: 11 mesh points).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import numpy as np
 
 from planners.cache import cached_plan
 from rfp_sim.errors import PlanningFailed, RfpSimError
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
-from scenarios.inputs import PLAN_INTEGRATOR, PLAN_SMOOTHING
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
+from rfp_sim.plan.trajectory import Trajectory
 
 #: The paper's 2 kg cylindrical payload (§7.2.2) [kg].
 PAYLOAD_KG = 2.0
@@ -35,7 +34,7 @@ class ConeDirection:
 
     def force_unit(self) -> np.ndarray:
         """Unit force (3,) of a push along this direction (world)."""
-        from rfp_sim.disturbances import resolve_direction
+        from rfp_sim.disturbance.profiles import resolve_direction
 
         if self.vector is not None:
             return resolve_direction(self.vector)
@@ -90,12 +89,6 @@ QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE", "gF"),
 
 def settings(quick: bool) -> Settings:
     return QUICK if quick else FULL
-
-
-@cache
-def load_robot(name: str, payload_kg: float) -> Robot:
-    """The robot of the report (bundled name or MJCF path) with a payload [kg]."""
-    return Robot.load(name, payload=payload_kg)
 
 
 def report_plan(robot: Robot, objective: str, intervals: int, *, use_cache: bool = True,

@@ -8,7 +8,8 @@ reason: the report is always written. Every section sees the results of the ones
 
 The README prints each table cell as ``Table.formats[j].format(value)``; the CSV files and
 ``results.json`` hold the same rows unformatted, so the JSON's numbers are what the README
-prints. Every file is written atomically (:mod:`rfp_sim.fileio`) into a hidden folder and moved
+prints. Every file is written atomically (:mod:`rfp_sim.process.files`) into a hidden folder and
+moved
 into place when the report is complete, the README last (:func:`run_report`).
 """
 
@@ -29,7 +30,7 @@ from typing import IO, Any, NamedTuple
 
 from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
-from rfp_sim.fileio import OutputError, write_atomic, write_json_atomic
+from rfp_sim.process.files import OutputError, write_atomic, write_json_atomic
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import settings
 from rfp_sim.reproduce.section import Context, Section, SectionResult, Table, Verdict
@@ -42,9 +43,9 @@ SECTION_MODULES: tuple[tuple[str | Section, str, str], ...] = (
      "§7.2 Margins along the motion (Figs 7–8)"),
     ("rfp_sim.reproduce.impulse", "impulse", "§7.3 Expected vs unexpected forces (Figs 9–10)"),
     ("rfp_sim.reproduce.timings", "timings", "§7.4 Computational runtime (Tables 3–4)"),
-    ("rfp_sim.reproduce.validation", "validation",
+    ("rfp_sim.reproduce.onset_validation", "validation",
      "Margin validation against the closed loop (beyond the paper)"),
-    ("rfp_sim.reproduce.models", "model_dependence", "Dependence on the robot model"),
+    ("rfp_sim.reproduce.model_dependence", "model_dependence", "Dependence on the robot model"),
     ("rfp_sim.reproduce.verdicts", "verdicts", "Verdicts"),
 )
 

@@ -1,7 +1,7 @@
 """What a report section returns: tables, figures, raw numbers and verdicts.
 
 A section is a callable ``section(ctx: Context) -> SectionResult``. It writes its PNG figures
-into ``ctx.out_dir`` (atomically, :func:`rfp_sim.fileio.atomic_path`) and names them in
+into ``ctx.out_dir`` (atomically, :func:`rfp_sim.process.files.atomic_path`) and names them in
 :attr:`SectionResult.figures`; it writes nothing else. Tables are rows of plain numbers and
 strings; the report renders each with :attr:`Table.formats` into the README and, unformatted,
 into ``<Table.key>.csv`` and ``results.json``.

@@ -17,10 +17,10 @@ from typing import NamedTuple
 
 from planners.cache import cached_plan
 from rfp_sim.errors import PlanningFailed
-from rfp_sim.plan_meta import HistoryMeta, PlanMeta
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.meta import HistoryMeta, PlanMeta
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.reproduce.paper_tables import PAPER_OBJECTIVES
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
 
 #: Derivative modes: CasADi's exact derivatives, or the paper's finite differences + L-BFGS.
 DERIVATIVES = ("exact", "paper")

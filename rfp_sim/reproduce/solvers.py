@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planners.solve import FEASIBILITY_TOL
+from planners.solve.single import FEASIBILITY_TOL
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.convergence_figure import convergence_figure
 from rfp_sim.reproduce.paper_tables import (

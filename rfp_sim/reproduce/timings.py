@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from planners.api import planning_problem
 from rfp_sim.errors import PlanningFailed
-from rfp_sim.margins import node_torques
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.margins import node_torques
 from rfp_sim.reproduce.objective_timing import ObjectiveTiming, time_objective
 from rfp_sim.reproduce.paper_tables import TABLE3_OBJECTIVE_MS, TABLE4_OPERATION_US
 from rfp_sim.reproduce.polytope_timing import (
@@ -24,7 +25,6 @@ from rfp_sim.reproduce.polytope_timing import (
 )
 from rfp_sim.reproduce.section import Context, SectionResult, Table
 from rfp_sim.reproduce.solver_runs import FULL, QUICK, SolverSettings, section_plan
-from rfp_sim.robot import Robot
 
 #: Our operation → the paper's Table 4 row it corresponds to.
 _PAPER_OPERATION = {"force polytope": "force polytope",

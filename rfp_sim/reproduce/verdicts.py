@@ -19,15 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from rfp_sim.directions import force_direction_from_angle
+from rfp_sim.disturbance.directions import force_direction_from_angle
+from rfp_sim.model.robot import cached_robot
 from rfp_sim.reproduce.claims import CLAIMS
-from rfp_sim.reproduce.plans import (
-    load_robot,
-    model_caveat,
-    plan_label,
-    report_plan,
-    settings,
-)
+from rfp_sim.reproduce.plans import model_caveat, plan_label, report_plan, settings
 from rfp_sim.reproduce.section import (
     Context,
     SectionResult,
@@ -47,7 +42,7 @@ DECIDED_BY = {"ge_most_robust": "margins_along_motion", "ge_beats_gd": "margins_
 
 def section(ctx: Context) -> SectionResult:
     cfg = settings(ctx.quick)
-    robot = load_robot(ctx.robot, 0.0)
+    robot = cached_robot(ctx.robot, 0.0)
     f = PEAK_N * force_direction_from_angle(LATERAL_DEG)  # (3,) [N] world
     limit = float(robot.limits.tau_max[0])
     rows = []

@@ -1,7 +1,7 @@
 """Closed-loop MuJoCo simulation: configuration, the stepping core, its log, metrics and
 divergence. The controller is anything that follows :class:`Controller`.
 
-Margins of the logged states: :func:`rfp_sim.margins.state_margins`.
+Margins of the logged states: :func:`rfp_sim.plan.margins.state_margins`.
 """
 
 from rfp_sim.sim.config import SimConfig as SimConfig
@@ -13,4 +13,4 @@ from rfp_sim.sim.log import SimLog as SimLog
 from rfp_sim.sim.loop import ClosedLoop as ClosedLoop
 from rfp_sim.sim.metrics import RunSummary as RunSummary
 from rfp_sim.sim.metrics import summarize as summarize
-from rfp_sim.sim.runner import simulate as simulate
+from rfp_sim.sim.simulate import simulate as simulate

@@ -14,12 +14,12 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from rfp_sim.margins import StateMargins, state_margins
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.margins import StateMargins, state_margins
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import TorqueLimits
 from rfp_sim.sim.log import SimLog
-from rfp_sim.trajectory import Trajectory
 
 
 @dataclass(eq=False)

@@ -22,7 +22,7 @@ class SimConfig:
     (vectorised) speed check runs. ``compute_margins`` False skips the Jacobians, required
     torques and margins (their arrays are then NaN / False) — for benchmarks and long runs.
     ``integrator_consistent_reference`` gives the controller v_ref half a step early, matching
-    MuJoCo's semi-implicit Euler (see :mod:`rfp_sim.sim.runner`).
+    MuJoCo's semi-implicit Euler (see :mod:`rfp_sim.sim.simulate`).
     """
 
     dt_s: float = 1e-3

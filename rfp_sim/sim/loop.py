@@ -31,7 +31,7 @@ makes the discrete closed loop follow the reference to second order in Δt; comp
 v_ref(t_k) leaves an error of order Δt·a·K_d/K_p.
 The log's ``v_ref`` is the reference at t_k. ``SimConfig.integrator_consistent_reference``
 False turns the shift off. The reference is the trajectory's sampler
-(:meth:`rfp_sim.trajectory.Trajectory.sample`: cubic Hermite for an explicit-Euler plan,
+(:meth:`rfp_sim.plan.trajectory.Trajectory.sample`: cubic Hermite for an explicit-Euler plan,
 constant acceleration per interval for a trapezoidal one).
 """
 
@@ -42,16 +42,16 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from rfp_sim.disturbances import Disturbance
+from rfp_sim.disturbance.profiles import Disturbance
 from rfp_sim.errors import SimulationError
-from rfp_sim.robot import Robot
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim.buffers import RunBuffers
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.hooks import StepHooks
 from rfp_sim.sim.log import SimLog
-from rfp_sim.trajectory import Trajectory
 
 #: Draws one episode's scripted disturbance from a seeded generator.
 DisturbanceDraw = Callable[[np.random.Generator], Disturbance | None]

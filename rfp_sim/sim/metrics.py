@@ -7,11 +7,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rfp_sim.plan.static_torques import torque_ratio
 from rfp_sim.sim.log import SimLog
-from rfp_sim.static_torques import torque_ratio
 
 if TYPE_CHECKING:
-    from rfp_sim.robot import Limits
+    from rfp_sim.model.robot import Limits
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class RunSummary:
     impulse_ns: float  # ∫|f| dt [N·s]
     time_outside_exact_s: float  # time with f_ext outside A(q, τ_required) [s]
     # per joint, max over steps of |τ| normalised by the limits (±1 on them; τ/τ_lim for
-    # symmetric limits, see rfp_sim.static_torques.torque_ratio); None without limits or steps
+    # symmetric limits, see rfp_sim.plan.static_torques.torque_ratio); None without limits or steps
     peak_tau_applied_ratio: list[float] | None = None
     peak_tau_cmd_ratio: list[float] | None = None
 

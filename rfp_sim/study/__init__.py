@@ -5,7 +5,7 @@ processes or a Dask cluster, resumable, written as Parquet, CSV, a summary and p
 ``rfp-sim study`` is the command line; :func:`run_study` the Python API.
 """
 
-from rfp_sim.study.runner import execute as execute
-from rfp_sim.study.runner import make_spec as make_spec
-from rfp_sim.study.runner import run_study as run_study
+from rfp_sim.study.run_study import execute as execute
+from rfp_sim.study.run_study import make_spec as make_spec
+from rfp_sim.study.run_study import run_study as run_study
 from rfp_sim.study.spec import StudySpec as StudySpec

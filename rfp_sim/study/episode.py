@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from rfp_sim.disturbance_specs import DisturbanceSpec
+from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from rfp_sim.fileio import write_atomic
+from rfp_sim.process.files import write_atomic
 
 
 def _save(fig: Any, path: Path) -> Path:

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from rfp_sim.directions import force_direction_from_angle
+from rfp_sim.disturbance.directions import force_direction_from_angle
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import directional_margin
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
 
 
 def predicted_peak_n(robot: Robot, trajectory: Trajectory, center_s: float,

@@ -7,7 +7,7 @@ spawn_key=(setting, r))``: independent streams per setting and replicate, and th
 for every trajectory (a paired comparison of plans). So a task's result depends only on the
 task, never on which worker or backend ran it or in what order.
 
-A sweep key is a parameter of the disturbance (:mod:`rfp_sim.disturbance_specs`) or one of
+A sweep key is a parameter of the disturbance (:mod:`rfp_sim.disturbance.specs`) or one of
 :data:`SWEEPABLE_SETTINGS` (controller gains, payload, failure bounds).
 """
 
@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rfp_sim.disturbance_specs import DisturbanceSpec
+from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.errors import RfpSimError
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.study.episode import EpisodeTask
-from rfp_sim.trajectory import Trajectory
 
 SWEEPABLE_SETTINGS = ("payload_kg", "bandwidth_rad_s", "damping", "max_err_ee_m",
                       "max_saturated_s")

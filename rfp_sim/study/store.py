@@ -20,7 +20,7 @@ import pyarrow.csv
 import pyarrow.parquet
 
 from rfp_sim.errors import RfpSimError
-from rfp_sim.fileio import write_atomic, write_json_atomic
+from rfp_sim.process.files import write_atomic, write_json_atomic
 
 ROWS = "rows.jsonl"
 META = "study.json"

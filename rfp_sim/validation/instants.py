@@ -2,7 +2,7 @@
 
 A trapezoidal plan's torque jumps at its interior nodes (the acceleration changes there), so an
 instant is a time t* [s] and a side: ``"right"`` the motion just after t* (the default of
-:meth:`~rfp_sim.trajectory.Trajectory.sample`), ``"left"`` the limit from before it.
+:meth:`~rfp_sim.plan.trajectory.Trajectory.sample`), ``"left"`` the limit from before it.
 :func:`plan_instants` lists both sides of every node and the middle of every interval;
 :func:`worst_direction` is the unit force direction of the smallest margin there (the
 minimising row of :func:`~rfp_sim.polytope.largest_ball`), as a world 3-vector.
@@ -15,9 +15,9 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Reference, Trajectory
 from rfp_sim.polytope import largest_ball
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Reference, Trajectory
 
 SIDES = ("right", "left")
 

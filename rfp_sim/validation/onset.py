@@ -7,7 +7,7 @@ directional margin of the admissible set (:func:`~rfp_sim.polytope.directional_m
           \le \tau_{max} \}
 
 built on the torque the *reference* needs there, :math:`\tau_{ref} = M(q)a + h(q, v)` at
-(q, v, a) = the plan's sampled motion at t* (:meth:`~rfp_sim.trajectory.Trajectory.sample`;
+(q, v, a) = the plan's sampled motion at t* (:meth:`~rfp_sim.plan.trajectory.Trajectory.sample`;
 for a trapezoidal plan at a node this is the planned τ_k). ``side="left"`` takes the motion's
 limit from before t* — the acceleration of the previous interval at a node — where the planned
 torque jumps.
@@ -36,13 +36,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rfp_sim.directions import unit_vector
+from rfp_sim.disturbance.directions import unit_vector
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Reference, Trajectory
 from rfp_sim.polytope import directional_margin
-from rfp_sim.robot import Robot
 from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.controller import Controller
-from rfp_sim.trajectory import Reference, Trajectory
 from rfp_sim.validation.instants import reference_at
 from rfp_sim.validation.pushes import PushProfile, RampPush
 

@@ -2,7 +2,7 @@ r"""Push profiles centred on an instant t*: what the bisection scales, and the w
 
 A profile is a unit-peak shape p(t) with p(t*) = 1; the push of magnitude F along the unit
 force direction û is :math:`f(t) = F\,p(t)\,\hat u` [N], f the force of the environment on the
-EE (:mod:`rfp_sim.disturbances`).
+EE (:mod:`rfp_sim.disturbance.profiles`).
 
 - :class:`RampPush` — the quasi-static probe: a raised-cosine ramp over ``rise_s`` that reaches
   F at t*, held for ``hold_s``, then ramped back to zero over ``rise_s``,
@@ -11,7 +11,7 @@ EE (:mod:`rfp_sim.disturbances`).
                    - r\left(\frac{t - t^* - t_h}{t_r}\right), \quad
             r(s) = \tfrac12 - \tfrac12\cos(\pi\,\mathrm{clip}(s, 0, 1))
 
-  (two :class:`~rfp_sim.disturbances.Step` ramps of opposite sign).
+  (two :class:`~rfp_sim.disturbance.profiles.Step` ramps of opposite sign).
 - :class:`ImpulsePush` — the paper's Gaussian impulse centred at t*,
   :math:`p(t) = \exp(-(t - t^*)^2 / w)`, simulated over ±``span`` standard widths √(w/2).
 """
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfp_sim.disturbances import Disturbance, Impulse, Step
+from rfp_sim.disturbance.profiles import Disturbance, Impulse, Step
 from rfp_sim.errors import RfpSimError
 
 

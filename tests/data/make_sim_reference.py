@@ -19,7 +19,7 @@ sys.path.insert(0, str(HERE.parent))  # tests/ for helpers and the test module i
 
 from test_sim_reference import EVERY, REFERENCE, ROWS, _run  # noqa: E402
 
-from rfp_sim.robot import Robot  # noqa: E402
+from rfp_sim.model.robot import Robot  # noqa: E402
 
 
 def main() -> None:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.ball_rows import active_columns
-from rfp_sim.margins import node_torques
+from planners.objectives.ball_rows import active_columns
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.margins import node_torques
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import Cone, cone_volume, largest_ball
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
 
 
 def _sides(traj: Trajectory, robot: Robot, one_sided: bool) -> list[np.ndarray]:

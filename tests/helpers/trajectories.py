@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rfp_sim.robot import Robot
-from rfp_sim.trajectory import Trajectory
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 
 Q_START = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.6, 0.0])  # [rad], 7-DoF arms
 Q_END = np.array([0.5, 0.8, 0.2, -1.0, 0.3, 0.5, 0.2])

@@ -1,0 +1,1 @@
+"""Derivatives assembled call by call: constraint Jacobian, Hessians, grouping."""

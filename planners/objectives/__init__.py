@@ -1,0 +1,1 @@
+"""The paper's objectives g_A-g_F as CasADi costs."""

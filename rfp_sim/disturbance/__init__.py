@@ -1,0 +1,1 @@
+"""Disturbances: end-effector force profiles, their specs by name, push directions."""

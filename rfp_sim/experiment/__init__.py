@@ -1,0 +1,1 @@
+"""One tracked run from options to outputs: inputs, simulation, table, files."""

@@ -1,0 +1,51 @@
+"""What a scenario tracks and with what: the plant, the plan (a file or planned) and the
+controller."""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+
+from controllers import ComputedTorque, default_controller
+from planners.tracking import tracking_plan
+from rfp_sim.errors import RfpSimWarning
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.limits import limit_violations
+from rfp_sim.plan.plant import robot_for_plan
+from rfp_sim.plan.tracked import DEFAULT_OBJECTIVE
+from rfp_sim.plan.trajectory import Trajectory
+
+
+def load_inputs(args: argparse.Namespace) -> tuple[Robot, Trajectory]:
+    """The plant and the trajectory to track (from ``--traj`` or planned).
+
+    A plan file is tracked on the model it names (:func:`~rfp_sim.plan.plant.robot_for_plan`: same
+    content hash);
+    ``--robot``/``--payload`` override it with a warning. A plan outside the plant's joint
+    range or torque limits is tracked with a warning.
+    """
+    if not args.traj:
+        robot = Robot.load(args.robot or DEFAULT_ROBOT, payload=args.payload or 0.0)
+        objective = args.objective or DEFAULT_OBJECTIVE
+        return robot, tracking_plan(robot, objective, use_cache=not args.no_cache)
+    traj = Trajectory.load(args.traj)
+    robot = robot_for_plan(traj, robot=args.robot, payload_kg=args.payload, source=args.traj)
+    if robot.sha256 != traj.meta.model_sha256 and traj.meta.model_sha256 is not None:
+        traj = traj.retarget(robot)  # an explicit override, already warned about
+    traj.check_robot(robot, source=args.traj)
+    for problem in limit_violations(traj, robot):
+        warnings.warn(f"{args.traj}: {problem}; tracking it anyway", RfpSimWarning,
+                      stacklevel=2)
+    if traj.failed:
+        warnings.warn(f"{args.traj} is marked failed by its planner", RfpSimWarning,
+                      stacklevel=2)
+    return robot, traj
+
+
+def make_controller(args: argparse.Namespace, robot: Robot) -> ComputedTorque:
+    """Computed torque (with ∫e unless ``--no-integral``) on the plant or payload-free model."""
+    model = (Robot.load(robot.source, ee_site=robot.ee_site, payload=None)
+             if args.unknown_payload else None)
+    return default_controller(robot, bandwidth_rad_s=args.bandwidth, damping=args.damping,
+                              integral=not args.no_integral, model=model)

@@ -1,0 +1,78 @@
+"""A scenario's results: the printed table, the metrics JSON, the recording, the exit code.
+
+Exit codes: 0 success, 2 for bad input (an :class:`~rfp_sim.errors.RfpSimError`, see
+:data:`rfp_sim.experiment.run.EXIT_BAD_INPUT`), :data:`EXIT_DIVERGED` (3) when a simulation
+diverged —
+then the metrics (``"diverged": true``, steps completed) and the partial recording are still
+written.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
+from rfp_sim.experiment.report import format_table
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.process.files import write_json_atomic
+from rfp_sim.sim import SimLog, summarize
+
+if TYPE_CHECKING:
+    from rfp_sim.recording import RecordingOptions
+
+EXIT_DIVERGED = 3
+#: What each objective (paper eqs. 14–19) optimises, for the recordings' status text.
+OBJECTIVE_TITLES = {
+    "gA": "g_A: minimum torque Σ τᵀτ", "gB": "g_B: distance to the torque limits (eq. 15)",
+    "gB_sym": "g_B,sym: normalised distance to both torque limits",
+    "gC": "g_C: scaled manipulability", "gD": "g_D: largest force-polytope ball",
+    "gE": "g_E: largest residual-force-polytope ball",
+    "gF": "g_F: residual-polytope volume inside the cone of expected forces",
+}
+
+
+class Run(NamedTuple):
+    """One simulated run: its column name, its log and the plan it tracked."""
+
+    name: str
+    log: SimLog
+    traj: Trajectory
+
+
+def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, object], *,
+                  metrics: str | os.PathLike[str] | None = None,
+                  rrd: str | os.PathLike[str] | None = None,
+                  recording: RecordingOptions | None = None) -> int:
+    """Print the table, write ``metrics`` and ``rrd``, report divergence; the exit code.
+
+    The metrics JSON is ``context`` plus the one run's summary, or ``context`` and
+    ``"runs": {name: summary}`` for several runs.
+    """
+    summaries = {run.name: summarize(run.log, robot.limits) for run in runs}
+    print(format_table(summaries))
+    if metrics:
+        if len(runs) == 1:
+            body = {**context, **summaries[runs[0].name].to_dict()}
+        else:
+            body = {**context, "runs": {n: s.to_dict() for n, s in summaries.items()}}
+        write_json_atomic(metrics, body)
+    if rrd:
+        from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
+
+        records = [RunRecord(run.name, run.log, run.traj,
+                             OBJECTIVE_TITLES.get(str(run.traj.meta.objective), ""))
+                   for run in runs]
+        write_recording(rrd, robot, records, options=recording or RecordingOptions(),
+                        context=context)
+    diverged = [run for run in runs if run.log.diverged]
+    files = ", ".join(str(x) for x in (metrics, rrd) if x)
+    for name, log, _ in diverged:
+        kept = (f"partial results written to {files}, marked diverged" if files else
+                "the summary above covers the steps before it; --metrics/--rrd write them")
+        print(f"error: run {name!r} diverged at t = {log.duration_s:.3f} s after "
+              f"{log.steps_completed} of {log.steps_planned} steps: {log.divergence_reason}; "
+              f"{kept}", file=sys.stderr)
+    return EXIT_DIVERGED if diverged else 0

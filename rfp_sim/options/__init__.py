@@ -1,0 +1,1 @@
+"""Command-line options shared by the commands and the scenario scripts."""

@@ -1,0 +1,1 @@
+"""Plans: the trajectory, its file and metadata, limits, margins and static torques."""

@@ -1,0 +1,1 @@
+"""Process plumbing: safe file writes, interrupts and signals, BLAS threads."""

@@ -14,13 +14,13 @@ import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rfp_sim.errors import ModelError, ModelFileError, UnknownRobotError
-from rfp_sim.model.scene import Payload, Whiteboard
-from rfp_sim.model.variants import bundled_variant, package_names, variant_names
+from rfp_sim.model.scene import Payload, Whiteboard, add_payload, add_whiteboard
+from rfp_sim.model.variants import ModelVariant, bundled_variant, package_names, variant_names
 
 if TYPE_CHECKING:
     import mujoco
@@ -28,7 +28,6 @@ if TYPE_CHECKING:
 
 DEFAULT_ROBOT = "kuka_lwr4"
 EE_FRAME_BODY = "rfp_ee_frame"
-PAYLOAD_BODY = "rfp_payload"
 
 
 def bundled_robots() -> list[str]:
@@ -158,6 +157,34 @@ def compose(
     drops the joint of a jointed body placed directly under ``<worldbody>``). The whiteboard is
     added only for a 3-D task space; ``ComposedModel.whiteboard`` says which one was.
     """
+    variant = bundled_variant(str(robot))
+    path = resolve_model_path(robot if variant is None else variant.base)
+    # what error messages name: the file, or the variant and the files it is made of
+    where = path if variant is None else Path(f"{variant.name} ({path.name} with "
+                                              f"{variant.path.name})")
+    raw, root = _checked_robot(path, where, ee_site, variant)
+    v_max, task_axes = _robot_numerics(root, raw.njnt, path)
+    if len(task_axes) != 3:
+        whiteboard = None  # the whiteboard task needs a 3-D task space
+    frame_body = _ee_frame_body(root, root.find("site", ee_site))
+    if payload is not None:
+        add_payload(root.find("body", frame_body), payload)
+    xml, assets, model = _compile_scene(root, raw, whiteboard, where)
+    prefix = f"{root.model}/"
+    return ComposedModel(
+        name=root.model, xml=xml, mj_model=model, prefix=prefix, ee_site=prefix + ee_site,
+        ee_frame_body=prefix + frame_body,
+        joint_names=tuple(raw.joint(j).name for j in range(raw.njnt)), v_max=v_max,
+        task_axes=task_axes, whiteboard=whiteboard, source=model_source(robot),
+        sha256=ComposedModel.content_hash(xml, assets),
+    )
+
+
+def _checked_robot(path: Path, where: Path, ee_site: str,
+                   variant: ModelVariant | None) -> tuple[Any, Any]:
+    """The robot's MJCF checked (:mod:`rfp_sim.model.checks`), compiled by MuJoCo and parsed
+    by dm_control (with the variant's inertials applied, every body named and the model named
+    after the file when it has no name): ``(MjModel, mjcf.RootElement)``."""
     import mujoco
 
     os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
@@ -165,16 +192,11 @@ def compose(
 
     from rfp_sim.model.checks import check_compiled, check_inertials, check_xml
 
-    variant = bundled_variant(str(robot))
-    path = resolve_model_path(robot if variant is None else variant.base)
     check_xml(path)
     try:
         raw = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as e:
         raise ModelFileError(f"MuJoCo cannot compile {path}: {_one_line(e)}") from e
-    # what error messages name: the file, or the variant and the files it is made of
-    where = path if variant is None else Path(f"{variant.name} ({path.name} with "
-                                              f"{variant.path.name})")
     check_compiled(raw, where, ee_site)
     try:
         root = mjcf.from_path(str(path))
@@ -184,44 +206,38 @@ def compose(
         variant.apply(root)
     check_inertials(root, where)
     _name_unnamed(root)
-    name = root.model or path.stem
-    root.model = name
+    root.model = root.model or path.stem
+    return raw, root
 
-    joint_names = tuple(raw.joint(j).name for j in range(raw.njnt))
+
+def _robot_numerics(root: Any, njnt: int, path: Path) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The MJCF's custom numerics: joint speed limits ``v_max`` [rad/s] (njnt,) (inf when
+    absent) and the task axes (default x, y, z)."""
     v_max = _custom_numeric(root, "v_max")
     if v_max is None:
-        v_max = np.full(raw.njnt, np.inf)
-    elif v_max.shape != (raw.njnt,) or np.any(v_max <= 0):
-        raise ModelError(f"{path}: custom numeric 'v_max' must hold {raw.njnt} positive values")
+        v_max = np.full(njnt, np.inf)
+    elif v_max.shape != (njnt,) or np.any(v_max <= 0):
+        raise ModelError(f"{path}: custom numeric 'v_max' must hold {njnt} positive values")
     axes = _custom_numeric(root, "task_axes")
     task_axes = (0, 1, 2) if axes is None else tuple(int(a) for a in axes)
     if not (len(task_axes) in (2, 3) and set(task_axes) <= {0, 1, 2}):
         raise ModelError(f"{path}: custom numeric 'task_axes' must name 2 or 3 of 0, 1, 2")
-    if len(task_axes) != 3:
-        whiteboard = None  # the whiteboard task needs a 3-D task space
+    return v_max, task_axes
 
-    site = root.find("site", ee_site)
-    frame_body = _ee_frame_body(root, site)
-    if payload is not None:
-        body = root.find("body", frame_body).add("body", name=PAYLOAD_BODY)
-        body.add("inertial", pos=[0, 0, 0], mass=payload.mass_kg,
-                 diaginertia=list(payload.diag_inertia))
-        body.add("geom", type="cylinder", size=[payload.radius_m, payload.length_m / 2],
-                 contype=0, conaffinity=0, mass=0, rgba=list(payload.rgba))
+
+def _compile_scene(root: Any, raw: Any, whiteboard: Whiteboard | None,
+                   where: Path) -> tuple[str, dict[str, bytes], Any]:
+    """The scene: the robot attached under a world with its timestep and gravity and the
+    whiteboard; ``(xml, assets, MjModel)``."""
+    import mujoco
+    from dm_control import mjcf
 
     scene = mjcf.RootElement(model="rfp_scene")
     scene.option.timestep = raw.opt.timestep
     scene.option.gravity = raw.opt.gravity.tolist()
     scene.compiler.angle = "radian"
     if whiteboard is not None:
-        half = [whiteboard.thickness_m / 2, whiteboard.half_width_m, whiteboard.half_height_m]
-        centre = whiteboard.center - whiteboard.normal * whiteboard.thickness_m / 2
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, whiteboard.rotation.reshape(-1))
-        scene.worldbody.add("geom", name="whiteboard", type="box", size=half,
-                            pos=centre.tolist(), quat=quat.tolist(), contype=0,
-                            conaffinity=0, rgba=[0.95, 0.95, 0.95, 0.6 if whiteboard.visible
-                                                 else 0.0])
+        add_whiteboard(scene.worldbody, whiteboard)
     scene.attach(root)
     xml = scene.to_xml_string()
     assets = scene.get_assets()
@@ -230,11 +246,4 @@ def compose(
     except ValueError as e:
         raise ModelFileError(f"the composed model of {where} does not compile: "
                              f"{_one_line(e)}") from e
-
-    prefix = f"{name}/"
-    return ComposedModel(
-        name=name, xml=xml, mj_model=model, prefix=prefix, ee_site=prefix + ee_site,
-        ee_frame_body=prefix + frame_body, joint_names=joint_names, v_max=v_max,
-        task_axes=task_axes, whiteboard=whiteboard, source=model_source(robot),
-        sha256=ComposedModel.content_hash(xml, assets),
-    )
+    return xml, assets, model

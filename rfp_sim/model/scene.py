@@ -1,12 +1,14 @@
 """Scene parts composed around a robot: the whiteboard rectangle R and the EE payload.
 
-Both are plain frozen dataclasses; :mod:`rfp_sim.model.compose` turns them into MJCF with
-``dm_control.mjcf``. The planners use :class:`Whiteboard` for the task constraint of §6.2.1.
+Both are plain frozen dataclasses; :func:`add_whiteboard` and :func:`add_payload` add them to a
+``dm_control.mjcf`` model (:func:`rfp_sim.model.compose.compose` calls them). The planners use
+:class:`Whiteboard` for the task constraint of §6.2.1.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -132,3 +134,33 @@ class Payload:
         m, r, length = self.mass_kg, self.radius_m, self.length_m
         i_perp = m * (3 * r**2 + length**2) / 12
         return (i_perp, i_perp, m * r**2 / 2)
+
+
+#: Name of the body that carries the payload, a child of the EE site's body.
+PAYLOAD_BODY = "rfp_payload"
+
+
+def add_whiteboard(worldbody: Any, board: Whiteboard) -> None:
+    """Add ``board`` to an MJCF ``worldbody`` (``dm_control.mjcf``) as a box geom of its
+    thickness behind the writing plane, without contacts (a visual and a task, not an
+    obstacle); translucent when ``board.visible``, invisible otherwise."""
+    import mujoco
+
+    half = [board.thickness_m / 2, board.half_width_m, board.half_height_m]
+    centre = board.center - board.normal * board.thickness_m / 2
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, board.rotation.reshape(-1))
+    worldbody.add("geom", name="whiteboard", type="box", size=half, pos=centre.tolist(),
+                  quat=quat.tolist(), contype=0, conaffinity=0,
+                  rgba=[0.95, 0.95, 0.95, 0.6 if board.visible else 0.0])
+
+
+def add_payload(ee_body: Any, payload: Payload) -> None:
+    """Add ``payload`` under the MJCF body of the EE site (``dm_control.mjcf``): a body
+    :data:`PAYLOAD_BODY` with the payload's inertia at the site's body origin and a massless,
+    contact-free cylinder to show it."""
+    body = ee_body.add("body", name=PAYLOAD_BODY)
+    body.add("inertial", pos=[0, 0, 0], mass=payload.mass_kg,
+             diaginertia=list(payload.diag_inertia))
+    body.add("geom", type="cylinder", size=[payload.radius_m, payload.length_m / 2],
+             contype=0, conaffinity=0, mass=0, rgba=list(payload.rgba))

@@ -14,94 +14,30 @@ import sys
 
 import numpy as np
 
+from planners.problem import (
+    DEFAULT_END_ST_M,
+    DEFAULT_START_ST_M,
+    HESSIANS,
+    INTEGRATORS,
+    OBJECTIVES,
+    RANGE_HEADROOM_RAD,
+    SOLVERS,
+    TORQUE_HEADROOM,
+)
 from rfp_sim.cli import cone_options
 from rfp_sim.errors import PlanningFailed, RfpSimError
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.scene import Whiteboard
 from rfp_sim.options import argtypes
+from rfp_sim.polytope import METHODS
 from rfp_sim.process.files import check_outputs
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from planners.problem import (
-        DEFAULT_END_ST_M,
-        DEFAULT_START_ST_M,
-        HESSIANS,
-        INTEGRATORS,
-        OBJECTIVES,
-        RANGE_HEADROOM_RAD,
-        SOLVERS,
-        TORQUE_HEADROOM,
-    )
-    from rfp_sim.polytope import METHODS
-
     p = sub.add_parser("plan", help="optimise a whiteboard trajectory (paper §6)")
-    p.add_argument("--objective", required=True, choices=OBJECTIVES)
-    p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"default {DEFAULT_ROBOT}")
-    p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
-                   help="cylinder mass at the EE [kg] (default 0; the paper used 2)")
-    p.add_argument("--solver", default="ipopt", choices=SOLVERS)
-    p.add_argument("--hessian", default="exact", choices=HESSIANS,
-                   help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
-    p.add_argument("--intervals", type=argtypes.intervals, default=10, metavar="N",
-                   help=f"N intervals, N + 1 nodes; 2 to {argtypes.MAX_INTERVALS} (default 10)")
-    p.add_argument("--duration", type=argtypes.plan_duration, default=1.0, metavar="S",
-                   help=f"T [s], at most {argtypes.MAX_PLAN_DURATION_S:g} (default 1)")
-    p.add_argument("--polytope", default="exact", choices=METHODS)
-    p.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
-                   help="gF: side the expected push comes from, about +z (0 = front)")
-    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
-                   help="gF: expected force as a 3-D vector (overrides --direction)")
-    p.add_argument("--direction-vector-end", type=argtypes.finite, nargs=3,
-                   metavar=("X", "Y", "Z"),
-                   help="gF: with --direction-vector, a cone that turns from that vector to "
-                        "this one over the motion (one direction per node)")
-    p.add_argument("--direction-file", metavar="FILE",
-                   help="gF: text file of N + 1 rows 'x y z', the force direction at each node")
-    p.add_argument("--half-angle", type=argtypes.finite, default=30.0, metavar="DEG",
-                   help="gF: cone half-angle (default 30)")
-    p.add_argument("--cone-planes", type=argtypes.count(argtypes.MAX_CONE_PLANES, low=3),
-                   default=8, metavar="K", help="gF (default 8)")
-    p.add_argument("--baseline", choices=("paper",), default=None,
-                   help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
-    p.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
-    p.add_argument("--start", type=argtypes.finite, nargs=2, default=DEFAULT_START_ST_M,
-                   metavar=("S", "T"), help="p_I in whiteboard coordinates [m] (default -0.25 0)")
-    p.add_argument("--end", type=argtypes.finite, nargs=2, default=DEFAULT_END_ST_M,
-                   metavar=("S", "T"), help="p_F in whiteboard coordinates [m] (default 0.25 0)")
-    p.add_argument("--board-center", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
-                   help="whiteboard centre [m] (default 0.55 0 0.45)")
-    p.add_argument("--board-half-size", type=argtypes.positive, nargs=2, metavar=("A", "B"),
-                   help="whiteboard half width and half height [m] (default 0.35 0.2)")
-    p.add_argument("--velocity-scale", type=argtypes.positive, default=1.0, metavar="F",
-                   help="fraction of the model's velocity limits (default 1)")
-    p.add_argument("--torque-scale", type=argtypes.positive, default=1.0, metavar="F",
-                   help="fraction of the model's torque limits (default 1)")
-    p.add_argument("--max-iter", type=argtypes.iterations, default=500)
-    p.add_argument("--integrator", default="trapezoidal", choices=INTEGRATORS,
-                   help="kinematic defect: trapezoidal (default; exact for constant "
-                        "acceleration, so the simulator needs exactly the planned torques at "
-                        "the nodes) or euler (the paper's explicit Euler scheme)")
-    p.add_argument("--one-sided", action=argparse.BooleanOptionalAction, default=None,
-                   help="bound the motion's torque on both sides of each node, where a "
-                        "trapezoidal plan's acceleration jumps, and count both in gE (default "
-                        "on for trapezoidal); gF counts both sides only with --one-sided")
-    p.add_argument("--smoothing", type=argtypes.share, default=0.0, metavar="EPS",
-                   help="plan the smoothest motion (least Σ h‖a_k‖²) that keeps 1 - EPS of "
-                        "the objective's improvement over the gA plan (default 0, the "
-                        "paper's problem)")
-    p.add_argument("--torque-headroom", type=argtypes.share, default=TORQUE_HEADROOM,
-                   metavar="R", help="plan every torque within (1 - R) of its limits, leaving "
-                                     f"R to the controller's feedback (default {TORQUE_HEADROOM:g};"
-                                     " 0 is the paper's bound)")
-    p.add_argument("--range-headroom", type=argtypes.non_negative, default=RANGE_HEADROOM_RAD,
-                   metavar="RAD", help="keep every q_k this far inside its joint range [rad] "
-                                       f"(default {RANGE_HEADROOM_RAD:g}; 0 the full range)")
-    p.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
-    p.add_argument("--json", action="store_true", help="print the metadata as one JSON object")
-    p.add_argument("--keep-failed", action="store_true",
-                   help="write the last iterate (marked failed) when the solve fails")
-    p.add_argument("--verbose", action="store_true", help="live progress even without a TTY")
+    for add in (_objective_options, _task_options, _cone_options, _solver_options,
+                _output_options):
+        add(p)
     p.set_defaults(func=_plan)
 
     p = sub.add_parser("margins", help="margin (largest-ball radius) of a plan at each node (§7.2)")
@@ -112,6 +48,91 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_margins)
 
+
+def _objective_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("the objective")
+    g.add_argument("--objective", required=True, choices=OBJECTIVES)
+    g.add_argument("--polytope", default="exact", choices=METHODS)
+    g.add_argument("--one-sided", action=argparse.BooleanOptionalAction, default=None,
+                   help="bound the motion's torque on both sides of each node, where a "
+                        "trapezoidal plan's acceleration jumps, and count both in gE (default "
+                        "on for trapezoidal); gF counts both sides only with --one-sided")
+    g.add_argument("--smoothing", type=argtypes.share, default=0.0, metavar="EPS",
+                   help="plan the smoothest motion (least Σ h‖a_k‖²) that keeps 1 - EPS of "
+                        "the objective's improvement over the gA plan (default 0, the "
+                        "paper's problem)")
+    g.add_argument("--baseline", choices=("paper",), default=None,
+                   help="paper-faithful derivatives for gD-gF (finite differences, L-BFGS)")
+
+
+def _task_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("the task and the robot")
+    g.add_argument("--robot", default=DEFAULT_ROBOT, help=f"default {DEFAULT_ROBOT}")
+    g.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
+                   help="cylinder mass at the EE [kg] (default 0; the paper used 2)")
+    g.add_argument("--intervals", type=argtypes.intervals, default=10, metavar="N",
+                   help=f"N intervals, N + 1 nodes; 2 to {argtypes.MAX_INTERVALS} (default 10)")
+    g.add_argument("--duration", type=argtypes.plan_duration, default=1.0, metavar="S",
+                   help=f"T [s], at most {argtypes.MAX_PLAN_DURATION_S:g} (default 1)")
+    g.add_argument("--start", type=argtypes.finite, nargs=2, default=DEFAULT_START_ST_M,
+                   metavar=("S", "T"), help="p_I in whiteboard coordinates [m] (default -0.25 0)")
+    g.add_argument("--end", type=argtypes.finite, nargs=2, default=DEFAULT_END_ST_M,
+                   metavar=("S", "T"), help="p_F in whiteboard coordinates [m] (default 0.25 0)")
+    g.add_argument("--board-center", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
+                   help="whiteboard centre [m] (default 0.55 0 0.45)")
+    g.add_argument("--board-half-size", type=argtypes.positive, nargs=2, metavar=("A", "B"),
+                   help="whiteboard half width and half height [m] (default 0.35 0.2)")
+    g.add_argument("--velocity-scale", type=argtypes.positive, default=1.0, metavar="F",
+                   help="fraction of the model's velocity limits (default 1)")
+    g.add_argument("--torque-scale", type=argtypes.positive, default=1.0, metavar="F",
+                   help="fraction of the model's torque limits (default 1)")
+    g.add_argument("--torque-headroom", type=argtypes.share, default=TORQUE_HEADROOM,
+                   metavar="R", help="plan every torque within (1 - R) of its limits, leaving "
+                                     f"R to the controller's feedback (default {TORQUE_HEADROOM:g};"
+                                     " 0 is the paper's bound)")
+    g.add_argument("--range-headroom", type=argtypes.non_negative, default=RANGE_HEADROOM_RAD,
+                   metavar="RAD", help="keep every q_k this far inside its joint range [rad] "
+                                       f"(default {RANGE_HEADROOM_RAD:g}; 0 the full range)")
+
+
+def _cone_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("g_F: the cone of expected forces")
+    g.add_argument("--direction", type=argtypes.finite, default=0.0, metavar="DEG",
+                   help="gF: side the expected push comes from, about +z (0 = front)")
+    g.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
+                   help="gF: expected force as a 3-D vector (overrides --direction)")
+    g.add_argument("--direction-vector-end", type=argtypes.finite, nargs=3,
+                   metavar=("X", "Y", "Z"),
+                   help="gF: with --direction-vector, a cone that turns from that vector to "
+                        "this one over the motion (one direction per node)")
+    g.add_argument("--direction-file", metavar="FILE",
+                   help="gF: text file of N + 1 rows 'x y z', the force direction at each node")
+    g.add_argument("--half-angle", type=argtypes.finite, default=30.0, metavar="DEG",
+                   help="gF: cone half-angle (default 30)")
+    g.add_argument("--cone-planes", type=argtypes.count(argtypes.MAX_CONE_PLANES, low=3),
+                   default=8, metavar="K", help="gF (default 8)")
+
+
+def _solver_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("the solver and the transcription")
+    g.add_argument("--solver", default="ipopt", choices=SOLVERS)
+    g.add_argument("--hessian", default="exact", choices=HESSIANS,
+                   help="exact (default) or L-BFGS with 10 pairs (the paper's setup)")
+    g.add_argument("--max-iter", type=argtypes.iterations, default=500)
+    g.add_argument("--integrator", default="trapezoidal", choices=INTEGRATORS,
+                   help="kinematic defect: trapezoidal (default; exact for constant "
+                        "acceleration, so the simulator needs exactly the planned torques at "
+                        "the nodes) or euler (the paper's explicit Euler scheme)")
+    g.add_argument("--warm-start", metavar="FILE", help="initial guess from a trajectory file")
+
+
+def _output_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("output")
+    g.add_argument("--out", required=True, metavar="FILE", help="trajectory .npz to write")
+    g.add_argument("--json", action="store_true", help="print the metadata as one JSON object")
+    g.add_argument("--keep-failed", action="store_true",
+                   help="write the last iterate (marked failed) when the solve fails")
+    g.add_argument("--verbose", action="store_true", help="live progress even without a TTY")
 
 def _board(args: argparse.Namespace) -> Whiteboard | bool:
     if args.board_center is None and args.board_half_size is None:

@@ -74,6 +74,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from typing import NamedTuple
 
 import casadi as cs
 import numpy as np
@@ -223,10 +224,19 @@ def solve_single(problem: PlanningProblem, robot: Robot, *,
         + sum(float(e.get("solve_time_s", 0.0)) for e in spent)))
 
 
-def _solve_once(problem: PlanningProblem, robot: Robot, *,
-                warm_start: Trajectory | None = None, progress: bool = False,
-                history: bool = False, max_iter: int | None = None) -> Trajectory:
-    start = time.perf_counter()
+class _Start(NamedTuple):
+    """A transcribed problem ready for the solver: its NLP, cost, scaled start and bounds."""
+
+    nlp: Transcription
+    term: ObjectiveTerm
+    x0: np.ndarray  # (nx,) initial guess, packed
+    scale: float  # solver's f = scale · cost, so that |f(x0)| = number of nodes
+    to_value: float  # solver's f -> the paper's units (sign of a maximised objective)
+
+
+def _start(problem: PlanningProblem, robot: Robot, warm_start: Trajectory | None) -> _Start:
+    """Transcribe, build the objective (the paper-faithful one for ``baseline="paper"``), pack
+    the initial guess (a warm start, or the board path) and scale the cost at it."""
     nlp, var = transcribe(problem, robot)
     if problem.baseline == "paper":
         from planners.objectives.paper_baseline import build_paper_objective
@@ -240,21 +250,49 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
     x0 = nlp.pack(guess)
     f0 = _cost_at(nlp, term, x0)
     scale = problem.num_points / abs(f0) if np.isfinite(f0) and abs(f0) > 1e-12 else 1.0
+    return _Start(nlp, term, x0, scale, (1.0 if term.sense == "min" else -1.0) / scale)
+
+
+def _iteration_watch(start: _Start, problem: PlanningProblem, *, progress: bool,
+                     history: bool) -> IterationWatch:
+    """The solver's iteration callback: progress lines, a recorded history, or only the
+    signal check."""
+    nlp, nx, ng = start.nlp, len(start.x0), len(start.nlp.lbg)
+    bounds = (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg)
+    if progress:
+        return ProgressPrinter(nx, ng, *bounds, label=f"plan {problem.objective}",
+                               objective_factor=start.to_value)
+    if history:
+        return IterationRecorder(nx, ng, *bounds, objective_factor=start.to_value)
+    return IterationWatch(nx, ng)
+
+
+class _Run(NamedTuple):
+    """What the solver returned: x, its objective value [paper's units], stats, timings."""
+
+    x: np.ndarray  # (nx,)
+    value: float
+    raw: dict  # the solver's stats (counts summed over a second SQP attempt)
+    violation: float  # max constraint violation at x
+    build_s: float
+    solve_s: float
+
+
+def _run_solver(start: _Start, problem: PlanningProblem, watch: IterationWatch,
+                max_iter: int | None, started_s: float) -> _Run:
+    """Build the ``nlpsol`` and solve from x0; a failed SQP attempt with the convexified
+    Hessian is repeated once with δ ≥ ``RETRY_DELTA_MIN`` (module docstring). A signal stops
+    the solver at its next iteration."""
+    nlp, x0 = start.nlp, start.x0
     lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
-    to_value = (1.0 if term.sense == "min" else -1.0) / scale  # solver's f -> paper's units
-    watch = (ProgressPrinter(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                             label=f"plan {problem.objective}", objective_factor=to_value)
-             if progress else IterationRecorder(len(x0), len(lbg), lbx, ubx, lbg, ubg,
-                                                objective_factor=to_value)
-             if history else IterationWatch(len(x0), len(lbg)))
     plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
-    with deferred_signals():  # a signal stops the solver at its next iteration
+    with deferred_signals():
         try:
-            nlp_dict = cost_nlp(nlp, term, scale)
-            opts = solver_options(nlp, term, nlp_dict, watch,  # keeps its callbacks alive
+            nlp_dict = cost_nlp(nlp, start.term, start.scale)
+            opts = solver_options(nlp, start.term, nlp_dict, watch,  # keeps its callbacks alive
                                   max_iter)
             solver = cs.nlpsol("planner", plugin, nlp_dict, opts)
-            build_s = time.perf_counter() - start
+            build_s = time.perf_counter() - started_s
             solve_start = time.perf_counter()
             sol = solver(x0=np.clip(x0, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
             raw = solver.stats()
@@ -263,7 +301,7 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
             hessian = opts.get("hess_lag")
             if isinstance(hessian, ConvexifiedHessian) and not signal_pending() and not (
                     raw.get("success", False) and violation <= FEASIBILITY_TOL):
-                first = raw  # second attempt from x0, δ ≥ RETRY_DELTA_MIN (module docstring)
+                first = raw
                 hessian.delta_min = RETRY_DELTA_MIN
                 if isinstance(watch, IterationRecorder):
                     watch.new_attempt()
@@ -278,22 +316,32 @@ def _solve_once(problem: PlanningProblem, robot: Robot, *,
             solve_s = time.perf_counter() - solve_start
         except RuntimeError as e:  # (a held signal, handled as the block ends, wins)
             raise PlanningFailed(f"{plugin} raised an error: {e}", problem=problem) from e
-    value = float(sol["f"]) / scale  # the paper's units
-    value = value if term.sense == "min" else -value
+    return _Run(x, float(sol["f"]) * start.to_value, raw, violation, build_s, solve_s)
+
+
+def _solve_once(problem: PlanningProblem, robot: Robot, *,
+                warm_start: Trajectory | None = None, progress: bool = False,
+                history: bool = False, max_iter: int | None = None) -> Trajectory:
+    started_s = time.perf_counter()
+    start = _start(problem, robot, warm_start)
+    watch = _iteration_watch(start, problem, progress=progress, history=history)
+    run = _run_solver(start, problem, watch, max_iter, started_s)
+    raw, violation = run.raw, run.violation
     status = str(raw.get("return_status", "unknown"))
     success = bool(raw.get("success", False)) and violation <= FEASIBILITY_TOL
     stats = {
         "status": status, "success": success,
         "iterations": int(raw.get("iter_count", -1)), "attempts": int(raw.get("attempts", 1)),
-        "n_evals": {**_counts(raw), **term_counts(term)},
-        "solve_time_s": solve_s, "build_time_s": build_s,
-        "objective_value": value, "objective_scale": scale,
+        "n_evals": {**_counts(raw), **term_counts(start.term)},
+        "solve_time_s": run.solve_s, "build_time_s": run.build_s,
+        "objective_value": run.value, "objective_scale": start.scale,
         "max_constraint_violation": violation,
     }
     if history and isinstance(watch, IterationRecorder):
         stats["history"] = history_meta(watch)
-    traj = to_trajectory(nlp, x, problem, robot, stats, failed=not success)
+    traj = to_trajectory(start.nlp, run.x, problem, robot, stats, failed=not success)
     if not success:
+        plugin = "ipopt" if problem.solver == "ipopt" else "sqpmethod"
         why = status if raw.get("success", False) is False else (
             f"{status} but the constraint violation is {violation:.3g}")
         raise PlanningFailed(

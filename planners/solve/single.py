@@ -2,72 +2,53 @@ r"""Solve a transcribed problem with IPOPT or ``sqpmethod`` + daqp; package a Tr
 
 Solvers (paper §7.1):
 
-* ``ipopt`` — interior point (MUMPS), exact Hessian of the Lagrangian from CasADi (for g_F the
-  volume's own block comes from differences of its exact gradient, see
-  :mod:`planners.objectives.volume`), except for the paper-faithful baseline and
-  ``hessian="limited-memory"``, which use L-BFGS (``limited_memory_max_history`` 10 as in the
-  paper); as L-BFGS rarely meets the dual tolerance, those runs also stop
-  ("Solved_To_Acceptable_Level") once the objective changes by less than 1e-5 (relative) over
-  5 iterations that are feasible to 1e-9 and whose scaled optimality error is below 1e-3
-  (:data:`LIMITED_MEMORY_STOP`). The paper-faithful baseline has a looser stop of its own,
-  :data:`PAPER_STOP`: its forward-difference gradients of a nonsmooth geometric pipeline
-  keep the optimality error far from any tolerance and its iterates leave the feasible set
-  again and again, so it stops once 3 successive iterates are feasible to 1e-7 (the
-  planner's acceptance, :data:`FEASIBILITY_TOL`) and the objective changes by less than
-  1e-5 (relative) — stagnation, not a KKT test. Live progress comes from
-  :class:`~planners.solve.progress.ProgressPrinter` when asked.
-* ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set
-  QP solver ``daqp`` (qpOASES fails on this problem). By default the Hessian is the exact
-  Lagrangian Hessian made positive definite for daqp by
-  :class:`~planners.derivatives.sqp_hessian.ConvexifiedHessian` (an augmented Lagrangian on the
-  active
-  set plus δ I, δ at least :data:`~planners.derivatives.sqp_hessian.PROXIMAL` · ‖∇ₓL‖∞ and enough
-  for
-  positive definiteness), for g_F too (its volume block by differences of the exact
-  gradient, as with IPOPT). The line search has no step bound; the floor on δ, which
-  vanishes at a KKT point, keeps the steps along directions where the model is flat short
-  (they would leave the region where it is valid). When the first attempt fails nonetheless,
-  the solve is repeated once from the
-  initial guess with δ ≥ :data:`~planners.derivatives.sqp_hessian.RETRY_DELTA_MIN` (every step
-  damped,
-  linear convergence), and the metadata's ``iterations`` and evaluation counts are the sums
-  of both attempts (``attempts`` = 2). daqp's primal tolerance is 1e-12 (its default, 1e-6, lets
-  the SQP stall at constraint violations of ~1e-6). The SQP stops when the constraint
-  violation is below 1e-10 and the Lagrangian gradient below ``tol`` (absolute, in the scaled
-  problem). ``hessian="limited-memory"`` uses CasADi's damped BFGS, reset to its diagonal
-  every 10 iterations (``lbfgs_memory``; the paper's history of 10); the paper-faithful
-  baseline always does.
+* ``ipopt`` — interior point (MUMPS) with the exact Hessian of the Lagrangian,
+  :func:`~planners.derivatives.lagrangian_hessian.lagrangian_hessian` (each node function of
+  the constraints differentiated once; for g_F the volume's own block comes from differences
+  of its exact gradient, :mod:`planners.objectives.volume`). The paper-faithful baseline and
+  ``hessian="limited-memory"`` use L-BFGS with a history of 10, as in the paper; since L-BFGS
+  rarely meets the dual tolerance, they also stop at an acceptable level
+  (:data:`LIMITED_MEMORY_STOP`: small relative objective change over feasible iterates with a
+  small scaled optimality error). The baseline's forward-difference gradients of a nonsmooth
+  geometric pipeline keep its optimality error far from any tolerance, so it has a stop of its
+  own, :data:`PAPER_STOP`: successive iterates feasible to :data:`FEASIBILITY_TOL` whose
+  objective no longer changes — stagnation, not a KKT test.
+* ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set QP
+  solver ``daqp``. The Hessian is the exact Lagrangian Hessian made positive definite by
+  :class:`~planners.derivatives.sqp_hessian.ConvexifiedHessian`: an augmented Lagrangian on the
+  active set plus δ I, δ at least :data:`~planners.derivatives.sqp_hessian.PROXIMAL` · ‖∇ₓL‖∞.
+  The floor on δ vanishes at a KKT point and keeps steps along directions where the model is
+  flat short (they would leave the region where it is valid). A failed first attempt is
+  repeated once from the initial guess with δ ≥
+  :data:`~planners.derivatives.sqp_hessian.RETRY_DELTA_MIN` (every step damped), and the
+  metadata's ``iterations`` and evaluation counts sum both attempts (``attempts`` = 2). daqp's
+  primal tolerance is 1e-12, since its default lets the SQP stall at violations of its own
+  size. ``hessian="limited-memory"`` (and the baseline) use CasADi's damped BFGS, reset every
+  10 iterations.
 
-A SIGINT or SIGTERM during the solve is held (:func:`rfp_sim.process.interrupts.deferred_signals`):
-the iteration callback stops the solver at its next iteration and the signal is handled when
-the solve returns, so the native solver never sees a raising Python handler.
+A SIGINT or SIGTERM during the solve is held
+(:func:`rfp_sim.process.interrupts.deferred_signals`): the iteration callback stops the solver
+at its next iteration and the signal is handled when the solve returns, so the native solver
+never sees a raising Python handler.
 
-The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial
-guess), so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for
-g_C); ``objective_value`` in the metadata is the paper's unscaled value f. A problem with
-``smoothing`` > 0 is solved by :func:`planners.solve.tie_break.smoothed_solve` (this solve without
-it, then a smoothest plan that keeps 1 − ε of its gain over g_A).
-With the exact Hessian, IPOPT gets it from
-:func:`~planners.derivatives.lagrangian_hessian.lagrangian_hessian`
-(each node function of the constraints differentiated once,
-:mod:`planners.derivatives.stage_hessian`).
+The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial guess),
+so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for g_C);
+``objective_value`` in the metadata is the paper's unscaled value f. Problems with
+``smoothing`` > 0 go through :func:`planners.solve.tie_break.smoothed_solve`, which calls this
+solve first (:func:`planners.solve.solve` dispatches).
 
 **Initial guess.** A warm start if given, otherwise the board-path guess of
-:mod:`planners.initial_guess`. For g_F (not the paper-faithful baseline) a solve from the
-board-path guess that fails is repeated from the g_A plan of the same problem (solved with
-IPOPT, no smoothing) and, if that fails too, from its g_E plan (:data:`GF_RESTART_FROM`):
-no single start converges for every cone (from 90° and 270° with the exact polytope the
-board-path start reached 500 iterations and the g_A start converged; from 270°, exact, Euler,
-2 kg, both failed and the g_E start converged in 35 iterations). The plan's ``attempts``,
-``iterations`` and ``solve_time_s`` then include the failed attempts; if all fail, the first
-failure is raised. With IPOPT the first start stops after
-:data:`GF_FIRST_START_MAX_ITER` iterations (or ``max_iter`` if smaller): on the benchmark's 80
-g_F plans every first start that converged did so within 123 iterations, and those that did
-not were still stalled at 500.
+:mod:`planners.initial_guess`. g_F's volume is nonsmooth where facets meet, and no single
+start converges for every cone: a g_F solve (not the baseline) from the board-path guess that
+fails is repeated from the g_A plan of the same problem (IPOPT, no smoothing) and then from its
+g_E plan (:data:`GF_RESTART_FROM`). With IPOPT the first start is capped at
+:data:`GF_FIRST_START_MAX_ITER` iterations, since a first start that has not converged by then
+is stalled. The plan's ``attempts``, ``iterations`` and ``solve_time_s`` include the failed
+attempts; if all fail, the first failure is raised.
 
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
-problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a
-trajectory marked ``failed`` (for ``--keep-failed``).
+problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a trajectory
+marked ``failed`` (for ``--keep-failed``).
 """
 
 from __future__ import annotations

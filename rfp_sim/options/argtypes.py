@@ -12,7 +12,7 @@ option named. ``rfp-sim`` and ``python -m scenarios.*`` use only these.
     p.add_argument("--peak-range", type=argtypes.finite, nargs=2,
                    action=argtypes.OrderedRange)
 
-Caps (documented in the README):
+Caps (documented in docs/robots.md):
 
 * :data:`MAX_SIM_DURATION_S` — the simulator logs about 1 kB per 1 ms step for a 7-joint arm
   (:mod:`rfp_sim.sim.log`: fifteen (K, n) or (K, 3) float arrays), so 600 s is 0.6 GB.

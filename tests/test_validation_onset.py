@@ -20,9 +20,9 @@ from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
 from rfp_sim.polytope import largest_ball
 from rfp_sim.robot import Robot
-from rfp_sim.validation.instants import plan_instants, reference_at, worst_direction
-from rfp_sim.validation.onset import predicted_margins, saturation_onset
-from rfp_sim.validation.pushes import ImpulsePush, RampPush
+from rfp_sim.prediction.instants import plan_instants, reference_at, worst_direction
+from rfp_sim.prediction.onset import predicted_margins, saturation_onset
+from rfp_sim.prediction.pushes import ImpulsePush, RampPush
 
 SLOW = RampPush(rise_s=0.15)
 

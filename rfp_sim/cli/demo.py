@@ -102,7 +102,7 @@ def _who_resists(robot: Robot, plans: dict[str, Trajectory],
     """Each plan's exact directional margin over the impulse [N] and which plans resist it."""
     from rfp_sim.disturbances import Impulse, resolve_direction
     from rfp_sim.reproduce.validation import window_prediction
-    from rfp_sim.validation.pushes import ImpulsePush
+    from rfp_sim.prediction.pushes import ImpulsePush
 
     u = resolve_direction(direction)
     center = Impulse().center_s

@@ -127,7 +127,7 @@ def demo_push_run(robot: Any, traj: Any, controller: Any) -> DemoPushRun:
     """The paper's impulse along ``rfp-sim demo``'s direction on one plan (no payload)."""
     from rfp_sim.disturbances import resolve_direction
     from rfp_sim.reproduce.validation import window_prediction
-    from rfp_sim.validation.pushes import ImpulsePush
+    from rfp_sim.prediction.pushes import ImpulsePush
 
     u = resolve_direction(DEMO_PUSH_VECTOR)
     push = Impulse(u, PEAK_N, CENTER_S, WIDTH_S2)

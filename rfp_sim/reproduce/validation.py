@@ -1,10 +1,10 @@
 r"""Section 5 — do the margins mean what they claim? Saturation onset in the closed loop.
 
 At instants along each plan (both sides of the nodes and the middle of the intervals,
-:func:`rfp_sim.validation.instants.plan_instants`, spread evenly) and along the worst direction
+:func:`rfp_sim.prediction.instants.plan_instants`, spread evenly) and along the worst direction
 of the exact set there plus random unit directions, the smallest push that makes the closed
 loop command a torque outside the limits is bisected to 1 %
-(:func:`rfp_sim.validation.onset.saturation_onset`) and put beside the directional margins of
+(:func:`rfp_sim.prediction.onset.saturation_onset`) and put beside the directional margins of
 the ``exact`` set and of the ``pinv`` zonotope along that direction. Two regimes:
 
 * **quasi-static** — a stiff computed-torque loop (ω = 200 rad/s, critically damped, integral
@@ -39,9 +39,9 @@ from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import load_robot, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 from rfp_sim.trajectory import Trajectory
-from rfp_sim.validation.instants import Instant, plan_instants, reference_at, worst_direction
-from rfp_sim.validation.onset import OnsetResult, predicted_margins, saturation_onset
-from rfp_sim.validation.pushes import ImpulsePush, RampPush
+from rfp_sim.prediction.instants import Instant, plan_instants, reference_at, worst_direction
+from rfp_sim.prediction.onset import OnsetResult, predicted_margins, saturation_onset
+from rfp_sim.prediction.pushes import ImpulsePush, RampPush
 
 REGIMES = ("quasi-static", "impulse")
 METHODS = ("exact", "pinv")

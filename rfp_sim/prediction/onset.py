@@ -43,8 +43,8 @@ from rfp_sim.robot import Robot
 from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.trajectory import Reference, Trajectory
-from rfp_sim.validation.instants import reference_at
-from rfp_sim.validation.pushes import PushProfile, RampPush
+from rfp_sim.prediction.instants import reference_at
+from rfp_sim.prediction.pushes import PushProfile, RampPush
 
 
 class OnsetResult(NamedTuple):
@@ -115,7 +115,7 @@ def saturation_onset(robot: Robot, traj: Trajectory, controller: Controller,
     """Bisect the smallest push along ``direction`` (3,) peaking at ``t_s`` that saturates.
 
     ``robot`` is the plant, ``controller`` tracks ``traj``; ``push`` defaults to a 150 ms
-    :class:`~rfp_sim.validation.pushes.RampPush`; ``config`` sets dt and the control period
+    :class:`~rfp_sim.prediction.pushes.RampPush`; ``config`` sets dt and the control period
     (its duration is replaced by the window's). See the module docstring.
     """
     traj.check_robot(robot)

@@ -48,6 +48,12 @@ class ComputedTorque(TorqueController):
         self._pin_data = model.pin_model.createData()  # own workspace: model.pin_data stays free
         self.reset(self.control_period_s)
 
+    @property
+    def acceleration_gains(self) -> PDGains:
+        """(K_p [1/s²], K_d [1/s], K_i [1/s³] or None), each (n,): the feedback on the
+        acceleration, which :mod:`rfp_sim.prediction`'s linear model of the loop reads."""
+        return self.gains
+
     def command(self, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
                 a_ref: np.ndarray) -> np.ndarray:
         e = self._e

@@ -53,6 +53,11 @@ class PlanningFailed(RfpSimError):
         self.stats = dict(stats or {})
 
 
+class PredictionError(RfpSimError):
+    """An onset prediction that cannot be made for these inputs (a controller the linear
+    closed-loop model does not cover, a push with no component in the task space)."""
+
+
 class SimulationError(RfpSimError):
     """The simulation diverged or was configured inconsistently."""
 

@@ -3,8 +3,8 @@
 Physics, not the code's own numbers: the closed loop runs in MuJoCo under a slowly ramped push
 (raised cosine over 150 ms) with a stiff computed-torque loop (ω = 200 rad/s, integral action),
 and the measured onset is compared with the largest-ball radius from
-:func:`~rfp_sim.polytope.largest_ball` (a different closed form from the directional margin
-the bisection starts from). On a held configuration the exact radius along the worst direction
+:func:`~rfp_sim.polytope.largest_ball` (a different closed form from the static prediction of
+:func:`~rfp_sim.prediction.predict_onset`). On a held configuration the exact radius along the worst direction
 predicts the onset within 1 %; on a moving trapezoidal plan within 2 %. The pinv zonotope of the
 redundant arm promises more than the loop delivers; a soft loop under a fast ramp saturates
 well below the quasi-static prediction.
@@ -18,11 +18,12 @@ from helpers.trajectories import Q_START, bang_bang, hold
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
-from rfp_sim.polytope import largest_ball
-from rfp_sim.robot import Robot
+from rfp_sim.polytope import directional_margin, largest_ball
+from rfp_sim.prediction import predict_onset
 from rfp_sim.prediction.instants import plan_instants, reference_at, worst_direction
-from rfp_sim.prediction.onset import predicted_margins, saturation_onset
+from rfp_sim.prediction.onset import saturation_onset
 from rfp_sim.prediction.pushes import ImpulsePush, RampPush
+from rfp_sim.robot import Robot
 
 SLOW = RampPush(rise_s=0.15)
 
@@ -47,8 +48,10 @@ def test_held_configuration_saturates_at_the_exact_radius(robot):
     res = saturation_onset(robot, traj, _stiff(robot), ball.direction, 0.4, push=SLOW)
     assert res.onset_high_n <= 1.01 * res.onset_low_n  # bracketed to 1 %
     assert abs(res.onset_n / ball.radius_n - 1.0) < 0.01
-    np.testing.assert_allclose(res.directional_margin_exact_n, ball.radius_n, rtol=1e-9)
-    assert res.relative_error("pinv") > 0.03  # the zonotope overestimates here
+    exact, pinv = (predict_onset(robot, traj, _stiff(robot), ball.direction, 0.4, push=SLOW,
+                                 method=method) for method in ("static", "pinv"))
+    np.testing.assert_allclose(exact.onset_n, ball.radius_n, rtol=1e-9)
+    assert pinv.relative_error(res.onset_n) > 0.03  # the zonotope overestimates here
     assert res.simulations <= 8  # started from the predicted bracket
 
 
@@ -81,9 +84,8 @@ def test_impulse_profile_and_left_side(robot):
     assert not end_right.a.any() and not end_right.v.any()  # at rest after the plan
     np.testing.assert_allclose(end_right.q, traj.q[-1])
     res = saturation_onset(robot, traj, _stiff(robot), np.array([0.0, -1.0, 0.0]), 0.5,
-                           push=ImpulsePush(0.02), side="left")
+                           push=ImpulsePush(0.02))
     assert res.onset_low_n < res.onset_high_n <= 1.01 * res.onset_low_n
-    assert res.side == "left"
 
 
 def test_instants_and_worst_direction(robot, planar):
@@ -100,12 +102,14 @@ def test_instants_and_worst_direction(robot, planar):
     ball = _worst(planar, q, planar.gravity_torques(q))
     off_plane = [a for a in range(3) if a not in planar.task_axes]
     assert np.isclose(np.linalg.norm(u), 1.0) and np.all(u[off_plane] == 0.0)
-    np.testing.assert_allclose(predicted_margins(planar, ref, u)[0], ball.radius_n, rtol=1e-9)
+    lim = planar.limits
+    margin = directional_margin(planar.ee_jacobian(ref.q), planar.gravity_torques(q),
+                                lim.tau_min, lim.tau_max, u[list(planar.task_axes)])
+    np.testing.assert_allclose(margin, ball.radius_n, rtol=1e-9)
 
 
 @pytest.mark.parametrize("kwargs, message", [
     ({"t_s": 1.5}, "outside the plan"),
-    ({"side": "middle"}, "side must be one of right, left"),
     ({"direction": np.zeros(3)}, "force direction must be a finite nonzero vector"),
     ({"rtol": 0.0}, "rtol and bracket must lie in (0, 1)"),
 ])

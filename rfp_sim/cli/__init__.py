@@ -22,7 +22,8 @@ from rfp_sim.cli.argtypes import Parser  # noqa: E402
 from rfp_sim.interrupts import guarded, set_prog  # noqa: E402
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
-COMMAND_MODULES = ("models", "planning", "torques", "scenarios", "demo", "study", "reproduce")
+COMMAND_MODULES = ("models", "planning", "torques", "onset", "scenarios", "demo", "study",
+                   "reproduce")
 
 
 def build_parser() -> argparse.ArgumentParser:

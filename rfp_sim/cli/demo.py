@@ -100,13 +100,14 @@ def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
 def _who_resists(robot: Robot, plans: dict[str, Trajectory],
                  direction: float | tuple[float, ...], peak_n: float) -> str:
     """Each plan's exact directional margin over the impulse [N] and which plans resist it."""
+    from controllers import default_controller
     from rfp_sim.disturbances import Impulse, resolve_direction
-    from rfp_sim.reproduce.validation import window_prediction
-    from rfp_sim.prediction.pushes import ImpulsePush
+    from rfp_sim.prediction import ImpulsePush, predict_onset
 
     u = resolve_direction(direction)
     center = Impulse().center_s
-    margin = {name: window_prediction(robot, traj, u, ImpulsePush(), center)[0]
+    margin = {name: predict_onset(robot, traj, default_controller(robot), u,
+                                  float(traj.t[0]) + center, push=ImpulsePush()).onset_n
               for name, traj in plans.items()}
     can = [name for name, m in margin.items() if m >= peak_n]
     cannot = [name for name in margin if name not in can]

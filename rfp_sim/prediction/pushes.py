@@ -14,6 +14,9 @@ EE (:mod:`rfp_sim.disturbances`).
   (two :class:`~rfp_sim.disturbances.Step` ramps of opposite sign).
 - :class:`ImpulsePush` — the paper's Gaussian impulse centred at t*,
   :math:`p(t) = \exp(-(t - t^*)^2 / w)`, simulated over ±``span`` standard widths √(w/2).
+
+:meth:`~RampPush.shape` is p(t) itself, read off the push of unit magnitude along +x, so the
+prediction (:mod:`rfp_sim.prediction.predict`) scales exactly the force the simulator applies.
 """
 
 from __future__ import annotations
@@ -24,6 +27,14 @@ import numpy as np
 
 from rfp_sim.disturbances import Disturbance, Impulse, Step
 from rfp_sim.errors import RfpSimError
+
+_UNIT_X = np.array([1.0, 0.0, 0.0])
+
+
+def _shape(push: PushProfile, t_s: np.ndarray, center_s: float) -> np.ndarray:
+    """p(t) (K,) at times ``t_s`` [s] of the push of unit peak centred at ``center_s``."""
+    times = np.atleast_1d(np.asarray(t_s, dtype=float))
+    return push.disturbance(_UNIT_X, 1.0, center_s).force_world(times)[:, 0]
 
 
 @dataclass(frozen=True)
@@ -51,6 +62,10 @@ class RampPush:
                     rise_s=self.rise_s)
         return up + down
 
+    def shape(self, t_s: np.ndarray, center_s: float) -> np.ndarray:
+        """The unit-peak profile p(t) (K,) at times ``t_s`` (K,) [s], peak at ``center_s``."""
+        return _shape(self, t_s, center_s)
+
 
 @dataclass(frozen=True)
 class ImpulsePush:
@@ -73,6 +88,10 @@ class ImpulsePush:
     def disturbance(self, direction: np.ndarray, magnitude_n: float,
                     center_s: float) -> Disturbance:
         return Impulse(direction, magnitude_n, center_s, self.width_s2)
+
+    def shape(self, t_s: np.ndarray, center_s: float) -> np.ndarray:
+        """The unit-peak profile p(t) (K,) at times ``t_s`` (K,) [s], peak at ``center_s``."""
+        return _shape(self, t_s, center_s)
 
 
 PushProfile = RampPush | ImpulsePush

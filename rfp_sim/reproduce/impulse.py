@@ -14,9 +14,9 @@ direction û (87.73 N s). For each cone direction of the run, g_F is planned for
 
 The same impulse along ``rfp-sim demo``'s direction
 (:data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR`) is run on g_A and g_E with their exact and
-pinv directional margins over the push (the minimum of s*(t)/p(t),
-:func:`rfp_sim.reproduce.validation.window_prediction`): the demo's push must saturate g_A and
-not g_E.
+pinv directional margins over the push (the minimum of s*(t)/p(t), the ``static`` and
+``pinv`` predictions of :func:`rfp_sim.prediction.predict_onset`): the demo's push must
+saturate g_A and not g_E.
 """
 
 from __future__ import annotations
@@ -126,12 +126,13 @@ class DemoPushRun(NamedTuple):
 def demo_push_run(robot: Any, traj: Any, controller: Any) -> DemoPushRun:
     """The paper's impulse along ``rfp-sim demo``'s direction on one plan (no payload)."""
     from rfp_sim.disturbances import resolve_direction
-    from rfp_sim.reproduce.validation import window_prediction
-    from rfp_sim.prediction.pushes import ImpulsePush
+    from rfp_sim.prediction import ImpulsePush, OnsetPredictor
 
     u = resolve_direction(DEMO_PUSH_VECTOR)
     push = Impulse(u, PEAK_N, CENTER_S, WIDTH_S2)
-    exact, pinv = window_prediction(robot, traj, u, ImpulsePush(WIDTH_S2), CENTER_S)
+    predictor = OnsetPredictor(robot, traj, controller, float(traj.t[0]) + CENTER_S,
+                               push=ImpulsePush(WIDTH_S2))
+    exact, pinv = (predictor.predict(u, method).onset_n for method in ("static", "pinv"))
     summary = _closed_loop(robot, traj, controller, push)
     return DemoPushRun(exact, pinv, float(static_torques(traj, robot, push).peak_ratio.max()),
                        max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_any_pct,

@@ -129,8 +129,8 @@ def _demo_rows(ctx: Context, name: str, plans: dict) -> list[tuple]:
 
 
 def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
-    from rfp_sim.reproduce.validation import Probe, run_probe, spread_instants
     from rfp_sim.prediction.instants import reference_at, worst_direction
+    from rfp_sim.reproduce.validation import Probe, run_probe, spread_instants
 
     robot = load_robot(name, 0.0)
     count = ONSET_INSTANTS[0 if ctx.quick else 1]

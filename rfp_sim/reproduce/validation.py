@@ -2,10 +2,11 @@ r"""Section 5 — do the margins mean what they claim? Saturation onset in the c
 
 At instants along each plan (both sides of the nodes and the middle of the intervals,
 :func:`rfp_sim.prediction.instants.plan_instants`, spread evenly) and along the worst direction
-of the exact set there plus random unit directions, the smallest push that makes the closed
-loop command a torque outside the limits is bisected to 1 %
-(:func:`rfp_sim.prediction.onset.saturation_onset`) and put beside the directional margins of
-the ``exact`` set and of the ``pinv`` zonotope along that direction. Two regimes:
+of the exact set there plus random unit directions, the smallest push peaking at the instant
+that makes the closed loop command a torque outside the limits is bisected to 0.5 %
+(:func:`rfp_sim.prediction.onset.saturation_onset`) and put beside the onset predicted by the
+``exact`` set and by the ``pinv`` zonotope over the push
+(:func:`rfp_sim.prediction.predict_onset`, methods ``static`` and ``pinv``). Two regimes:
 
 * **quasi-static** — a stiff computed-torque loop (ω = 200 rad/s, critically damped, integral
   action) under a slowly ramped push (raised cosine over 150 ms): the feedback balances the
@@ -14,11 +15,10 @@ the ``exact`` set and of the ``pinv`` zonotope along that direction. Two regimes
   impulse profile (w = 0.02 s²) peaking at the instant.
 
 On a moving plan the push is near its peak for a while around t* as the margin changes, so
-besides the directional margin s*(t*) at the instant the section predicts the onset over the
-push's window, :math:`\min_t s^*(t)/p(t)` over the times where the unit-peak profile
-p(t) > 0.02 (the reference motion at t, the rest after the plan's end): the quasi-static
-prediction for the whole push. Instants start at :data:`MIN_T_S`, where the push's window fits
-after the plan's start (the run starts at rest there).
+the prediction is over the push's whole run, :math:`\min_t s^*(t)/p(t)` at the loop's control
+steps (the reference motion at t, the rest after the plan's end): the quasi-static prediction
+for the whole push. Instants start at :data:`MIN_T_S`, where the push's window fits after the
+plan's start (the run starts at rest there).
 
 The relative error is (predicted − measured) / measured: > 0 where the margin promises more
 than the loop delivers. For computed torque the error dynamics under a force are a critically
@@ -35,13 +35,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from rfp_sim.prediction import OnsetPredictor
+from rfp_sim.prediction.instants import Instant, plan_instants, reference_at, worst_direction
+from rfp_sim.prediction.onset import MeasuredOnset, saturation_onset
+from rfp_sim.prediction.pushes import ImpulsePush, RampPush
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import load_robot, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 from rfp_sim.trajectory import Trajectory
-from rfp_sim.prediction.instants import Instant, plan_instants, reference_at, worst_direction
-from rfp_sim.prediction.onset import OnsetResult, predicted_margins, saturation_onset
-from rfp_sim.prediction.pushes import ImpulsePush, RampPush
 
 REGIMES = ("quasi-static", "impulse")
 METHODS = ("exact", "pinv")
@@ -52,8 +53,6 @@ QUASI_STATIC_RTOL = 0.02
 SEED = 0
 #: Earliest instant probed [s]: the ramp (150 ms) and most of the impulse fit before it.
 MIN_T_S = 0.3
-#: Times per push window of the window prediction.
-WINDOW_POINTS = 121
 
 
 class Probe(NamedTuple):
@@ -79,26 +78,9 @@ def _controller(robot: Any, regime: str) -> Any:
 
 
 class Outcome(NamedTuple):
-    onset: OnsetResult
-    window_exact_n: float  # [N] min over the push window of s*(t)/p(t), exact set
+    onset: MeasuredOnset
+    window_exact_n: float  # [N] predicted over the push's run, exact set (method "static")
     window_pinv_n: float  # [N] the same for the pinv zonotope
-
-
-def window_prediction(robot: Any, traj: Trajectory, u: np.ndarray, push: Any,
-                      t_s: float, side: str = "right") -> tuple[float, float]:
-    """min_t s*(t)/p(t) [N] over the push window, exact and pinv (module docstring); at t*
-    itself (p = 1) the motion of ``side``."""
-    before, after = push.window()
-    t = np.linspace(max(float(traj.t[0]), t_s - before), t_s + after, WINDOW_POINTS)
-    profile = push.disturbance(u, 1.0, t_s - float(traj.t[0])).force_world(
-        t - float(traj.t[0])) @ u  # (K,) unit-peak p(t)
-    best = list(predicted_margins(robot, reference_at(traj, t_s, side), u))
-    for tk, pk in zip(t, profile, strict=True):
-        if pk > 0.02:
-            ref = traj.sample(tk)  # after the plan's end: its final rest
-            for j, margin in enumerate(predicted_margins(robot, ref, u)):
-                best[j] = min(best[j], margin / pk)
-    return best[0], best[1]
 
 
 def spread_instants(traj: Trajectory, count: int, *,
@@ -114,10 +96,13 @@ def spread_instants(traj: Trajectory, count: int, *,
 def run_probe(probe: Probe) -> Outcome:
     robot = load_robot(probe.robot, 0.0)
     push = RampPush(rise_s=0.15) if probe.regime == "quasi-static" else ImpulsePush()
-    onset = saturation_onset(robot, probe.traj, _controller(robot, probe.regime),
-                             probe.direction, probe.t_s, push=push, side=probe.side)
-    return Outcome(onset, *window_prediction(robot, probe.traj, probe.direction, push,
-                                             probe.t_s, probe.side))
+    controller = _controller(robot, probe.regime)
+    onset = saturation_onset(robot, probe.traj, controller, probe.direction, probe.t_s,
+                             push=push)
+    predictor = OnsetPredictor(robot, probe.traj, controller, probe.t_s, push=push)
+    exact, pinv = (predictor.predict(probe.direction, method).onset_n
+                   for method in ("static", "pinv"))
+    return Outcome(onset, exact, pinv)
 
 
 def probes(ctx: Context) -> list[Probe]:
@@ -159,25 +144,25 @@ def _run_all(ctx: Context, todo: list[Probe]) -> list[Outcome]:
 def section(ctx: Context) -> SectionResult:
     todo = probes(ctx)
     results = _run_all(ctx, todo)
-    rows = tuple((p.regime, p.plan, r.onset.t_s, r.onset.side, p.kind,
-                  r.onset.directional_margin_exact_n, r.onset.directional_margin_pinv_n,
+    rows = tuple((p.regime, p.plan, r.onset.t_s, p.side, p.kind,
                   r.window_exact_n, r.window_pinv_n, r.onset.onset_n,
                   100.0 * (r.window_exact_n / r.onset.onset_n - 1.0),
                   100.0 * (r.window_pinv_n / r.onset.onset_n - 1.0), r.onset.simulations)
                  for p, r in zip(todo, results, strict=True))
     probes_table = Table("validation_onsets", "Predicted vs measured saturation onset [N]",
-                         ("regime", "plan", "t* [s]", "side", "direction", "exact at t* [N]",
-                          "pinv at t* [N]", "exact window [N]", "pinv window [N]",
-                          "measured [N]", "exact error [%]", "pinv error [%]", "simulations"),
+                         ("regime", "plan", "t* [s]", "side", "direction", "exact window [N]",
+                          "pinv window [N]", "measured [N]", "exact error [%]",
+                          "pinv error [%]", "simulations"),
                          rows, ("{}", "{}", "{:.3f}", "{}", "{}", "{:.1f}", "{:.1f}", "{:.1f}",
-                                "{:.1f}", "{:.1f}", "{:+.2f}", "{:+.2f}", "{:d}"),
-                         note="At t*: the directional margin at the instant; window: the "
-                              "minimum over the push (module text). Errors = (window "
-                              "prediction − measured) / measured; the measured onset is the "
-                              "midpoint of a 1 % bracket.")
+                                "{:+.2f}", "{:+.2f}", "{:d}"),
+                         note="Window: the onset the exact set (or the pinv zonotope) predicts "
+                              "over the push's run (module text); side: the one-sided motion "
+                              "whose worst direction was probed. Errors = (prediction − "
+                              "measured) / measured; the measured onset is the midpoint of a "
+                              "0.5 % bracket.")
     stats = []
     for regime in REGIMES:
-        for j, method in ((10, "exact"), (11, "pinv")):
+        for j, method in ((8, "exact"), (9, "pinv")):
             err = np.array([r[j] for r in rows if r[0] == regime])
             if err.size:
                 stats.append((regime, method, err.size, float(err.mean()), float(err.std()),
@@ -192,7 +177,7 @@ def section(ctx: Context) -> SectionResult:
             "quasi-static: stiff computed torque (ω = 200 rad/s) and a 150 ms raised-cosine "
             "ramp; impulse: default controller (ω = 50 rad/s) and the paper's impulse profile. "
             f"Instants at or after t* = {MIN_T_S:g} s, spread over the rest of the plan. "
-            "Predictions over the push window (module "
+            "Predictions over the push's run (module "
             "docstring of `rfp_sim.reproduce.validation`). Under a changing force a "
             "critically damped computed-torque loop lags and its feedback overshoots the "
             "static balance — by up to e⁻² ≈ 13.5 % of the force's change over 2/ω (0.04 s "
@@ -226,11 +211,11 @@ def _scatter(ctx: Context, rows: tuple[tuple, ...]) -> str:
     fig, axes = subplots(1, len(REGIMES), width_in=4.0, height_in=3.8)
     for ax, regime in zip(axes[0], REGIMES, strict=True):
         mine = [r for r in rows if r[0] == regime]
-        measured = np.array([r[9] for r in mine])
-        for j, method, marker in ((7, "exact", "o"), (8, "pinv", "x")):
+        measured = np.array([r[7] for r in mine])
+        for j, method, marker in ((5, "exact", "o"), (6, "pinv", "x")):
             ax.plot(measured, [r[j] for r in mine], marker, ls="", label=method)
         if measured.size:
-            lim = [0.0, 1.1 * max(max(r[7], r[8], r[9]) for r in mine)]
+            lim = [0.0, 1.1 * max(max(r[5], r[6], r[7]) for r in mine)]
             ax.plot(lim, lim, "k--", lw=0.8)
         ax.set_title(regime)
         ax.set_xlabel("measured onset [N]")

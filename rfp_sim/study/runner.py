@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from rfp_sim.disturbance_specs import DisturbanceSpec
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import load_robot, load_trajectory
 from rfp_sim.errors import RfpSimError
@@ -149,15 +150,24 @@ def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Tab
 
 def _sweep_predictions(spec: StudySpec, table: pa.Table, *, dense: bool
                        ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Directional margins at the impulse's peak time per trajectory, for an impulse sweep over
-    direction and peak (empty otherwise): at the swept directions, or every 2° (``dense``)."""
+    """Predicted onsets (:func:`~rfp_sim.study.prediction.predicted_peak_n`) per trajectory,
+    for an impulse sweep over direction and peak (empty otherwise): at the swept directions,
+    or every 2° (``dense``)."""
+    from controllers import default_controller
+
     if spec.disturbance != "impulse" or not {"direction", "peak"} <= set(spec.sweep) \
             or not table.num_rows:
         return {}
     s = spec.settings
     angles = np.arange(0.0, 360.0, 2.0) if dense else \
         np.unique(np.asarray(spec.sweep["direction"], dtype=float))
-    center = float(spec.params.get("center", 0.5))
-    return {src.label: (angles, predicted_peak_n(
-        load_robot(s.replace(trajectory=src.trajectory).robot_name, float(s.payload_kg)),
-        src.trajectory, center, angles)) for src in spec.trajectories}
+    impulse = DisturbanceSpec(spec.disturbance, spec.params).params  # defaults filled in
+    center, width = float(impulse["center"]), float(impulse["width"])  # type: ignore[arg-type]
+    out = {}
+    for src in spec.trajectories:
+        robot = load_robot(s.replace(trajectory=src.trajectory).robot_name, float(s.payload_kg))
+        controller = default_controller(robot, bandwidth_rad_s=s.bandwidth_rad_s,
+                                        damping=s.damping, integral=s.integral)
+        out[src.label] = (angles, predicted_peak_n(robot, src.trajectory, controller, center,
+                                                   width, angles))
+    return out

@@ -4,10 +4,10 @@ Physics, not the code's own numbers: the closed loop runs in MuJoCo under a slow
 (raised cosine over 150 ms) with a stiff computed-torque loop (ω = 200 rad/s, integral action),
 and the measured onset is compared with the largest-ball radius from
 :func:`~rfp_sim.polytope.largest_ball` (a different closed form from the static prediction of
-:func:`~rfp_sim.prediction.predict_onset`). On a held configuration the exact radius along the worst direction
-predicts the onset within 1 %; on a moving trapezoidal plan within 2 %. The pinv zonotope of the
-redundant arm promises more than the loop delivers; a soft loop under a fast ramp saturates
-well below the quasi-static prediction.
+:func:`~rfp_sim.prediction.predict_onset`). On a held configuration the exact radius along the
+worst direction predicts the onset within 1 %; on a moving trapezoidal plan within 2 %. The
+pinv zonotope of the redundant arm promises more than the loop delivers; a soft loop under a
+fast ramp saturates well below the quasi-static prediction.
 """
 
 from __future__ import annotations

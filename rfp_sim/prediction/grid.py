@@ -1,7 +1,7 @@
 r"""The reference along a run's control steps: what every prediction method is evaluated on.
 
 At each control step t_j of the :class:`~rfp_sim.prediction.window.RunWindow`
-(:meth:`~rfp_sim.prediction.window.RunWindow.control_times`) the grid holds the reference the
+(:meth:`~rfp_sim.prediction.window.RunWindow.control_offsets`) the grid holds the reference the
 controller sees — q_ref(t_j), a_ref(t_j) and v_ref(t_j − Δt/2), the half-step shift of
 :class:`~rfp_sim.sim.ClosedLoop` (``SimConfig.integrator_consistent_reference``; v_ref(t_j)
 without it) — sampled on the run's part of the plan, the torque that motion needs,

@@ -117,24 +117,26 @@ class OnsetPredictor:
                                                   self.config)
         self.tau_min = np.asarray(controller.saturation.tau_min, dtype=float)  # (n,) [N·m]
         self.tau_max = np.asarray(controller.saturation.tau_max, dtype=float)  # (n,) [N·m]
-        self._unmodelled = ""
 
     @cached_property
-    def response(self) -> LinearResponse | None:
-        """The loop's unit responses, or None when the linear model does not cover the
-        controller (:attr:`unmodelled` says why)."""
+    def _linear(self) -> tuple[LinearResponse | None, str]:
+        """The unit responses, or None and the reason the linear model does not apply."""
         try:
             gains = feedback_gains(self.controller, self.robot)
         except PredictionError as e:
-            self._unmodelled = str(e)
-            return None
-        return linear_response(self.robot, self.grid, gains)
+            return None, str(e)
+        return linear_response(self.robot, self.grid, gains), ""
+
+    @property
+    def response(self) -> LinearResponse | None:
+        """The loop's unit responses (computed on first use), or None when the linear model
+        does not cover the controller (:attr:`unmodelled` says why)."""
+        return self._linear[0]
 
     @property
     def unmodelled(self) -> str:
         """Why there is no linear response ("" when there is one)."""
-        _ = self.response
-        return self._unmodelled
+        return self._linear[1]
 
     @cached_property
     def _reference_exit(self) -> tuple[int, int] | None:
@@ -158,27 +160,31 @@ class OnsetPredictor:
             raise PredictionError(f"a push along {u.tolist()} has no component in "
                                   f"{self.robot.name}'s task space")
         grid = self.grid
+        slope = None if method == "pinv" else self._slope(u, method)  # (J, n) [N·m/N]
         saturated = self._reference_exit
         if saturated is not None:  # the reference alone leaves the limits: s* = 0
             j, i = saturated
             return OnsetPrediction(method, u, 0.0, float(grid.t_s[j]), i + 1, unassessed(
                 f"the reference commands joint {i + 1} outside its torque limits at "
                 f"t = {grid.t_s[j]:.3f} s without any push"))
-        if method == "pinv":
+        if slope is None:
             onset, j, joint = self._pinv(task)
         else:
-            if method == "static":
-                slope = -np.einsum("jki,k->ji", grid.jacobian, u) * grid.shape[:, None]
-            else:
-                if self.response is None:
-                    raise PredictionError(f"no linear prediction: {self.unmodelled}")
-                slope = self.response.along(u)[1]  # (J, n) g_û
             onset, j, i = _first_exit(grid.tau_nm, slope, self.tau_min, self.tau_max)
             joint = i + 1 if i >= 0 else None
         t = float(grid.t_s[j]) if j >= 0 else float("nan")
         validity = unassessed(f"closed-loop response not modelled: {self.unmodelled}") \
             if self.response is None else assess(self.robot, grid, self.response, u, onset)
         return OnsetPrediction(method, u, onset, t, joint, validity)
+
+    def _slope(self, u: np.ndarray, method: str) -> np.ndarray:
+        """c (J, n) [N·m/N]: the command's change per N of peak, −Jᵀû p (static) or g_û."""
+        if method == "static":
+            return -np.einsum("jki,k->ji", self.grid.jacobian, u) * self.grid.shape[:, None]
+        response = self.response
+        if response is None:
+            raise PredictionError(f"no linear prediction: {self.unmodelled}")
+        return response.along(u)[1]
 
     def _pinv(self, task: np.ndarray) -> tuple[float, int, None]:
         """min_j of the pinv directional margin along the task part of û over p(t_j)."""

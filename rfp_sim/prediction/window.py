@@ -55,10 +55,6 @@ class RunWindow(NamedTuple):
         steps = config.num_steps(self.duration_s)  # physics steps the loop runs
         return config.dt_s * np.arange(0, steps, config.control_every)  # (J,)
 
-    def control_times(self, config: SimConfig) -> np.ndarray:
-        """Plan times t_j [s] (J,) of the run's control steps (module docstring)."""
-        return self.start_s + self.control_offsets(config)
-
 
 def run_window(traj: Trajectory, center_s: float, push: PushProfile,
                tail_s: float = TAIL_S) -> RunWindow:

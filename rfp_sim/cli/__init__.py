@@ -17,7 +17,8 @@ from rfp_sim.process.command_line import start_command_line
 from rfp_sim.process.interrupts import guarded, set_prog
 
 # modules of rfp_sim.cli that each register one or more sub-commands, in help order
-COMMAND_MODULES = ("robots", "planning", "torques", "scenarios", "demo", "study", "reproduce")
+COMMAND_MODULES = ("robots", "planning", "torques", "onset", "scenarios", "demo", "study",
+                   "reproduce")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -23,11 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import motion_margins, plan_margins
-from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.model.robot import cached_robot
 from rfp_sim.reproduce.plans import PAYLOAD_KG, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
+from rfp_sim.plan.trajectory import Trajectory
 
 ROBOTS = ("kuka_lwr4", "kuka_lwr4_isir", "kuka_iiwa14")
 METHODS = ("exact", "pinv")
@@ -130,8 +130,8 @@ def _demo_rows(ctx: Context, name: str, plans: dict) -> list[tuple]:
 
 
 def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
+    from rfp_sim.prediction.instants import reference_at, worst_direction
     from rfp_sim.reproduce.onset_validation import Probe, run_probe, spread_instants
-    from rfp_sim.validation.instants import reference_at, worst_direction
 
     robot = cached_robot(name, 0.0)
     count = ONSET_INSTANTS[0 if ctx.quick else 1]

@@ -7,6 +7,13 @@ registers at once if gymnasium is already imported, and otherwise puts a one-sho
 ``sys.meta_path`` that registers right after gymnasium's own module has run (a post-import
 hook). The registration names the entry point as a string, so the environment module (MuJoCo,
 the controllers) loads only when an environment is made.
+
+``max_episode_steps`` is :data:`MAX_EPISODE_STEPS`, the length of a default episode (the
+default plan's 1 s in 10 ms steps), so ``gymnasium.make`` adds the usual ``TimeLimit`` and
+``env.spec.max_episode_steps`` tells the horizon. The environment truncates at its plan's end
+by itself (``env.unwrapped.horizon_steps``); with a longer plan or a shorter ``action_period_s``
+pass ``max_episode_steps=`` that number to ``gymnasium.make`` (or ``-1`` for no ``TimeLimit``),
+else the ``TimeLimit`` truncates the episode first.
 """
 
 from __future__ import annotations
@@ -19,12 +26,15 @@ from typing import Any
 
 ENV_ID = "rfp_sim/Disturbance-v0"
 ENTRY_POINT = "rfp_sim.env:DisturbanceEnv"
+#: Environment steps of a default episode: the default plan's duration over action_period_s.
+MAX_EPISODE_STEPS = 100
 
 
 def register(gymnasium: ModuleType) -> None:
     """Register the environment with an imported ``gymnasium`` (idempotent)."""
     if ENV_ID not in gymnasium.envs.registry:
-        gymnasium.register(id=ENV_ID, entry_point=ENTRY_POINT)
+        gymnasium.register(id=ENV_ID, entry_point=ENTRY_POINT,
+                           max_episode_steps=MAX_EPISODE_STEPS)
 
 
 class _Loader:

@@ -3,6 +3,7 @@ both action modes against :func:`rfp_sim.sim.simulate` on the same plan."""
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -119,7 +120,7 @@ def test_torque_residual_cancelling_the_push_restores_the_undisturbed_run():
     """f is applied as J(q)ᵀ f at the EE point; a residual −J(q_k)ᵀ f at each 1 ms control step
     leaves the same net joint torque, so the run follows the undisturbed one."""
     force = np.array([30.0, -20.0, 15.0])  # [N]
-    env = DisturbanceEnv(trajectory=str(PLAN), action_mode="torque", torque_fraction=1.0,
+    env = DisturbanceEnv(trajectory=str(PLAN), action_mode="torque", torque_accel_rad_s2=math.inf,
                          action_period_s=1e-3, disturbance=Constant(force, 1.0 * np.linalg.norm(
                              force)), max_err_ee_m=1.0)
     scale = env._actions.scale

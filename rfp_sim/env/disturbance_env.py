@@ -5,10 +5,14 @@ Each :meth:`DisturbanceEnv.step` runs ``action_period_s`` of the closed loop
 action held: an EE force or a residual joint torque (:mod:`rfp_sim.env.reward`), on top of the
 scripted disturbance. Observations: :mod:`rfp_sim.env.observation`.
 
-- **Termination** at the first failure of :class:`~rfp_sim.sim.failure.FailureCriteria`:
-  divergence, EE tracking error above ``max_err_ee_m``, or a joint saturated for
-  ``max_saturated_s`` in a row (``info["failure_reason"]`` says which; the step that detects
-  it still runs its whole action period). **Truncation** at the trajectory's end.
+- **Termination** at the first failure (``info["failure_reason"]`` says which; the step that
+  detects it runs its whole action period unless the simulation stopped): the EE tracking error
+  above ``max_err_ee_m`` or a joint saturated for ``max_saturated_s`` in a row
+  (:class:`~rfp_sim.sim.failure.FailureCriteria`); a joint faster than the loop's speed bound
+  (``parts.loop.speed_bound_rad_s``: 10 × its v_max), which stops the simulation: ``"arm
+  thrown off its path: ..."``, a physical outcome; or a numerical divergence (NaN, a state
+  MuJoCo rejects): ``"diverged: ..."`` and ``info["diverged"]`` True. **Truncation** at the
+  trajectory's end (:attr:`DisturbanceEnv.horizon_steps`).
 - **Seeding**: ``reset(seed=s)`` seeds ``np_random``; each reset draws the scripted
   disturbance's seed from it, so the same seed gives the same episode and successive resets
   give new random pushes.
@@ -74,7 +78,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
 
     def _configure(self, settings: EpisodeSettings) -> None:
         parts = build(settings)
-        actions = ActionMap(settings, parts.robot)
+        actions = ActionMap(settings, parts.robot, parts.trajectory.q[0])
         obs_space = observation_space(parts.robot, parts.loop.speed_bound_rad_s)
         if hasattr(self, "parts") and (actions.space != self.action_space
                                        or obs_space != self.observation_space):
@@ -88,6 +92,11 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self._steps_per_action = settings.control_steps_per_action * \
             parts.loop.config.control_every
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / settings.action_period_s}
+
+    @property
+    def horizon_steps(self) -> int:
+        """Steps from the start to the plan's end, where an episode is truncated."""
+        return math.ceil(self.parts.loop.steps_planned / self._steps_per_action)
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -118,18 +127,20 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         k0 = run.k
         loop.step(self._actions.force_world(a), self._actions.torque(a),
                   steps=self._steps_per_action)
-        k1, diverged = run.k, run.diverged
+        k1, stopped = run.k, run.diverged
+        diverged = stopped and not run.runaway  # numerical: NaN or a state MuJoCo rejected
         diff = parts.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
         err = np.sqrt(np.add.reduce(diff * diff, axis=1))  # (B,) [m]
         tau = run.tau_cmd[k0:k1]  # (B, n)
         sat = (tau < run.tau_lo) | (tau > run.tau_hi)  # (B, n)
         failure = self._monitor.update(err, np.logical_or.reduce(sat, axis=1))
-        if failure is None and diverged:
-            failure = Failure(k1, f"diverged: {run.reason}")
+        if failure is None and stopped:
+            failure = Failure(k1 - 1, f"arm thrown off its path: {run.reason}") if \
+                run.runaway else Failure(k1, f"diverged: {run.reason}")
         terminated = failure is not None
         truncated = not terminated and k1 >= loop.steps_planned
         self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
-        row = k1 if not diverged else max(k1 - 1, 0)
+        row = k1 if not stopped else max(k1 - 1, 0)
         obs, info = self._observe(row, self._f_last, np.logical_or.reduce(sat, axis=0), diverged)
         terms = reward_terms(self.settings, a, err, sat, terminated)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",

@@ -3,9 +3,10 @@ r"""Actions and rewards of the two action modes.
 Action. ``force``: a ∈ [−1, 1]^m (m = the task dimension: 3, or 2 for a planar arm, on the
 task axes) is the EE force :math:`f = f_{max}\,a` [N], world axes, added to the scripted
 disturbance — an adversarial or learned disturbance. ``torque``: a ∈ [−1, 1]^n is a residual
-joint torque :math:`\tau_{res} = \rho\,\tau_{lim} \odot a` [N·m] with
-:math:`\tau_{lim} = \min(|\tau_{min}|, |\tau_{max}|)` and ρ = ``torque_fraction``, added to the
-controller's command before saturation — a learned robust correction.
+joint torque :math:`\tau_{res} = s \odot a` [N·m], added to the controller's command before
+saturation — a learned robust correction; s_i is the torque that alone accelerates joint i by
+α = ``torque_accel_rad_s2`` at the plan's start, capped at the joint's torque limit
+(:mod:`rfp_sim.env.torque_scale`), so a full-scale action means the same on every joint.
 
 Reward of one environment step, from its physics steps k (each term in ``info["reward_terms"]``):
 
@@ -33,6 +34,7 @@ import gymnasium
 import numpy as np
 
 from rfp_sim.env.settings import EpisodeSettings
+from rfp_sim.env.torque_scale import torque_action_scale_nm
 from rfp_sim.errors import RfpSimError
 from rfp_sim.robot import Robot
 
@@ -42,17 +44,16 @@ class ActionError(RfpSimError):
 
 
 class ActionMap:
-    """Scales actions of ``settings.action_mode`` for ``robot`` into a force or a torque."""
+    """Scales actions of ``settings.action_mode`` for ``robot`` into a force or a torque (the
+    torque scale is that of the start pose ``q0`` (n,) [rad])."""
 
-    def __init__(self, settings: EpisodeSettings, robot: Robot) -> None:
+    def __init__(self, settings: EpisodeSettings, robot: Robot, q0: np.ndarray) -> None:
         self.mode = settings.action_mode
         self.axes = list(robot.task_axes)
-        lim = robot.limits
         if self.mode == "force":
             self.scale = np.full(len(self.axes), float(settings.f_max_n))  # (m,) [N]
-        else:
-            limit = np.minimum(np.abs(lim.tau_min), np.abs(lim.tau_max))
-            self.scale = settings.torque_fraction * limit  # (n,) [N·m]
+        else:  # (n,) [N·m]
+            self.scale = torque_action_scale_nm(robot, q0, settings.torque_accel_rad_s2)
         dim = self.scale.shape[0]
         self.space = gymnasium.spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
         self._shape = (dim,)

@@ -75,7 +75,8 @@ class EpisodeSettings:
     disturbance_params: Mapping[str, Value] = field(default_factory=dict)
     action_mode: str = "force"
     f_max_n: float = 200.0  # force action scale: [-1, 1] -> [-f_max, f_max] per axis
-    torque_fraction: float = 0.2  # torque action scale: a share of each joint's limit
+    # torque action scale: full scale accelerates each joint by this (inf: its torque limit)
+    torque_accel_rad_s2: float = 100.0
     max_err_ee_m: float = 0.05  # failure: EE tracking error above this
     max_saturated_s: float = 0.1  # failure: some joint saturated this long in a row
     effort_weight: float = 0.1
@@ -87,15 +88,14 @@ class EpisodeSettings:
             raise RfpSimError(f"unknown action_mode {self.action_mode!r}; valid modes: "
                               f"{', '.join(ACTION_MODES)}")
         for name in ("dt_s", "control_period_s", "action_period_s", "f_max_n",
-                     "torque_fraction", "bandwidth_rad_s", "damping", "max_err_ee_m",
+                     "torque_accel_rad_s2", "bandwidth_rad_s", "damping", "max_err_ee_m",
                      "max_saturated_s"):
-            if name == "max_saturated_s" and self.max_saturated_s == math.inf:
+            if name in ("max_saturated_s", "torque_accel_rad_s2") and \
+                    getattr(self, name) == math.inf:
                 continue
             _positive(name, getattr(self, name))
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise RfpSimError(f"payload_kg must be a mass >= 0 kg, got {self.payload_kg!r}")
-        if self.torque_fraction > 1:
-            raise RfpSimError(f"torque_fraction must be in (0, 1], got {self.torque_fraction}")
         for name in ("effort_weight", "failure_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

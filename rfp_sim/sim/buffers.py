@@ -56,6 +56,7 @@ class RunBuffers:
     observed: int = -1  # last row whose step 1 ran
     pushed_last: bool = False
     reason: str = ""  # why the run diverged ("" if it did not)
+    runaway: bool = False  # it stopped on a finite joint speed beyond the bound (row k - 1)
 
     @property
     def diverged(self) -> bool:

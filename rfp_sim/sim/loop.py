@@ -232,6 +232,7 @@ class ClosedLoop:
                     finite = np.all(np.isfinite(v_log[start + row])) and \
                         np.all(np.isfinite(q_log[start + row]))
                     run.k = start + row + (1 if finite else 0)
+                    run.runaway = bool(finite)
                     return run.k - k0
         run.k, run.tau, run.pushed_last, run.observed = k1, tau, pushed_last, k1
         return k1 - k0

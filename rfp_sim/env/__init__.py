@@ -9,4 +9,5 @@
 """
 
 from rfp_sim.env.disturbance_env import DisturbanceEnv as DisturbanceEnv
+from rfp_sim.env.observation_slices import observation_slices as observation_slices
 from rfp_sim.env.settings import EpisodeSettings as EpisodeSettings

@@ -16,8 +16,10 @@ key                 shape    value
 its joint range widened by π, v within the divergence speed bound (the loop stops beyond it),
 EE error within ±:data:`EE_ERROR_BOUND_M`, margins within ±:data:`MARGIN_BOUND_N` and forces
 within ±:data:`FORCE_BOUND_N`; values are clipped into the bounds (only a diverging or
-extreme state reaches them). ``gymnasium.wrappers.FlattenObservation`` gives a flat ``Box``
-in the key order above.
+extreme state reaches them). The table's order is not the space's: ``gymnasium.spaces.Dict``
+sorts the keys, and ``gymnasium.wrappers.FlattenObservation`` concatenates them in that sorted
+order; :func:`rfp_sim.env.observation_slices.observation_slices` names each key's slice of the
+flat vector.
 """
 
 from __future__ import annotations

@@ -74,6 +74,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self._episodes = 0
         self._monitor: FailureMonitor | None = None
         self._ended = True
+        self._steps = 0
         self._configure(EpisodeSettings().replace(**settings))
 
     def _configure(self, settings: EpisodeSettings) -> None:
@@ -110,6 +111,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         loop.reset(int(self.np_random.integers(_SEED_HIGH)), **state)
         self._monitor = FailureMonitor(self.parts.criteria, loop.config.dt_s)
         self._ended = False
+        self._steps = 0  # environment steps of this episode
         self._f_last = np.zeros(3)
         obs, info = self._observe(0, np.zeros(3), np.zeros(self.parts.robot.nq, dtype=bool),
                                   False)
@@ -142,7 +144,9 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
         row = k1 if not stopped else max(k1 - 1, 0)
         obs, info = self._observe(row, self._f_last, np.logical_or.reduce(sat, axis=0), diverged)
-        terms = reward_terms(self.settings, a, err, sat, terminated)
+        self._steps += 1
+        terms = reward_terms(self.settings, a, err, sat, terminated,
+                             self.horizon_steps - self._steps)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
                     failure_step=failure.step if failure else -1,
                     saturation_share=terms["saturation"],

@@ -14,16 +14,27 @@ Reward of one environment step, from its physics steps k (each term in ``info["r
     \text{tracking} = \overline{\lVert e_{EE,k} \rVert} / e_{fail}, \quad
     \text{saturation} = \text{share of (step, joint) pairs saturated}, \quad
     \text{effort} = \lVert a \rVert^2 / \dim a, \quad
-    \text{failure} = [\text{terminated}]
+    \text{failure} = [\text{terminated}], \quad
+    \text{steps\_forfeited} = \text{steps left to the plan's end when it fails}
 
 .. math::
-    r = s\,(\text{tracking} + \text{saturation} + w_{fail}\,\text{failure})
+    r = s\,\bigl(\text{tracking} + \text{saturation}
+        + \text{failure}\,(w_{fail} + \bar r\,\text{steps\_forfeited})\bigr)
         - w_{effort}\,\text{effort}
 
 with s = +1 in ``force`` mode (the disturber is paid for pushing the robot off its plan, into
 saturation and failure, and pays for force) and s = −1 in ``torque`` mode (the corrector pays for
 all of them); e_fail = ``max_err_ee_m``, w_effort = ``effort_weight``, w_fail =
-``failure_weight``.
+``failure_weight``, :math:`\bar r` = :data:`STEP_PAY_BOUND`.
+
+Failure ranks first. On a step that does not fail, tracking ≤ 1 (an EE error above e_fail is a
+failure) and saturation ≤ 1, so tracking + saturation ≤ :math:`\bar r` = 2. A failure pays
+every step it cuts off at that bound, plus w_fail: from any point of an episode, making the arm
+fail earns the disturber more than any way of keeping it just under the failure bounds until
+the end (which also costs effort on every step), and costs the corrector more than any error
+it could have tracked with instead. Without the forfeited steps a one-off failure bonus
+competes with up to 2 per step for the rest of the horizon, and an adversary that keeps the
+arm just short of failing can out-earn one that makes it fail.
 """
 
 from __future__ import annotations
@@ -84,10 +95,15 @@ class ActionMap:
         return self.scale * a if self.mode == "torque" else None
 
 
+#: Bound on tracking + saturation of a step that does not fail (module docstring).
+STEP_PAY_BOUND = 2.0
+
+
 def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
-                 saturated: np.ndarray, terminated: bool) -> dict[str, float]:
+                 saturated: np.ndarray, terminated: bool, steps_left: int) -> dict[str, float]:
     """The terms of one step: EE errors (B,) [m] and saturation flags (B, n) of its physics
-    steps, the checked action and whether the episode failed."""
+    steps, the checked action, whether the episode failed and how many environment steps
+    were left to the plan's end after this one."""
     total = float(np.add.reduce(err_ee_m))  # non-finite if an error is (or on overflow)
     err = err_ee_m if math.isfinite(total) else \
         np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)  # NaN counts as a failure's error
@@ -98,11 +114,14 @@ def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
             "saturation": int(np.add.reduce(saturated, axis=None)) / saturated.size
             if saturated.size else 0.0,
             "effort": float(a.dot(a)) / a.size,
-            "failure": float(terminated)}
+            "failure": float(terminated),
+            "steps_forfeited": float(max(steps_left, 0)) if terminated else 0.0}
 
 
 def total_reward(settings: EpisodeSettings, terms: dict[str, float]) -> float:
     """r from its terms (module docstring)."""
     sign = 1.0 if settings.action_mode == "force" else -1.0
-    pay = terms["tracking"] + terms["saturation"] + settings.failure_weight * terms["failure"]
+    failure = terms["failure"] * (settings.failure_weight +
+                                  STEP_PAY_BOUND * terms["steps_forfeited"])
+    pay = terms["tracking"] + terms["saturation"] + failure
     return sign * pay - settings.effort_weight * terms["effort"]

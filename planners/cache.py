@@ -10,7 +10,8 @@ of the old one. A plan is reused only when all of them match.
 
 The cache never fails a run: an entry that does not load (truncated, corrupt, for another
 robot) is planned again and replaced, and a cache folder that cannot be read or written
-(read-only, a file in the way) is skipped with one warning on stderr per folder.
+(read-only, a file in the way) is skipped with one warning per folder
+(:class:`~rfp_sim.errors.RfpSimWarning`; the command line prints it as one line).
 Entries live in ``$XDG_CACHE_HOME/rfp-sim/plans`` (default ``~/.cache/rfp-sim/plans``).
 
 With ``remember_failure=True`` a solve that does not converge is remembered too: its last
@@ -26,7 +27,7 @@ import functools
 import hashlib
 import json
 import os
-import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +37,7 @@ from planners.api import planning_problem
 from planners.problem import PlanningProblem
 from planners.solve import solve
 from rfp_sim import __version__
-from rfp_sim.errors import PlanningFailed, RfpSimError
+from rfp_sim.errors import PlanningFailed, RfpSimError, RfpSimWarning
 from rfp_sim.fileio import OutputError, json_ready
 from rfp_sim.robot import Robot
 from rfp_sim.trajectory import Trajectory
@@ -84,8 +85,8 @@ def cache_path(robot: Robot, problem: PlanningProblem, folder: Path | None = Non
 def _warn(folder: Path, what: str, err: BaseException) -> None:
     if folder not in _warned:
         _warned.add(folder)
-        print(f"rfp-sim: warning: plan cache {folder} {what} ({err}); planning without it",
-              file=sys.stderr)
+        warnings.warn(f"plan cache {folder} {what} ({err}); planning without it",
+                      RfpSimWarning, stacklevel=3)
 
 
 def failed_path(path: Path) -> Path:

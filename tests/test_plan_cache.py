@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 
 import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
 import planners.cache as cache
+from rfp_sim.errors import RfpSimWarning
 from rfp_sim.plan_meta import PlanMeta
 
 
@@ -77,29 +79,32 @@ def test_corrupt_entry_is_replaced(solves, lwr, damage):
     assert traj.nq == lwr.nq
 
 
-def _two_plans_warn_once(solves, lwr, capsys) -> None:
-    cache.cached_plan(lwr, "gA")
-    cache.cached_plan(lwr, "gE")
+def _two_plans_warn_once(solves, lwr) -> None:
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        cache.cached_plan(lwr, "gA")
+        cache.cached_plan(lwr, "gE")
     assert len(solves) == 2
-    err = capsys.readouterr().err
-    assert err.count("warning: plan cache") == 1 and "planning without it" in err
+    said = [str(w.message) for w in seen if issubclass(w.category, RfpSimWarning)]
+    assert len(said) == 1 and said[0].startswith("plan cache ") and "planning without it" in \
+        said[0]
 
 
 def test_file_in_place_of_the_cache_folder_warns_once_and_plans(solves, lwr, tmp_path,
-                                                                 monkeypatch, capsys):
+                                                                 monkeypatch):
     blocker = tmp_path / "not-a-folder"
     blocker.write_text("x")
     monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
-    _two_plans_warn_once(solves, lwr, capsys)
+    _two_plans_warn_once(solves, lwr)
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes to read-only folders")
-def test_read_only_cache_folder_warns_once_and_plans(solves, lwr, capsys):
+def test_read_only_cache_folder_warns_once_and_plans(solves, lwr):
     folder = cache.cache_dir()
     folder.mkdir(parents=True)
     folder.chmod(0o555)
     try:
-        _two_plans_warn_once(solves, lwr, capsys)
+        _two_plans_warn_once(solves, lwr)
     finally:
         folder.chmod(0o755)
 

@@ -1,4 +1,4 @@
-"""The ``rfp-sim`` command line.
+"""The ``rfp-sim`` command line (also ``python -m rfp_sim``; ``--version`` prints the version).
 
 Each sub-command lives in its own module exposing ``register(subparsers)``, which adds a parser
 whose ``func`` default takes the parsed arguments and returns an exit code. Any
@@ -18,6 +18,7 @@ import importlib  # noqa: E402
 import sys  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
 
+from rfp_sim import __version__  # noqa: E402
 from rfp_sim.cli.argtypes import Parser  # noqa: E402
 from rfp_sim.interrupts import guarded, set_prog  # noqa: E402
 
@@ -31,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan, track and push 7-DoF arm trajectories; measure their residual "
         "force polytope margins.",
     )
+    parser.add_argument("--version", action="version", version=f"rfp-sim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMAND_MODULES:
         try:

@@ -15,6 +15,12 @@ with α = ``torque_accel_rad_s2`` [rad/s²] and q_0 the plan's first node: a ful
 joint i alone accelerates joint i by α at the start pose (1 / (M⁻¹)_ii is the inertia joint i
 meets with the other joints free, never more than M_ii), capped at what the joint can exert.
 α = inf gives each joint's torque limit.
+
+The default α = 100 rad/s² (``EpisodeSettings.torque_accel_rad_s2``): a full-scale step held on
+one joint moves it off its reference by at most about α/ω² = 0.04 rad at the default bandwidth
+ω = 50 rad/s (the error equation above, critically damped) — a correction of the order of the
+failure bound at a shoulder joint, not a throw — and uniformly random actions run whole
+episodes (``tests/test_env_defaults.py``).
 """
 
 from __future__ import annotations

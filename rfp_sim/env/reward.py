@@ -29,12 +29,12 @@ all of them); e_fail = ``max_err_ee_m``, w_effort = ``effort_weight``, w_fail =
 
 Failure ranks first. On a step that does not fail, tracking ≤ 1 (an EE error above e_fail is a
 failure) and saturation ≤ 1, so tracking + saturation ≤ :math:`\bar r` = 2. A failure pays
-every step it cuts off at that bound, plus w_fail: from any point of an episode, making the arm
-fail earns the disturber more than any way of keeping it just under the failure bounds until
-the end (which also costs effort on every step), and costs the corrector more than any error
-it could have tracked with instead. Without the forfeited steps a one-off failure bonus
-competes with up to 2 per step for the rest of the horizon, and an adversary that keeps the
-arm just short of failing can out-earn one that makes it fail.
+every step it cuts off at that bound, plus w_fail: whenever :math:`w_{fail} > \bar r +
+w_{effort}` (the defaults: 10 > 2.1), making the arm fail at a step earns the disturber more
+than any way of keeping it just under the failure bounds from that step to the end, and costs
+the corrector more than any error it could have tracked with instead. Without the forfeited
+steps a one-off failure bonus competes with up to 2 per step for the rest of the horizon, and
+an adversary that keeps the arm just short of failing can out-earn one that makes it fail.
 """
 
 from __future__ import annotations

@@ -19,6 +19,8 @@ from helpers.trajectories import Q_START, hold
 from controllers import ComputedTorque, FeedforwardPD, default_controller, design_gains
 from rfp_sim.cli import main
 from rfp_sim.errors import PredictionError, RfpSimError
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.polytope import directional_margin, largest_ball
 from rfp_sim.prediction import (
     ImpulsePush,
@@ -30,9 +32,7 @@ from rfp_sim.prediction import (
     saturation_onset,
     worst_direction,
 )
-from rfp_sim.model.robot import Robot
 from rfp_sim.sim import ClosedLoop, SimConfig
-from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 
 T_STAR = 0.5  # [s] the paper's impulse centre
 

@@ -18,12 +18,12 @@ from helpers.trajectories import Q_START, bang_bang, hold
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import Robot
 from rfp_sim.polytope import directional_margin, largest_ball
 from rfp_sim.prediction import predict_onset
 from rfp_sim.prediction.instants import plan_instants, reference_at, worst_direction
 from rfp_sim.prediction.onset import saturation_onset
 from rfp_sim.prediction.pushes import ImpulsePush, RampPush
-from rfp_sim.model.robot import Robot
 
 SLOW = RampPush(rise_s=0.15)
 

@@ -1,4 +1,4 @@
-"""The ``rfp-sim`` command line.
+"""The ``rfp-sim`` command line (also ``python -m rfp_sim``; ``--version`` prints the version).
 
 Each sub-command lives in its own module exposing ``register(subparsers)``, which adds a parser
 whose ``func`` default takes the parsed arguments and returns an exit code. Any
@@ -12,6 +12,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from rfp_sim import __version__
 from rfp_sim.options.argtypes import Parser
 from rfp_sim.process.command_line import start_command_line
 from rfp_sim.process.interrupts import guarded, set_prog
@@ -27,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan, track and push 7-DoF arm trajectories; measure their residual "
         "force polytope margins.",
     )
+    parser.add_argument("--version", action="version", version=f"rfp-sim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMAND_MODULES:
         try:

@@ -18,16 +18,16 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
-from rfp_sim.options import argtypes
-from rfp_sim.process.files import check_outputs
 from rfp_sim.model.compose import DEFAULT_ROBOT
-from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
+from rfp_sim.options import argtypes
 from rfp_sim.options.scenario import add_recording_options
+from rfp_sim.process.files import check_outputs
+from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
 
 if TYPE_CHECKING:
     from rfp_sim.model.robot import Robot
-    from rfp_sim.sim import RunSummary, SimLog
     from rfp_sim.plan.trajectory import Trajectory
+    from rfp_sim.sim import RunSummary, SimLog
 
 DEMO_OBJECTIVES = ("gA", "gE")
 SIDES_DEG = (0.0, 90.0, 180.0, 270.0)
@@ -55,10 +55,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from rfp_sim.model.robot import Robot
     from planners.tracking import tracking_plan
-    from rfp_sim.options.scenario import recording_options
     from rfp_sim.experiment.outputs import Run, write_outputs
+    from rfp_sim.model.robot import Robot
+    from rfp_sim.options.scenario import recording_options
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload)

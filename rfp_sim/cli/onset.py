@@ -17,8 +17,8 @@ import argparse
 import json
 from typing import TYPE_CHECKING, Any
 
-from rfp_sim.options import argtypes
 from rfp_sim.errors import RfpSimError
+from rfp_sim.options import argtypes
 from rfp_sim.options.scenario import add_direction_options, direction_arg
 
 if TYPE_CHECKING:
@@ -79,9 +79,9 @@ def _onset(args: argparse.Namespace) -> int:
 
     from controllers import default_controller
     from rfp_sim.disturbance.profiles import resolve_direction
-    from rfp_sim.prediction import OnsetPredictor, range_headroom, saturation_onset
     from rfp_sim.plan.plant import robot_for_plan
     from rfp_sim.plan.trajectory import Trajectory
+    from rfp_sim.prediction import OnsetPredictor, range_headroom, saturation_onset
 
     direction = direction_arg(args)
     try:

@@ -19,11 +19,11 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.prediction.pushes import PushProfile
 from rfp_sim.prediction.window import RunWindow
-from rfp_sim.model.robot import Robot
 from rfp_sim.sim import SimConfig
-from rfp_sim.plan.trajectory import Trajectory
 
 
 class ReferenceGrid(NamedTuple):

@@ -26,13 +26,13 @@ import numpy as np
 
 from rfp_sim.disturbance.directions import unit_vector
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.prediction.predict import OnsetPredictor
 from rfp_sim.prediction.pushes import PushProfile, RampPush
 from rfp_sim.prediction.window import TAIL_S
-from rfp_sim.model.robot import Robot
 from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.controller import Controller
-from rfp_sim.plan.trajectory import Trajectory
 
 #: Relative width of the final bracket of a measured onset, (hi − lo) / lo.
 ONSET_RTOL = 0.005

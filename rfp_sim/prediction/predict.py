@@ -45,6 +45,8 @@ import numpy as np
 
 from rfp_sim.disturbance.directions import unit_vector
 from rfp_sim.errors import PredictionError, RfpSimError
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import directional_margin
 from rfp_sim.prediction.feedback import feedback_gains
 from rfp_sim.prediction.grid import ReferenceGrid, reference_grid
@@ -52,10 +54,8 @@ from rfp_sim.prediction.pushes import PushProfile, RampPush
 from rfp_sim.prediction.response import LinearResponse, linear_response
 from rfp_sim.prediction.validity import Validity, assess, unassessed
 from rfp_sim.prediction.window import TAIL_S, RunWindow, run_window
-from rfp_sim.model.robot import Robot
 from rfp_sim.sim import SimConfig
 from rfp_sim.sim.controller import Controller
-from rfp_sim.plan.trajectory import Trajectory
 
 METHODS = ("static", "pinv", "linear")
 

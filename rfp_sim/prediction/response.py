@@ -42,9 +42,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from rfp_sim.model.robot import Robot
 from rfp_sim.prediction.feedback import FeedbackGains
 from rfp_sim.prediction.grid import ReferenceGrid
-from rfp_sim.model.robot import Robot
 
 
 @dataclass(frozen=True, eq=False)

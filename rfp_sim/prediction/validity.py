@@ -28,10 +28,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rfp_sim.prediction.grid import ReferenceGrid
-from rfp_sim.prediction.response import LinearResponse
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.prediction.grid import ReferenceGrid
+from rfp_sim.prediction.response import LinearResponse
 
 #: Largest predicted joint deflection [rad] at which a prediction is trusted. The linearisation
 #: drops terms of second order in the deflection δ (1 − cos δ, δ − sin δ relative to δ: 1.1 %

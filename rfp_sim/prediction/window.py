@@ -23,9 +23,9 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.prediction.pushes import PushProfile
 from rfp_sim.sim import SimConfig
-from rfp_sim.plan.trajectory import Trajectory
 
 #: Time the runs go on after the push has ended [s] (the feedback torque is still settling).
 TAIL_S = 0.05

@@ -27,12 +27,12 @@ import numpy as np
 
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.errors import RfpSimError
-from rfp_sim.plan.margins import node_torques
-from rfp_sim.reproduce.claims import CLAIMS, DEMO_PUSH_VECTOR
 from rfp_sim.model.robot import cached_robot
+from rfp_sim.plan.margins import node_torques
+from rfp_sim.plan.static_torques import static_torques, torque_ratio
+from rfp_sim.reproduce.claims import CLAIMS, DEMO_PUSH_VECTOR
 from rfp_sim.reproduce.plans import ConeDirection, report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
-from rfp_sim.plan.static_torques import static_torques, torque_ratio
 
 #: The paper's test impulse (§7.3, Fig. 9): peak [N], centre [s], width [s²].
 PEAK_N, CENTER_S, WIDTH_S2 = 350.0, 0.5, 0.02

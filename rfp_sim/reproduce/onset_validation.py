@@ -35,15 +35,15 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from rfp_sim.model.robot import cached_robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.prediction import OnsetPredictor
 from rfp_sim.prediction.instants import Instant, plan_instants, reference_at, worst_direction
 from rfp_sim.prediction.onset import MeasuredOnset, saturation_onset
 from rfp_sim.prediction.pushes import ImpulsePush, RampPush
 from rfp_sim.reproduce.claims import CLAIMS
-from rfp_sim.model.robot import cached_robot
 from rfp_sim.reproduce.plans import report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
-from rfp_sim.plan.trajectory import Trajectory
 
 REGIMES = ("quasi-static", "impulse")
 METHODS = ("exact", "pinv")

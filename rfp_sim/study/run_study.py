@@ -24,9 +24,9 @@ import pyarrow as pa
 
 from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.env.settings import EpisodeSettings
-from rfp_sim.model.robot import cached_robot
 from rfp_sim.env.setup import load_trajectory
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import cached_robot
 from rfp_sim.process.files import write_json_atomic
 from rfp_sim.process.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend

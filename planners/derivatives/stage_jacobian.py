@@ -12,8 +12,7 @@ with :math:`\partial f / \partial z` built once per node function and evaluated 
 calls together (``map``); the other rows are differentiated as usual. It is the Jacobian
 CasADi would generate from the whole graph, with the same sparsity up to structural zeros,
 built in a fraction of the time: differentiating the whole graph repeats the symbolic
-work of the inverse dynamics at every node (0.55 s of the 0.95 s that ``nlpsol`` took to
-build a g_A solver at N = 10, measured on the LWR).
+work of the inverse dynamics at every node, which dominates building the solver.
 """
 
 from __future__ import annotations

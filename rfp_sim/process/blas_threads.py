@@ -2,10 +2,8 @@
 
 The planner's and the polytopes' matrices are small (3 × 7 Jacobians, a few hundred polytope
 rows, an NLP of a few hundred variables): a multi-threaded BLAS gains nothing on them, but its
-worker threads spin between calls. Measured on a 2-core machine, a g_F plan at N = 10 took
-3.5 s of CPU for 2.2 s of wall time with OpenBLAS's default threads and 2.05 s / 2.05 s with
-one thread; two such processes side by side (a study, the benchmark's grid) slow each other
-down for nothing. NumPy's and CasADi's OpenBLAS (MUMPS under IPOPT) both read
+worker threads spin between calls, spending CPU time for no gain in wall time, and two such
+processes side by side (a study, the benchmark's grid) slow each other down for nothing. NumPy's and CasADi's OpenBLAS (MUMPS under IPOPT) both read
 ``OPENBLAS_NUM_THREADS`` when they load, so :func:`single_threaded_blas` must run before
 either is imported; the entry points call it first
 (:func:`~rfp_sim.process.command_line.start_command_line`). A library user's process is left

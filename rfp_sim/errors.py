@@ -53,6 +53,10 @@ class PlanningFailed(RfpSimError):
         self.stats = dict(stats or {})
 
 
+class DisturbanceError(RfpSimError):
+    """A disturbance name or parameter is unknown, out of its range, or outside the run."""
+
+
 class SimulationError(RfpSimError):
     """The simulation diverged or was configured inconsistently."""
 

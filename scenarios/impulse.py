@@ -6,8 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from rfp_sim.options import argtypes
-from rfp_sim.options.scenario import add_direction_options, direction_arg
+from rfp_sim.options.disturbance import add_disturbance_options, draw_disturbance
 
 if TYPE_CHECKING:
     import numpy as np
@@ -19,22 +18,12 @@ HELP = "track a plan while the paper's Gaussian impulse pushes the end-effector"
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--peak", type=argtypes.force_n, default=350.0, metavar="N",
-                   help="peak force [N], >= 0: the direction options say where it points "
-                        "(default 350, impulse 87.73 N s)")
-    add_direction_options(p)
-    p.add_argument("--center", type=argtypes.non_negative, default=0.5, metavar="S",
-                   help="peak time [s]")
-    p.add_argument("--width", type=argtypes.positive, default=0.02, metavar="S2",
-                   help="width [s²]")
+    add_disturbance_options(p, NAME)
 
 
 def make_disturbance(args: argparse.Namespace, rng: np.random.Generator,
-                     duration_s: float) -> Disturbance:
-    from rfp_sim.disturbance.profiles import Impulse
-
-    direction = direction_arg(args)
-    return Impulse(direction, args.peak, args.center, args.width)
+                     duration_s: float) -> Disturbance | None:
+    return draw_disturbance(args, NAME, rng, duration_s)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.options import argtypes
+from rfp_sim.options.disturbance import add_disturbance_options, disturbance_params
 from rfp_sim.options.scenario import add_recording_options
 from rfp_sim.process.files import check_outputs
 from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
@@ -31,6 +32,9 @@ if TYPE_CHECKING:
 
 DEMO_OBJECTIVES = ("gA", "gE")
 SIDES_DEG = (0.0, 90.0, 180.0, 270.0)
+#: The impulse's parameters the demo takes as options (the table's bounds and messages).
+_PUSH_OPTIONS = ("peak", "direction")
+_PUSH_DEFAULTS = {"direction": DEMO_PUSH_VECTOR}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,14 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot (default {DEFAULT_ROBOT})")
     p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="payload mass at the EE [kg] (default 0)")
-    p.add_argument("--peak", type=argtypes.non_negative, default=350.0, metavar="N",
-                   help="impulse peak [N] (default 350)")
-    p.add_argument("--direction", type=argtypes.finite, default=None, metavar="DEG",
-                   help="side the push comes from, about +z: 0 front, 90 left")
-    p.add_argument("--direction-vector", type=argtypes.finite, nargs=3, metavar=("X", "Y", "Z"),
-                   help="force direction as a vector (overrides --direction; default "
-                        f"{' '.join(f'{x:g}' for x in DEMO_PUSH_VECTOR)}: from behind and below, "
-                        "the push gA cannot resist and gE can)")
+    add_disturbance_options(p, "impulse", only=_PUSH_OPTIONS, defaults=_PUSH_DEFAULTS,
+                            notes={"direction": "the default vector pushes from behind and "
+                                                "below: gA cannot resist it, gE can"})
     p.add_argument("--rrd", default="demo.rrd", metavar="FILE", help="(default demo.rrd)")
     add_recording_options(p)
     p.add_argument("--metrics", metavar="FILE.json", help="write both summaries as JSON")
@@ -81,9 +80,9 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _direction(args: argparse.Namespace) -> float | tuple[float, ...]:
     """The push's direction: the vector, the side [deg], or the demo's default vector."""
-    if args.direction_vector:
-        return tuple(args.direction_vector)
-    return DEMO_PUSH_VECTOR if args.direction is None else float(args.direction)
+    direction = disturbance_params(args, "impulse", only=_PUSH_OPTIONS,
+                                   defaults=_PUSH_DEFAULTS)["direction"]
+    return direction if isinstance(direction, tuple) else float(direction)
 
 
 def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],

@@ -1,10 +1,11 @@
-"""Disturbances by name and parameters, for the environment and the studies.
+"""Disturbances by name and parameters, for the environment, the scenarios and the studies.
 
 A :class:`DisturbanceSpec` is a name from :data:`DISTURBANCES` and numbers (or, for
-``direction``, a 3-vector); :meth:`DisturbanceSpec.draw` builds the
-:class:`~rfp_sim.disturbance.profiles.Disturbance` of one episode from a seeded generator (only the
-random ones use it). Parameters and defaults (units in brackets; a direction is an angle [deg]
-about +z naming the side the push comes from, or a force vector, see
+``direction``, a 3-vector), checked against the table of :mod:`rfp_sim.disturbance.parameters`
+(kinds, units, bounds, defaults); :meth:`DisturbanceSpec.draw` builds the
+:class:`~rfp_sim.disturbance.profiles.Disturbance` of one episode from a seeded generator (only
+the random ones use it). Parameters and defaults (units in brackets; a direction is an angle
+[deg] about +z naming the side the push comes from, or a force vector, see
 :mod:`rfp_sim.disturbance.directions`):
 
 - ``none`` — no force.
@@ -19,15 +20,20 @@ about +z naming the side the push comes from, or a force vector, see
   circle), plus band-limited noise of ``noise_std`` 5 [N] per axis below ``noise_cutoff`` 10
   [Hz] (``noise_std`` 0: none).
 - ``noise`` — band-limited noise only: ``std`` 5 [N], ``cutoff`` 10 [Hz].
+
+:func:`check_inside_run` refuses a push that never acts during a run of a given length (an
+impulse centred after the run's end, a push whose onset is past it).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from rfp_sim.disturbance.parameters import DISTURBANCES, Value, check_params, shown
 from rfp_sim.disturbance.profiles import (
     Constant,
     Direction,
@@ -37,9 +43,12 @@ from rfp_sim.disturbance.profiles import (
     RandomPushes,
     Step,
 )
-from rfp_sim.errors import RfpSimError
+from rfp_sim.errors import DisturbanceError
 
-Value = float | tuple[float, ...]
+__all__ = ["DISTURBANCES", "DisturbanceSpec", "Value", "check_inside_run"]
+
+#: An impulse "acts" where its force is at least this share of its peak.
+IMPULSE_ACTS_ABOVE = 0.01
 
 
 def _impulse(p: Mapping[str, Value], rng: np.random.Generator, duration_s: float) -> Disturbance:
@@ -59,9 +68,10 @@ def _constant(p: Mapping[str, Value], rng: np.random.Generator,
 
 def _random(p: Mapping[str, Value], rng: np.random.Generator, duration_s: float) -> Disturbance:
     pushes = RandomPushes.draw(
-        rng, _whole(p, "pushes"), window_s=(0.0, duration_s),
-        peak_per_push_n=_ordered(p, "peak_min", "peak_max"),
-        duration_range_s=_ordered(p, "push_min", "push_max"), horizontal=bool(p["horizontal"]))
+        rng, int(_num(p, "pushes")), window_s=(0.0, duration_s),
+        peak_per_push_n=(_num(p, "peak_min"), _num(p, "peak_max")),
+        duration_range_s=(_num(p, "push_min"), _num(p, "push_max")),
+        horizontal=bool(p["horizontal"]))
     if _num(p, "noise_std") <= 0:
         return pushes
     return pushes + Noise.draw(rng, std_n=_num(p, "noise_std"),
@@ -75,27 +85,15 @@ def _noise(p: Mapping[str, Value], rng: np.random.Generator, duration_s: float) 
 
 _Builder = Callable[[Mapping[str, Value], np.random.Generator, float], Disturbance]
 
-#: name -> (default parameters, builder); ``none`` has no builder.
-_TABLE: dict[str, tuple[dict[str, Value], _Builder | None]] = {
-    "none": ({}, None),
-    "impulse": ({"peak": 350.0, "direction": 0.0, "center": 0.5, "width": 0.02}, _impulse),
-    "directional": ({"magnitude": 100.0, "direction": 0.0, "onset": 0.2, "rise": 0.2,
-                     "end": float("inf")}, _directional),
-    "constant": ({"magnitude": 0.0, "direction": 0.0}, _constant),
-    "random": ({"pushes": 3.0, "peak_min": 20.0, "peak_max": 150.0, "push_min": 0.05,
-                "push_max": 0.3, "horizontal": 0.0, "noise_std": 5.0, "noise_cutoff": 10.0},
-               _random),
-    "noise": ({"std": 5.0, "cutoff": 10.0}, _noise),
-}
-
-#: The disturbance names a spec accepts.
-DISTURBANCES = tuple(_TABLE)
+#: name -> builder (``none`` has none); the parameters are in :data:`KINDS`.
+_BUILDERS: dict[str, _Builder] = {"impulse": _impulse, "directional": _directional,
+                                  "constant": _constant, "random": _random, "noise": _noise}
 
 
 def _num(p: Mapping[str, Value], key: str) -> float:
     value = p[key]
     if isinstance(value, tuple):
-        raise RfpSimError(f"disturbance parameter {key} must be a number, got {value}")
+        raise DisturbanceError(f"disturbance parameter {key} must be a number, got {value}")
     return float(value)
 
 
@@ -104,40 +102,18 @@ def _direction(p: Mapping[str, Value]) -> Direction:
     return d if isinstance(d, tuple) else float(d)
 
 
-def _whole(p: Mapping[str, Value], key: str) -> int:
-    value = _num(p, key)
-    if value != round(value) or value < 0:
-        raise RfpSimError(f"disturbance parameter {key} must be a whole number >= 0, got {value}")
-    return int(value)
-
-
-def _ordered(p: Mapping[str, Value], low: str, high: str) -> tuple[float, float]:
-    a, b = _num(p, low), _num(p, high)
-    if not a <= b:
-        raise RfpSimError(f"disturbance parameters need {low} <= {high}, got {a} and {b}")
-    return a, b
-
-
 @dataclass(frozen=True)
 class DisturbanceSpec:
-    """A named disturbance and its parameters (missing ones take the defaults above)."""
+    """A named disturbance and its parameters (missing ones take the table's defaults)."""
 
     name: str = "none"
     params: Mapping[str, Value] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.name not in _TABLE:
-            raise RfpSimError(f"unknown disturbance {self.name!r}; valid names: "
-                              f"{', '.join(DISTURBANCES)}")
-        defaults = _TABLE[self.name][0]
-        unknown = sorted(set(self.params) - set(defaults))
-        if unknown:
-            valid = ", ".join(defaults) or "none"
-            raise RfpSimError(f"disturbance {self.name!r} has no parameter {unknown[0]!r}; "
-                              f"valid parameters: {valid}")
-        merged: dict[str, Value] = dict(defaults)
-        for key, value in self.params.items():
-            merged[key] = _checked(self.name, key, value)
+        if not isinstance(self.params, Mapping):
+            raise DisturbanceError(f"disturbance parameters must be a mapping of names to "
+                                   f"values, got {self.params!r}")
+        merged = check_params(self.name, self.params)
         object.__setattr__(self, "params", merged)  # a plain dict: specs go to worker processes
 
     def with_params(self, **changes: Value) -> DisturbanceSpec:
@@ -146,22 +122,42 @@ class DisturbanceSpec:
 
     def draw(self, rng: np.random.Generator, duration_s: float) -> Disturbance | None:
         """The disturbance of one episode of ``duration_s`` [s] (None for ``none``)."""
-        builder = _TABLE[self.name][1]
+        builder = _BUILDERS.get(self.name)
         return None if builder is None else builder(self.params, rng, duration_s)
 
+    def check_inside_run(self, duration_s: float) -> None:
+        """Raise unless the push acts during a run of ``duration_s`` [s]
+        (:func:`check_inside_run`)."""
+        check_inside_run(self.name, self.params, duration_s)
 
-def _checked(name: str, key: str, value: object) -> Value:
-    if key == "direction" and np.ndim(value) == 1:  # type: ignore[arg-type]
-        vec = np.asarray(value, dtype=float)
-        if vec.shape != (3,) or not np.all(np.isfinite(vec)) or not np.any(vec):
-            raise RfpSimError(f"disturbance {name!r}: direction must be an angle [deg] or a "
-                              f"non-zero finite 3-vector, got {value!r}")
-        return tuple(float(x) for x in vec)
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise RfpSimError(f"disturbance {name!r}: parameter {key} must be a number, "
-                          f"got {value!r}") from None
-    if np.isnan(number) or (np.isinf(number) and key != "end"):
-        raise RfpSimError(f"disturbance {name!r}: parameter {key} must be finite, got {value!r}")
-    return number
+
+def check_inside_run(name: str, params: Mapping[str, Value], duration_s: float) -> None:
+    r"""Refuse a push that never acts within a run from 0 to ``duration_s`` [s].
+
+    An impulse acts where its force is at least :data:`IMPULSE_ACTS_ABOVE` of its peak,
+    :math:`|t - t_c| \le \sqrt{w \ln(1 / 0.01)}` (0.30 s at the paper's w = 0.02 s²); a
+    directional push from ``onset`` until ``end``. Random pushes and noise are drawn inside
+    the run, a constant force acts throughout. Raises
+    :class:`~rfp_sim.errors.DisturbanceError` naming the parameter and the values that would
+    place the push inside the run.
+    """
+    d = float(duration_s)
+    if name == "impulse":
+        center, width = _num(params, "center"), _num(params, "width")
+        reach = math.sqrt(width * math.log(1.0 / IMPULSE_ACTS_ABOVE))  # [s]
+        if center - reach >= d:
+            raise DisturbanceError(
+                f"disturbance 'impulse': center {shown(center)} s is outside the {d:g} s run "
+                f"(the pulse reaches {IMPULSE_ACTS_ABOVE:.0%} of its peak only from "
+                f"{center - reach:.3g} to {center + reach:.3g} s); choose center < "
+                f"{d + reach:.3g} s")
+    elif name == "directional":
+        onset, end = _num(params, "onset"), _num(params, "end")
+        if onset >= d:
+            raise DisturbanceError(
+                f"disturbance 'directional': onset {shown(onset)} s is outside the {d:g} s "
+                f"run; choose onset < {d:g} s")
+        if end <= onset:
+            raise DisturbanceError(
+                f"disturbance 'directional': end {shown(end)} s is not after onset "
+                f"{shown(onset)} s, so the push never acts; choose end > onset")

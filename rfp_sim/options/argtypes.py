@@ -8,7 +8,7 @@ option named. ``rfp-sim`` and ``python -m scenarios.*`` use only these.
 
     p.add_argument("--peak", type=argtypes.non_negative, default=350.0)
     p.add_argument("--seed", type=argtypes.seed, default=0)
-    p.add_argument("--pushes", type=argtypes.count(argtypes.MAX_PUSHES), default=3)
+    p.add_argument("--intervals", type=argtypes.count(argtypes.MAX_INTERVALS), default=10)
     p.add_argument("--peak-range", type=argtypes.finite, nargs=2,
                    action=argtypes.OrderedRange)
 
@@ -20,7 +20,8 @@ Caps (documented in the README):
 * :data:`MAX_INTERVALS` — the transcription and IPOPT's exact Hessian grow linearly in the
   number of intervals N (:data:`PLAN_BYTES_PER_INTERVAL`, measured on the 7-DoF arm);
   the cap keeps a plan under :data:`PLAN_MEMORY_BUDGET_BYTES`.
-* :data:`MAX_PUSHES` — each push is evaluated at every physics step.
+* :data:`MAX_FORCE_N` — the disturbance table's bound on forces
+  (:mod:`rfp_sim.disturbance.parameters`, which makes the disturbances' own options).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import math
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
+from rfp_sim.disturbance.parameters import MAX_FORCE_N as MAX_FORCE_N
 from rfp_sim.errors import RfpSimError
 from rfp_sim.process.interrupts import set_prog
 
@@ -43,17 +45,12 @@ PLAN_MEMORY_BUDGET_BYTES = 2 * 1024**3
 PLAN_BYTES_PER_INTERVAL = 6 * 1024**2
 #: Largest number of intervals N of a plan.
 MAX_INTERVALS = PLAN_MEMORY_BUDGET_BYTES // PLAN_BYTES_PER_INTERVAL
-#: Largest number of random pushes of one run.
-MAX_PUSHES = 10_000
 #: Largest number of planes of g_F's inscribed cone.
 MAX_CONE_PLANES = 360
 #: Largest solver iteration cap.
 MAX_ITERATIONS = 1_000_000
 #: Largest seed (numpy's ``default_rng`` takes any non-negative integer; 2⁶³ − 1 keeps it exact).
 MAX_SEED = 2**63 - 1
-#: Largest force magnitude [N] a push or force profile may have: a million newtons on an arm
-#: whose strongest joint holds a few hundred N m is a units mistake.
-MAX_FORCE_N = 1e6
 
 
 class UsageError(RfpSimError):
@@ -186,7 +183,6 @@ def duration(high: float) -> Callable[[str], float]:
 sim_duration = duration(MAX_SIM_DURATION_S)
 plan_duration = duration(MAX_PLAN_DURATION_S)
 intervals = count(MAX_INTERVALS, low=2)
-pushes = count(MAX_PUSHES, low=0)
 iterations = count(MAX_ITERATIONS)
 
 

@@ -15,13 +15,17 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
+from rfp_sim.disturbance.parameters import MAX_FORCE_N
 from rfp_sim.disturbance.profiles import Disturbance
-from rfp_sim.disturbance.specs import DisturbanceSpec, Value
+from rfp_sim.disturbance.specs import DISTURBANCES, DisturbanceSpec, Value
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.plan.tracked import DEFAULT_OBJECTIVE
@@ -30,9 +34,50 @@ from rfp_sim.plan.trajectory import Trajectory
 ACTION_MODES = ("force", "torque")
 
 
+#: Settings that are numbers, flags and names, checked for their type before their range.
+_NUMBERS = ("payload_kg", "bandwidth_rad_s", "damping", "dt_s", "control_period_s",
+            "action_period_s", "f_max_n", "torque_fraction", "max_err_ee_m", "max_saturated_s",
+            "effort_weight", "failure_weight")
+_FLAGS = ("unknown_payload", "integral", "use_cache")
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
 def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+    if not (math.isfinite(value) and value > 0):
         raise RfpSimError(f"{name} must be a positive finite number, got {value!r}")
+
+
+def _check_types(settings: EpisodeSettings) -> None:
+    """Every setting has its type: a number, a flag, a name, a plan, a disturbance."""
+    for name in _NUMBERS:
+        value = getattr(settings, name)
+        if not _is_number(value):
+            raise RfpSimError(f"{name} must be a number, got {value!r}")
+    for name in _FLAGS:
+        value = getattr(settings, name)
+        if not isinstance(value, bool | np.bool_):
+            raise RfpSimError(f"{name} must be True or False, got {value!r}")
+    if not isinstance(settings.objective, str):
+        raise RfpSimError(f"objective must be an objective's name (e.g. 'gE'), got "
+                          f"{settings.objective!r}")
+    if settings.robot is not None and not isinstance(settings.robot, str | os.PathLike):
+        raise RfpSimError(f"robot must be a robot's name or an MJCF path, got "
+                          f"{settings.robot!r}")
+    if settings.trajectory is not None and not isinstance(settings.trajectory,
+                                                          str | os.PathLike | Trajectory):
+        raise RfpSimError(f"trajectory must be a .npz path, a Trajectory or None, got "
+                          f"{settings.trajectory!r}")
+    if settings.disturbance is not None and not isinstance(
+            settings.disturbance, str | Disturbance | DisturbanceSpec):
+        raise RfpSimError(f"disturbance must be a name ({', '.join(DISTURBANCES)}), a "
+                          f"DisturbanceSpec, a Disturbance or None, got "
+                          f"{settings.disturbance!r}")
+    if not isinstance(settings.disturbance_params, Mapping):
+        raise RfpSimError(f"disturbance_params must be a mapping of parameter names to "
+                          f"values, got {settings.disturbance_params!r}")
 
 
 def _plan_model(trajectory: str | os.PathLike[str] | Trajectory | None) -> str | None:
@@ -83,6 +128,7 @@ class EpisodeSettings:
     use_cache: bool = True
 
     def __post_init__(self) -> None:
+        _check_types(self)
         if self.action_mode not in ACTION_MODES:
             raise RfpSimError(f"unknown action_mode {self.action_mode!r}; valid modes: "
                               f"{', '.join(ACTION_MODES)}")
@@ -96,6 +142,9 @@ class EpisodeSettings:
             raise RfpSimError(f"payload_kg must be a mass >= 0 kg, got {self.payload_kg!r}")
         if self.torque_fraction > 1:
             raise RfpSimError(f"torque_fraction must be in (0, 1], got {self.torque_fraction}")
+        if self.f_max_n > MAX_FORCE_N:
+            raise RfpSimError(f"f_max_n must be a positive finite number <= {MAX_FORCE_N:g} "
+                              f"[N], got {self.f_max_n!r}")
         for name in ("effort_weight", "failure_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

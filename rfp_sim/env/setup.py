@@ -77,8 +77,11 @@ def build(settings: EpisodeSettings) -> EpisodeParts:
                                     damping=settings.damping, integral=settings.integral,
                                     model=model)
     config = SimConfig(dt_s=settings.dt_s, control_period_s=settings.control_period_s)
+    scripted = settings.spec()
+    if isinstance(scripted, DisturbanceSpec):
+        scripted.check_inside_run(traj.duration)  # a push after the plan's end is a mistake
     loop = ClosedLoop(robot, traj, controller, config,
-                      disturbance=disturbance_draw(settings.spec(), traj.duration))
+                      disturbance=disturbance_draw(scripted, traj.duration))
     rows = traj.t[0] + config.dt_s * np.arange(loop.steps_planned + 1)
     criteria = FailureCriteria(settings.max_err_ee_m, settings.max_saturated_s)
     return EpisodeParts(robot, traj, loop, criteria, planned_ee(robot, traj.sample(rows).q))

@@ -51,6 +51,7 @@ from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.hooks import StepHooks
+from rfp_sim.sim.initial_state import checked_q0, checked_v0
 from rfp_sim.sim.log import SimLog
 
 #: Draws one episode's scripted disturbance from a seeded generator.
@@ -128,6 +129,8 @@ class ClosedLoop:
         ``seed`` seeds the generator a disturbance ``draw`` gets (None: fresh entropy); the
         loop itself is deterministic, so a fixed disturbance ignores it.
         """
+        q_start = self.trajectory.q[0] if q0 is None else checked_q0(self.robot, q0)
+        v_start = self.trajectory.v[0] if v0 is None else checked_v0(self.robot, v0)
         if self.disturbance is not None and not isinstance(self.disturbance, Disturbance):
             self.scripted = self.disturbance(np.random.default_rng(seed))
         cfg, traj, steps = self.config, self.trajectory, self.steps_planned
@@ -139,8 +142,8 @@ class ClosedLoop:
             raise SimulationError(f"disturbance must give finite (K, 3) forces, got {f_ext.shape}")
         model, data, robot = self.model, self.data, self.robot
         mujoco.mj_resetData(model, data)
-        data.qpos[:] = traj.q[0] if q0 is None else q0
-        data.qvel[:] = traj.v[0] if v0 is None else v0
+        data.qpos[:] = q_start
+        data.qvel[:] = v_start
         self.controller.reset(dt * cfg.control_every)
         self._monitor = DivergenceMonitor(data, self.speed_bound_rad_s)
         self._buffers = RunBuffers.allocate(robot, model, data, traj, t, f_ext, cfg,

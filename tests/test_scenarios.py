@@ -73,7 +73,7 @@ def test_bad_trajectory_input(traj_file, tmp_path, case, capsys):
         expected = "non-finite value"
     else:
         bad, expected = traj_file, "has 7 joints; planar_3dof has 3"
-        args += ["--robot", "planar_3dof"]  # an explicit override, but it cannot track this
+        args += ["--robot", "planar_3dof", "--allow-other-robot"]  # it cannot track this
     assert main([*args, "--traj", str(bad)]) == 2
     err = capsys.readouterr().err
     assert expected in err and "error" in err

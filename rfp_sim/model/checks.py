@@ -26,12 +26,40 @@ from rfp_sim.errors import (
 os.environ.setdefault("MUJOCO_GL", "egl")  # dm_control imports a GL backend on import
 from dm_control import mjcf
 
+#: Most XML elements a model (with its ``<include>`` files) may have. An arm has about a
+#: hundred; composing a model (dm_control's parse, MuJoCo's compiles, Pinocchio's build) takes
+#: time in proportion to its elements, seconds per thousand, so a larger file is refused
+#: before any of that starts.
+MAX_MODEL_ELEMENTS = 5000
+
 
 def check_xml(path: Path) -> None:
+    """Well-formed XML of at most :data:`MAX_MODEL_ELEMENTS` elements; the count stops at the
+    first element over the cap, so a huge file is refused after reading only its start."""
+    count = _count_elements(path, 0)
+    if count > MAX_MODEL_ELEMENTS:
+        raise ModelFileError(
+            f"{path} has more than {MAX_MODEL_ELEMENTS} XML elements; rfp-sim models one arm "
+            "(about a hundred elements) and composing takes seconds per thousand: leave the "
+            "scenery out of the model")
+
+
+def _count_elements(path: Path, count: int) -> int:
+    """``count`` plus the elements of ``path`` and of the files it includes, stopping once
+    the total passes :data:`MAX_MODEL_ELEMENTS`."""
     try:
-        ET.parse(path)
+        for _, element in ET.iterparse(path, events=("start",)):
+            count += 1
+            if count > MAX_MODEL_ELEMENTS:
+                return count
+            included = element.get("file") if element.tag == "include" else None
+            if included is not None and (path.parent / included).is_file():
+                count = _count_elements(path.parent / included, count)
+                if count > MAX_MODEL_ELEMENTS:
+                    return count
     except ET.ParseError as e:
         raise ModelFileError(f"malformed XML in {path}: {e}") from e
+    return count
 
 
 def check_inertials(root: mjcf.RootElement, path: Path) -> None:

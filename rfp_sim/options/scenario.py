@@ -26,7 +26,9 @@ def add_common_options(p: argparse.ArgumentParser) -> None:
                      help="plan on the fly with this objective (gA..gF; default gE)")
     p.add_argument("--robot", default=None, metavar="NAME_OR_PATH",
                    help=f"robot (default: the plan's model with --traj, else {DEFAULT_ROBOT}); "
-                        "with --traj it overrides the plan's model, with a warning")
+                        "with --traj only the plan's own model, unless --allow-other-robot")
+    p.add_argument("--allow-other-robot", action="store_true",
+                   help="track a --traj plan on a --robot it was not planned for (warns)")
     p.add_argument("--payload", type=argtypes.non_negative, default=None, metavar="KG",
                    help="payload mass at the EE [kg] (default: the plan's with --traj, else 0)")
     p.add_argument("--unknown-payload", action="store_true",

@@ -61,5 +61,10 @@ class SimulationError(RfpSimError):
     """The simulation diverged or was configured inconsistently."""
 
 
+class EpisodeError(RfpSimError):
+    """An episode of a study could not run (an error, not a physical outcome): the study stops
+    instead of recording it as a result."""
+
+
 class RfpSimWarning(UserWarning):
     """Something the user should know that does not stop the run (the CLI prints one line)."""

@@ -16,7 +16,19 @@ from rfp_sim.options import argtypes
 
 MAX_EPISODES = 1_000_000
 MAX_SWEEP_VALUES = 100_000
+#: Default of ``--max-tasks`` (:data:`rfp_sim.study.spec.MAX_TASKS`, repeated here so the parser
+#: is built without importing the study machinery; a test checks they agree).
+MAX_TASKS = 100_000
+#: Largest ``--max-tasks``: a billion tasks would need hundreds of gigabytes before starting.
+MAX_TASKS_CAP = 1_000_000_000
 EXIT_INTERRUPTED = 130
+
+
+def _directory(text: str) -> str:
+    """A study directory's name: not empty."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must name a directory, got {text!r}")
+    return text
 
 
 def key_value(text: str) -> tuple[str, float]:
@@ -92,7 +104,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="failure: EE tracking error above this [m] (default 0.05)")
     p.add_argument("--max-saturated", type=argtypes.positive, default=0.1, metavar="S",
                    help="failure: a joint saturated this long in a row [s] (default 0.1)")
-    p.add_argument("--out", required=True, metavar="DIR", help="study directory")
+    p.add_argument("--out", required=True, type=_directory, metavar="DIR",
+                   help="study directory")
+    p.add_argument("--max-tasks", type=argtypes.count(MAX_TASKS_CAP), default=MAX_TASKS,
+                   metavar="N", help="refuse a study of more episodes than this (plans x sweep "
+                   f"points x --episodes; default {MAX_TASKS:,}): each is built in memory "
+                   "before the first runs")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=argtypes.count(1024), default=1, metavar="K",
                        help="local worker processes (default 1)")
@@ -114,12 +131,15 @@ def _run(args: argparse.Namespace) -> int:
                 "max_saturated_s": args.max_saturated, "use_cache": not args.no_cache}
     if args.robot is not None:
         settings["robot"] = args.robot
-    sweep = dict(args.sweep)
-    if len(sweep) != len(args.sweep):
-        raise_error("--sweep: a key is given twice")
+    sweep, fixed = dict(args.sweep), dict(args.set)
+    for option, pairs, mapping in (("--sweep", args.sweep, sweep), ("--set", args.set, fixed)):
+        if len(mapping) != len(pairs):
+            twice = next(k for i, (k, _) in enumerate(pairs) if k in dict(pairs[:i]))
+            raise_error(f"{option}: {twice} is given twice")
     spec = make_spec(trajectories=args.traj, objectives=args.objective,
-                     disturbance=args.disturbance, params=dict(args.set), sweep=sweep,
-                     episodes=args.episodes, seed=args.seed, **settings)
+                     disturbance=args.disturbance, params=fixed, sweep=sweep,
+                     episodes=args.episodes, seed=args.seed, max_tasks=args.max_tasks,
+                     **settings)
     backend = backend_for(args.workers, args.dask_local, args.dask_scheduler)
     try:
         table = execute(spec, args.out, backend, quiet=args.quiet)

@@ -10,8 +10,8 @@ from controllers import ComputedTorque, default_controller
 from planners.tracking import tracking_plan
 from rfp_sim.errors import ModelError, RfpSimWarning, TrajectoryError
 from rfp_sim.model.compose import DEFAULT_ROBOT, resolve_model_path
-from rfp_sim.model.variants import bundled_variant
 from rfp_sim.model.robot import Robot
+from rfp_sim.model.variants import bundled_variant
 from rfp_sim.plan.limits import limit_violations
 from rfp_sim.plan.plant import robot_for_plan
 from rfp_sim.plan.tracked import DEFAULT_OBJECTIVE

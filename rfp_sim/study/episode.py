@@ -2,10 +2,15 @@
 
 :func:`run_episode` builds (or reuses, per worker process) the plant, controller and
 :class:`~rfp_sim.sim.ClosedLoop` of the task's settings, runs the whole trajectory, judges it
-with :class:`~rfp_sim.sim.failure.FailureCriteria` and returns one row (:mod:`rfp_sim.study.rows`).
-It never raises for a bad episode: an :class:`~rfp_sim.errors.RfpSimError` (for example a
-disturbance that cannot be drawn) or a numerical error becomes a row marked failed with the
-error as its reason.
+with :class:`~rfp_sim.sim.failure.FailureCriteria` and returns one row (:mod:`rfp_sim.study.rows`)
+that starts with :func:`row_identity`: the study's fingerprint and what the episode is. A
+physical outcome — the arm thrown off its path, a joint saturated too long, divergence — is a
+result and becomes a row. An error — an :class:`~rfp_sim.errors.RfpSimError` (a disturbance
+that cannot be drawn, a plan that does not fit), a floating-point or linear-algebra error — is
+not: the episode returns an *error record* ``{"key": ..., "error": "episode K (seed S) could
+not run: ..."}`` instead, which the study never stores and turns into
+:class:`~rfp_sim.errors.EpisodeError` (a value rather than an exception, so that it crosses
+every backend the same way, without a worker logging a traceback).
 """
 
 from __future__ import annotations
@@ -39,6 +44,9 @@ class EpisodeTask:
     sweep: Mapping[str, float]
 
 
+#: The column of an error record (module docstring): the only other column is ``key``.
+ERROR = "error"
+
 _parts: dict[tuple[str, str, int], EpisodeParts] = {}  # per worker process: built loops
 
 
@@ -54,14 +62,19 @@ def _parts_for(task: EpisodeTask) -> EpisodeParts:
     return _parts[slot]
 
 
+def row_identity(task: EpisodeTask) -> dict[str, Any]:
+    """The columns of ``task``'s row that say which episode it is (before its results)."""
+    return {"study": task.study, "key": task.key, "trajectory": task.trajectory,
+            "setting": task.setting, "replicate": task.replicate, "seed": task.seed,
+            "disturbance": task.disturbance.name,
+            **{k: v for k, v in task.disturbance.params.items()
+               if isinstance(v, float)},  # all scalars (StudySpec checks)
+            **{k: float(v) for k, v in task.sweep.items()}}
+
+
 def run_episode(task: EpisodeTask) -> dict[str, Any]:
-    """The row of ``task`` (see the module docstring)."""
-    row: dict[str, Any] = {"key": task.key, "trajectory": task.trajectory,
-                           "setting": task.setting, "replicate": task.replicate,
-                           "seed": task.seed, "disturbance": task.disturbance.name,
-                           **{k: v for k, v in task.disturbance.params.items()
-                              if isinstance(v, float)},  # all scalars (StudySpec checks)
-                           **{k: float(v) for k, v in task.sweep.items()}}
+    """The row of ``task``, or its error record (see the module docstring)."""
+    row = row_identity(task)
     try:
         parts = _parts_for(task)
         loop = parts.loop
@@ -70,7 +83,8 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         log = loop.log()
         failure = FailureMonitor(parts.criteria, log.dt_s).check(log)
     except (RfpSimError, FloatingPointError, np.linalg.LinAlgError) as err:
-        return {**row, **_empty(), "failed": True, "failure_reason": f"error: {err}"}
+        return {"key": task.key, ERROR: f"episode {task.key} (seed {task.seed}) could not "
+                                        f"run: {type(err).__name__}: {err}"}
     return {**row, **metrics(log), "failed": failure is not None,
             "failure_reason": failure.reason if failure else "",
             "failure_time_s": failure.step * log.dt_s if failure else float("nan")}
@@ -95,12 +109,3 @@ def metrics(log: SimLog) -> dict[str, Any]:
             "max_f_ext_n": num(s.max_f_ext_n), "time_outside_exact_s": s.time_outside_exact_s,
             "margin_at_first_saturation_n":
                 float(log.margin_exact_n[first_sat]) if first_sat >= 0 else nan}
-
-
-def _empty() -> dict[str, Any]:
-    nan = float("nan")
-    return {"diverged": False, "steps_completed": 0, "saturated_pct": nan,
-            "max_err_ee_m": nan, "rms_err_ee_m": nan, "max_err_joint_rad": nan,
-            "min_margin_exact_n": nan, "min_margin_pinv_n": nan, "max_f_ext_n": nan,
-            "time_outside_exact_s": nan, "margin_at_first_saturation_n": nan,
-            "failure_time_s": nan}

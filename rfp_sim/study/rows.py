@@ -1,13 +1,17 @@
 """A study's rows: one per episode, in the study's task order, as a ``pyarrow.Table``.
 
-Columns: ``key`` ("<trajectory>/<setting>/<replicate>"), ``trajectory``, ``setting`` (index
-into the sweep grid), ``replicate``, ``seed`` (the episode's seed), ``disturbance`` and each of
-its parameters (and any swept setting) by name; then ``failed``, ``failure_reason`` (empty if
-it did not fail; "error: ..." when the episode could not run), ``failure_time_s``,
-``diverged``, ``steps_completed``, ``saturated_pct`` (% of steps with some joint saturated),
-``max_err_ee_m``, ``rms_err_ee_m``, ``max_err_joint_rad``, ``min_margin_exact_n``,
-``min_margin_pinv_n``, ``max_f_ext_n``, ``time_outside_exact_s`` (time with f_ext outside the
-exact admissible set) and ``margin_at_first_saturation_n`` (NaN where it does not exist).
+Columns: ``study`` (the study's fingerprint, :meth:`~rfp_sim.study.spec.StudySpec.fingerprint`),
+``key`` ("<trajectory>/<setting>/<replicate>"), ``trajectory``, ``setting`` (index into the
+sweep grid), ``replicate``, ``seed`` (the episode's seed), ``disturbance`` and each of its
+parameters (and any swept setting) by name; then ``failed``, ``failure_reason`` (empty if it did
+not fail), ``failure_time_s``, ``diverged``, ``steps_completed``, ``saturated_pct`` (% of steps
+with some joint saturated), ``max_err_ee_m``, ``rms_err_ee_m``, ``max_err_joint_rad``,
+``min_margin_exact_n``, ``min_margin_pinv_n``, ``max_f_ext_n``, ``time_outside_exact_s`` (time
+with f_ext outside the exact admissible set) and ``margin_at_first_saturation_n`` (NaN where it
+does not exist).
+
+:func:`row_problem` checks a row read back from disk against this schema and against the
+episode it claims to be.
 """
 
 from __future__ import annotations
@@ -18,8 +22,9 @@ from typing import Any
 import pyarrow as pa
 
 _FIXED: tuple[tuple[str, pa.DataType], ...] = (
-    ("key", pa.string()), ("trajectory", pa.string()), ("setting", pa.int64()),
-    ("replicate", pa.int64()), ("seed", pa.int64()), ("disturbance", pa.string()))
+    ("study", pa.string()), ("key", pa.string()), ("trajectory", pa.string()),
+    ("setting", pa.int64()), ("replicate", pa.int64()), ("seed", pa.int64()),
+    ("disturbance", pa.string()))
 _RESULTS: tuple[tuple[str, pa.DataType], ...] = (
     ("failed", pa.bool_()), ("failure_reason", pa.string()), ("failure_time_s", pa.float64()),
     ("diverged", pa.bool_()), ("steps_completed", pa.int64()),
@@ -29,6 +34,38 @@ _RESULTS: tuple[tuple[str, pa.DataType], ...] = (
     ("max_f_ext_n", pa.float64()), ("time_outside_exact_s", pa.float64()),
     ("margin_at_first_saturation_n", pa.float64()))
 _KNOWN = {name for name, _ in (*_FIXED, *_RESULTS)}
+_PYTHON_TYPES = {pa.string(): (str,), pa.int64(): (int,), pa.bool_(): (bool,),
+                 pa.float64(): (float, int)}
+_TYPE_NAMES = {pa.string(): "string", pa.int64(): "integer", pa.bool_(): "boolean",
+               pa.float64(): "number"}
+
+
+def _has_type(value: object, dtype: pa.DataType) -> bool:
+    if isinstance(value, bool):
+        return dtype == pa.bool_()
+    return isinstance(value, _PYTHON_TYPES[dtype])
+
+
+def row_problem(row: object, identity: Mapping[str, Any]) -> str | None:
+    """What is wrong with ``row`` as the row of the episode whose :func:`row_identity
+    <rfp_sim.study.episode.row_identity>` is ``identity`` (None: nothing): every identity
+    column with the episode's value, every result column with its type, no other column."""
+    if not isinstance(row, Mapping):
+        return f"not a JSON object but {type(row).__name__}"
+    for name, value in identity.items():
+        if name not in row:
+            return f"no column {name!r}"
+        if row[name] != value or type(row[name]) is bool:
+            return f"{name} is {row[name]!r}, not the episode's {value!r}"
+    for name, dtype in _RESULTS:
+        if name not in row:
+            return f"no column {name!r}"
+        if not _has_type(row[name], dtype):
+            return f"{name} is {row[name]!r}, not a {_TYPE_NAMES[dtype]}"
+    extra = sorted(set(row) - set(identity) - {name for name, _ in _RESULTS})
+    if extra:
+        return f"unknown column {extra[0]!r}"
+    return None
 
 
 def schema(rows: Sequence[Mapping[str, Any]]) -> pa.Schema:

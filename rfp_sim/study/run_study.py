@@ -13,6 +13,7 @@ re-raises ``KeyboardInterrupt``; the same call later computes only the missing e
 
 from __future__ import annotations
 
+import numbers
 import os
 import sys
 from collections.abc import Mapping, Sequence
@@ -24,16 +25,24 @@ import pyarrow as pa
 
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import load_trajectory
-from rfp_sim.errors import RfpSimError
+from rfp_sim.errors import EpisodeError, RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.process.files import write_json_atomic
 from rfp_sim.process.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
+from rfp_sim.study.episode import ERROR, row_identity
 from rfp_sim.study.plots import failure_rate_plot, sweep_polar_plot
 from rfp_sim.study.prediction import predicted_peak_n
 from rfp_sim.study.rows import to_table
-from rfp_sim.study.spec import StudySpec, TrajectorySource, check_axes, check_counts
-from rfp_sim.study.store import StudyStore
+from rfp_sim.study.spec import (
+    MAX_TASKS,
+    StudySpec,
+    TrajectorySource,
+    check_axes,
+    check_counts,
+    check_size,
+)
+from rfp_sim.study.store import StudyStore, study_folder
 from rfp_sim.study.summary import per_trajectory
 
 
@@ -67,23 +76,39 @@ def make_spec(*, trajectories: Sequence[str | os.PathLike[str]] = (),
               objectives: Sequence[str] = (), disturbance: str = "impulse",
               params: Mapping[str, float] | None = None,
               sweep: Mapping[str, Sequence[float]] | None = None, episodes: int = 1,
-              seed: int = 0, **settings: Any) -> StudySpec:
-    """The :class:`StudySpec` of :func:`run_study`'s arguments (plans loaded or made)."""
+              seed: int = 0, max_tasks: int = MAX_TASKS, **settings: Any) -> StudySpec:
+    """The :class:`StudySpec` of :func:`run_study`'s arguments (plans loaded or made).
+
+    Every setting, fixed parameter and sweep value is checked, and the number of episodes
+    against ``max_tasks``, before any plan is loaded or made; that each push acts within each
+    plan's run once the plans are there."""
     base = EpisodeSettings().replace(**settings)
-    sweep = {k: [float(v) for v in vals] for k, vals in (sweep or {}).items()}
+    sweep = {k: _numbers(f"sweep {k}", vals) for k, vals in (sweep or {}).items()}
     if not (trajectories or objectives):
         raise RfpSimError("a study needs --traj files or --objective names")
     spec_params = dict(params or {})
-    check_counts(episodes, seed)  # before any plan is loaded or made
+    check_counts(episodes, seed)
     check_axes(disturbance, spec_params, sweep)
+    check_size(len(trajectories) + len(objectives), sweep, episodes, max_tasks)
     return StudySpec(_sources(trajectories, objectives, base), base, disturbance, spec_params,
-                     sweep, episodes, seed)
+                     sweep, episodes, seed, max_tasks)
+
+
+def _numbers(name: str, values: Sequence[object]) -> list[float]:
+    """A sweep axis as floats; a value that is not a number is named."""
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise RfpSimError(f"{name} values must be numbers, got {v!r}")
+        out.append(float(v))
+    return out
 
 
 def run_study(*, out: str | os.PathLike[str], workers: int = 1, dask_local: int | None = None,
               dask_scheduler: str | None = None, quiet: bool = True,
               **spec_args: Any) -> pa.Table:
     """Run (or resume) the study of ``spec_args`` (:func:`make_spec`) into ``out``."""
+    study_folder(out)  # before any plan is made
     spec = make_spec(**spec_args)
     backend = backend_for(workers, dask_local, dask_scheduler)
     return execute(spec, out, backend, quiet=quiet)
@@ -99,20 +124,30 @@ def backend_for(workers: int, dask_local: int | None, dask_scheduler: str | None
 
 def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
             quiet: bool = True) -> pa.Table:
-    """Run the missing episodes of ``spec`` on ``backend``; write and return the table."""
+    """Run the missing episodes of ``spec`` on ``backend``; write and return the table.
+
+    An episode that could not run (its error record, :mod:`rfp_sim.study.episode`) stops the
+    study: the finished rows are written, then :class:`~rfp_sim.errors.EpisodeError` says which
+    episode, why, how many are kept and how to resume.
+    """
     tasks = spec.tasks()
     order = [t.key for t in tasks]
+    by_key = {t.key: t for t in tasks}
     store = StudyStore(out, spec.fingerprint(), spec.describe())
-    rows = [r for r in store.finished() if r["key"] in set(order)]
+    rows = store.load(lambda key: row_identity(by_key[key]) if key in by_key else None)
     done = {r["key"] for r in rows}
     pending = [t for t in tasks if t.key not in done]
     from tqdm import tqdm
 
     bar = tqdm(total=len(tasks), initial=len(done), disable=quiet, file=sys.stderr,
                unit="episode", desc="study", dynamic_ncols=True)
-    interrupted = False
+    interrupted, error = False, None
+    results = backend.results(pending) if pending else iter(())
     try:
-        for row in backend.results(pending) if pending else ():
+        for row in results:
+            if ERROR in row:  # an error record: the episode could not run
+                error = row[ERROR]
+                break
             rows.append(row)  # first: a Ctrl-C between the two leaves the row in the table
             store.append(row)  # (and, if not yet on disk, it is recomputed on resume)
             bar.update(1)
@@ -120,11 +155,20 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
         interrupted = True
         interrupt_handled()  # the finished episodes are written below, then reported
     finally:
-        bar.close()
-        store.close()
-        table = write_outputs(spec, store, to_table(rows, order))
+        try:
+            close = getattr(results, "close", None)
+            if close is not None:
+                close()  # stops the backend's other episodes
+        finally:
+            bar.close()
+            store.close()
+            table = write_outputs(spec, store, to_table(rows, order))
     if interrupted:
         raise StudyInterrupted(table.num_rows, len(tasks))
+    if error is not None:
+        raise EpisodeError(f"{error}; the study stopped: {table.num_rows} of {len(tasks)} "
+                           f"episodes finished and kept in {store.folder}, rerun the same "
+                           "command to resume once the cause is fixed") from None
     return table
 
 
@@ -132,7 +176,7 @@ def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Tab
     """Parquet, CSV, summary JSON and plots of the rows in ``table``."""
     store.write_tables(table)
     summary = per_trajectory(table) if table.num_rows else {}
-    total = len(spec.tasks())
+    total = spec.task_count
     record: dict[str, Any] = {"episodes_total": total, "episodes_finished": table.num_rows,
                               "complete": table.num_rows == total, "study": spec.describe(),
                               "per_trajectory": summary}

@@ -16,12 +16,14 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from rfp_sim.disturbance.specs import DisturbanceSpec
+from rfp_sim.disturbance.parameters import check_order, disturbance_kind, shown
+from rfp_sim.disturbance.specs import DisturbanceSpec, check_inside_run
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.errors import RfpSimError
 from rfp_sim.plan.trajectory import Trajectory
@@ -30,31 +32,51 @@ from rfp_sim.study.episode import EpisodeTask
 SWEEPABLE_SETTINGS = ("payload_kg", "bandwidth_rad_s", "damping", "max_err_ee_m",
                       "max_saturated_s")
 MAX_EPISODES = 1_000_000
+#: Default cap on a study's episodes (plans × sweep points × episodes). Every task is built in
+#: memory before the first episode runs (a few hundred bytes and tens of microseconds each), so
+#: the cap stops a sweep that multiplies into millions by mistake before it fills the memory;
+#: ``max_tasks`` (``--max-tasks``) raises it.
+MAX_TASKS = 100_000
 
 
 def check_axes(disturbance: str, params: Mapping[str, float],
                sweep: Mapping[str, Sequence[float]]) -> None:
-    """The disturbance name, its fixed parameters and the sweep keys and values are valid."""
+    """The disturbance name, its fixed parameters and every sweep value are valid, with the
+    bounds of :mod:`rfp_sim.disturbance.parameters` (and :class:`EpisodeSettings`' for the
+    swept settings), and every ordered pair holds at every sweep point."""
     base = DisturbanceSpec(disturbance, params)  # checks the name and the parameters
     for key, value in base.params.items():
         if isinstance(value, tuple):
             raise RfpSimError(f"study parameter {key} must be a number (directions are "
                               f"angles [deg]), got {value}")
-    for key, values in sweep.items():
+    kind = disturbance_kind(disturbance)
+    values: dict[str, list[float]] = {k: [float(v)] for k, v in base.params.items()
+                                      if isinstance(v, float)}
+    for key, axis in sweep.items():
+        if key in params:
+            raise RfpSimError(f"{key} is given both as a fixed parameter (--set) and as a "
+                              "sweep axis (--sweep); give one")
         if key not in SWEEPABLE_SETTINGS and key not in base.params:
             valid = ", ".join([*base.params, *SWEEPABLE_SETTINGS])
             raise RfpSimError(f"cannot sweep {key!r} for disturbance {disturbance!r}; "
                               f"valid keys: {valid}")
-        if len(values) == 0:
+        if len(axis) == 0:
             raise RfpSimError(f"sweep {key} has no values (an empty range)")
-        for v in values:
-            if not np.isfinite(v):
-                raise RfpSimError(f"sweep {key} values must be finite, got {v}")
-        for v in (min(values), max(values)):
-            if key in SWEEPABLE_SETTINGS:
-                EpisodeSettings().replace(**{key: float(v)})  # the setting's own checks
-            else:
-                base.with_params(**{key: float(v)})
+        for v in dict.fromkeys(axis):  # each distinct value once
+            _check_sweep_value(kind.name, key, v)
+        values[key] = [float(v) for v in axis]
+    check_order(kind, values)
+
+
+def _check_sweep_value(disturbance: str, key: str, value: object) -> None:
+    """One sweep value: the setting's own checks, or the disturbance parameter's bounds."""
+    try:
+        if key in SWEEPABLE_SETTINGS:
+            EpisodeSettings().replace(**{key: value})
+        else:
+            disturbance_kind(disturbance).parameter(key).check(value)
+    except RfpSimError as err:
+        raise RfpSimError(f"sweep {key}={shown(value)}: {err}") from None
 
 
 def check_counts(episodes: int, seed: int) -> None:
@@ -64,6 +86,43 @@ def check_counts(episodes: int, seed: int) -> None:
                           f"got {episodes!r}")
     if not (isinstance(seed, int) and seed >= 0):
         raise RfpSimError(f"seed must be an integer >= 0, got {seed!r}")
+
+
+def check_size(plans: int, sweep: Mapping[str, Sequence[float]], episodes: int,
+               max_tasks: int) -> int:
+    """The number of episodes, plans × sweep points × ``episodes``; raises above
+    ``max_tasks``."""
+    if not (isinstance(max_tasks, int) and max_tasks >= 1):
+        raise RfpSimError(f"max_tasks must be an integer >= 1, got {max_tasks!r}")
+    points = math.prod(len(axis) for axis in sweep.values())
+    total = plans * points * episodes
+    if total > max_tasks:
+        raise RfpSimError(
+            f"the study has {total:,} episodes ({plans} plan{'s' if plans != 1 else ''} x "
+            f"{points:,} sweep points x {episodes:,} episodes), more than the cap of "
+            f"{max_tasks:,}; every episode's task "
+            "is built in memory before the first runs: shrink the sweep or --episodes, or "
+            "raise the cap with --max-tasks")
+    return total
+
+
+def check_inside_runs(disturbance: str, params: Mapping[str, float],
+                      sweep: Mapping[str, Sequence[float]], durations_s: Sequence[float]
+                      ) -> None:
+    """The push acts within every plan's run at every sweep point
+    (:func:`~rfp_sim.disturbance.specs.check_inside_run`)."""
+    base = DisturbanceSpec(disturbance, params).params
+    keys = [k for k in sweep if k in base]  # the swept disturbance parameters
+    for point in itertools.product(*(dict.fromkeys(sweep[k]) for k in keys)):
+        values = {**base, **dict(zip(keys, (float(v) for v in point), strict=True))}
+        for duration in dict.fromkeys(durations_s):
+            try:
+                check_inside_run(disturbance, values, duration)
+            except RfpSimError as err:
+                where = ", ".join(f"{k}={shown(float(v))}" for k, v in zip(keys, point,
+                                                                          strict=True))
+                raise RfpSimError(f"sweep point {where}: {err}" if where else str(err)
+                                  ) from None
 
 
 @dataclass(frozen=True)
@@ -86,6 +145,7 @@ class StudySpec:
     sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
     episodes: int = 1
     seed: int = 0
+    max_tasks: int = MAX_TASKS  # a guard, not part of the study (not in its fingerprint)
 
     def __post_init__(self) -> None:
         if not self.trajectories:
@@ -95,6 +155,15 @@ class StudySpec:
             raise RfpSimError(f"trajectory labels must be distinct, got {labels}")
         check_counts(self.episodes, self.seed)
         check_axes(self.disturbance, self.params, self.sweep)
+        check_size(len(self.trajectories), self.sweep, self.episodes, self.max_tasks)
+        check_inside_runs(self.disturbance, self.params, self.sweep,
+                          [t.trajectory.duration for t in self.trajectories])
+
+    @property
+    def task_count(self) -> int:
+        """The number of episodes, plans × sweep points × episodes."""
+        return len(self.trajectories) * math.prod(len(a) for a in self.sweep.values()) * \
+            self.episodes
 
     def grid(self) -> list[dict[str, float]]:
         """The sweep's settings, one dict per grid point (one empty dict without a sweep)."""
@@ -112,13 +181,14 @@ class StudySpec:
                 params = {k: v for k, v in point.items() if k not in SWEEPABLE_SETTINGS}
                 changes = {k: v for k, v in point.items() if k in SWEEPABLE_SETTINGS}
                 settings = self.settings.replace(trajectory=source.trajectory, **changes)
+                disturbance = base.with_params(**params)  # one per setting, shared
                 for r in range(self.episodes):
                     seq = np.random.SeedSequence(self.seed, spawn_key=(s, r))
                     episode_seed = int(seq.generate_state(1, np.uint64)[0]) >> 1  # < 2**63
                     out.append(EpisodeTask(
                         study=study, key=f"{source.label}/{s}/{r}", trajectory=source.label,
                         setting=s, replicate=r, seed=episode_seed, settings=settings,
-                        disturbance=base.with_params(**params), sweep=point))
+                        disturbance=disturbance, sweep=point))
         return out
 
     def describe(self) -> dict[str, object]:

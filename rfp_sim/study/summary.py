@@ -35,11 +35,11 @@ def wilson_interval(failures: int, episodes: int, z: float = Z_95) -> tuple[floa
 
 
 _KINDS = (("EE tracking", "tracking"), ("torque saturated", "saturation"),
-          ("diverged", "diverged"), ("error", "error"))
+          ("diverged", "diverged"))
 
 
 def _kind(reason: str) -> str:
-    """tracking, saturation, diverged or error (see :mod:`rfp_sim.sim.failure`)."""
+    """tracking, saturation or diverged (see :mod:`rfp_sim.sim.failure`)."""
     return next((kind for prefix, kind in _KINDS if reason.startswith(prefix)), "other")
 
 

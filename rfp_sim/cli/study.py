@@ -12,6 +12,7 @@ import sys
 import types
 from typing import NoReturn
 
+from rfp_sim.disturbance.parameters import DISTURBANCES, KINDS
 from rfp_sim.options import argtypes
 
 MAX_EPISODES = 1_000_000
@@ -90,9 +91,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--damping", type=argtypes.positive, default=1.0, help="damping (default 1)")
     p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
     p.add_argument("--disturbance", required=True, metavar="NAME",
-                   help="none, impulse, directional, constant, random or noise")
+                   help=", ".join(DISTURBANCES))
     p.add_argument("--set", nargs="+", type=key_value, default=[], action="extend",
-                   metavar="KEY=VALUE", help="fixed disturbance parameters, e.g. peak=300")
+                   metavar="KEY=VALUE", help="fixed disturbance parameters, e.g. peak=300 "
+                   "(checked against their bounds before the first episode); " + "; ".join(
+                       f"{kind.name}: {', '.join(p.name for p in kind.parameters)}"
+                       for kind in KINDS.values() if kind.parameters))
     p.add_argument("--sweep", nargs="+", type=sweep_axis, default=[], action="extend",
                    metavar="KEY=START:STOP:STEP",
                    help="sweep axes (STOP excluded) or KEY=V1,V2,...: a disturbance parameter "

@@ -50,7 +50,7 @@ def shown(value: object) -> str:
     """A value as an error message shows it: numbers exactly (``repr``), text quoted."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         return repr(value)
-    return repr(value) if isinstance(value, numbers.Integral) else repr(float(value))
+    return str(int(value)) if isinstance(value, numbers.Integral) else repr(float(value))
 
 
 def _is_number(value: object) -> bool:

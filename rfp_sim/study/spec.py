@@ -88,6 +88,11 @@ def check_counts(episodes: int, seed: int) -> None:
         raise RfpSimError(f"seed must be an integer >= 0, got {seed!r}")
 
 
+def task_count(plans: int, sweep: Mapping[str, Sequence[float]], episodes: int) -> int:
+    """The number of episodes of a study: plans × sweep points × ``episodes``."""
+    return plans * math.prod(len(axis) for axis in sweep.values()) * episodes
+
+
 def check_size(plans: int, sweep: Mapping[str, Sequence[float]], episodes: int,
                max_tasks: int) -> int:
     """The number of episodes, plans × sweep points × ``episodes``; raises above
@@ -95,7 +100,7 @@ def check_size(plans: int, sweep: Mapping[str, Sequence[float]], episodes: int,
     if not (isinstance(max_tasks, int) and max_tasks >= 1):
         raise RfpSimError(f"max_tasks must be an integer >= 1, got {max_tasks!r}")
     points = math.prod(len(axis) for axis in sweep.values())
-    total = plans * points * episodes
+    total = task_count(plans, sweep, episodes)
     if total > max_tasks:
         raise RfpSimError(
             f"the study has {total:,} episodes ({plans} plan{'s' if plans != 1 else ''} x "
@@ -162,8 +167,7 @@ class StudySpec:
     @property
     def task_count(self) -> int:
         """The number of episodes, plans × sweep points × episodes."""
-        return len(self.trajectories) * math.prod(len(a) for a in self.sweep.values()) * \
-            self.episodes
+        return task_count(len(self.trajectories), self.sweep, self.episodes)
 
     def grid(self) -> list[dict[str, float]]:
         """The sweep's settings, one dict per grid point (one empty dict without a sweep)."""

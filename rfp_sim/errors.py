@@ -58,8 +58,17 @@ class PredictionError(RfpSimError):
     closed-loop model does not cover, a push with no component in the task space)."""
 
 
+class DisturbanceError(RfpSimError):
+    """A disturbance name or parameter is unknown, out of its range, or outside the run."""
+
+
 class SimulationError(RfpSimError):
     """The simulation diverged or was configured inconsistently."""
+
+
+class EpisodeError(RfpSimError):
+    """An episode of a study could not run (an error, not a physical outcome): the study stops
+    instead of recording it as a result."""
 
 
 class RfpSimWarning(UserWarning):

@@ -14,6 +14,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import rfp_sim  # noqa: F401  (registers rfp_sim/Disturbance-v0)
+from rfp_sim.disturbance.profiles import Constant
 from rfp_sim.env import DisturbanceEnv
 from rfp_sim.registration import ENV_ID, MAX_EPISODE_STEPS
 
@@ -99,9 +100,11 @@ def test_torque_limit_scale_throws_the_arm_off_its_path_as_an_outcome():
 
 
 def test_a_force_mujoco_rejects_is_a_divergence():
-    env = DisturbanceEnv(trajectory=str(PLAN), f_max_n=1e15, max_err_ee_m=1e9,
-                         max_saturated_s=math.inf)
+    # a scripted Disturbance object is not bound by the parameter table's 1e6 N cap (the
+    # action scale is), so it can drive MuJoCo past what it accepts
+    env = DisturbanceEnv(trajectory=str(PLAN), disturbance=Constant((-1.0, 0.0, 0.0), 1e15),
+                         max_err_ee_m=1e9, max_saturated_s=math.inf)
     env.reset(seed=0)
-    *_, terminated, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    *_, terminated, _, info = env.step(np.array([0.0, 0.0, 0.0], dtype=np.float32))
     assert terminated and info["diverged"]
     assert info["failure_reason"].startswith("diverged: MuJoCo reported mjWARN_BADQACC")

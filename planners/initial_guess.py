@@ -41,6 +41,7 @@ import numpy as np
 from planners.problem import PlanningProblem
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
+from rfp_sim.plan.node_times import uniform_node_times
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.process.interrupts import deferred_signals
 
@@ -167,6 +168,6 @@ def warm_start_guess(robot: Robot, problem: PlanningProblem,
     M = problem.num_points
     if traj.num_nodes == M:
         return {"q": traj.q.T, "v": traj.v.T, "tau": traj.tau.T}
-    t = np.linspace(traj.t[0], traj.t[-1], M)
+    t = uniform_node_times(traj.duration, M - 1, float(traj.t[0]))
     ref = traj.sample(t)
     return {"q": ref.q.T, "v": ref.v.T, "tau": traj.nominal_torque(t[:-1]).T}

@@ -92,6 +92,7 @@ from planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.meta import PlanMeta
+from rfp_sim.plan.node_times import uniform_node_times
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.process.interrupts import deferred_signals, signal_pending
 
@@ -333,6 +334,6 @@ def to_trajectory(nlp: Transcription, x: np.ndarray, problem: PlanningProblem, r
         "node_torque_at_end": "gravity g(q_M): the holding torque of the final rest pose",
         "dynamics": "explicit Euler, inverse-dynamics form",
     }
-    t = np.linspace(0.0, problem.duration_s, problem.num_points)
+    t = uniform_node_times(problem.duration_s, problem.num_points - 1)  # exact (kT)/N
     return Trajectory(t=t, q=blocks["q"].T, v=blocks["v"].T, tau=blocks["tau"].T,
                       meta=PlanMeta.from_json(meta))

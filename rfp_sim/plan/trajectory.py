@@ -29,6 +29,11 @@ piecewise-constant a, piecewise-linear v, piecewise-quadratic q,
 
 so at every node the inverse dynamics of the reference equals the planned τ_k exactly.
 
+Node times: a grid uniform to rounding is put on exact multiples of its interval when the
+trajectory is made (:func:`rfp_sim.plan.node_times.snap_uniform`), so a time that is a node
+(0.3 = 300 · 1 ms) samples the interval starting there; the simulation puts its step times
+that are a node up to rounding on the node (:func:`rfp_sim.plan.node_times.snap_to_nodes`).
+
 Outside [t_1, t_M] the reference holds the end point with zero velocity and acceleration.
 """
 
@@ -46,6 +51,7 @@ import numpy as np
 from rfp_sim.errors import TrajectoryError
 from rfp_sim.plan.meta import FORMAT_VERSION as FORMAT_VERSION
 from rfp_sim.plan.meta import PlanMeta
+from rfp_sim.plan.node_times import snap_uniform
 from rfp_sim.plan.npz_file import read_npz
 from rfp_sim.process.files import write_atomic
 
@@ -93,6 +99,7 @@ class Trajectory:
             raise TrajectoryError(f"trajectory meta must be a PlanMeta or a mapping, got "
                                   f"{type(self.meta).__name__}")
         _validate_arrays(self.t, self.q, self.v, self.tau, source="trajectory")
+        object.__setattr__(self, "t", snap_uniform(self.t))
         if self.integrator not in INTEGRATORS:
             raise TrajectoryError(f"unknown integrator {self.integrator!r} in the metadata; "
                                   f"known: {', '.join(INTEGRATORS)}")

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import StateMargins, state_margins
+from rfp_sim.plan.node_times import snap_to_nodes
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import TorqueLimits
@@ -66,7 +67,8 @@ class RunBuffers:
                  trajectory: Trajectory, t: np.ndarray, f_ext: np.ndarray, config: SimConfig,
                  limits: TorqueLimits) -> RunBuffers:
         rows, n, dt = t.shape[0], robot.nq, config.dt_s
-        q_ref, v_ref, a_ref = trajectory.sample(t)  # (K+1, n) each
+        # a step time that is a node up to rounding samples the interval starting there
+        q_ref, v_ref, a_ref = trajectory.sample(snap_to_nodes(t, trajectory.t))  # (K+1, n) each
         v_ctrl = v_ref if config.integrator_consistent_reference is False else \
             trajectory.sample(t - 0.5 * dt).v  # see "Reference timing" in rfp_sim.sim.loop
         act = robot.actuator_ids

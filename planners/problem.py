@@ -196,6 +196,17 @@ class PlanningProblem:
         return bool(self.one_sided)
 
     @property
+    def objective_both_sides(self) -> bool | None:
+        """Whether the objective counts the motion on both sides of each node: g_E whenever
+        :attr:`one_sided_margins` holds, g_F only with ``one_sided=True``; None for objectives
+        without node margins or volumes."""
+        if self.objective == "gE":
+            return self.one_sided_margins
+        if self.objective == "gF":
+            return self.one_sided is True
+        return None
+
+    @property
     def step_s(self) -> float:
         """h = T / N [s]."""
         return self.duration_s / self.intervals
@@ -214,6 +225,6 @@ class PlanningProblem:
             "hessian": "limited-memory" if self.baseline else self.hessian,
             "baseline": self.baseline, "max_iter": int(self.max_iter), "tol": self.tol,
             "integrator": self.integrator, "smoothing": self.smoothing,
-            "one_sided": (self.one_sided_margins if self.objective == "gE" else
-                          self.one_sided is True if self.objective == "gF" else None),
+            "one_sided": self.one_sided_margins,
+            "objective_both_sides": self.objective_both_sides,
         }

@@ -193,7 +193,11 @@ class PlanMeta:
     torque_headroom: float | None = _spec(_optional(_float))  # fraction of τ_lim left to feedback
     range_headroom_rad: float | None = _spec(_optional(_float))  # q kept inside the range by it
     smoothing: float | None = _spec(_optional(_float))
-    one_sided: bool | None = _spec(_optional(_bool))  # both sides of each node bounded / counted
+    # the motion's torque on both sides of each node (where a trapezoidal plan's acceleration
+    # jumps) kept within the limits, for every objective (None: the file does not say)
+    one_sided: bool | None = _spec(_optional(_bool))
+    # g_E / g_F: the objective counts both sides of each node; None for other objectives
+    objective_both_sides: bool | None = _spec(_optional(_bool))
     solver: str | None = _spec(_optional(_str))
     hessian: str | None = _spec(_optional(_str))
     baseline: str | None = _spec(_optional(_str))

@@ -65,7 +65,7 @@ def runs(lwr):
     ctrl = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
     ok = simulate(robot, traj, ctrl, Impulse(0.0, 120.0))
     window = simulate(robot, traj, ctrl, Step([0.3, -1.0, 0.2], 80.0, onset_s=0.2, end_s=0.6))
-    bad = simulate(robot, traj, ctrl, Step([0, 0, 1.0], 1e5, onset_s=0.3))
+    bad = simulate(robot, traj, ctrl, Step([0, 0, 1.0], 1e14, onset_s=0.3))  # MuJoCo rejects it
     return robot, traj, ok, window, bad
 
 
@@ -216,6 +216,8 @@ def test_diverged_run_gives_a_marked_partial_recording(runs, tmp_path):
     assert len(timed["/ok/margin/margin_exact"]["Scalars:scalars"]) == 1000
     assert len(timed["/ok/world/force"]["Arrows3D:vectors"]) == 50
     text = static["/bad/status"]["TextDocument:text"][0][0]
-    assert "diverged" in text and str(bad.steps_completed) in text
+    assert "verdict: diverged" in text and str(bad.steps_completed) in text
+    ok_text = static["/ok/status"]["TextDocument:text"][0][0]
+    assert "verdict: " in ok_text and "prediction (static" in ok_text
     with pytest.raises(RfpSimError, match="record_hz"):
         RecordingOptions(record_hz=0.0)

@@ -80,18 +80,40 @@ def test_bad_trajectory_input(traj_file, tmp_path, case, capsys):
     assert not (tmp_path / "m.json").exists()  # nothing half-written
 
 
-def test_divergence_keeps_marked_partial_results(traj_file, tmp_path, capsys):
+def test_divergence_keeps_marked_partial_results(lwr, tmp_path, capsys):
+    """A 1e14 N step (beyond what --magnitude accepts): MuJoCo rejects the state, a numerical
+    failure: exit 3, partial results written and marked."""
+    from controllers import default_controller
+    from rfp_sim.disturbance.profiles import Step
+    from rfp_sim.experiment.outputs import Run, write_outputs
+    from rfp_sim.sim import simulate
+
     metrics, rrd = tmp_path / "m.json", tmp_path / "run.rrd"
-    code = main(["scenario", "directional", "--traj", str(traj_file), "--magnitude", "1e5",
-                 "--direction-vector", "0", "0", "1", "--onset", "0.3", "--rise", "0",
-                 "--metrics", str(metrics), "--rrd", str(rrd)])
+    traj = min_jerk(lwr)
+    log = simulate(lwr, traj, default_controller(lwr), Step([0, 0, 1.0], 1e14, onset_s=0.3))
+    code = write_outputs(lwr, [Run("directional", log, traj)], {"scenario": "directional"},
+                         metrics=metrics, rrd=rrd)
     assert code == 3
     err = capsys.readouterr().err
     assert "diverged" in err and f"partial results written to {metrics}, {rrd}" in err
     body = json.loads(metrics.read_text())
     assert body["diverged"] is True and 300 <= body["steps_completed"] < 1000
-    assert body["divergence_reason"]
+    assert body["divergence_reason"] and body["verdict"] == "diverged"
     assert rrd.stat().st_size > 0
+
+
+def test_an_arm_thrown_off_its_path_is_a_result(traj_file, tmp_path, capsys):
+    """A 100 kN step throws the arm (energy balance holds): failed, exit 0."""
+    metrics = tmp_path / "m.json"
+    code = main(["scenario", "directional", "--traj", str(traj_file), "--magnitude", "1e5",
+                 "--direction-vector", "0", "0", "1", "--onset", "0.3", "--rise", "0",
+                 "--metrics", str(metrics)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "verdict: thrown off its path" in out and "prediction (static" in out
+    body = json.loads(metrics.read_text())
+    assert body["diverged"] is False and body["thrown_off"] is True
+    assert body["verdict"] == "failed" and body["failure_reason"]
 
 
 def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):

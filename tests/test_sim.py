@@ -148,15 +148,16 @@ def test_margins_are_the_exact_formula_of_the_current_state(robot):
     assert np.all(log.margin_pinv_n >= log.margin_exact_n - 1e-9)  # A ⊆ P'_pinv
 
 
-def test_divergence_is_detected_and_partial_log_kept(robot):
+def test_a_runaway_ends_the_run_and_keeps_the_partial_log(robot):
+    """A 100 kN push throws the arm: a physical runaway (see test_runaway_outcome.py)."""
     traj = min_jerk(robot)
     log = simulate(robot, traj, _controller(robot), Step([0, 0, 1.0], 1e5, onset_s=0.3))
-    assert log.diverged and "runaway" in log.divergence_reason
+    assert log.thrown_off and "runaway" in log.thrown_off_reason and not log.diverged
     assert 300 <= log.steps_completed < 400
     assert log.q.shape == (log.steps_completed, robot.nq)
     assert np.all(np.isfinite(log.q))
     s = summarize(log)
-    assert s.diverged and s.steps_completed == log.steps_completed
+    assert s.thrown_off and not s.diverged and s.steps_completed == log.steps_completed
 
 
 def test_mujoco_instability_warning_stops_the_run(robot):

@@ -1,13 +1,14 @@
 """``simulate`` reproduces the arrays of seven reference runs, to floating-point reordering.
 
-The runs: a planned g_E under the paper's impulse, random pushes with noise, a runaway and a
-MuJoCo-instability divergence, feedforward PD with a 4 ms zero-order hold and an unknown
-payload, a run without margins or the half-step reference, and the planar arm under a constant
-force. ``tests/data/sim_reference.json`` holds each run's step counts and divergence verdict
-(compared exactly); ``sim_reference_rows.npz`` holds every ``EVERY``-th row of every array the
-log has (compared with the tolerances below) and the random run's force table, so a later
-change of how pushes are drawn does not move this test. The g_E plan is stored as a trajectory
-file. ``tests/data/make_sim_reference.py`` regenerates both files when a change of behaviour is
+The runs: a planned g_E under the paper's impulse, random pushes with noise, a runaway that
+throws the arm off its path (an outcome) and a MuJoCo-instability divergence, feedforward PD
+with a 4 ms zero-order hold and an unknown payload, a run without margins or the half-step
+reference, and the planar arm under a constant force. ``tests/data/sim_reference.json`` holds
+each run's step counts and how it ended (diverged or thrown off, with the reasons; compared
+exactly); ``sim_reference_rows.npz`` holds every ``EVERY``-th row of every array the log has
+(compared with the tolerances below) and the random run's force table, so a later change of
+how pushes are drawn does not move this test. The g_E plan is stored as a trajectory file.
+``tests/data/make_sim_reference.py`` regenerates both files when a change of behaviour is
 intended.
 """
 
@@ -102,8 +103,10 @@ def _assert_close(actual: np.ndarray, reference: np.ndarray, key: str) -> None:
 def test_simulate_arrays_are_unchanged(name, lwr, robot_of):
     ref = REFERENCE[name]
     log = _run(name, lwr, robot_of)
-    assert (log.steps_completed, log.steps_planned, log.diverged, log.divergence_reason) == \
-        (ref["steps_completed"], ref["steps_planned"], ref["diverged"], ref["divergence_reason"])
+    assert (log.steps_completed, log.steps_planned, log.diverged, log.divergence_reason,
+            log.thrown_off_reason) == (ref["steps_completed"], ref["steps_planned"],
+                                       ref["diverged"], ref["divergence_reason"],
+                                       ref["thrown_off_reason"])
     arrays = log.arrays()
     stored = {key.split("/", 1)[1] for key in ROWS.files if key.startswith(f"{name}/")}
     stored.discard("f_ext_table")

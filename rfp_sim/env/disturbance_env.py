@@ -39,7 +39,7 @@ from rfp_sim.env.reward import ActionMap, reward_terms, total_reward
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import build
 from rfp_sim.errors import RfpSimError
-from rfp_sim.sim.failure import Failure, FailureMonitor
+from rfp_sim.sim.failure import FailureMonitor, stopped_failure
 
 _SEED_HIGH = 2**63 - 1
 _EPISODE_ONLY = ("q0", "v0")
@@ -118,18 +118,18 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         k0 = run.k
         loop.step(self._actions.force_world(a), self._actions.torque(a),
                   steps=self._steps_per_action)
-        k1, diverged = run.k, run.diverged
+        k1, diverged, stopped = run.k, run.diverged, run.stopped
         diff = parts.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
         err = np.sqrt(np.add.reduce(diff * diff, axis=1))  # (B,) [m]
         tau = run.tau_cmd[k0:k1]  # (B, n)
         sat = (tau < run.tau_lo) | (tau > run.tau_hi)  # (B, n)
         failure = self._monitor.update(err, np.logical_or.reduce(sat, axis=1))
-        if failure is None and diverged:
-            failure = Failure(k1, f"diverged: {run.reason}")
+        if failure is None and stopped:
+            failure = stopped_failure(k1, run.reason, run.thrown_off)
         terminated = failure is not None
         truncated = not terminated and k1 >= loop.steps_planned
         self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
-        row = k1 if not diverged else max(k1 - 1, 0)
+        row = k1 if not stopped else max(k1 - 1, 0)
         obs, info = self._observe(row, self._f_last, np.logical_or.reduce(sat, axis=0), diverged)
         terms = reward_terms(self.settings, a, err, sat, terminated)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",

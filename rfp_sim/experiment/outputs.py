@@ -1,10 +1,14 @@
-"""A scenario's results: the printed table, the metrics JSON, the recording, the exit code.
+"""A scenario's results: the printed table and verdicts, the metrics JSON, the recording, the
+exit code.
 
-Exit codes: 0 success, 2 for bad input (an :class:`~rfp_sim.errors.RfpSimError`, see
-:data:`rfp_sim.experiment.run.EXIT_BAD_INPUT`), :data:`EXIT_DIVERGED` (3) when a simulation
-diverged —
-then the metrics (``"diverged": true``, steps completed) and the partial recording are still
-written.
+Under the table each run's verdict (:mod:`rfp_sim.sim.verdict`: what the simulation did) and,
+labelled as such, the static prediction from the plan (:mod:`rfp_sim.sim.run_report`).
+
+Exit codes: 0 when every run completed or ended as a physical outcome (an arm thrown off its
+path is a result: ``failed`` with its reason), 2 for bad input (an
+:class:`~rfp_sim.errors.RfpSimError`, see :data:`rfp_sim.experiment.run.EXIT_BAD_INPUT`),
+:data:`EXIT_DIVERGED` (3) when a simulation failed numerically — then the metrics
+(``"diverged": true``, steps completed) and the partial recording are still written.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.process.files import write_json_atomic
 from rfp_sim.sim import SimLog, summarize
+from rfp_sim.sim.run_report import run_report
 
 if TYPE_CHECKING:
     from rfp_sim.recording import RecordingOptions
@@ -53,11 +58,20 @@ def write_outputs(robot: Robot, runs: Sequence[Run], context: Mapping[str, objec
     """
     summaries = {run.name: summarize(run.log, robot.limits) for run in runs}
     print(format_table(summaries))
+    verdicts = {}
+    for run in runs:
+        report = run_report(robot, run.log)
+        verdicts[run.name] = report.verdict
+        print(f"\n{run.name}: " + "\n  ".join(report.lines()))
     if metrics:
+        judged = {name: {"verdict": v.outcome, "failure_reason":
+                         v.failure.reason if v.failure else ""} for name, v in verdicts.items()}
         if len(runs) == 1:
-            body = {**context, **summaries[runs[0].name].to_dict()}
+            name = runs[0].name
+            body = {**context, **summaries[name].to_dict(), **judged[name]}
         else:
-            body = {**context, "runs": {n: s.to_dict() for n, s in summaries.items()}}
+            body = {**context, "runs": {n: {**s.to_dict(), **judged[n]}
+                                        for n, s in summaries.items()}}
         write_json_atomic(metrics, body)
     if rrd:
         from rfp_sim.recording import RecordingOptions, RunRecord, write_recording

@@ -17,9 +17,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import rerun.blueprint as rrb
 
+from rfp_sim.model.robot import Robot
 from rfp_sim.recording.series import TIMELINE
 from rfp_sim.sim.log import SimLog
 from rfp_sim.sim.metrics import summarize
+from rfp_sim.sim.run_report import run_report
 
 #: The opening window starts this long before the moment to review and ends after it [s].
 WINDOW_BEFORE_S, WINDOW_AFTER_S = 0.1, 0.2
@@ -87,12 +89,17 @@ def blueprint(names: Sequence[str], logs: Sequence[SimLog] = (),
 
 
 def status_text(name: str, description: str, log: SimLog,
-                context: Mapping[str, object]) -> str:
-    """Markdown: what the run is, the scenario and push, and its summary numbers."""
+                context: Mapping[str, object], robot: Robot | None = None) -> str:
+    """Markdown: what the run is, the scenario and push, what the simulation did (the verdict,
+    :mod:`rfp_sim.sim.run_report`, with ``robot``), the prediction labelled as one, and its
+    summary numbers."""
     s = summarize(log)
     lines = [f"### {name}" + (f" — {description}" if description else "")]
     lines += [f"- {key}: {value}" for key, value in context.items()]
-    if log.diverged:
+    if robot is not None:
+        first, *rest = run_report(robot, log).lines()
+        lines += [f"- **{first}**", *(f"- {line}" for line in rest)]
+    elif log.diverged:
         lines.append(f"- **diverged** after {log.steps_completed} of {log.steps_planned} "
                      f"steps: {log.divergence_reason}")
     else:

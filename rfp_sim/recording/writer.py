@@ -96,7 +96,7 @@ def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[R
             front = StaticFirst(stream)
             for name, log, traj, description in runs:
                 front.log(f"{name}/status", rr.TextDocument(
-                    status_text(name, description, log, context or {}),
+                    status_text(name, description, log, context or {}, robot),
                     media_type=rr.MediaType.MARKDOWN), static=True)
                 log_series(front, name, robot, log, traj)
                 log_scene(front, f"{name}/world", robot, log, options.record_hz, scale)

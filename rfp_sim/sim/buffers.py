@@ -57,10 +57,16 @@ class RunBuffers:
     observed: int = -1  # last row whose step 1 ran
     pushed_last: bool = False
     reason: str = ""  # why the run diverged ("" if it did not)
+    thrown_off: str = ""  # why the run stopped as thrown off its path ("" if it did not)
 
     @property
     def diverged(self) -> bool:
         return bool(self.reason)
+
+    @property
+    def stopped(self) -> bool:
+        """The run ended before its planned steps (diverged or thrown off its path)."""
+        return bool(self.reason or self.thrown_off)
 
     @classmethod
     def allocate(cls, robot: Robot, model: mujoco.MjModel, data: mujoco.MjData,
@@ -119,6 +125,7 @@ class RunBuffers:
             directional_margin_pinv_n=margins.directional_margin_pinv_n, dt_s=dt,
             steps_planned=steps_planned,
             steps_completed=done, diverged=self.diverged, divergence_reason=self.reason,
+            thrown_off_reason=self.thrown_off,
         )
 
 

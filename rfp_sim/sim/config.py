@@ -16,11 +16,13 @@ class SimConfig:
 
     ``control_period_s`` None means the controller runs every physics step; otherwise it must be
     a whole multiple of ``dt_s`` and τ is held (zero-order) in between. ``duration_s`` None
-    means the trajectory's duration. The run counts as diverged when a joint speed exceeds
-    ``runaway_speed_factor`` × its v_max (or ``runaway_speed_rad_s`` where v_max is infinite),
-    besides NaN and MuJoCo's instability warnings; ``check_every`` steps is how often the
-    (vectorised) speed check runs. ``compute_margins`` False skips the Jacobians, required
-    torques and margins (their arrays are then NaN / False) — for benchmarks and long runs.
+    means the trajectory's duration. The run ends when a joint speed exceeds
+    ``runaway_speed_factor`` × its v_max (or ``runaway_speed_rad_s`` where v_max is infinite):
+    as diverged if the energy balance shows energy nothing supplied, else as thrown off its
+    path (:mod:`rfp_sim.sim.loop`); NaN and MuJoCo's instability warnings are divergences.
+    ``check_every`` steps is how often the (vectorised) speed check runs.
+    ``compute_margins`` False skips the Jacobians, required torques and margins (their arrays
+    are then NaN / False) — for benchmarks and long runs.
     ``integrator_consistent_reference`` gives the controller v_ref half a step early, matching
     MuJoCo's semi-implicit Euler (see :mod:`rfp_sim.sim.simulate`).
     """

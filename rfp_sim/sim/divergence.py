@@ -1,5 +1,8 @@
 """Divergence detection: MuJoCo's instability warnings, NaN, and runaway joint speeds.
 
+A runaway speed alone does not make a divergence: the loop then checks the energy balance
+(:mod:`rfp_sim.sim.energy`) to tell a numerical blow-up from an arm thrown by its push.
+
 MuJoCo checks qpos/qvel (in ``mj_step1``) and qacc (in ``mj_step2``) for NaN or values beyond
 ``mjMAXVAL`` and then *resets the data* and counts a warning. :meth:`DivergenceMonitor.warning`
 reads those counters (a live view, no copy) after ``mj_step1``. :meth:`runaway` scans a block
@@ -51,5 +54,5 @@ class DivergenceMonitor:
         if np.any(bad_value[row]):
             return row, "non-finite joint velocity"
         joint = int(np.argmax(np.abs(v_block[row]) / self.speed_bound_rad_s))
-        return row, (f"runaway joint speed: joint {joint} at {v_block[row, joint]:.3g} rad/s "
-                     f"exceeds {self.speed_bound_rad_s[joint]:.3g} rad/s")
+        return row, (f"runaway joint speed: joint {joint + 1} at {v_block[row, joint]:.3g} "
+                     f"rad/s exceeds {self.speed_bound_rad_s[joint]:.3g} rad/s")

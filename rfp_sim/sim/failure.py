@@ -1,11 +1,15 @@
-"""When a tracked run counts as failed: divergence, a tracking error or a saturation too long.
+"""When a tracked run counts as failed: a tracking error, a saturation too long, a runaway.
 
 One definition for the environment (which checks it block by block as it steps and terminates
 the episode) and the studies (which check a whole log): a run fails at the first step k where
 
-- the simulation diverged (NaN, MuJoCo's instability warnings, runaway joint speeds), or
 - the EE tracking error ‖FK(q_ref) − p_EE‖ exceeds ``max_err_ee_m`` [m], or
-- some joint has been saturated at every one of the last ``max_saturated_s`` [s] of steps.
+- some joint has been saturated at every one of the last ``max_saturated_s`` [s] of steps, or
+- the arm was thrown off its path (a joint beyond its runaway speed with the energy balance
+  holding: an outcome, see :mod:`rfp_sim.sim.loop`), or
+- the simulation diverged (a numerical failure: NaN, MuJoCo's instability warnings, energy
+  that nothing supplied) — an error of the simulation rather than a result, which the reason
+  (``"diverged: ..."``) and the log's ``diverged`` flag keep apart.
 
 :class:`FailureMonitor` carries the length of the current saturated streak between blocks, so
 checking a log in one block or in many gives the same step and reason.
@@ -64,8 +68,7 @@ class FailureMonitor:
         bound = self.criteria.max_err_ee_m
         if first and not np.maximum.reduce(err_ee_m) <= bound:  # the max is NaN if one is
             first = int(np.flatnonzero(~(err_ee_m <= bound))[0])  # NaN fails too
-            reason = (f"EE tracking error {float(err_ee_m[first]) * 1e3:.3g} mm above "
-                      f"{bound * 1e3:.3g} mm")
+            reason = f"EE tracking error {above(float(err_ee_m[first]) * 1e3, bound * 1e3, 'mm')}"
         sat = np.asarray(saturated_any, dtype=bool)
         streaks = math.isfinite(self._streak_limit) and sat.size > 0
         if streaks and not np.logical_or.reduce(sat, axis=None):
@@ -81,11 +84,35 @@ class FailureMonitor:
         return Failure(offset + first, reason) if reason else None
 
     def check(self, log: SimLog) -> Failure | None:
-        """The first failure of a whole log (divergence last: it ends the log)."""
+        """The first failure of a whole log (a runaway last: it ends the log)."""
         found = self.update(log.err_ee_m, np.any(log.saturated, axis=1))
-        if found is None and log.diverged:
-            return Failure(log.steps_completed, f"diverged: {log.divergence_reason}")
+        if found is None:
+            return stopped_failure(log.steps_completed, log.divergence_reason,
+                                   log.thrown_off_reason)
         return found
+
+
+def stopped_failure(step: int, divergence_reason: str, thrown_off_reason: str
+                    ) -> Failure | None:
+    """The failure of a run that ended early at ``step``, if it did."""
+    if divergence_reason:
+        return Failure(step, f"diverged: {divergence_reason}")
+    if thrown_off_reason:
+        return Failure(step, f"thrown off its path: {thrown_off_reason}")
+    return None
+
+
+def above(value: float, bound: float, unit: str) -> str:
+    """``"<value> <unit> above <bound> <unit>"`` with enough digits that the printed value
+    exceeds the printed bound (a 50.004 mm error over a 50 mm bound is not "50 mm above
+    50 mm")."""
+    if not np.isfinite(value):
+        return f"{value} {unit} (not finite), bound {bound:.3g} {unit}"
+    for digits in range(3, 17):
+        shown, limit = f"{value:.{digits}g}", f"{bound:.{digits}g}"
+        if float(shown) > float(limit):
+            return f"{shown} {unit} above {limit} {unit}"
+    return f"{value!r} {unit} above {bound!r} {unit}"
 
 
 def _streaks(flags: np.ndarray, carry: int) -> np.ndarray:

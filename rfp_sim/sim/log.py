@@ -1,8 +1,9 @@
 """Per-step arrays of one closed-loop run.
 
 Row k is the state at t_k = k·dt at the *start* of physics step k, together with what was
-applied during [t_k, t_{k+1}). After a divergence the arrays hold the ``steps_completed``
-steps before it.
+applied during [t_k, t_{k+1}). A run that ended early — ``diverged`` (a numerical failure) or
+``thrown_off`` its path (a physical runaway, an outcome; see :mod:`rfp_sim.sim.loop`) — holds
+the ``steps_completed`` steps before the end.
 """
 
 from __future__ import annotations
@@ -41,6 +42,12 @@ class SimLog:
     steps_completed: int
     diverged: bool = False
     divergence_reason: str = ""
+    thrown_off_reason: str = ""  # "" unless a physical runaway ended the run
+
+    @property
+    def thrown_off(self) -> bool:
+        """A push threw the arm off its path and the run stopped there (not an error)."""
+        return bool(self.thrown_off_reason)
 
     @property
     def duration_s(self) -> float:

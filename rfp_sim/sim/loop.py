@@ -17,11 +17,19 @@ dm_control-style around the control computation:
    steps MuJoCo's instability counters and a speed bound are checked (a MuJoCo reset is located
    by the jump of its clock).
 
+How a run ends early. *Diverged* (a numerical failure, :attr:`ClosedLoop.diverged`): MuJoCo
+rejected the state (NaN, inf or a huge qpos/qvel/qacc, which it resets), a joint speed is not
+finite, or a joint exceeds its speed bound (:attr:`SimConfig.runaway_speed_factor` × v_max)
+with energy that neither the motors nor the push supplied (:mod:`rfp_sim.sim.energy`). *Thrown
+off its path* (an outcome, :attr:`ClosedLoop.thrown_off`): a joint exceeds its speed bound and
+the energy balance holds — the push (and the saturated motors) threw the arm; nothing is left
+to track, so the run stops there too.
+
 Step 1 of step k + 1 runs at the end of step k, so between :meth:`ClosedLoop.step` calls the
 current state's row (:meth:`ClosedLoop.current`) is complete. The reference and the scripted
 disturbance (a function of time only) are evaluated for all steps at :meth:`ClosedLoop.reset`;
 margins, saturation flags and the planned EE path are computed in batches by
-:meth:`ClosedLoop.log`. A divergence ends the run; the log keeps the steps before it.
+:meth:`ClosedLoop.log`. A run that ends early keeps the steps before the end in its log.
 
 Reference timing. MuJoCo's semi-implicit Euler updates :math:`v_{k+1} = v_k + \Delta t\,a_k`,
 then :math:`q_{k+1} = q_k + \Delta t\,v_{k+1}`: positions live on the grid t_k and velocities,
@@ -50,6 +58,7 @@ from rfp_sim.sim.buffers import RunBuffers
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.sim.divergence import DivergenceMonitor
+from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHooks
 from rfp_sim.sim.log import SimLog
 
@@ -84,7 +93,7 @@ class ClosedLoop:
         self.model = model
         self.steps_planned = self.config.num_steps(trajectory.duration)
         v_max, cfg = robot.limits.v_max, self.config
-        #: (n,) [rad/s]: a joint faster than this ends the run as diverged
+        #: (n,) [rad/s]: a joint faster than this ends the run (diverged or thrown off)
         self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
                                           cfg.runaway_speed_rad_s)
         self.data = mujoco.MjData(model)
@@ -98,9 +107,9 @@ class ClosedLoop:
 
     @property
     def done(self) -> bool:
-        """True once the run reached ``steps_planned`` or diverged."""
+        """True once the run reached ``steps_planned``, diverged or was thrown off its path."""
         run = self._run
-        return run.diverged or run.k >= self.steps_planned
+        return run.stopped or run.k >= self.steps_planned
 
     @property
     def diverged(self) -> bool:
@@ -109,6 +118,11 @@ class ClosedLoop:
     @property
     def divergence_reason(self) -> str:
         return self._run.reason
+
+    @property
+    def thrown_off(self) -> bool:
+        """The arm was thrown off its path (a physical runaway, not an error)."""
+        return bool(self._run.thrown_off)
 
     @property
     def _run(self) -> RunBuffers:
@@ -149,8 +163,8 @@ class ClosedLoop:
 
     def step(self, extra_force: np.ndarray | None = None, extra_torque: np.ndarray | None = None,
              steps: int = 1) -> int:
-        """Advance up to ``steps`` physics steps; returns how many ran (fewer at the end or on
-        divergence, 0 once :attr:`done`).
+        """Advance up to ``steps`` physics steps; returns how many ran (fewer at the end, on
+        divergence or when thrown off its path, 0 once :attr:`done`).
 
         ``extra_force`` (3,) [N, world] is added to the scripted disturbance on these steps;
         ``extra_torque`` (n,) [N·m] is added to the controller's command before saturation at
@@ -159,7 +173,7 @@ class ClosedLoop:
         run = self._run
         k0 = run.k
         k1 = min(k0 + max(int(steps), 0), self.steps_planned)
-        if run.diverged:
+        if run.stopped:
             return 0
         if extra_force is not None and k1 > k0:
             run.f_ext[k0:k1] += np.asarray(extra_force, dtype=float)
@@ -228,13 +242,31 @@ class ClosedLoop:
                     return run.k - k0
                 bad = monitor.runaway(v_log[start:k + 1])
                 if bad is not None:
-                    row, run.reason = bad
-                    finite = np.all(np.isfinite(v_log[start + row])) and \
-                        np.all(np.isfinite(q_log[start + row]))
-                    run.k = start + row + (1 if finite else 0)
+                    self._runaway(start + bad[0], bad[1])
                     return run.k - k0
         run.k, run.tau, run.pushed_last, run.observed = k1, tau, pushed_last, k1
         return k1 - k0
+
+    def _runaway(self, row: int, reason: str) -> None:
+        """End the run at ``row``, whose speed is non-finite or beyond the bound: diverged,
+        or thrown off its path if the energy balance holds (module docstring)."""
+        run = self._run
+        finite = bool(np.all(np.isfinite(run.v[row])) and np.all(np.isfinite(run.q[row])))
+        run.k = row + (1 if finite else 0)
+        if not finite:
+            run.reason = reason
+            return
+        rows = slice(0, row + 1)
+        balance = energy_balance(self.model, run.site, run.q[rows], run.v[rows],
+                                 np.clip(run.tau_cmd[rows], run.tau_lo, run.tau_hi),
+                                 run.f_ext[rows], self.config.dt_s)
+        if balance.numerical:
+            run.reason = (f"{reason}, with {balance.created_j:.3g} J of energy that neither the "
+                          f"initial state, the motors nor the push supplied (energy scale "
+                          f"{balance.scale_j:.3g} J)")
+        else:
+            run.thrown_off = (f"{reason}; its energy is accounted for (the motors and the push "
+                              f"supplied {balance.supplied_j:.3g} J)")
 
     def log(self) -> SimLog:
         """The :class:`SimLog` of the steps completed so far."""

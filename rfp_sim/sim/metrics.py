@@ -21,7 +21,7 @@ class RunSummary:
     steps_planned: int
     steps_completed: int
     duration_s: float
-    diverged: bool
+    diverged: bool  # a numerical failure ended the run
     divergence_reason: str
     max_err_joint_rad: float | None
     rms_err_joint_rad: float | None
@@ -38,6 +38,8 @@ class RunSummary:
     # symmetric limits, see rfp_sim.plan.static_torques.torque_ratio); None without limits or steps
     peak_tau_applied_ratio: list[float] | None = None
     peak_tau_cmd_ratio: list[float] | None = None
+    thrown_off: bool = False  # a physical runaway ended the run (an outcome, not an error)
+    thrown_off_reason: str = ""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -80,4 +82,6 @@ def summarize(log: SimLog, limits: Limits | None = None) -> RunSummary:
         time_outside_exact_s=float((~log.inside_exact).sum() * log.dt_s),
         peak_tau_applied_ratio=_peak_ratio(log.tau_applied, limits),
         peak_tau_cmd_ratio=_peak_ratio(log.tau_cmd, limits),
+        thrown_off=log.thrown_off,
+        thrown_off_reason=log.thrown_off_reason,
     )

@@ -35,11 +35,12 @@ def wilson_interval(failures: int, episodes: int, z: float = Z_95) -> tuple[floa
 
 
 _KINDS = (("EE tracking", "tracking"), ("torque saturated", "saturation"),
-          ("diverged", "diverged"), ("error", "error"))
+          ("thrown off", "thrown off"), ("diverged", "diverged"), ("error", "error"))
 
 
 def _kind(reason: str) -> str:
-    """tracking, saturation, diverged or error (see :mod:`rfp_sim.sim.failure`)."""
+    """tracking, saturation, thrown off (a physical runaway), diverged (numerical) or error
+    (see :mod:`rfp_sim.sim.failure`)."""
     return next((kind for prefix, kind in _KINDS if reason.startswith(prefix)), "other")
 
 

@@ -38,7 +38,8 @@ def main() -> None:
         log = _run(name, lwr, robot_of)
         summary[name] = {"steps_completed": log.steps_completed,
                          "steps_planned": log.steps_planned, "diverged": log.diverged,
-                         "divergence_reason": log.divergence_reason}
+                         "divergence_reason": log.divergence_reason,
+                         "thrown_off_reason": log.thrown_off_reason}
         for key, array in log.arrays().items():
             rows[f"{name}/{key}"] = array[::EVERY]
     (HERE / "sim_reference.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")

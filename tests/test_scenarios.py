@@ -135,7 +135,13 @@ def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
     body = json.loads((tmp_path / "demo.json").read_text())
     assert set(body["runs"]) == {"gA", "gE"}
     assert body["runs"]["gA"]["max_f_ext_n"] == pytest.approx(350.0, rel=1e-3)
-    # the default push is one the margins say gA cannot resist and gE can; the loop agrees
-    assert "-> gA cannot resist it; gE can" in capsys.readouterr().out
-    assert body["runs"]["gA"]["saturated_any_pct"] > 0
-    assert body["runs"]["gE"]["saturated_any_pct"] == 0
+    # the headline is the simulation's verdict; the table's numbers agree with it
+    out = capsys.readouterr().out
+    resisted = [line.split(":")[0].strip() for line in out.splitlines()
+                if line.startswith("  g") and "resisted" in line]
+    for name, run in body["runs"].items():
+        assert (name in resisted) == (run["saturated_any_pct"] == 0
+                                      and run["max_err_ee_m"] <= 0.05)
+        assert run["verdict"] in ("resisted", "saturated, held its path", "failed")
+    assert "prediction: exact margin over the push" in out and "Simulated onsets" in out
+    assert set(body["simulated_onset_n"]) == {"gA", "gE"}

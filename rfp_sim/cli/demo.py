@@ -3,10 +3,12 @@
 Plans (or reuses the plans in the plan cache, :mod:`planners.cache`) torque minimisation g_A
 and the residual-force-polytope ball g_E (N = 10, T = 1 s) on ``kuka_lwr4``, tracks each in
 MuJoCo under the 350 N impulse of §7.3, writes ``demo.rrd`` (both runs side by side) and prints
-the two runs' summaries next to each other, each plan's exact directional margin over the push
-(which plan can resist it), then the same impulse from each side of the robot (0°, 90°, 180°,
-270°; not recorded): share of steps with a saturated joint and time outside the exact
-admissible set.
+the two runs' summaries next to each other with each run's verdict, then the headline
+(:mod:`rfp_sim.cli.demo_verdict`): what the simulation did to each plan, the prediction beside
+it, and the range of peaks over which the simulation shows g_A saturating and g_E not (by
+bisection in MuJoCo); then the same impulse from each side of the robot (0°, 90°, 180°, 270°;
+not recorded): share of steps with a saturated joint, time outside the exact admissible set
+and the verdict.
 
 The default push is along :data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR` (from behind and
 below), the direction ``rfp-sim reproduce`` checks g_A cannot resist and g_E can;
@@ -25,6 +27,8 @@ from rfp_sim.process.files import check_outputs
 from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from rfp_sim.model.robot import Robot
     from rfp_sim.plan.trajectory import Trajectory
     from rfp_sim.sim import RunSummary, SimLog
@@ -56,9 +60,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _demo(args: argparse.Namespace) -> int:
     from planners.tracking import tracking_plan
+    from rfp_sim.cli.demo_verdict import headline, simulated_onset
+    from rfp_sim.disturbance.profiles import Impulse, resolve_direction
     from rfp_sim.experiment.outputs import Run, write_outputs
     from rfp_sim.model.robot import Robot
     from rfp_sim.options.scenario import recording_options
+    from rfp_sim.sim.verdict import judge
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload)
@@ -68,12 +75,21 @@ def _demo(args: argparse.Namespace) -> int:
         print(f"planning {objective} on {robot.name} ...", flush=True)
         traj = plans[objective] = tracking_plan(robot, objective, use_cache=not args.no_cache)
         runs.append(Run(objective, _push(robot, traj, direction, args.peak), traj))
+    u = resolve_direction(direction)
+    impulse = Impulse()
+    print("bisecting the simulated saturation onsets ...", flush=True)
+    onsets = {name: simulated_onset(robot, traj, u, impulse.center_s, impulse.width_s2)
+              for name, traj in plans.items()}
     context = {"scenario": "demo", "robot": robot.name, "payload_kg": args.payload,
                "impulse_peak_n": args.peak,
-               "direction": direction if isinstance(direction, float) else list(direction)}
+               "direction": direction if isinstance(direction, float) else list(direction),
+               "simulated_onset_n": {name: o.onset_n if o.found else None
+                                     for name, o in onsets.items()}}
     code = write_outputs(robot, runs, context, metrics=args.metrics, rrd=args.rrd,
                          recording=recording_options(args))
-    print(_who_resists(robot, plans, direction, args.peak))
+    verdicts = {run.name: judge(run.log, robot.limits.q_min, robot.limits.q_max)
+                for run in runs}
+    print(headline(args.peak, u, verdicts, _margins(robot, plans, u), onsets))
     print(_sides_table(robot, plans, args.peak))
     print(f"wrote {args.rrd} — open it with: rerun {args.rrd}")
     return code
@@ -97,37 +113,40 @@ def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
                     SimConfig())
 
 
-def _who_resists(robot: Robot, plans: dict[str, Trajectory],
-                 direction: float | tuple[float, ...], peak_n: float) -> str:
-    """Each plan's exact directional margin over the impulse [N] and which plans resist it."""
-    from rfp_sim.disturbance.profiles import Impulse, resolve_direction
+def _margins(robot: Robot, plans: dict[str, Trajectory], u: np.ndarray) -> dict[str, float]:
+    """Each plan's exact directional margin over the impulse along ``u`` at the reference [N]
+    (the static prediction of its onset)."""
+    from rfp_sim.disturbance.profiles import Impulse
     from rfp_sim.reproduce.onset_validation import window_prediction
     from rfp_sim.validation.pushes import ImpulsePush
 
-    u = resolve_direction(direction)
     center = Impulse().center_s
-    margin = {name: window_prediction(robot, traj, u, ImpulsePush(), center)[0]
-              for name, traj in plans.items()}
-    can = [name for name, m in margin.items() if m >= peak_n]
-    cannot = [name for name in margin if name not in can]
-    says = "; ".join(part for part in (f"{', '.join(cannot)} cannot resist it" if cannot else "",
-                                       f"{', '.join(can)} can" if can else "") if part)
-    return (f"\n{peak_n:g} N impulse along ({', '.join(f'{x:.2f}' for x in u)}): exact margin "
-            "over the push " + ", ".join(f"{n} {m:.0f} N" for n, m in margin.items())
-            + f" -> {says}")
+    return {name: window_prediction(robot, traj, u, ImpulsePush(), center)[0]
+            for name, traj in plans.items()}
 
 
 def _sides_table(robot: Robot, plans: dict[str, Trajectory], peak_n: float) -> str:
-    """The impulse from each side: % steps saturated / time outside the admissible set [s]."""
+    """The impulse from each side: % steps saturated, time outside the admissible set [s] and
+    the simulated verdict (:mod:`rfp_sim.sim.verdict`)."""
     from rfp_sim.sim import summarize
+    from rfp_sim.sim.verdict import judge
 
+    width = 32
     lines = [f"\n{peak_n:g} N impulse from each side: % of steps with a saturated joint, "
-             "time outside the exact admissible set [s]",
-             f"{'from':<14}" + "".join(f"{name:>20}" for name in plans)]
+             "time outside the exact admissible set [s], simulated verdict",
+             f"{'from':<8}" + "".join(f"{name:>{width}}" for name in plans)]
     for side in SIDES_DEG:
-        summaries: list[RunSummary] = [summarize(_push(robot, traj, side, peak_n))
-                                       for traj in plans.values()]
-        cells = [f"{s.saturated_any_pct:9.1f}% {s.time_outside_exact_s:7.3f} s"
-                 for s in summaries]
-        lines.append(f"{side:5.0f}°{'':8}" + "".join(f"{c:>20}" for c in cells))
+        logs: list[SimLog] = [_push(robot, traj, side, peak_n) for traj in plans.values()]
+        cells = []
+        for log in logs:
+            s: RunSummary = summarize(log)
+            verdict = judge(log, robot.limits.q_min, robot.limits.q_max).outcome
+            cells.append(f"{s.saturated_any_pct:5.1f}% {s.time_outside_exact_s:6.3f} s "
+                         f"{_SHORT[verdict]:>9}")
+        lines.append(f"{side:5.0f}°  " + "".join(f"{c:>{width}}" for c in cells))
     return "\n".join(lines)
+
+
+#: The verdicts in a table cell.
+_SHORT = {"resisted": "resisted", "saturated, held its path": "held", "failed": "failed",
+          "diverged": "diverged"}

@@ -5,10 +5,10 @@ Verdict rule (the demo, ``rfp-sim scenario``, the recordings' status text):
 - **diverged** — the simulation failed numerically (NaN, a state MuJoCo rejected, energy that
   nothing supplied; :mod:`rfp_sim.sim.loop`): no physical verdict.
 - **failed** — the run met a failure of :class:`~rfp_sim.sim.failure.FailureCriteria` (the EE
-  tracking error above its bound, a joint saturated for its bound in a row, or the arm thrown
-  off its path by a runaway); with its reason and instant. **Thrown off its path** is the
-  failure by tracking error or runaway; **recovered** says that the EE error was back within
-  the bound at the end of a completed run.
+  tracking error above its bound, a joint saturated for its bound in a row, or a runaway);
+  with the first failure's reason and instant. It was **thrown off its path** if the EE error
+  exceeded the bound at any step or a runaway stopped it; **recovered** says that the EE error
+  was back within the bound at the end of a completed run.
 - **resisted** — no joint saturated and the EE error stayed within the bound.
 - **saturated, held its path** — some joint saturated but the run did not fail.
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rfp_sim.sim.failure import Failure, FailureCriteria, FailureMonitor
+from rfp_sim.sim.failure import Failure, FailureCriteria, FailureMonitor, above
 from rfp_sim.sim.log import SimLog
 
 RESISTED, HELD, FAILED, DIVERGED = "resisted", "saturated, held its path", "failed", "diverged"
@@ -69,15 +69,29 @@ class RunVerdict:
         if self.outcome == DIVERGED:
             return f"diverged (numerical failure: {self.divergence_reason})"
         if self.outcome == FAILED and self.failure is not None:
-            what = "thrown off its path" if self.thrown_off else "failed"
-            tail = "; recovered by the end" if self.recovered else ""
-            return f"{what} at t = {self.failure_s:.3f} s ({self.failure.reason}){tail}"
+            first = f"first failure at t = {self.failure_s:.3f} s: {self.failure.reason}"
+            if not self.thrown_off:
+                return f"failed ({first}); {self._error()}"
+            how = (f"a runaway stopped the run ({self.thrown_off_reason.split(';')[0]})"
+                   if self.thrown_off_reason else self._error())
+            back = (f", back within {self.criteria.max_err_ee_m * 1e3:g} mm by the end"
+                    if self.recovered else "")
+            return f"thrown off its path: {how}{back}; {first}"
         if self.outcome == HELD:
             return (f"saturated ({_joints(self.first_saturated_joints)} first at "
                     f"t = {self.first_saturation_s:.3f} s, {self.saturated_s:.3f} s in all), "
                     "held its path")
         return "resisted: no joint saturated, EE error within " \
                f"{self.criteria.max_err_ee_m * 1e3:g} mm"
+
+    def _error(self) -> str:
+        """The peak EE error against the bound, e.g. ``EE error up to 87.4 mm (bound 50 mm)``."""
+        if self.peak_err_ee_m is None:
+            return "no EE error logged"
+        peak, bound = self.peak_err_ee_m * 1e3, self.criteria.max_err_ee_m * 1e3
+        if peak > bound:
+            return f"EE error up to {above(peak, bound, 'mm')}"
+        return f"EE error up to {peak:.1f} mm (bound {bound:g} mm)"
 
     def lines(self) -> list[str]:
         """The verdict and each fact, one per line."""
@@ -136,8 +150,7 @@ def judge(log: SimLog, q_min: np.ndarray, q_max: np.ndarray,
     err = log.err_ee_m
     k_peak = int(np.nanargmax(err)) if err.size and np.isfinite(err).any() else None
     completed = log.steps_completed == log.steps_planned
-    thrown = failure is not None and not failure.reason.startswith(("torque saturated",
-                                                                    "diverged"))
+    thrown = log.thrown_off or (k_peak is not None and err[k_peak] > criteria.max_err_ee_m)
     if log.diverged:
         outcome = DIVERGED
     elif failure is not None:
@@ -149,7 +162,7 @@ def judge(log: SimLog, q_min: np.ndarray, q_max: np.ndarray,
     return RunVerdict(
         outcome=outcome, criteria=criteria, failure=failure,
         failure_s=float(t[0] + failure.step * dt) if failure and len(t) else None,
-        thrown_off=thrown and outcome == FAILED,
+        thrown_off=thrown and outcome == FAILED,  # an EE error above the bound is a failure
         recovered=(outcome == FAILED and completed and bool(err.size)
                    and bool(err[-1] <= criteria.max_err_ee_m)),
         divergence_reason=log.divergence_reason, thrown_off_reason=log.thrown_off_reason,

@@ -1,6 +1,7 @@
 """PNG plots of a study (matplotlib, no display needed).
 
-- ``failure_rate.png`` — failure rate per trajectory with its 95 % Wilson interval.
+- ``failure_rate.png`` — failure rate per trajectory, with its 95 % Wilson interval where its
+  episodes vary with their seed (:mod:`rfp_sim.study.summary`).
 - ``sweep_polar.png`` — for an impulse sweep over ``direction`` and ``peak``: per trajectory, the
   smallest failing peak [N] in each direction (hollow markers at the largest peak tried where
   none failed) beside the polytope's prediction, the directional margin of the exact admissible
@@ -36,15 +37,19 @@ def failure_rate_plot(summary: Mapping[str, Mapping[str, Any]], path: Path) -> P
 
     labels = list(summary)
     rate = np.array([summary[k]["failure_rate"] for k in labels], dtype=float)
-    ci = np.array([summary[k]["failure_rate_ci95"] for k in labels], dtype=float)  # (T, 2)
+    ci = np.array([summary[k]["failure_rate_ci95"] or (np.nan, np.nan) for k in labels],
+                  dtype=float)  # (T, 2); NaN where the rate is a value, not an estimate
     fig, ax = plt.subplots(figsize=(max(4.0, 1.2 * len(labels) + 2), 3.6))
     x = np.arange(len(labels))
     ax.bar(x, 100 * rate, color="#4c72b0")
-    ax.errorbar(x, 100 * rate, yerr=100 * np.abs(np.stack([rate - ci[:, 0], ci[:, 1] - rate])),
-                fmt="none", ecolor="black", capsize=5)
+    has = np.isfinite(ci[:, 0])
+    if has.any():
+        ax.errorbar(x[has], 100 * rate[has],
+                    yerr=100 * np.abs(np.stack([rate - ci[:, 0], ci[:, 1] - rate]))[:, has],
+                    fmt="none", ecolor="black", capsize=5)
     ax.set_xticks(x, [f"{k}\n(n={summary[k]['episodes']})" for k in labels])
     ax.set_ylim(0, 100)
-    ax.set_ylabel("failure rate [%] (95 % Wilson interval)")
+    ax.set_ylabel("failure rate [%]\n(whiskers: 95 % Wilson, seeded runs)")
     ax.set_title("Episodes failed per trajectory")
     fig.tight_layout()
     return _save(fig, path)

@@ -34,7 +34,7 @@ from rfp_sim.study.prediction import predicted_peak_n
 from rfp_sim.study.rows import to_table
 from rfp_sim.study.spec import StudySpec, TrajectorySource, check_axes, check_counts
 from rfp_sim.study.store import StudyStore
-from rfp_sim.study.summary import per_trajectory
+from rfp_sim.study.summary import per_trajectory, seeded_settings
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -131,7 +131,7 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
 def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Table:
     """Parquet, CSV, summary JSON and plots of the rows in ``table``."""
     store.write_tables(table)
-    summary = per_trajectory(table) if table.num_rows else {}
+    summary = per_trajectory(table, seeded_settings(spec)) if table.num_rows else {}
     total = len(spec.tasks())
     record: dict[str, Any] = {"episodes_total": total, "episodes_finished": table.num_rows,
                               "complete": table.num_rows == total, "study": spec.describe(),

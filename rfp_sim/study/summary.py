@@ -1,23 +1,39 @@
-r"""Per-trajectory aggregates of a study table.
+r"""Per-trajectory aggregates of a study table, with intervals only where episodes vary.
 
-For each trajectory: episodes, failures and the failure rate p̂ = failures / episodes with its
-95 % Wilson score interval
+An episode's only randomness is its seeded disturbance draw (the plant, controller and loop
+are deterministic). A setting (cell of the sweep grid) whose disturbance does not vary with the
+seed (:func:`seeded_variation`: an impulse, a step, a constant) gives identical replicates: its
+failure rate is a value, 0 or 1, and no interval is reported. Where the disturbance is random,
+the replicates are independent Bernoulli trials and the cell's failure rate
+p̂ = failures / episodes gets its 95 % Wilson score interval
 
 .. math:: \frac{\hat p + \frac{z^2}{2N} \pm z\sqrt{\frac{\hat p(1-\hat p)}{N}
           + \frac{z^2}{4N^2}}}{1 + \frac{z^2}{N}}, \qquad z = 1.96,
 
-(which stays inside [0, 1] and is not empty at p̂ = 0 or 1, unlike the normal approximation);
-the saturation rate (share of episodes in which some joint saturated) and the mean % of steps
-saturated; quantiles (50, 90, 99 %) of the max EE tracking error; the smallest exact margin.
+(which stays inside [0, 1] and is not empty at p̂ = 0 or 1, unlike the normal approximation).
+
+For each trajectory: episodes, failures and the failure rate over all its episodes — with the
+cell's interval when the study has one cell with seeded variation; over a sweep the rate is the
+share of the grid's episodes that failed, a description of the grid rather than an estimate,
+so it has none — and ``failure_rate_interval`` says which; ``cells``, per setting, the same
+with each cell's own interval; the failure kinds (a push that throws the arm off its path is a
+failure; ``diverged`` is a numerical failure of the simulation); the saturation rate (share of
+episodes in which some joint saturated) and the mean % of steps saturated; quantiles (50, 90,
+99 %) of the max EE tracking error; the smallest exact margin.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
+
+if TYPE_CHECKING:
+    from rfp_sim.disturbance.specs import DisturbanceSpec
+    from rfp_sim.study.spec import StudySpec
 
 Z_95 = 1.959963984540054  # standard normal quantile at 0.975
 QUANTILES = (0.5, 0.9, 0.99)
@@ -48,8 +64,44 @@ def _finite(values: np.ndarray) -> np.ndarray:
     return values[np.isfinite(values)]
 
 
-def per_trajectory(table: pa.Table) -> dict[str, dict[str, Any]]:
-    """The aggregates above, by trajectory label (in the table's order)."""
+#: Samples per second of the force histories :func:`seeded_variation` compares.
+_VARIATION_HZ = 1000.0
+
+
+def seeded_variation(disturbance: DisturbanceSpec, duration_s: float) -> bool:
+    """Whether episodes of ``disturbance`` over ``duration_s`` [s] vary with their seed: two
+    draws from different seeds give different force histories on a 1 ms grid."""
+    t = np.arange(0.0, duration_s, 1.0 / _VARIATION_HZ)
+    draws = [disturbance.draw(np.random.default_rng(seed), duration_s) for seed in (1, 2)]
+    if draws[0] is None or draws[1] is None:
+        return False
+    return not np.array_equal(draws[0].force_world(t), draws[1].force_world(t))
+
+
+def seeded_settings(spec: StudySpec) -> dict[int, bool]:
+    """:func:`seeded_variation` of each setting index of ``spec`` (its first trajectory's
+    duration; every trajectory of a setting shares its disturbance)."""
+    out: dict[int, bool] = {}
+    for task in spec.tasks():
+        if task.setting not in out:
+            duration = spec.trajectories[0].trajectory.duration
+            out[task.setting] = seeded_variation(task.disturbance, duration)
+    return out
+
+
+def _rate(failed: np.ndarray, seeded: bool) -> dict[str, Any]:
+    """Episodes, failures, rate and (seeded only) its Wilson interval of one cell."""
+    n, k = len(failed), int(failed.sum())
+    return {"episodes": n, "failures": k, "failure_rate": k / n if n else float("nan"),
+            "deterministic": not seeded,
+            "failure_rate_ci95": list(wilson_interval(k, n)) if seeded and n else None}
+
+
+def per_trajectory(table: pa.Table, seeded: Mapping[int, bool] | None = None
+                   ) -> dict[str, dict[str, Any]]:
+    """The aggregates above, by trajectory label (in the table's order). ``seeded`` maps each
+    setting index to whether its episodes vary with the seed (:func:`seeded_settings`); None
+    treats every setting as seeded."""
     cols = table.to_pydict()
     labels = list(dict.fromkeys(cols["trajectory"]))
     out: dict[str, dict[str, Any]] = {}
@@ -59,16 +111,34 @@ def per_trajectory(table: pa.Table) -> dict[str, dict[str, Any]]:
         sat = np.array([cols["saturated_pct"][i] for i in idx], dtype=float)
         err = _finite(np.array([cols["max_err_ee_m"][i] for i in idx], dtype=float))
         margin = _finite(np.array([cols["min_margin_exact_n"][i] for i in idx], dtype=float))
-        low, high = wilson_interval(int(failed.sum()), len(idx))
+        settings = [int(cols["setting"][i]) for i in idx]
+        cells = {s: _rate(failed[[j for j, x in enumerate(settings) if x == s]],
+                          True if seeded is None else seeded.get(s, True))
+                 for s in dict.fromkeys(settings)}
+        whole = _rate(failed, True)
+        if len(cells) == 1:
+            (cell,) = cells.values()
+            whole["failure_rate_ci95"], whole["deterministic"] = (cell["failure_rate_ci95"],
+                                                                 cell["deterministic"])
+            interval = (f"Wilson 95 % over {cell['episodes']} seeded replicates"
+                        if cell["failure_rate_ci95"] is not None else
+                        "none: the episodes are deterministic (the disturbance does not vary "
+                        "with the seed), so the rate is a value, not an estimate")
+        else:
+            whole["failure_rate_ci95"], whole["deterministic"] = None, all(
+                c["deterministic"] for c in cells.values())
+            interval = (f"none: the rate pools the {len(cells)} settings of the sweep; each "
+                        "cell has its own (Wilson 95 % over its seeded replicates, none where "
+                        "they are deterministic)")
         reasons: dict[str, int] = {}
         for i in idx:
             reason = _kind(str(cols["failure_reason"][i])) if cols["failed"][i] else ""
             if reason:
                 reasons[reason] = reasons.get(reason, 0) + 1
         out[label] = {
-            "episodes": len(idx), "failures": int(failed.sum()),
-            "failure_rate": float(failed.mean()) if idx else float("nan"),
-            "failure_rate_ci95": [low, high], "failure_kinds": reasons,
+            **whole, "failure_rate_interval": interval,
+            "cells": [{"setting": s, **c} for s, c in cells.items()],
+            "failure_kinds": reasons,
             "saturation_rate": float(np.mean(_finite(sat) > 0)) if _finite(sat).size else None,
             "saturated_pct_mean": float(np.mean(_finite(sat))) if _finite(sat).size else None,
             "max_err_ee_m_quantiles": {f"q{round(q * 100)}": float(np.quantile(err, q))

@@ -117,7 +117,7 @@ def test_wrong_shapes_and_arguments():
         largest_ball(np.eye(4), None, LO, HI)
     with pytest.raises(PolytopeError, match="J must be"):
         largest_ball(np.zeros(4), None, LO, HI)
-    with pytest.raises(PolytopeError, match="tau_min > tau_max at joints \\[1\\]"):
+    with pytest.raises(PolytopeError, match="tau_min > tau_max at joints \\[2\\]"):  # index 1
         largest_ball(J, None, LO, np.array([10.0, -11.0, 10.0, 10.0]))
     with pytest.raises(PolytopeError, match="valid methods: \\['exact', 'pinv'\\]"):
         largest_ball(J, None, LO, HI, "vertex")

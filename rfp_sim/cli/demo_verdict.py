@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
+from rfp_sim.sim.shown import shown_pair
 
 if TYPE_CHECKING:
     from rfp_sim.model.robot import Robot
@@ -94,6 +95,7 @@ def headline(peak_n: float, u: np.ndarray, verdicts: Mapping[str, RunVerdict],
     for name, verdict in verdicts.items():
         margin, onset = margins[name], onsets[name]
         says = "saturates" if margin < peak_n else "does not saturate"
+        margin_text, peak_text = shown_pair(margin, peak_n)
         if onset.found:
             rel = margin / onset.onset_n - 1.0
             side = "optimistic" if rel > 0 else "conservative"
@@ -103,7 +105,7 @@ def headline(peak_n: float, u: np.ndarray, verdicts: Mapping[str, RunVerdict],
             error = f"; no simulated onset ({onset.problem})"
         lines += [f"  {name}: {verdict.headline()}",
                   f"  {' ' * len(name)}  prediction: exact margin over the push at the "
-                  f"reference {margin:.0f} N -> {says} at {peak_n:g} N{error}"]
+                  f"reference {margin_text} N -> {says} at {peak_text} N{error}"]
     names = list(verdicts)[:2]
     span = separating_range(onsets)
     bisect = f"bisection in MuJoCo to {100 * ONSET_RTOL:g} %"

@@ -44,7 +44,7 @@ def check_limits(tau_min: object, tau_max: object, n: int) -> tuple[np.ndarray, 
     bad = np.flatnonzero(lower > upper)
     if bad.size:
         raise PolytopeError(
-            f"tau_min > tau_max at joints {bad.tolist()}: "
+            f"tau_min > tau_max at joints {(bad + 1).tolist()} (counted from 1): "
             f"{lower[bad].tolist()} > {upper[bad].tolist()}"
         )
     return lower, upper

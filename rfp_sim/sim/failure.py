@@ -24,6 +24,7 @@ import numpy as np
 
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim.log import SimLog
+from rfp_sim.sim.shown import shown_pair
 
 
 @dataclass(frozen=True)
@@ -108,11 +109,8 @@ def above(value: float, bound: float, unit: str) -> str:
     50 mm")."""
     if not np.isfinite(value):
         return f"{value} {unit} (not finite), bound {bound:.3g} {unit}"
-    for digits in range(3, 17):
-        shown, limit = f"{value:.{digits}g}", f"{bound:.{digits}g}"
-        if float(shown) > float(limit):
-            return f"{shown} {unit} above {limit} {unit}"
-    return f"{value!r} {unit} above {bound!r} {unit}"
+    shown, limit = shown_pair(value, bound)
+    return f"{shown} {unit} above {limit} {unit}"
 
 
 def _streaks(flags: np.ndarray, carry: int) -> np.ndarray:

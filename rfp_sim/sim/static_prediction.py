@@ -19,6 +19,7 @@ import numpy as np
 from rfp_sim.model.robot import Robot
 from rfp_sim.polytope import directional_margin
 from rfp_sim.sim.log import SimLog
+from rfp_sim.sim.shown import shown_pair
 
 
 class StaticPrediction(NamedTuple):
@@ -33,9 +34,11 @@ class StaticPrediction(NamedTuple):
     def text(self) -> str:
         """``prediction (static ...): ...`` — labelled as a prediction."""
         says = "saturates" if self.saturates else "does not saturate"
+        force, margin = shown_pair(self.force_n, self.margin_n)
+        ratio, _ = shown_pair(self.push_ratio, 1.0)
         return (f"prediction (static: exact admissible set at the reference): {says} — "
-                f"|f| = {self.force_n:.0f} N against a margin of {self.margin_n:.0f} N along it "
-                f"at t = {self.at_s:.3f} s ({self.push_ratio:.3g} x; predicted onset at "
+                f"|f| = {force} N against a margin of {margin} N along it at "
+                f"t = {self.at_s:.3f} s ({ratio} x; predicted onset at "
                 f"{1.0 / self.push_ratio:.3g} x this push)")
 
 

@@ -93,7 +93,7 @@ def test_torque_limit_scale_throws_the_arm_off_its_path_as_an_outcome():
     env.reset(seed=0)
     *_, terminated, truncated, info = env.step(np.ones(7, dtype=np.float32))
     assert terminated and not truncated and not info["diverged"]
-    assert info["failure_reason"].startswith("arm thrown off its path: runaway joint speed")
+    assert info["failure_reason"].startswith("thrown off its path: runaway joint speed")
     v = env.parts.loop.current().v[info["failure_step"]]  # (n,) [rad/s]
     bound = env.parts.loop.speed_bound_rad_s
     assert np.all(np.isfinite(v)) and np.any(np.abs(v) > bound)

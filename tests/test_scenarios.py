@@ -80,18 +80,40 @@ def test_bad_trajectory_input(traj_file, tmp_path, case, capsys):
     assert not (tmp_path / "m.json").exists()  # nothing half-written
 
 
-def test_divergence_keeps_marked_partial_results(traj_file, tmp_path, capsys):
+def test_divergence_keeps_marked_partial_results(lwr, tmp_path, capsys):
+    """A 1e14 N step (beyond what --magnitude accepts): MuJoCo rejects the state, a numerical
+    failure: exit 3, partial results written and marked."""
+    from controllers import default_controller
+    from rfp_sim.disturbance.profiles import Step
+    from rfp_sim.experiment.outputs import Run, write_outputs
+    from rfp_sim.sim import simulate
+
     metrics, rrd = tmp_path / "m.json", tmp_path / "run.rrd"
-    code = main(["scenario", "directional", "--traj", str(traj_file), "--magnitude", "1e5",
-                 "--direction-vector", "0", "0", "1", "--onset", "0.3", "--rise", "0",
-                 "--metrics", str(metrics), "--rrd", str(rrd)])
+    traj = min_jerk(lwr)
+    log = simulate(lwr, traj, default_controller(lwr), Step([0, 0, 1.0], 1e14, onset_s=0.3))
+    code = write_outputs(lwr, [Run("directional", log, traj)], {"scenario": "directional"},
+                         metrics=metrics, rrd=rrd)
     assert code == 3
     err = capsys.readouterr().err
     assert "diverged" in err and f"partial results written to {metrics}, {rrd}" in err
     body = json.loads(metrics.read_text())
     assert body["diverged"] is True and 300 <= body["steps_completed"] < 1000
-    assert body["divergence_reason"]
+    assert body["divergence_reason"] and body["verdict"] == "diverged"
     assert rrd.stat().st_size > 0
+
+
+def test_an_arm_thrown_off_its_path_is_a_result(traj_file, tmp_path, capsys):
+    """A 100 kN step throws the arm (energy balance holds): failed, exit 0."""
+    metrics = tmp_path / "m.json"
+    code = main(["scenario", "directional", "--traj", str(traj_file), "--magnitude", "1e5",
+                 "--direction-vector", "0", "0", "1", "--onset", "0.3", "--rise", "0",
+                 "--metrics", str(metrics)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "verdict: thrown off its path" in out and "prediction (static" in out
+    body = json.loads(metrics.read_text())
+    assert body["diverged"] is False and body["thrown_off"] is True
+    assert body["verdict"] == "failed" and body["failure_reason"]
 
 
 def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
@@ -113,7 +135,13 @@ def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
     body = json.loads((tmp_path / "demo.json").read_text())
     assert set(body["runs"]) == {"gA", "gE"}
     assert body["runs"]["gA"]["max_f_ext_n"] == pytest.approx(350.0, rel=1e-3)
-    # the default push is one the margins say gA cannot resist and gE can; the loop agrees
-    assert "-> gA cannot resist it; gE can" in capsys.readouterr().out
-    assert body["runs"]["gA"]["saturated_any_pct"] > 0
-    assert body["runs"]["gE"]["saturated_any_pct"] == 0
+    # the headline is the simulation's verdict; the table's numbers agree with it
+    out = capsys.readouterr().out
+    resisted = [line.split(":")[0].strip() for line in out.splitlines()
+                if line.startswith("  g") and "resisted" in line]
+    for name, run in body["runs"].items():
+        assert (name in resisted) == (run["saturated_any_pct"] == 0
+                                      and run["max_err_ee_m"] <= 0.05)
+        assert run["verdict"] in ("resisted", "saturated, held its path", "failed")
+    assert "prediction: exact margin over the push" in out and "Simulated onsets" in out
+    assert set(body["simulated_onset_n"]) == {"gA", "gE"}

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import StateMargins, state_margins
+from rfp_sim.plan.node_times import snap_to_nodes
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import TorqueLimits
@@ -56,18 +57,24 @@ class RunBuffers:
     observed: int = -1  # last row whose step 1 ran
     pushed_last: bool = False
     reason: str = ""  # why the run diverged ("" if it did not)
-    runaway: bool = False  # it stopped on a finite joint speed beyond the bound (row k - 1)
+    thrown_off: str = ""  # why the run stopped as thrown off its path ("" if it did not)
 
     @property
     def diverged(self) -> bool:
         return bool(self.reason)
+
+    @property
+    def stopped(self) -> bool:
+        """The run ended before its planned steps (diverged or thrown off its path)."""
+        return bool(self.reason or self.thrown_off)
 
     @classmethod
     def allocate(cls, robot: Robot, model: mujoco.MjModel, data: mujoco.MjData,
                  trajectory: Trajectory, t: np.ndarray, f_ext: np.ndarray, config: SimConfig,
                  limits: TorqueLimits) -> RunBuffers:
         rows, n, dt = t.shape[0], robot.nq, config.dt_s
-        q_ref, v_ref, a_ref = trajectory.sample(t)  # (K+1, n) each
+        # a step time that is a node up to rounding samples the interval starting there
+        q_ref, v_ref, a_ref = trajectory.sample(snap_to_nodes(t, trajectory.t))  # (K+1, n) each
         v_ctrl = v_ref if config.integrator_consistent_reference is False else \
             trajectory.sample(t - 0.5 * dt).v  # see "Reference timing" in rfp_sim.sim.loop
         act = robot.actuator_ids
@@ -118,6 +125,7 @@ class RunBuffers:
             directional_margin_pinv_n=margins.directional_margin_pinv_n, dt_s=dt,
             steps_planned=steps_planned,
             steps_completed=done, diverged=self.diverged, divergence_reason=self.reason,
+            thrown_off_reason=self.thrown_off,
         )
 
 

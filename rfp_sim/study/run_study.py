@@ -44,7 +44,7 @@ from rfp_sim.study.spec import (
     check_size,
 )
 from rfp_sim.study.store import StudyStore, study_folder
-from rfp_sim.study.summary import per_trajectory
+from rfp_sim.study.summary import per_trajectory, seeded_settings
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -176,7 +176,7 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
 def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Table:
     """Parquet, CSV, summary JSON and plots of the rows in ``table``."""
     store.write_tables(table)
-    summary = per_trajectory(table) if table.num_rows else {}
+    summary = per_trajectory(table, seeded_settings(spec)) if table.num_rows else {}
     total = spec.task_count
     record: dict[str, Any] = {"episodes_total": total, "episodes_finished": table.num_rows,
                               "complete": table.num_rows == total, "study": spec.describe(),

@@ -30,13 +30,13 @@ quasi-static prediction; the pinv zonotope contains the exact set and over-predi
 
 from __future__ import annotations
 
-import multiprocessing
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.process.worker_pool import worker_pool
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
@@ -147,9 +147,7 @@ def _run_all(ctx: Context, todo: list[Probe]) -> list[Outcome]:
             ctx.progress(f"bisection {i + 1}/{len(todo)}")
             results.append(run_probe(probe))
         return results
-    methods = multiprocessing.get_all_start_methods()
-    mp = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with mp.Pool(min(ctx.workers, len(todo))) as pool:
+    with worker_pool(min(ctx.workers, len(todo))) as pool:
         results = []
         for i, res in enumerate(pool.imap(run_probe, todo)):
             ctx.progress(f"bisection {i + 1}/{len(todo)}")

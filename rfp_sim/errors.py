@@ -57,5 +57,13 @@ class SimulationError(RfpSimError):
     """The simulation diverged or was configured inconsistently."""
 
 
+class ResumableError(RfpSimError):
+    """The run stopped for a reason outside it (a lost Dask scheduler): what finished is
+    kept, and the same command resumes. The command line exits with :attr:`exit_code`."""
+
+    #: EX_TEMPFAIL of sysexits.h: a temporary failure, the user is invited to retry.
+    exit_code = 75
+
+
 class RfpSimWarning(UserWarning):
     """Something the user should know that does not stop the run (the CLI prints one line)."""

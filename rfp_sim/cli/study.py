@@ -16,7 +16,6 @@ from rfp_sim.options import argtypes
 
 MAX_EPISODES = 1_000_000
 MAX_SWEEP_VALUES = 100_000
-EXIT_INTERRUPTED = 130
 
 
 def key_value(text: str) -> tuple[str, float]:
@@ -99,13 +98,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--dask-local", type=argtypes.count(1024), metavar="K",
                        help="run on a new Dask LocalCluster of K workers")
     where.add_argument("--dask-scheduler", metavar="ADDR",
-                       help="run on the Dask scheduler at ADDR (tcp://HOST:8786)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+                       help="run on the Dask scheduler at ADDR (tcp://HOST:8786) or of a "
+                       "scheduler file (dask scheduler --scheduler-file FILE); see "
+                       "docs/studies.md")
+    p.add_argument("--dask-timeout", type=argtypes.positive, default=None, metavar="S",
+                   help="seconds to wait for the Dask scheduler to answer (default "
+                   "5; more for a slow or distant cluster)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no Dask log lines")
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    from rfp_sim.process.interrupts import arrived
     from rfp_sim.study.run_study import StudyInterrupted, backend_for, execute, make_spec
 
     settings = {"payload_kg": args.payload, "unknown_payload": args.unknown_payload,
@@ -117,16 +122,22 @@ def _run(args: argparse.Namespace) -> int:
     sweep = dict(args.sweep)
     if len(sweep) != len(args.sweep):
         raise_error("--sweep: a key is given twice")
+    if args.dask_timeout is not None and args.dask_scheduler is None:
+        raise_error("--dask-timeout: only with --dask-scheduler")
+    dask = {} if args.dask_timeout is None else {"dask_timeout_s": args.dask_timeout}
+    backend = backend_for(args.workers, args.dask_local, args.dask_scheduler, quiet=args.quiet,
+                          **dask)
+    backend.check()  # an unreachable scheduler fails in seconds, before any plan is made
     spec = make_spec(trajectories=args.traj, objectives=args.objective,
                      disturbance=args.disturbance, params=dict(args.set), sweep=sweep,
                      episodes=args.episodes, seed=args.seed, **settings)
-    backend = backend_for(args.workers, args.dask_local, args.dask_scheduler)
     try:
         table = execute(spec, args.out, backend, quiet=args.quiet)
     except StudyInterrupted as stop:
-        print(f"rfp-sim study: interrupted: {stop.finished} of {stop.total} episodes finished "
+        signum, word = arrived()
+        print(f"rfp-sim study: {word}: {stop.finished} of {stop.total} episodes finished "
               f"and written to {args.out}; run the same command to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return 128 + signum
     if not args.quiet:
         failed = sum(bool(x) for x in table.column("failed").to_pylist())
         print(f"{table.num_rows} episodes, {failed} failed; results in {args.out}",

@@ -1,7 +1,8 @@
 """How a command line ends: one line for an error, an interrupt or a termination, never a traceback.
 
 :func:`guarded` runs a command: an :class:`~rfp_sim.errors.RfpSimError` prints
-``PROG: error: MESSAGE`` and gives exit code 2; Ctrl-C (SIGINT) or SIGTERM print
+``PROG: error: MESSAGE`` and gives exit code 2 (75 for a
+:class:`~rfp_sim.errors.ResumableError`); Ctrl-C (SIGINT) or SIGTERM print
 ``PROG: interrupted`` / ``PROG: terminated`` and give 128 + the signal number (130, 143). Both
 signals raise :class:`Interrupted` (a ``KeyboardInterrupt``) in the running code, so every
 ``finally`` and :func:`rfp_sim.process.files.atomic_path` clean-up runs and no temporary file is
@@ -64,6 +65,14 @@ def _handler(signum: int, frame: FrameType | None) -> None:
     os._exit(128 + signum)  # still importing: nothing to clean up, no frame to unwind
 
 
+def arrived() -> tuple[int, str]:
+    """The signal that arrived under :func:`guarded` and its word (``interrupted`` for SIGINT,
+    ``terminated`` for SIGTERM); ``(SIGINT, "interrupted")`` if none did (a
+    ``KeyboardInterrupt`` raised by Python's own handler, or in a library user's process)."""
+    signum = int(_state["signal"]) or int(signal.SIGINT)
+    return signum, _word(signum)
+
+
 def handlers_installed() -> bool:
     """Whether :func:`install` has run in this process."""
     return signal.getsignal(signal.SIGTERM) is _handler
@@ -108,15 +117,49 @@ def _silence_stdout() -> None:
         pass
 
 
+def _unraisable(hook: Callable[[sys.UnraisableHookArgs], object]
+                ) -> Callable[[sys.UnraisableHookArgs], object]:
+    """A ``sys.unraisablehook`` that drops an :class:`Interrupted` Python could not raise.
+
+    The handler raises at whatever bytecode runs when the signal arrives; inside a
+    ``__del__``, a weakref callback or a finaliser Python cannot propagate it and would print
+    "Exception ignored in ..." with a traceback. Instead the signal is sent again a moment
+    later, so that it raises in the command's own code; anything else goes to ``hook``.
+    """
+    def drop_interrupt(args: sys.UnraisableHookArgs) -> object:
+        if args.exc_type is not None and issubclass(args.exc_type, Interrupted):
+            signum = int(getattr(args.exc_value, "signum", signal.SIGINT))
+            again = threading.Timer(_RESEND_AFTER_S, _resend, (signum,))
+            again.daemon = True
+            again.start()
+            return None
+        return hook(args)
+
+    return drop_interrupt
+
+
+#: Delay before an interrupt swallowed by a finaliser is sent again [s] (:func:`_unraisable`).
+_RESEND_AFTER_S = 0.05
+
+
+def _resend(signum: int) -> None:
+    """Send ``signum`` to this process again, unless the command has ended or winds down."""
+    if _state["guarded"] and not _state["handled"]:
+        os.kill(os.getpid(), signum)
+
+
 def guarded(prog: str, command: Callable[[], int]) -> int:
     """Run ``command``; map errors and signals to one line on stderr and an exit code.
 
-    The signal handlers and the warning printer in force before are restored afterwards.
+    The signal handlers, the warning printer and ``sys.unraisablehook`` in force before are
+    restored afterwards.
     """
     before = [(sig, signal.getsignal(sig)) for sig in _SIGNALS]
     show_before, prog_before = warnings.showwarning, _state["prog"]
+    unraisable_before = sys.unraisablehook
     install(prog)
     one_line_warnings()
+    sys.unraisablehook = _unraisable(unraisable_before)
     _state["guarded"] += 1
     _state["signal"] = _state["handled"] = 0
     code, prog_now = 0, prog
@@ -128,7 +171,7 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
     except RfpSimError as e:
         if not _state["signal"]:
             print(f"{_state['prog']}: error: {e}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+            return int(getattr(e, "exit_code", EXIT_BAD_INPUT))
     except BrokenPipeError:  # the reader went away (``| head``): stop quietly, as `cat` does
         _silence_stdout()
         return EXIT_BROKEN_PIPE
@@ -139,6 +182,7 @@ def guarded(prog: str, command: Callable[[], int]) -> int:
         _state["guarded"] -= 1
         prog_now, _state["prog"] = _state["prog"], prog_before
         warnings.showwarning = show_before
+        sys.unraisablehook = unraisable_before
         for sig, handler in before:
             signal.signal(sig, handler)
     expected = 128 + int(_state["signal"])

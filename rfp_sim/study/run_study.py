@@ -29,6 +29,7 @@ from rfp_sim.model.robot import cached_robot
 from rfp_sim.process.files import write_json_atomic
 from rfp_sim.process.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
+from rfp_sim.study.dask_address import DEFAULT_CONNECT_TIMEOUT_S
 from rfp_sim.study.plots import failure_rate_plot, sweep_polar_plot
 from rfp_sim.study.prediction import predicted_peak_n
 from rfp_sim.study.rows import to_table
@@ -84,16 +85,22 @@ def run_study(*, out: str | os.PathLike[str], workers: int = 1, dask_local: int 
               dask_scheduler: str | None = None, quiet: bool = True,
               **spec_args: Any) -> pa.Table:
     """Run (or resume) the study of ``spec_args`` (:func:`make_spec`) into ``out``."""
+    backend = backend_for(workers, dask_local, dask_scheduler, quiet=quiet)
+    backend.check()  # an unreachable scheduler fails before any plan is made
     spec = make_spec(**spec_args)
-    backend = backend_for(workers, dask_local, dask_scheduler)
     return execute(spec, out, backend, quiet=quiet)
 
 
-def backend_for(workers: int, dask_local: int | None, dask_scheduler: str | None) -> Backend:
+def backend_for(workers: int, dask_local: int | None, dask_scheduler: str | None, *,
+                dask_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S, quiet: bool = True
+                ) -> Backend:
+    """Local processes, or Dask (``dask_timeout_s`` [s] to reach a scheduler; ``quiet``: no
+    Dask log lines)."""
     if dask_local is not None and dask_scheduler is not None:
         raise RfpSimError("give --dask-local or --dask-scheduler, not both")
     if dask_local is not None or dask_scheduler is not None:
-        return DaskBackend(local_workers=dask_local, scheduler=dask_scheduler)
+        return DaskBackend(local_workers=dask_local, scheduler=dask_scheduler,
+                           connect_timeout_s=dask_timeout_s, quiet=quiet)
     return LocalBackend(workers)
 
 
@@ -102,6 +109,7 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
     """Run the missing episodes of ``spec`` on ``backend``; write and return the table."""
     tasks = spec.tasks()
     order = [t.key for t in tasks]
+    backend.check()  # before the folder is made: a backend that cannot run leaves nothing
     store = StudyStore(out, spec.fingerprint(), spec.describe())
     rows = [r for r in store.finished() if r["key"] in set(order)]
     done = {r["key"] for r in rows}

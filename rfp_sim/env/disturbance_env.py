@@ -16,7 +16,8 @@ scripted disturbance. Observations: :mod:`rfp_sim.env.observation`.
   trajectory, objective, payload, controller gains, disturbance, ...) for this and later
   episodes, and ``q0`` / ``v0`` for this episode's initial state; the spaces must not change.
 - ``metadata["render_fps"]`` is 1 / ``action_period_s``. ``record_dir`` writes a Rerun
-  recording ``episode_<n>.rrd`` of each finished episode.
+  recording ``episode_<n>.rrd`` of each finished episode (the folder is checked when the
+  environment is made; a failed write is an :class:`~rfp_sim.process.files.OutputError`).
 - Vectorised: ``gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs, vectorization_mode=
   "sync" | "async", ...)``. Gymnasium's default autoreset is ``NEXT_STEP``: after a sub-env
   terminates or truncates, the *next* ``step`` resets it (that call's action is ignored and
@@ -27,7 +28,6 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -39,6 +39,7 @@ from rfp_sim.env.reward import ActionMap, reward_terms, total_reward
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import build
 from rfp_sim.errors import RfpSimError
+from rfp_sim.process.files import check_output_folder
 from rfp_sim.sim.failure import Failure, FailureMonitor
 
 _SEED_HIGH = 2**63 - 1
@@ -63,7 +64,9 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             raise RfpSimError(f"unknown render_mode {render_mode!r}; valid modes: None, "
                               f"{', '.join(self.metadata['render_modes'])}")
         self.render_mode = render_mode
-        self.record_dir = None if record_dir is None else Path(record_dir)
+        # checked now, not when the first episode ends: a file or an unwritable folder
+        self.record_dir = None if record_dir is None else \
+            check_output_folder("record_dir", record_dir)
         self._size = (int(width), int(height))
         self._frames: FrameRenderer | None = None
         self._viewer: Viewer | None = None
@@ -163,8 +166,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             return
         from rfp_sim.recording import RunRecord, write_recording
 
-        self.record_dir.mkdir(parents=True, exist_ok=True)
-        name = f"episode_{self._episodes:05d}"
+        name = f"episode_{self._episodes:05d}"  # the folder is made by the write
         write_recording(self.record_dir / f"{name}.rrd", self.parts.robot,
                         [RunRecord(name, self.parts.loop.log(), self.parts.trajectory)])
 

@@ -127,7 +127,12 @@ class Robot:
     def _build_pinocchio(xml: str) -> pin.Model:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "scene.xml"
-            path.write_text(xml)
+            try:
+                path.write_text(xml)
+            except OSError as e:  # Pinocchio reads MJCF from a file only
+                raise ModelError(f"cannot write {path} (the composed model, for Pinocchio): "
+                                 f"{e.strerror or e}; free space in the temporary folder "
+                                 "or point TMPDIR elsewhere") from e
             try:
                 return pin.buildModelFromMJCF(str(path))
             except (RuntimeError, ValueError) as e:

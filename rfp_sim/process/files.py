@@ -3,7 +3,10 @@
 A reader never sees a half-written file, and a failed write leaves the old file in place and no
 temporary file behind. An existing target that is not a regular file (a directory, a device, a
 FIFO) is never replaced, whoever runs the program. Any failure is an :class:`OutputError`,
-``cannot write PATH: REASON``.
+``cannot write PATH: REASON``. Every file the program writes goes through here, Rerun's
+recordings included (:mod:`rfp_sim.recording.writer` encodes in memory and writes the bytes
+with :func:`write_bytes_atomic`); where the size is known first, the free space is checked
+before anything is written (:func:`check_free_space`).
 
 :func:`check_outputs` is what a command calls before a long solve or simulation: outputs that
 name the same file as an input or as each other are refused, and each output is probed (its
@@ -132,9 +135,7 @@ def check_outputs(outputs: Mapping[str, PathLike | None],
 def _probe(target: Path) -> None:
     """Make and remove a temporary file in the nearest existing folder of ``target``."""
     _check_target(target)
-    folder = target.parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
+    folder = _nearest_folder(target)
     if not folder.is_dir():
         raise OutputError(f"cannot write {target}: {folder} is not a directory")
     try:
@@ -158,6 +159,73 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[IO[bytes]], None
     return Path(path)
 
 
+def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically, after :func:`check_free_space` for its size."""
+    target = Path(path)
+    check_free_space(target, len(data))
+
+    def write(f: IO[bytes]) -> None:
+        f.write(data)
+
+    return write_atomic(target, write)
+
+
+def _nearest_folder(target: Path) -> Path:
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
+def free_bytes(folder: Path) -> int | None:
+    """Bytes an unprivileged writer may still use in ``folder``'s file system (None where the
+    platform cannot say)."""
+    if not hasattr(os, "statvfs"):
+        return None
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def check_free_space(target: PathLike, size_bytes: int) -> None:
+    """Refuse, before anything is written, a file of ``size_bytes`` that cannot fit in the
+    file system of ``target``'s (nearest existing) folder. A check, not a reservation: the
+    write itself still reports a disk that fills meanwhile (``OutputError``)."""
+    target = Path(target)
+    free = free_bytes(_nearest_folder(target))
+    if free is not None and size_bytes > free:
+        raise OutputError(f"cannot write {target}: {os.strerror(errno.ENOSPC)} (needs "
+                          f"{_size(size_bytes)}, {_size(free)} free)")
+
+
+def _size(n: int) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.1f} {unit}"
+    return f"{n} B"
+
+
+def check_output_folder(option: str, folder: PathLike) -> Path:
+    """``folder`` as a :class:`Path` if files can be made in it (it is, or can be made as, a
+    writable directory); else :class:`OutputError` naming ``option``. Nothing is created."""
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{option} {path}: exists and is not a directory; name a folder")
+    nearest = path if path.is_dir() else _nearest_folder(path)
+    if not nearest.is_dir():
+        raise OutputError(f"{option} {path}: {nearest} is not a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".rfp-sim-probe.", suffix=".tmp", dir=nearest)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        where = "" if nearest == path else f" (in {nearest})"
+        raise OutputError(f"{option} {path}: cannot create files{where}: {_reason(e)}") from e
+    return path
+
+
 def json_ready(obj: object) -> object:
     """``obj`` with only JSON types: arrays and tuples as lists, NumPy scalars as Python
     numbers, non-finite floats as None (JSON has no NaN or infinity); dicts and lists recursed.
@@ -178,8 +246,4 @@ def json_ready(obj: object) -> object:
 def write_json_atomic(path: str | os.PathLike[str], obj: object) -> Path:
     """Write ``obj`` as indented JSON (through :func:`json_ready`), atomically."""
     data = (json.dumps(json_ready(obj), indent=2, allow_nan=False) + "\n").encode()
-
-    def write(f: IO[bytes]) -> None:
-        f.write(data)
-
-    return write_atomic(path, write)
+    return write_bytes_atomic(path, data)

@@ -1,10 +1,20 @@
-"""``write_recording``: one .rrd with every run side by side, written atomically."""
+"""``write_recording``: one .rrd with every run side by side, written atomically.
+
+Rerun encodes the recording into memory (a ``BinaryStream`` sink, with the blueprint as the
+default one, ahead of the data) and the bytes are written by
+:func:`rfp_sim.process.files.write_bytes_atomic`, like every other file: the free space is
+checked first, a full disk or an unwritable folder is ``cannot write PATH: REASON``, and no
+thread of Rerun's ever waits on the disk (its file sink, when the disk fills, can leave the
+main thread waiting for a flush that never ends, deaf to signals). Each wait for Rerun is
+bounded (:data:`ENCODE_TIMEOUT_S`) and sliced, so Ctrl-C and SIGTERM still end the command.
+"""
 
 from __future__ import annotations
 
 import functools
 import math
 import os
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +26,7 @@ from rerun import ComponentColumn
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
-from rfp_sim.process.files import atomic_path
+from rfp_sim.process.files import OutputError, write_bytes_atomic
 from rfp_sim.recording.layout import blueprint, status_text
 from rfp_sim.recording.scene3d import log_scene
 from rfp_sim.recording.series import log_series
@@ -74,10 +84,65 @@ class StaticFirst:
                                              columns=columns))
 
     def replay(self) -> None:
-        self.stream.flush()
+        flush_within(self.stream.flush, ENCODE_TIMEOUT_S)
         for call in self.queued:
             call()
         self.queued.clear()
+
+
+#: Longest wait for Rerun to encode what was logged [s]. It encodes into memory, far faster
+#: than this (a fraction of a second per episode); only a stuck encoder reaches it.
+ENCODE_TIMEOUT_S = 120.0
+#: Each wait for Rerun is cut into slices this long [s]; between them a signal's handler runs.
+_WAIT_SLICE_S = 0.2
+
+
+class EncodeTimeout(RuntimeError):
+    """Rerun did not finish encoding within the time allowed."""
+
+
+def flush_within(flush: Callable[..., object], timeout_s: float) -> None:
+    """Call ``flush(timeout_sec=...)`` in slices of :data:`_WAIT_SLICE_S` until it returns;
+    :class:`EncodeTimeout` after ``timeout_s``. A signal that arrives meanwhile is handled
+    between slices (a single long wait inside Rerun would hold it off)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            flush(timeout_sec=min(_WAIT_SLICE_S, max(deadline - time.monotonic(), 0.0)))
+            return
+        except RuntimeError as e:
+            if "timed out" not in str(e).lower():
+                raise
+            if time.monotonic() >= deadline:
+                raise EncodeTimeout(f"Rerun did not finish encoding within {timeout_s:g} s"
+                                    ) from e
+
+
+def encode_recording(robot: Robot, runs: Sequence[RunRecord], *,
+                     options: RecordingOptions = RecordingOptions(),
+                     context: Mapping[str, object] | None = None,
+                     timeout_s: float = ENCODE_TIMEOUT_S) -> bytes:
+    """The .rrd bytes of ``runs``: the default blueprint, the static data, then the timed
+    data (see :class:`StaticFirst`)."""
+    stream = rr.RecordingStream("rfp-sim")
+    scale = options.force_scale_m_per_n
+    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale)
+    encoded = rr.binary_stream(stream)
+    try:
+        stream.set_sinks(encoded, default_blueprint=plan)
+        front = StaticFirst(stream)
+        for name, log, traj, description in runs:
+            front.log(f"{name}/status", rr.TextDocument(
+                status_text(name, description, log, context or {}),
+                media_type=rr.MediaType.MARKDOWN), static=True)
+            log_series(front, name, robot, log, traj)
+            log_scene(front, f"{name}/world", robot, log, options.record_hz, scale)
+        front.replay()
+        flush_within(encoded.flush, timeout_s)
+        data = encoded.read(flush=False) or b""
+    finally:
+        stream.disconnect()  # in memory: nothing left to wait for
+    return data + (encoded.read(flush=False) or b"")
 
 
 def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[RunRecord], *,
@@ -85,22 +150,11 @@ def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[R
                     context: Mapping[str, object] | None = None) -> Path:
     """Record ``runs`` of ``robot`` into ``path`` (.rrd), atomically; returns the path.
 
-    ``context`` (scenario, push, ...) goes into every run's status text.
+    ``context`` (scenario, push, ...) goes into every run's status text. Any failure to
+    write is an :class:`~rfp_sim.process.files.OutputError` naming ``path``.
     """
-    stream = rr.RecordingStream("rfp-sim")
-    scale = options.force_scale_m_per_n
-    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale)
-    with atomic_path(path) as tmp:
-        try:
-            stream.save(tmp, default_blueprint=plan)
-            front = StaticFirst(stream)
-            for name, log, traj, description in runs:
-                front.log(f"{name}/status", rr.TextDocument(
-                    status_text(name, description, log, context or {}),
-                    media_type=rr.MediaType.MARKDOWN), static=True)
-                log_series(front, name, robot, log, traj)
-                log_scene(front, f"{name}/world", robot, log, options.record_hz, scale)
-            front.replay()
-        finally:
-            stream.disconnect()  # flushes and closes the file before the rename (or clean-up)
-    return Path(path)
+    try:
+        data = encode_recording(robot, runs, options=options, context=context)
+    except EncodeTimeout as e:
+        raise OutputError(f"cannot write {path}: {e}") from e
+    return write_bytes_atomic(path, data)

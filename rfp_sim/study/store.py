@@ -20,7 +20,7 @@ import pyarrow.csv
 import pyarrow.parquet
 
 from rfp_sim.errors import RfpSimError
-from rfp_sim.process.files import write_atomic, write_json_atomic
+from rfp_sim.process.files import OutputError, write_atomic, write_json_atomic
 
 ROWS = "rows.jsonl"
 META = "study.json"
@@ -70,7 +70,13 @@ class StudyStore:
         return list(rows.values())
 
     def append(self, row: dict[str, Any]) -> None:
-        """Record one finished row durably."""
+        """Record one finished row durably (a full disk is an :class:`OutputError`)."""
+        try:
+            self._append(row)
+        except OSError as e:
+            raise OutputError(f"cannot write {self.folder / ROWS}: {e.strerror or e}") from e
+
+    def _append(self, row: dict[str, Any]) -> None:
         if self._file is None:
             path = self.folder / ROWS
             self._file = path.open("a", encoding="utf-8")

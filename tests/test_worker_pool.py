@@ -1,0 +1,89 @@
+"""Worker pools under the command line's signal handlers: a terminated, interrupted or
+finished pool ends in the parent's one line (or none), never in a worker's traceback."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from rfp_sim.process.worker_pool import worker_pool
+
+# A command under guarded() whose pool works on slow items; SIGNAL (0: none) is sent to the
+# parent, or with GROUP to its whole process group as a terminal's Ctrl-C is, once the
+# first item is back.
+_SCRIPT = textwrap.dedent("""
+    import os, signal, sys, time
+    from rfp_sim.process import interrupts
+    from rfp_sim.process.worker_pool import worker_pool
+
+    def slow(i):
+        time.sleep(0.3)
+        return i
+
+    def command():
+        with worker_pool(2) as pool:
+            for n, _ in enumerate(pool.imap_unordered(slow, range(8))):
+                if n == 0 and {sig}:
+                    (os.killpg if {group} else os.kill)(os.getpgid(0) if {group}
+                                                       else os.getpid(), {sig})
+        return 0
+
+    interrupts.install("prog")
+    sys.exit(interrupts.guarded("prog", command))
+""")
+
+
+def _run(sig: int, group: bool) -> subprocess.CompletedProcess:
+    script = _SCRIPT.format(sig=int(sig), group=group)
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, start_new_session=True,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+
+
+@pytest.mark.parametrize("sig, group, code, line", [
+    (signal.SIGTERM, False, 143, "prog: terminated"),  # kill PID: the pool is terminated
+    (signal.SIGINT, True, 130, "prog: interrupted"),  # Ctrl-C: every process gets SIGINT
+    (signal.SIGTERM, True, 143, "prog: terminated"),  # kill -- -PGID
+    (0, False, 0, None),  # a run that finishes: closed and joined, no word at all
+])
+def test_a_stopped_or_finished_pool_prints_only_the_parents_line(sig, group, code, line):
+    done = _run(sig, group)
+    assert done.returncode == code, done.stderr
+    assert done.stderr.splitlines() == ([line] if line else []), done.stderr
+
+
+def _dispositions(_: int) -> tuple[object, object, bool]:
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    return (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM),
+            bool({signal.SIGINT, signal.SIGTERM} & blocked))
+
+
+def test_workers_ignore_sigint_take_sigterm_by_default_and_block_neither():
+    def handler(signum, frame):  # what the parent has: must not reach the workers
+        raise AssertionError("parent handler ran")
+
+    before = signal.signal(signal.SIGTERM, handler)
+    try:
+        with worker_pool(2) as pool:
+            seen = set(pool.map(_dispositions, range(4)))
+        parent_blocked = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    finally:
+        signal.signal(signal.SIGTERM, before)
+    assert seen == {(signal.SIG_IGN, signal.SIG_DFL, False)}
+    assert not {signal.SIGINT, signal.SIGTERM} & parent_blocked  # the parent's mask restored
+
+
+def _fail(i: int) -> int:
+    if i == 2:
+        raise ValueError("item 2")
+    return i
+
+
+def test_an_error_in_a_worker_reaches_the_parent_and_the_pool_is_terminated():
+    with pytest.raises(ValueError, match="item 2"), worker_pool(2) as pool:
+        list(pool.imap(_fail, range(4)))

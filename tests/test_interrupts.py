@@ -112,3 +112,50 @@ def test_a_swallowed_interrupt_still_stops_the_command_before_it_writes(tmp_path
 
     assert guarded("prog", solve) == 130
     assert reached == ["swallowed"]
+
+
+# A command under guarded() in which the signal arrives while a finaliser runs (Python cannot
+# raise out of it and would print "Exception ignored in ..." with a traceback); afterwards the
+# command works on for up to 30 s, which the signal, sent again, must cut short.
+_FINALISER_SCRIPT = """
+import gc, os, signal, sys, threading, time, weakref
+from rfp_sim.process import interrupts
+
+class SlowDel:
+    def __del__(self):
+        time.sleep(0.5)
+
+class Plain:
+    pass
+
+def command():
+    if {finalize}:  # a weakref callback
+        obj = Plain()
+        weakref.finalize(obj, time.sleep, 0.5)
+    else:  # a __del__
+        obj = SlowDel()
+    threading.Timer(0.1, os.kill, (os.getpid(), {sig})).start()
+    del obj  # the finaliser sleeps; the signal arrives inside it
+    gc.collect()
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        time.sleep(0.01)
+    return 0
+
+interrupts.install("prog")
+sys.exit(interrupts.guarded("prog", command))
+"""
+
+
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "terminated"),
+                                             (signal.SIGINT, 130, "interrupted")])
+@pytest.mark.parametrize("finalize", [False, True])
+def test_a_signal_inside_a_finaliser_ends_the_command_in_one_line(sig, code, word, finalize):
+    import subprocess
+    import sys
+
+    script = _FINALISER_SCRIPT.format(sig=int(sig), finalize=finalize)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert done.returncode == code, done.stderr
+    assert done.stderr.splitlines() == [f"prog: {word}"]

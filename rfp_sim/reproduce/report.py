@@ -19,18 +19,17 @@ import csv
 import importlib
 import io
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import IO, Any, NamedTuple
+from typing import Any, NamedTuple
 
 from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
-from rfp_sim.process.files import OutputError, write_atomic, write_json_atomic
+from rfp_sim.process.files import OutputError, write_bytes_atomic, write_json_atomic
+from rfp_sim.process.staging import LOCK_NAME, staging_folder
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import settings
 from rfp_sim.reproduce.section import Context, Section, SectionResult, Table, Verdict
@@ -158,13 +157,6 @@ def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str
     return "\n".join(out) + "\n"
 
 
-def _write_bytes(path: Path, data: bytes) -> Path:
-    def write(f: IO[bytes]) -> None:
-        f.write(data)
-
-    return write_atomic(path, write)
-
-
 def table_csv(table: Table) -> bytes:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
@@ -193,27 +185,28 @@ def write_report(out_dir: Path, results: Sequence[SectionResult], meta: dict[str
         raise RfpSimError(f"two report tables share a key: {sorted(keys)}")
     for res in results:
         for table in res.tables:
-            _write_bytes(out_dir / f"{table.key}.csv", table_csv(table))
+            write_bytes_atomic(out_dir / f"{table.key}.csv", table_csv(table))
     write_json_atomic(out_dir / "results.json", results_json(results, meta))
-    return _write_bytes(out_dir / "README.md", render_readme(results, meta).encode())
+    return write_bytes_atomic(out_dir / "README.md", render_readme(results, meta).encode())
+
+
+#: Name start of the hidden work folders in the report folder.
+STAGING_PREFIX = ".reproduce"
 
 
 def run_report(ctx: Context, *, quiet: bool = False,
                modules: Sequence[tuple[str | Section, str, str]] = SECTION_MODULES) -> Report:
     """Run every section of ``modules`` and write the report into ``ctx.out_dir``.
 
-    The sections and the writer work in a hidden folder inside ``ctx.out_dir``; only when all
-    is written are its files moved into ``ctx.out_dir`` (README.md last), so an interrupted run
-    leaves no partial report and an earlier report in the folder stays whole until then.
+    The sections and the writer work in a hidden folder inside ``ctx.out_dir``
+    (:func:`~rfp_sim.process.staging.staging_folder`, which also removes those a killed run
+    left); only when all is written are its files moved into ``ctx.out_dir`` (README.md last),
+    so an interrupted run leaves no partial report and an earlier report in the folder stays
+    whole until then.
     """
     start = time.perf_counter()
     sections = [(key, title, load_section(module)) for module, key, title in modules]
-    try:
-        ctx.out_dir.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=".reproduce-", dir=ctx.out_dir))
-    except OSError as e:
-        raise OutputError(f"cannot write {ctx.out_dir}: {e.strerror or e}") from e
-    try:
+    with staging_folder(ctx.out_dir, STAGING_PREFIX) as staging:
         results = run_sections(replace(ctx, out_dir=staging), sections, quiet=quiet)
         elapsed = time.perf_counter() - start
         meta = {"robot": ctx.robot, "quick": ctx.quick, "workers": ctx.workers,
@@ -221,13 +214,12 @@ def run_report(ctx: Context, *, quiet: bool = False,
                 "settings": settings(ctx.quick).describe(),
                 "full_settings": settings(False).describe()}
         write_report(staging, results, meta)
-        names = sorted(p.name for p in staging.iterdir() if p.name != "README.md")
+        names = sorted(p.name for p in staging.iterdir() if p.name not in ("README.md",
+                                                                            LOCK_NAME))
         for name in [*names, "README.md"]:
             try:
                 os.replace(staging / name, ctx.out_dir / name)
             except OSError as e:
                 raise OutputError(f"cannot write {ctx.out_dir / name}: "
                                   f"{e.strerror or e}") from e
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return Report(tuple(results), elapsed, ctx.out_dir / "README.md")

@@ -231,3 +231,17 @@ def test_a_recording_on_a_full_tmpfs_is_one_error(run, tiny_tmpfs, check_first, 
     with pytest.raises(OutputError, match=f"cannot write {target}: {NO_SPACE}"):
         write_recording(target, robot, [record, record._replace(name="s")])
     assert list(Path(tiny_tmpfs).iterdir()) == []
+
+
+def test_study_rows_on_a_full_tmpfs_keep_every_acknowledged_row(tiny_tmpfs):
+    import rfp_sim.study.store as store
+
+    rows = store.StudyStore(tiny_tmpfs / "s", "fingerprint", {"study": "test"})
+    written = []
+    with pytest.raises(OutputError, match=f"rows.jsonl: {NO_SPACE}"):
+        for i in range(10**5):
+            rows.append({"key": f"p/0/{i}", "note": "x" * 200})
+            written.append(f"p/0/{i}")
+    rows.close()  # the failed row's buffer is dropped, not raised again
+    assert len(written) > 10
+    assert [r["key"] for r in rows.finished()] == written

@@ -10,6 +10,7 @@ plots — are rewritten, atomically, from all rows each time a run ends.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -88,7 +89,9 @@ class StudyStore:
 
     def close(self) -> None:
         if self._file is not None:
-            self._file.close()
+            # only the row whose append failed is unsynced: every other one is on disk
+            with contextlib.suppress(OSError):
+                self._file.close()
             self._file = None
 
     def write_tables(self, table: pa.Table) -> list[Path]:

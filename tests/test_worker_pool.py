@@ -4,6 +4,7 @@ finished pool ends in the parent's one line (or none), never in a worker's trace
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -87,3 +88,34 @@ def _fail(i: int) -> int:
 def test_an_error_in_a_worker_reaches_the_parent_and_the_pool_is_terminated():
     with pytest.raises(ValueError, match="item 2"), worker_pool(2) as pool:
         list(pool.imap(_fail, range(4)))
+
+
+def _die_on(i: int) -> int:
+    import time
+
+    if i == 1:
+        os.kill(os.getpid(), signal.SIGKILL)  # what the OOM killer does
+    time.sleep(0.05)
+    return i
+
+
+def _exit_on(i: int) -> int:
+    if i == 1:
+        os._exit(3)  # a crash in native code that ends the process
+    return i
+
+
+@pytest.mark.parametrize("func, how", [(_die_on, "was killed by SIGKILL (out of memory?)"),
+                                       (_exit_on, "exited with code 3")])
+def test_a_worker_that_dies_mid_task_stops_the_pool_instead_of_hanging(func, how):
+    from rfp_sim.process.worker_pool import WorkerDied
+
+    with pytest.raises(WorkerDied, match=rf"worker process \d+ {re.escape(how)}$"), \
+            worker_pool(2) as pool:
+        list(pool.imap_unordered(func, range(6)))
+
+
+def test_results_keep_their_order_in_imap():
+    with worker_pool(3) as pool:
+        assert list(pool.imap(_fail, [0, 1, 3, 4])) == [0, 1, 3, 4]
+        assert sorted(pool.imap_unordered(_fail, [0, 1, 3])) == [0, 1, 3]

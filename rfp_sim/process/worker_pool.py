@@ -13,6 +13,11 @@ traceback. :func:`worker_pool` gives each worker its own dispositions instead:
 The two signals are blocked in the parent while the workers are forked, so a signal that
 arrives in that window waits in the parent (and is handled there once the pool exists) instead
 of reaching a child that still has the parent's handler.
+
+``multiprocessing.Pool`` never notices a worker that dies mid-task (the OOM killer, a crash in
+native code): it starts a replacement and waits for the lost result forever. The results of
+:class:`WorkerPool` are watched instead: every :data:`POLL_S` the pool's workers are looked
+at, and one that has died raises :class:`WorkerDied` naming how.
 """
 
 from __future__ import annotations
@@ -21,10 +26,21 @@ import multiprocessing
 import multiprocessing.pool
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from multiprocessing.process import BaseProcess
+from typing import Any, TypeVar
+
+from rfp_sim.errors import RfpSimError
 
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
+#: How often the workers are looked at while waiting for a result [s].
+POLL_S = 0.5
+T = TypeVar("T")
+
+
+class WorkerDied(RfpSimError):
+    """A worker process ended while the pool was working (killed, or crashed)."""
 
 
 def quiet_worker() -> None:
@@ -54,18 +70,62 @@ def start_method() -> str:
     return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
 
 
+def _how(code: int) -> str:
+    """How a process ended, from its ``exitcode`` (negative: the signal that killed it)."""
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        hint = " (out of memory?)" if -code == signal.SIGKILL else ""
+        return f"was killed by {name}{hint}"
+    return f"exited with code {code}"
+
+
+class WorkerPool:
+    """A started pool and its worker processes; the ``imap`` s watch the workers."""
+
+    def __init__(self, pool: multiprocessing.pool.Pool, workers: list[BaseProcess]) -> None:
+        self.pool, self.workers = pool, workers
+
+    def imap(self, func: Callable[[Any], T], items: Iterable[Any]) -> Iterator[T]:
+        """``func`` of each item, in order."""
+        return self._watched(self.pool.imap(func, items))
+
+    def imap_unordered(self, func: Callable[[Any], T], items: Iterable[Any]) -> Iterator[T]:
+        """``func`` of each item, as they finish."""
+        return self._watched(self.pool.imap_unordered(func, items, chunksize=1))
+
+    def map(self, func: Callable[[Any], T], items: Iterable[Any]) -> list[T]:
+        return list(self.imap(func, items))
+
+    def _watched(self, results: multiprocessing.pool.IMapIterator) -> Iterator[T]:
+        while True:
+            try:
+                yield results.next(timeout=POLL_S)
+            except StopIteration:
+                return
+            except multiprocessing.TimeoutError:
+                dead = [w for w in self.workers if w.exitcode is not None]
+                if dead:
+                    raise WorkerDied(f"worker process {dead[0].pid} "
+                                     f"{_how(int(dead[0].exitcode or 0))}") from None
+
+
 @contextmanager
-def worker_pool(processes: int) -> Iterator[multiprocessing.pool.Pool]:
-    """A ``multiprocessing`` pool of ``processes`` :func:`quiet_worker` s.
+def worker_pool(processes: int) -> Iterator[WorkerPool]:
+    """A :class:`WorkerPool` of ``processes`` :func:`quiet_worker` s.
 
     On a clean exit the pool is closed and joined (each worker finishes and exits on its own);
     on an error or an interrupt it is terminated (SIGTERM: the workers end silently).
     """
     ctx = multiprocessing.get_context(start_method())
+    before = set(multiprocessing.active_children())
     with _signals_blocked():
         pool = ctx.Pool(processes, initializer=quiet_worker)
+    workers = [p for p in multiprocessing.active_children() if p not in before]
     try:
-        yield pool
+        yield WorkerPool(pool, workers)
     except BaseException:
         pool.terminate()
         pool.join()

@@ -8,7 +8,8 @@ workers.
 - :class:`LocalBackend` — ``workers`` = 1 runs in this process; more use a
   :func:`~rfp_sim.process.worker_pool.worker_pool` (``fork`` where available, so workers start
   with the models already imported; workers ignore Ctrl-C, which the study handles, and end
-  silently when the pool is terminated).
+  silently when the pool is terminated; a worker that dies stops the study in one line,
+  where a bare ``multiprocessing`` pool would wait forever).
 - :class:`~rfp_sim.study.dask_backend.DaskBackend` — ``distributed.Client`` on a new
   ``LocalCluster`` of ``local_workers`` single-threaded worker processes, or on the user's
   scheduler (``tcp://HOST:8786`` or a scheduler file); its workers must be able to import
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from rfp_sim.errors import RfpSimError
-from rfp_sim.process.worker_pool import worker_pool
+from rfp_sim.process.worker_pool import WorkerDied, worker_pool
 from rfp_sim.study.dask_backend import DaskBackend as DaskBackend
 from rfp_sim.study.episode import EpisodeTask, run_episode
 
@@ -61,5 +62,9 @@ class LocalBackend:
             for task in tasks:
                 yield run_episode(task)
             return
-        with worker_pool(min(self.workers, len(tasks))) as pool:
-            yield from pool.imap_unordered(run_episode, tasks, chunksize=1)
+        try:
+            with worker_pool(min(self.workers, len(tasks))) as pool:
+                yield from pool.imap_unordered(run_episode, tasks)
+        except WorkerDied as died:
+            raise RfpSimError(f"a study {died}; the finished episodes are kept: run the same "
+                              "command again to resume") from None

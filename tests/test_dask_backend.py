@@ -158,20 +158,20 @@ def _lost() -> BaseException:
 @pytest.mark.parametrize("error, kind, words", [
     (_lost, ResumableError, "lost the Dask scheduler tcp://127.0.0.1:8786 "
                             "(scheduler-connection-lost); the finished episodes are kept"),
-    (_killed_worker, RfpSimError, "episode run_episode-abc was tried on 4 Dask workers"),
+    (_killed_worker, RfpSimError, "episode ge/3/1 was tried on 4 Dask workers"),
     (lambda: ModuleNotFoundError("No module named 'rfp_sim'", name="rfp_sim"), RfpSimError,
      "a Dask worker cannot import rfp_sim"),
 ])
 def test_cluster_failures_of_an_episode_are_one_error(error, kind, words):
     backend = DaskBackend(scheduler="tcp://127.0.0.1:8786")
     with pytest.raises(kind) as err:
-        backend._row(_Future(error()))
+        backend._row(_Future(error()), "ge/3/1")
     assert words in str(err.value) and "\n" not in str(err.value)
 
 
 def test_a_lost_scheduler_exits_75_with_one_line(capsys):
     def command() -> int:
-        DaskBackend(scheduler="tcp://127.0.0.1:8786")._row(_Future(_lost()))
+        DaskBackend(scheduler="tcp://127.0.0.1:8786")._row(_Future(_lost()), "ge/0/0")
         return 0
 
     assert guarded("rfp-sim study", command) == ResumableError.exit_code == 75

@@ -142,16 +142,17 @@ class DaskBackend:
         with dask_log_level(self._log_level()), self._client() as client:
             self._check_workers(client)
             futures = client.map(run_episode, list(tasks), pure=False)
+            episode = {f.key: t.key for f, t in zip(futures, tasks, strict=True)}
             try:
                 for future in as_completed(futures, loop=client.loop):
-                    yield self._row(future)
+                    yield self._row(future, episode[future.key])
             finally:
                 if client.status == "running":
                     client.cancel(futures)
 
-    def _row(self, future: Any) -> dict[str, Any]:
-        """The row of a finished future; a lost scheduler or a task that killed its workers
-        becomes one line (the rows already returned are kept by the study)."""
+    def _row(self, future: Any, episode: str) -> dict[str, Any]:
+        """The row of the finished future of ``episode`` (its key); a lost scheduler or a
+        task that killed its workers becomes one line (the study keeps the rows it has)."""
         from distributed import KilledWorker
         from distributed.client import FutureCancelledError
 
@@ -163,7 +164,7 @@ class DaskBackend:
                 "episodes are kept: run the same command again to resume") from None
         except KilledWorker as err:
             raise RfpSimError(
-                f"episode {err.task} was tried on {err.allowed_failures + 1} Dask workers and "
+                f"episode {episode} was tried on {err.allowed_failures + 1} Dask workers and "
                 "each died while running it (out of memory?); the finished episodes are kept. "
                 "See the workers' logs") from None
         except ModuleNotFoundError as err:

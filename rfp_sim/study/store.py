@@ -18,6 +18,7 @@ fingerprint) are refused with an error. The outputs — ``episodes.parquet``, ``
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import warnings
@@ -30,7 +31,7 @@ import pyarrow.csv
 import pyarrow.parquet
 
 from rfp_sim.errors import RfpSimError, RfpSimWarning
-from rfp_sim.process.files import write_atomic, write_json_atomic
+from rfp_sim.process.files import OutputError, write_atomic, write_json_atomic
 from rfp_sim.study.rows import row_problem
 
 ROWS = "rows.jsonl"
@@ -201,7 +202,13 @@ class StudyStore:
                               ) from None
 
     def append(self, row: dict[str, Any]) -> None:
-        """Record one finished row durably."""
+        """Record one finished row durably (a full disk is an :class:`OutputError`)."""
+        try:
+            self._append(row)
+        except OSError as e:
+            raise OutputError(f"cannot write {self.folder / ROWS}: {e.strerror or e}") from e
+
+    def _append(self, row: dict[str, Any]) -> None:
         if self._file is None:
             path = self.folder / ROWS
             self._file = path.open("a", encoding="utf-8")
@@ -213,7 +220,9 @@ class StudyStore:
 
     def close(self) -> None:
         if self._file is not None:
-            self._file.close()
+            # only the row whose append failed is unsynced: every other one is on disk
+            with contextlib.suppress(OSError):
+                self._file.close()
             self._file = None
 
     def write_tables(self, table: pa.Table) -> list[Path]:

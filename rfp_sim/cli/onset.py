@@ -7,8 +7,10 @@ with ∫e unless ``--no-integral``) commands a torque outside the limits
 (:func:`rfp_sim.prediction.saturation_onset`, to 0.5 %), and prints it beside the predictions of
 ``--method`` (:func:`rfp_sim.prediction.OnsetPredictor`): each with its relative error, the
 instant and joint it expects to saturate first, the predicted deflection at onset and its flag
-(unreliable where a joint reaches its range limit or deflects more than
-:data:`~rfp_sim.prediction.MAX_DEFLECTION_RAD`). Exit 0 whatever the numbers; 2 for bad input.
+(unreliable by the rules of :mod:`rfp_sim.prediction.validity`: a joint reaching its range
+limit, a deflection over :data:`~rfp_sim.prediction.MAX_DEFLECTION_RAD`, the plant's torque at
+the deflected state implying another onset, the zonotope promising more than the exact set).
+Exit 0 whatever the numbers; 2 for bad input.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ import argparse
 import json
 from typing import TYPE_CHECKING, Any
 
-from rfp_sim.options import argtypes
 from rfp_sim.errors import RfpSimError
+from rfp_sim.options import argtypes
 from rfp_sim.options.scenario import add_direction_options, direction_arg
 
 if TYPE_CHECKING:
@@ -79,9 +81,9 @@ def _onset(args: argparse.Namespace) -> int:
 
     from controllers import default_controller
     from rfp_sim.disturbance.profiles import resolve_direction
-    from rfp_sim.prediction import OnsetPredictor, range_headroom, saturation_onset
     from rfp_sim.plan.plant import robot_for_plan
     from rfp_sim.plan.trajectory import Trajectory
+    from rfp_sim.prediction import OnsetPredictor, range_headroom, saturation_onset
 
     direction = direction_arg(args)
     try:
@@ -149,6 +151,7 @@ def _record(p: OnsetPrediction, measured_n: float) -> dict[str, Any]:
     v = p.validity
     return {"method": p.method, "onset_n": p.onset_n,
             "relative_error": p.relative_error(measured_n), "t_s": p.t_s, "joint": p.joint,
-            "reliable": p.reliable, "reason": v.reason, "deflection_rad": v.deflection_rad,
+            "reliable": p.reliable, "reason": v.reason, "flags": list(v.flags),
+            "deflected_onset_n": v.deflected_onset_n, "deflection_rad": v.deflection_rad,
             "deflection_joint": v.deflection_joint, "range_joint": v.range_joint,
             "range_t_s": v.range_t_s}

@@ -28,12 +28,15 @@ push) g_û → −Jᵀ û p and it becomes ``static``.
 
 Where the reference alone commands a torque outside the limits (s* = 0) every method returns
 0 at the first such step. Every prediction carries a :class:`~.validity.Validity` from the
-linear response (deflection at onset, range limits), whichever method made it.
+linear response, whichever method made it: range limits and deflection at onset, the onset
+the plant's torque at the deflected state implies (:mod:`.deflected`), and for ``pinv`` its
+excess over the exact set; each check is flagged by the rule :mod:`.validity` states.
 
 :class:`OnsetPredictor` holds what does not depend on the direction — the reference along the
 run and the three unit responses — so each further direction costs a few (J, n) array
-operations (the ``pinv`` margins a batched zonotope evaluation); :func:`predict_onset` is the
-one-shot form.
+operations (the ``pinv`` margins a batched zonotope evaluation) and the deflected-state check,
+one inverse dynamics and Jacobian per control step the push reaches; :func:`predict_onset` is
+the one-shot form.
 """
 
 from __future__ import annotations
@@ -45,17 +48,18 @@ import numpy as np
 
 from rfp_sim.disturbance.directions import unit_vector
 from rfp_sim.errors import PredictionError, RfpSimError
+from rfp_sim.model.robot import Robot
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import directional_margin
 from rfp_sim.prediction.feedback import feedback_gains
+from rfp_sim.prediction.first_exit import first_exit
 from rfp_sim.prediction.grid import ReferenceGrid, reference_grid
 from rfp_sim.prediction.pushes import PushProfile, RampPush
 from rfp_sim.prediction.response import LinearResponse, linear_response
-from rfp_sim.prediction.validity import Validity, assess, unassessed
+from rfp_sim.prediction.validity import Validity, assess, unassessed, zonotope_check
 from rfp_sim.prediction.window import TAIL_S, RunWindow, run_window
-from rfp_sim.model.robot import Robot
 from rfp_sim.sim import SimConfig
 from rfp_sim.sim.controller import Controller
-from rfp_sim.plan.trajectory import Trajectory
 
 METHODS = ("static", "pinv", "linear")
 
@@ -79,20 +83,6 @@ class OnsetPrediction:
     def relative_error(self, measured_n: float) -> float:
         """(predicted − measured) / measured: > 0 where the prediction promises too much."""
         return self.onset_n / measured_n - 1.0
-
-
-def _first_exit(tau: np.ndarray, slope: np.ndarray, tau_min: np.ndarray,
-                tau_max: np.ndarray) -> tuple[float, int, int]:
-    """Smallest s ≥ 0 with τ + s c outside the limits, and its (step, joint) indices; τ, c
-    (J, n) with τ inside the limits. (inf, -1, -1) if c never leaves them."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(slope > 0.0, (tau_max - tau) / slope, np.inf)  # (J, n)
-        down = np.where(slope < 0.0, (tau_min - tau) / slope, np.inf)  # (J, n)
-    exits = np.minimum(up, down)
-    flat = int(np.argmin(exits))
-    j, i = np.unravel_index(flat, exits.shape)
-    s = float(exits[j, i])
-    return (s, int(j), int(i)) if np.isfinite(s) else (float("inf"), -1, -1)
 
 
 class OnsetPredictor:
@@ -170,11 +160,16 @@ class OnsetPredictor:
         if slope is None:
             onset, j, joint = self._pinv(task)
         else:
-            onset, j, i = _first_exit(grid.tau_nm, slope, self.tau_min, self.tau_max)
+            onset, j, i = first_exit(grid.tau_nm, slope, self.tau_min, self.tau_max)
             joint = i + 1 if i >= 0 else None
         t = float(grid.t_s[j]) if j >= 0 else float("nan")
         validity = unassessed(f"closed-loop response not modelled: {self.unmodelled}") \
-            if self.response is None else assess(self.robot, grid, self.response, u, onset)
+            if self.response is None else assess(self.robot, grid, self.response, u, onset,
+                                                 self.tau_min, self.tau_max)
+        if method == "pinv":
+            static, _, _ = first_exit(grid.tau_nm, self._slope(u, "static"), self.tau_min,
+                                      self.tau_max)
+            validity = zonotope_check(validity, onset, static)
         return OnsetPrediction(method, u, onset, t, joint, validity)
 
     def _slope(self, u: np.ndarray, method: str) -> np.ndarray:

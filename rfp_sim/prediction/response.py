@@ -42,9 +42,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from rfp_sim.model.robot import Robot
 from rfp_sim.prediction.feedback import FeedbackGains
 from rfp_sim.prediction.grid import ReferenceGrid
-from rfp_sim.model.robot import Robot
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,11 +54,18 @@ class LinearResponse:
     eps_rad_per_n: np.ndarray  # (J, n, 3) ε: joint error q_ref − q per N of push [rad/N]
     eps_dot_per_n: np.ndarray  # (J, n, 3) ε̇ [rad/(s·N)]
     torque_nm_per_n: np.ndarray  # (J, n, 3) g: change of the command per N [N·m/N]
+    eps_ddot_per_n: np.ndarray  # (J, n, 3) ε̈ over the step after t_j [rad/(s²·N)]
 
     def along(self, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """ε (J, n) [rad/N] and g (J, n) [N·m/N] for a push along ``direction`` (3,) [world]."""
         u = np.asarray(direction, dtype=float)
         return self.eps_rad_per_n @ u, self.torque_nm_per_n @ u
+
+    def motion_along(self, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ε [rad/N], ε̇ [rad/(s·N)] and ε̈ [rad/(s²·N)], each (J, n), along ``direction``
+        (3,) [world]: the joint error's motion per N of push."""
+        u = np.asarray(direction, dtype=float)
+        return self.eps_rad_per_n @ u, self.eps_dot_per_n @ u, self.eps_ddot_per_n @ u
 
 
 def linear_response(robot: Robot, grid: ReferenceGrid, gains: FeedbackGains) -> LinearResponse:
@@ -78,6 +85,7 @@ def linear_response(robot: Robot, grid: ReferenceGrid, gains: FeedbackGains) -> 
     kp, kd, ki_dt = gains.kp[:, None], gains.kd[:, None], gains.ki[:, None] * dt  # (n, 1)
     eps = np.zeros((count, n, 3))
     eps_dot = np.zeros((count, n, 3))
+    eps_ddot = np.zeros((count, n, 3))
     feedback = np.zeros((count, n, 3))  # (J, n, 3) b_j [rad/s² per N]
     e, e_dot, total = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     for j in range(count):
@@ -85,7 +93,8 @@ def linear_response(robot: Robot, grid: ReferenceGrid, gains: FeedbackGains) -> 
         eps[j], eps_dot[j] = e, e_dot
         b = kp * e + kd * e_dot + ki_dt * total
         feedback[j] = b
-        e_dot = e_dot - dt * (b + drive[j] * grid.shape[j])
+        eps_ddot[j] = -(b + drive[j] * grid.shape[j])
+        e_dot = e_dot + dt * eps_ddot[j]
         e = e + dt * e_dot
     torque = mass @ feedback - d_q @ eps - d_v @ eps_dot  # (J, n, 3)
-    return LinearResponse(eps, eps_dot, torque)
+    return LinearResponse(eps, eps_dot, torque, eps_ddot)

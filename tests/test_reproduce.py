@@ -28,7 +28,7 @@ from rfp_sim.reproduce.section import Context
 TINY = plans.Settings(intervals=3, objectives=("gA", "gD", "gE"),
                       payloads_kg=(0.0, plans.PAYLOAD_KG), gf_direction=plans.FRONT,
                       impulse_directions=(plans.FRONT,), validation_objectives=("gE",),
-                      validation_instants=2, validation_random_directions=0)
+                      validation_directions=2)
 # the sections of this branch (solvers and timings are tested on their own)
 MINE = tuple(m for m in SECTION_MODULES if m[1] not in ("solvers", "timings")
              and importlib.util.find_spec(str(m[0])) is not None)
@@ -198,16 +198,26 @@ def test_out_that_is_a_file_or_empty_is_refused(out, tmp_path, capsys, monkeypat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
-def test_quasi_static_onsets_match_the_exact_set_within_2_percent(report):
-    """In the report's own validation (MuJoCo, stiff loop, slow ramp) the exact set's window
-    prediction is within 2 % of every bisected onset, and the pinv zonotope promises more."""
+def test_validation_flags_every_optimistic_prediction(report):
+    """In the report's own validation (bisection in MuJoCo beside each prediction): under the
+    stiff loop and the slow ramp every static prediction no check flags is within 2 % of the
+    bisected onset; pinv is never below static (the zonotope contains the exact set); every
+    prediction more than 2 % optimistic carries a flag; the plan's range headroom is reported
+    and lies inside its range."""
     (result, _), _ = report
     data = json.loads((result.readme.parent / "results.json").read_text())
-    table = next(s for s in data["sections"] if s["key"] == "validation")["tables"]
-    cols = table["validation_onsets"]["columns"]
-    rows = [dict(zip(cols, r, strict=True)) for r in table["validation_onsets"]["rows"]]
-    quasi = [r for r in rows if r["regime"] == "quasi-static"]
+    section = next(s for s in data["sections"] if s["key"] == "validation")
+    table = section["tables"]["validation_onsets"]
+    rows = [dict(zip(table["columns"], r, strict=True)) for r in table["rows"]]
+    quasi = [r for r in rows if (r["controller"], r["push"]) == ("stiff", "ramp")]
     assert quasi
     for r in quasi:
-        assert abs(r["exact window [N]"] / r["measured [N]"] - 1.0) < 0.02
-        assert r["pinv window [N]"] >= r["exact window [N]"] - 1e-9
+        if r["static flags"] == "ok":
+            assert abs(r["static [N]"] / r["measured [N]"] - 1.0) < 0.02
+    for r in rows:
+        assert r["pinv [N]"] >= r["static [N]"] * (1 - 1e-9)
+        for method in ("static", "pinv", "linear"):
+            if r[f"{method} [N]"] > 1.02 * r["measured [N]"]:
+                assert r[f"{method} flags"] != "ok", (r, method)
+    headroom = section["tables"]["validation_range_headroom"]["rows"]
+    assert [r[0] for r in headroom] == ["gE"] and 0.0 <= headroom[0][1] < np.pi

@@ -63,28 +63,25 @@ class Settings:
     gf_direction: ConeDirection  # the g_F of the margins figures
     impulse_directions: tuple[ConeDirection, ...]  # Fig. 10 (g_F planned for each)
     validation_objectives: tuple[str, ...]
-    validation_instants: int  # instants per plan (spread over plan_instants)
-    validation_random_directions: int  # random directions per instant (besides the worst)
+    validation_directions: int  # horizontal push directions per plan, evenly from 0°
 
     def describe(self) -> str:
         return (f"N = {self.intervals} intervals (T = 1 s); objectives "
                 f"{', '.join(self.objectives)}; "
                 f"payloads {', '.join(f'{p:g} kg' for p in self.payloads_kg)}; g_F cone "
                 f"directions {'; '.join(d.label for d in self.impulse_directions)}; "
-                f"validation on {', '.join(self.validation_objectives)} at "
-                f"{self.validation_instants} instants x "
-                f"{1 + self.validation_random_directions} directions")
+                f"validation on {', '.join(self.validation_objectives)} x "
+                f"{self.validation_directions} directions x 2 controllers x 2 pushes")
 
 
 FULL = Settings(intervals=10, objectives=("gA", "gB_sym", "gC", "gD", "gE", "gF"),
                 payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
                 impulse_directions=(FRONT, LEFT, BACK, DOWN, UP),
-                validation_objectives=("gA", "gE"), validation_instants=8,
-                validation_random_directions=2)
+                validation_objectives=("gA", "gD", "gE"), validation_directions=16)
 QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE", "gF"),
                  payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
-                 impulse_directions=(FRONT, UP), validation_objectives=("gE",),
-                 validation_instants=3, validation_random_directions=1)
+                 impulse_directions=(FRONT, UP), validation_objectives=("gA", "gE"),
+                 validation_directions=4)
 
 
 def settings(quick: bool) -> Settings:

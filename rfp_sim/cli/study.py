@@ -92,6 +92,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="failure: EE tracking error above this [m] (default 0.05)")
     p.add_argument("--max-saturated", type=argtypes.positive, default=0.1, metavar="S",
                    help="failure: a joint saturated this long in a row [s] (default 0.1)")
+    p.add_argument("--measure-onset", action="store_true",
+                   help="impulse rows also get the measured saturation onset of their push "
+                        "(a bisection in MuJoCo per direction)")
     p.add_argument("--out", required=True, metavar="DIR", help="study directory")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=argtypes.count(1024), default=1, metavar="K",
@@ -119,7 +122,8 @@ def _run(args: argparse.Namespace) -> int:
         raise_error("--sweep: a key is given twice")
     spec = make_spec(trajectories=args.traj, objectives=args.objective,
                      disturbance=args.disturbance, params=dict(args.set), sweep=sweep,
-                     episodes=args.episodes, seed=args.seed, **settings)
+                     episodes=args.episodes, seed=args.seed,
+                     measure_onset=args.measure_onset, **settings)
     backend = backend_for(args.workers, args.dask_local, args.dask_scheduler)
     try:
         table = execute(spec, args.out, backend, quiet=args.quiet)

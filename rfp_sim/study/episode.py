@@ -2,7 +2,8 @@
 
 :func:`run_episode` builds (or reuses, per worker process) the plant, controller and
 :class:`~rfp_sim.sim.ClosedLoop` of the task's settings, runs the whole trajectory, judges it
-with :class:`~rfp_sim.sim.failure.FailureCriteria` and returns one row (:mod:`rfp_sim.study.rows`).
+with :class:`~rfp_sim.sim.failure.FailureCriteria` and returns one row (:mod:`rfp_sim.study.rows`),
+with the onset columns of its push (:mod:`rfp_sim.study.onsets`).
 It never raises for a bad episode: an :class:`~rfp_sim.errors.RfpSimError` (for example a
 disturbance that cannot be drawn) or a numerical error becomes a row marked failed with the
 error as its reason.
@@ -22,6 +23,7 @@ from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimLog, summarize
 from rfp_sim.sim.failure import FailureMonitor
+from rfp_sim.study.onsets import onset_columns
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +39,7 @@ class EpisodeTask:
     settings: EpisodeSettings  # with the trajectory itself
     disturbance: DisturbanceSpec
     sweep: Mapping[str, float]
+    measure_onset: bool = False  # bisect the push's onset for the row (rfp_sim.study.onsets)
 
 
 _parts: dict[tuple[str, str, int], EpisodeParts] = {}  # per worker process: built loops
@@ -71,9 +74,17 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         failure = FailureMonitor(parts.criteria, log.dt_s).check(log)
     except (RfpSimError, FloatingPointError, np.linalg.LinAlgError) as err:
         return {**row, **_empty(), "failed": True, "failure_reason": f"error: {err}"}
+    onsets = onset_columns(_onset_key(task), parts, task.disturbance,
+                           measure=task.measure_onset)
     return {**row, **metrics(log), "failed": failure is not None,
             "failure_reason": failure.reason if failure else "",
-            "failure_time_s": failure.step * log.dt_s if failure else float("nan")}
+            "failure_time_s": failure.step * log.dt_s if failure else float("nan"), **onsets}
+
+
+def _onset_key(task: EpisodeTask) -> tuple:
+    """What a row's onset columns depend on: the study, plan and setting, without the peak."""
+    return (task.study, task.trajectory,
+            tuple(sorted((k, v) for k, v in task.sweep.items() if k != "peak")))
 
 
 def metrics(log: SimLog) -> dict[str, Any]:

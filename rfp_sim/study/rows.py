@@ -7,7 +7,9 @@ it did not fail; "error: ..." when the episode could not run), ``failure_time_s`
 ``diverged``, ``steps_completed``, ``saturated_pct`` (% of steps with some joint saturated),
 ``max_err_ee_m``, ``rms_err_ee_m``, ``max_err_joint_rad``, ``min_margin_exact_n``,
 ``min_margin_pinv_n``, ``max_f_ext_n``, ``time_outside_exact_s`` (time with f_ext outside the
-exact admissible set) and ``margin_at_first_saturation_n`` (NaN where it does not exist).
+exact admissible set) and ``margin_at_first_saturation_n`` (NaN where it does not exist); then
+the onset columns of :mod:`rfp_sim.study.onsets` (``predicted_onset_n``,
+``predicted_onset_flags``, ``predicted_onset_reason``, ``measured_onset_n``).
 """
 
 from __future__ import annotations
@@ -27,7 +29,9 @@ _RESULTS: tuple[tuple[str, pa.DataType], ...] = (
     ("rms_err_ee_m", pa.float64()), ("max_err_joint_rad", pa.float64()),
     ("min_margin_exact_n", pa.float64()), ("min_margin_pinv_n", pa.float64()),
     ("max_f_ext_n", pa.float64()), ("time_outside_exact_s", pa.float64()),
-    ("margin_at_first_saturation_n", pa.float64()))
+    ("margin_at_first_saturation_n", pa.float64()),
+    ("predicted_onset_n", pa.float64()), ("predicted_onset_flags", pa.string()),
+    ("predicted_onset_reason", pa.string()), ("measured_onset_n", pa.float64()))
 _KNOWN = {name for name, _ in (*_FIXED, *_RESULTS)}
 
 

@@ -19,23 +19,21 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pyarrow as pa
 
-from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.env.settings import EpisodeSettings
-from rfp_sim.model.robot import cached_robot
 from rfp_sim.env.setup import load_trajectory
 from rfp_sim.errors import RfpSimError
+from rfp_sim.model.robot import cached_robot
 from rfp_sim.process.files import write_json_atomic
 from rfp_sim.process.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
 from rfp_sim.study.plots import failure_rate_plot, sweep_polar_plot
-from rfp_sim.study.prediction import predicted_peak_n
 from rfp_sim.study.rows import to_table
 from rfp_sim.study.spec import StudySpec, TrajectorySource, check_axes, check_counts
 from rfp_sim.study.store import StudyStore
 from rfp_sim.study.summary import per_trajectory
+from rfp_sim.study.sweep_onsets import sweep_onsets
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -68,8 +66,9 @@ def make_spec(*, trajectories: Sequence[str | os.PathLike[str]] = (),
               objectives: Sequence[str] = (), disturbance: str = "impulse",
               params: Mapping[str, float] | None = None,
               sweep: Mapping[str, Sequence[float]] | None = None, episodes: int = 1,
-              seed: int = 0, **settings: Any) -> StudySpec:
-    """The :class:`StudySpec` of :func:`run_study`'s arguments (plans loaded or made)."""
+              seed: int = 0, measure_onset: bool = False, **settings: Any) -> StudySpec:
+    """The :class:`StudySpec` of :func:`run_study`'s arguments (plans loaded or made);
+    ``measure_onset`` adds the bisected onset of each row's push (:mod:`rfp_sim.study.onsets`)."""
     base = EpisodeSettings().replace(**settings)
     sweep = {k: [float(v) for v in vals] for k, vals in (sweep or {}).items()}
     if not (trajectories or objectives):
@@ -78,7 +77,7 @@ def make_spec(*, trajectories: Sequence[str | os.PathLike[str]] = (),
     check_counts(episodes, seed)  # before any plan is loaded or made
     check_axes(disturbance, spec_params, sweep)
     return StudySpec(_sources(trajectories, objectives, base), base, disturbance, spec_params,
-                     sweep, episodes, seed)
+                     sweep, episodes, seed, bool(measure_onset))
 
 
 def run_study(*, out: str | os.PathLike[str], workers: int = 1, dask_local: int | None = None,
@@ -139,36 +138,9 @@ def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Tab
                               "per_trajectory": summary}
     if summary:
         failure_rate_plot(summary, store.folder / "failure_rate.png")
-    swept = _sweep_predictions(spec, table, dense=False)
-    if swept:
-        record["predicted_peak_n"] = {k: {"direction_deg": a.tolist(), "peak_n": p.tolist()}
-                                      for k, (a, p) in swept.items()}
-        sweep_polar_plot(table, _sweep_predictions(spec, table, dense=True),
-                         store.folder / "sweep_polar.png")
+    onsets = sweep_onsets(spec, table)
+    if onsets:
+        record["sweep_onsets"] = {k: o.as_json() for k, o in onsets.items()}
+        sweep_polar_plot(onsets, store.folder / "sweep_polar.png")
     write_json_atomic(store.folder / "summary.json", record)
     return table
-
-
-def _sweep_predictions(spec: StudySpec, table: pa.Table, *, dense: bool
-                       ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Predicted onsets (:func:`~rfp_sim.study.prediction.predicted_peak_n`) per trajectory,
-    for an impulse sweep over direction and peak (empty otherwise): at the swept directions,
-    or every 2° (``dense``)."""
-    from controllers import default_controller
-
-    if spec.disturbance != "impulse" or not {"direction", "peak"} <= set(spec.sweep) \
-            or not table.num_rows:
-        return {}
-    s = spec.settings
-    angles = np.arange(0.0, 360.0, 2.0) if dense else \
-        np.unique(np.asarray(spec.sweep["direction"], dtype=float))
-    impulse = DisturbanceSpec(spec.disturbance, spec.params).params  # defaults filled in
-    center, width = float(impulse["center"]), float(impulse["width"])  # type: ignore[arg-type]
-    out = {}
-    for src in spec.trajectories:
-        robot = cached_robot(s.replace(trajectory=src.trajectory).robot_name, float(s.payload_kg))
-        controller = default_controller(robot, bandwidth_rad_s=s.bandwidth_rad_s,
-                                        damping=s.damping, integral=s.integral)
-        out[src.label] = (angles, predicted_peak_n(robot, src.trajectory, controller, center,
-                                                   width, angles))
-    return out

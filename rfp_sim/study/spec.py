@@ -86,6 +86,7 @@ class StudySpec:
     sweep: Mapping[str, Sequence[float]] = field(default_factory=dict)
     episodes: int = 1
     seed: int = 0
+    measure_onset: bool = False  # rows carry the bisected onset (rfp_sim.study.onsets)
 
     def __post_init__(self) -> None:
         if not self.trajectories:
@@ -118,7 +119,8 @@ class StudySpec:
                     out.append(EpisodeTask(
                         study=study, key=f"{source.label}/{s}/{r}", trajectory=source.label,
                         setting=s, replicate=r, seed=episode_seed, settings=settings,
-                        disturbance=base.with_params(**params), sweep=point))
+                        disturbance=base.with_params(**params), sweep=point,
+                        measure_onset=self.measure_onset))
         return out
 
     def describe(self) -> dict[str, object]:
@@ -136,6 +138,7 @@ class StudySpec:
             "params": dict(DisturbanceSpec(self.disturbance, self.params).params),
             "sweep": {k: [float(v) for v in vals] for k, vals in self.sweep.items()},
             "episodes": self.episodes, "seed": self.seed,
+            **({"measure_onset": True} if self.measure_onset else {}),
         }
 
     def fingerprint(self) -> str:

@@ -29,10 +29,12 @@ physics step this is the loop's own recursion to first order in s; with a longer
 it treats the held torque as if the plant stepped at the control period.
 
 The response is linear in û, so :class:`LinearResponse` holds the three unit responses to a
-push along world x, y and z, and :meth:`LinearResponse.along` combines them for any direction
+push along world x, y and z (ε, ε̇, the command's change g and the error's acceleration
+ε̈_j = −(b_j + M_j⁻¹J_jᵀû p_j) over the step after t_j, where :mod:`.deflected` evaluates the
+plant), and :meth:`LinearResponse.along` combines them for any direction
 (a few (J, n) sums). It ignores the change of M, J and the derivatives with the deflection and
 any contact with the joint range limits, which is why :mod:`.validity` checks the deflection
-s ε and the range along it.
+s ε, the range along it and the plant's torque at the deflected state (:mod:`.deflected`).
 """
 
 from __future__ import annotations

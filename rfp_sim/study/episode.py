@@ -23,7 +23,7 @@ from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimLog, summarize
 from rfp_sim.sim.failure import FailureMonitor
-from rfp_sim.study.onsets import onset_columns
+from rfp_sim.study.onsets import no_onset, onset_columns
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +73,8 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         log = loop.log()
         failure = FailureMonitor(parts.criteria, log.dt_s).check(log)
     except (RfpSimError, FloatingPointError, np.linalg.LinAlgError) as err:
-        return {**row, **_empty(), "failed": True, "failure_reason": f"error: {err}"}
+        return {**row, **_empty(), **no_onset(), "failed": True,
+                "failure_reason": f"error: {err}"}
     onsets = onset_columns(_onset_key(task), parts, task.disturbance,
                            measure=task.measure_onset)
     return {**row, **metrics(log), "failed": failure is not None,

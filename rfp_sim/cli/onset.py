@@ -7,8 +7,10 @@ with ∫e unless ``--no-integral``) commands a torque outside the limits
 (:func:`rfp_sim.prediction.saturation_onset`, to 0.5 %), and prints it beside the predictions of
 ``--method`` (:func:`rfp_sim.prediction.OnsetPredictor`): each with its relative error, the
 instant and joint it expects to saturate first, the predicted deflection at onset and its flag
-(unreliable where a joint reaches its range limit or deflects more than
-:data:`~rfp_sim.prediction.MAX_DEFLECTION_RAD`). Exit 0 whatever the numbers; 2 for bad input.
+(unreliable by the rules of :mod:`rfp_sim.prediction.validity`: a joint reaching its range
+limit, a deflection over :data:`~rfp_sim.prediction.MAX_DEFLECTION_RAD`, the plant's torque at
+the deflected state implying another onset, the zonotope promising more than the exact set).
+Exit 0 whatever the numbers; 2 for bad input.
 """
 
 from __future__ import annotations
@@ -149,6 +151,7 @@ def _record(p: OnsetPrediction, measured_n: float) -> dict[str, Any]:
     v = p.validity
     return {"method": p.method, "onset_n": p.onset_n,
             "relative_error": p.relative_error(measured_n), "t_s": p.t_s, "joint": p.joint,
-            "reliable": p.reliable, "reason": v.reason, "deflection_rad": v.deflection_rad,
+            "reliable": p.reliable, "reason": v.reason, "flags": list(v.flags),
+            "deflected_onset_n": v.deflected_onset_n, "deflection_rad": v.deflection_rad,
             "deflection_joint": v.deflection_joint, "range_joint": v.range_joint,
             "range_t_s": v.range_t_s}

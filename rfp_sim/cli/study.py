@@ -108,6 +108,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="failure: EE tracking error above this [m] (default 0.05)")
     p.add_argument("--max-saturated", type=argtypes.positive, default=0.1, metavar="S",
                    help="failure: a joint saturated this long in a row [s] (default 0.1)")
+    p.add_argument("--measure-onset", action="store_true",
+                   help="impulse rows also get the measured saturation onset of their push "
+                        "(a bisection in MuJoCo per direction)")
     p.add_argument("--out", required=True, type=_directory, metavar="DIR",
                    help="study directory")
     p.add_argument("--max-tasks", type=argtypes.count(MAX_TASKS_CAP), default=MAX_TASKS,
@@ -155,7 +158,7 @@ def _run(args: argparse.Namespace) -> int:
     spec = make_spec(trajectories=args.traj, objectives=args.objective,
                      disturbance=args.disturbance, params=fixed, sweep=sweep,
                      episodes=args.episodes, seed=args.seed, max_tasks=args.max_tasks,
-                     **settings)
+                     measure_onset=args.measure_onset, **settings)
     try:
         table = execute(spec, args.out, backend, quiet=args.quiet)
     except StudyInterrupted as stop:

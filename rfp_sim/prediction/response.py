@@ -29,10 +29,12 @@ physics step this is the loop's own recursion to first order in s; with a longer
 it treats the held torque as if the plant stepped at the control period.
 
 The response is linear in û, so :class:`LinearResponse` holds the three unit responses to a
-push along world x, y and z, and :meth:`LinearResponse.along` combines them for any direction
+push along world x, y and z (ε, ε̇, the command's change g and the error's acceleration
+ε̈_j = −(b_j + M_j⁻¹J_jᵀû p_j) over the step after t_j, where :mod:`.deflected` evaluates the
+plant), and :meth:`LinearResponse.along` combines them for any direction
 (a few (J, n) sums). It ignores the change of M, J and the derivatives with the deflection and
 any contact with the joint range limits, which is why :mod:`.validity` checks the deflection
-s ε and the range along it.
+s ε, the range along it and the plant's torque at the deflected state (:mod:`.deflected`).
 """
 
 from __future__ import annotations
@@ -54,11 +56,18 @@ class LinearResponse:
     eps_rad_per_n: np.ndarray  # (J, n, 3) ε: joint error q_ref − q per N of push [rad/N]
     eps_dot_per_n: np.ndarray  # (J, n, 3) ε̇ [rad/(s·N)]
     torque_nm_per_n: np.ndarray  # (J, n, 3) g: change of the command per N [N·m/N]
+    eps_ddot_per_n: np.ndarray  # (J, n, 3) ε̈ over the step after t_j [rad/(s²·N)]
 
     def along(self, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """ε (J, n) [rad/N] and g (J, n) [N·m/N] for a push along ``direction`` (3,) [world]."""
         u = np.asarray(direction, dtype=float)
         return self.eps_rad_per_n @ u, self.torque_nm_per_n @ u
+
+    def motion_along(self, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ε [rad/N], ε̇ [rad/(s·N)] and ε̈ [rad/(s²·N)], each (J, n), along ``direction``
+        (3,) [world]: the joint error's motion per N of push."""
+        u = np.asarray(direction, dtype=float)
+        return self.eps_rad_per_n @ u, self.eps_dot_per_n @ u, self.eps_ddot_per_n @ u
 
 
 def linear_response(robot: Robot, grid: ReferenceGrid, gains: FeedbackGains) -> LinearResponse:
@@ -78,6 +87,7 @@ def linear_response(robot: Robot, grid: ReferenceGrid, gains: FeedbackGains) -> 
     kp, kd, ki_dt = gains.kp[:, None], gains.kd[:, None], gains.ki[:, None] * dt  # (n, 1)
     eps = np.zeros((count, n, 3))
     eps_dot = np.zeros((count, n, 3))
+    eps_ddot = np.zeros((count, n, 3))
     feedback = np.zeros((count, n, 3))  # (J, n, 3) b_j [rad/s² per N]
     e, e_dot, total = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     for j in range(count):
@@ -85,7 +95,8 @@ def linear_response(robot: Robot, grid: ReferenceGrid, gains: FeedbackGains) -> 
         eps[j], eps_dot[j] = e, e_dot
         b = kp * e + kd * e_dot + ki_dt * total
         feedback[j] = b
-        e_dot = e_dot - dt * (b + drive[j] * grid.shape[j])
+        eps_ddot[j] = -(b + drive[j] * grid.shape[j])
+        e_dot = e_dot + dt * eps_ddot[j]
         e = e + dt * e_dot
     torque = mass @ feedback - d_q @ eps - d_v @ eps_dot  # (J, n, 3)
-    return LinearResponse(eps, eps_dot, torque)
+    return LinearResponse(eps, eps_dot, torque, eps_ddot)

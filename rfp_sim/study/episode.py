@@ -3,14 +3,15 @@
 :func:`run_episode` builds (or reuses, per worker process) the plant, controller and
 :class:`~rfp_sim.sim.ClosedLoop` of the task's settings, runs the whole trajectory, judges it
 with :class:`~rfp_sim.sim.failure.FailureCriteria` and returns one row (:mod:`rfp_sim.study.rows`)
-that starts with :func:`row_identity`: the study's fingerprint and what the episode is. A
-physical outcome — the arm thrown off its path, a joint saturated too long, divergence — is a
-result and becomes a row. An error — an :class:`~rfp_sim.errors.RfpSimError` (a disturbance
-that cannot be drawn, a plan that does not fit), a floating-point or linear-algebra error — is
-not: the episode returns an *error record* ``{"key": ..., "error": "episode K (seed S) could
-not run: ..."}`` instead, which the study never stores and turns into
-:class:`~rfp_sim.errors.EpisodeError` (a value rather than an exception, so that it crosses
-every backend the same way, without a worker logging a traceback).
+that starts with :func:`row_identity`: the study's fingerprint and what the episode is, and ends
+with the onset columns of its push (:mod:`rfp_sim.study.onsets`). A physical outcome — the arm
+thrown off its path, a joint saturated too long, divergence — is a result and becomes a row. An
+error — an :class:`~rfp_sim.errors.RfpSimError` (a disturbance that cannot be drawn, a plan that
+does not fit), a floating-point or linear-algebra error — is not: the episode returns an *error
+record* ``{"key": ..., "error": "episode K (seed S) could not run: ..."}`` instead, which the
+study never stores and turns into :class:`~rfp_sim.errors.EpisodeError` (a value rather than
+an exception, so that it crosses every backend the same way, without a worker logging a
+traceback).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimLog, summarize
 from rfp_sim.sim.failure import FailureMonitor
+from rfp_sim.study.onsets import no_onset, onset_columns
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +44,7 @@ class EpisodeTask:
     settings: EpisodeSettings  # with the trajectory itself
     disturbance: DisturbanceSpec
     sweep: Mapping[str, float]
+    measure_onset: bool = False  # bisect the push's onset for the row (rfp_sim.study.onsets)
 
 
 #: The column of an error record (module docstring): the only other column is ``key``.
@@ -85,9 +88,17 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
     except (RfpSimError, FloatingPointError, np.linalg.LinAlgError) as err:
         return {"key": task.key, ERROR: f"episode {task.key} (seed {task.seed}) could not "
                                         f"run: {type(err).__name__}: {err}"}
+    onsets = onset_columns(_onset_key(task), parts, task.disturbance,
+                           measure=task.measure_onset)
     return {**row, **metrics(log), "failed": failure is not None,
             "failure_reason": failure.reason if failure else "",
-            "failure_time_s": failure.step * log.dt_s if failure else float("nan")}
+            "failure_time_s": failure.step * log.dt_s if failure else float("nan"), **onsets}
+
+
+def _onset_key(task: EpisodeTask) -> tuple:
+    """What a row's onset columns depend on: the study, plan and setting, without the peak."""
+    return (task.study, task.trajectory,
+            tuple(sorted((k, v) for k, v in task.sweep.items() if k != "peak")))
 
 
 def metrics(log: SimLog) -> dict[str, Any]:

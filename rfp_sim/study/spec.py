@@ -151,6 +151,7 @@ class StudySpec:
     episodes: int = 1
     seed: int = 0
     max_tasks: int = MAX_TASKS  # a guard, not part of the study (not in its fingerprint)
+    measure_onset: bool = False  # rows carry the bisected onset (rfp_sim.study.onsets)
 
     def __post_init__(self) -> None:
         if not self.trajectories:
@@ -192,7 +193,8 @@ class StudySpec:
                     out.append(EpisodeTask(
                         study=study, key=f"{source.label}/{s}/{r}", trajectory=source.label,
                         setting=s, replicate=r, seed=episode_seed, settings=settings,
-                        disturbance=disturbance, sweep=point))
+                        disturbance=disturbance, sweep=point,
+                        measure_onset=self.measure_onset))
         return out
 
     def describe(self) -> dict[str, object]:
@@ -210,6 +212,7 @@ class StudySpec:
             "params": dict(DisturbanceSpec(self.disturbance, self.params).params),
             "sweep": {k: [float(v) for v in vals] for k, vals in self.sweep.items()},
             "episodes": self.episodes, "seed": self.seed,
+            **({"measure_onset": True} if self.measure_onset else {}),
         }
 
     def fingerprint(self) -> str:

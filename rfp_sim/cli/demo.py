@@ -10,9 +10,10 @@ bisection in MuJoCo); then the same impulse from each side of the robot (0°, 90
 not recorded): share of steps with a saturated joint, time outside the exact admissible set
 and the verdict.
 
-The default push is along :data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR` (from behind and
-below), the direction ``rfp-sim reproduce`` checks g_A cannot resist and g_E can;
-``--direction`` / ``--direction-vector`` push elsewhere.
+The default push direction comes from a rule applied to the current plans
+(:func:`rfp_sim.plan.demo_push.demo_push`: the direction of the largest gap between the two
+plans' static directional margins at the impulse's peak time), never from a claim it should
+make hold; ``--direction`` / ``--direction-vector`` push elsewhere.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from rfp_sim.options import argtypes
 from rfp_sim.options.disturbance import add_disturbance_options, disturbance_params
 from rfp_sim.options.scenario import add_recording_options
 from rfp_sim.process.files import check_outputs
-from rfp_sim.reproduce.claims import DEMO_PUSH_VECTOR
 
 if TYPE_CHECKING:
     import numpy as np
@@ -39,7 +39,6 @@ DEMO_OBJECTIVES = ("gA", "gE")
 SIDES_DEG = (0.0, 90.0, 180.0, 270.0)
 #: The impulse's parameters the demo takes as options (the table's bounds and messages).
 _PUSH_OPTIONS = ("peak", "direction")
-_PUSH_DEFAULTS = {"direction": DEMO_PUSH_VECTOR}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,9 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot (default {DEFAULT_ROBOT})")
     p.add_argument("--payload", type=argtypes.non_negative, default=0.0, metavar="KG",
                    help="payload mass at the EE [kg] (default 0)")
-    add_disturbance_options(p, "impulse", only=_PUSH_OPTIONS, defaults=_PUSH_DEFAULTS,
-                            notes={"direction": "the default vector pushes from behind and "
-                                                "below: gA cannot resist it, gE can"})
+    add_disturbance_options(p, "impulse", only=_PUSH_OPTIONS,
+                            shown_defaults={"direction": "the demo's rule: the direction of the "
+                                                   "largest gap between the plans' static "
+                                                   "margins at the push's peak"})
     p.add_argument("--rrd", default="demo.rrd", metavar="FILE", help="(default demo.rrd)")
     add_recording_options(p)
     p.add_argument("--metrics", metavar="FILE.json", help="write both summaries as JSON")
@@ -69,12 +69,13 @@ def _demo(args: argparse.Namespace) -> int:
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
     robot = Robot.load(args.robot, payload=args.payload)
-    direction = _direction(args)
-    runs, plans = [], {}
+    plans = {}
     for objective in DEMO_OBJECTIVES:
         print(f"planning {objective} on {robot.name} ...", flush=True)
-        traj = plans[objective] = tracking_plan(robot, objective, use_cache=not args.no_cache)
-        runs.append(Run(objective, _push(robot, traj, direction, args.peak), traj))
+        plans[objective] = tracking_plan(robot, objective, use_cache=not args.no_cache)
+    direction = _direction(args, robot, plans)
+    runs = [Run(name, _push(robot, traj, direction, args.peak), traj)
+            for name, traj in plans.items()]
     u = resolve_direction(direction)
     impulse = Impulse()
     print("bisecting the simulated saturation onsets ...", flush=True)
@@ -95,10 +96,21 @@ def _demo(args: argparse.Namespace) -> int:
     return code
 
 
-def _direction(args: argparse.Namespace) -> float | tuple[float, ...]:
-    """The push's direction: the vector, the side [deg], or the demo's default vector."""
-    direction = disturbance_params(args, "impulse", only=_PUSH_OPTIONS,
-                                   defaults=_PUSH_DEFAULTS)["direction"]
+def _direction(args: argparse.Namespace, robot: Robot,
+               plans: dict[str, Trajectory]) -> float | tuple[float, ...]:
+    """The push's direction: the vector or the side [deg] given, else the demo's rule
+    (:func:`~rfp_sim.plan.demo_push.demo_push`) on the plans, printed with its margins."""
+    if args.direction is None and args.direction_vector is None:
+        from rfp_sim.plan.demo_push import demo_push
+
+        rule = demo_push(robot, plans[DEMO_OBJECTIVES[0]], plans[DEMO_OBJECTIVES[1]])
+        u = tuple(float(x) for x in rule.direction_world)
+        print(f"push direction by the demo's rule (the largest gap between the plans' static "
+              f"margins at t = {rule.peak_time_s:g} s): ({', '.join(f'{x:.2f}' for x in u)}), "
+              f"{DEMO_OBJECTIVES[0]} {rule.margin_a_n:.0f} N, {DEMO_OBJECTIVES[1]} "
+              f"{rule.margin_e_n:.0f} N", flush=True)
+        return u
+    direction = disturbance_params(args, "impulse", only=_PUSH_OPTIONS)["direction"]
     return direction if isinstance(direction, tuple) else float(direction)
 
 

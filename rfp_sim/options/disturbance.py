@@ -120,11 +120,12 @@ class _Vector(argparse.Action):
         setattr(namespace, self.dest, vector)
 
 
-def _add_direction(p: argparse.ArgumentParser, param: Parameter, default: Value,
+def _add_direction(p: argparse.ArgumentParser, param: Parameter, default: Value | str,
                    note: str | None) -> None:
     group = p.add_mutually_exclusive_group()
-    shown = f"--direction-vector {_default_text(default)}" if isinstance(default, tuple) \
-        else _default_text(default)
+    shown = (default if isinstance(default, str)  # a rule the command applies, not a value
+             else f"--direction-vector {_default_text(default)}" if isinstance(default, tuple)
+             else _default_text(default))
     group.add_argument("--direction", type=_value_type(param), default=None, metavar="DEG",
                        help=f"{param.help} (default {shown})" + (f"; {note}" if note else ""))
     group.add_argument("--direction-vector", nargs=3, default=None, metavar=("X", "Y", "Z"),
@@ -152,9 +153,11 @@ def _paired(kind: DisturbanceKind) -> dict[str, Ordered]:
 def add_disturbance_options(p: argparse.ArgumentParser, kind_name: str, *,
                             only: Collection[str] | None = None,
                             defaults: Mapping[str, Value] | None = None,
-                            notes: Mapping[str, str] | None = None) -> None:
+                            notes: Mapping[str, str] | None = None,
+                            shown_defaults: Mapping[str, str] | None = None) -> None:
     """Add the options of disturbance ``kind_name`` (``only`` some of its parameters; other
-    ``defaults``; a ``note`` appended to a parameter's help)."""
+    ``defaults``; a ``note`` appended to a parameter's help; ``shown_defaults``: the text shown
+    as a parameter's default where the command applies a rule instead of a value)."""
     kind = disturbance_kind(kind_name)
     defaults, notes = dict(defaults or {}), dict(notes or {})
     paired = _paired(kind)
@@ -167,7 +170,8 @@ def add_disturbance_options(p: argparse.ArgumentParser, kind_name: str, *,
             if paired[param.name].low == param.name:
                 _add_pair(p, kind, paired[param.name], defaults)
         elif param.kind == "direction":
-            _add_direction(p, param, default, note)
+            # a command may apply a rule where the table has a value (the demo's push)
+            _add_direction(p, param, (shown_defaults or {}).get(param.name, default), note)
         elif param.kind == "flag":
             p.add_argument(_option(param.name), action="store_true", default=bool(default),
                            help=param.help + (f"; {note}" if note else ""))

@@ -28,7 +28,7 @@ from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimLog, summarize
 from rfp_sim.sim.failure import FailureMonitor
-from rfp_sim.study.onsets import no_onset, onset_columns
+from rfp_sim.study.onsets import onset_columns
 
 
 @dataclass(frozen=True, eq=False)

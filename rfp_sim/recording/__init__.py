@@ -12,17 +12,22 @@ Timeline ``sim_time`` [s]. Per run, under ``/<run>/`` (every step unless said ot
   the plan's nodes (points);
 - ``error/joint_rad`` ‖q_ref − q‖ [rad] and ``error/ee_mm`` the EE distance [mm] (two views);
 - ``torque/cmd`` τ_cmd normalised to [−1, 1] by the limits, one hue per joint, and
-  ``torque/limit`` the ±1 limits as grey dots; ``saturation/joints`` the saturated count;
+  ``torque/limit`` the ±1 limits as grey dots (one series); ``saturation/joints`` the saturated
+  count;
 - ``status`` — markdown: the run, its description, the context (scenario, push) and summary;
 - ``world/`` in 3-D at ``record_hz`` (default 100 Hz): the links, the whiteboard, the EE point,
   the planned and actual EE paths (static), the force arrow at the EE and the exact admissible
   set ``world/admissible_set_exact`` (mesh with normals, and its ``edges``), both at
-  ``force_scale_m_per_n`` (default 0.25 mm per N).
+  ``force_scale_m_per_n`` (default 0.25 mm per N); ``world/largest_push`` the largest push,
+  static, so it shows from the first frame.
 
 Colours are fixed per series (:mod:`rfp_sim.recording.style`). The embedded blueprint puts
-the runs side by side with a fixed camera and opens looping over the first saturation or the
+the runs side by side, laid out for a 1600×1000 window, with a fixed camera, legends in a band
+without data and the time panel collapsed, and opens looping over the first saturation or the
 largest push (:mod:`rfp_sim.recording.layout`). The file is written to a temporary name in the
-target folder and renamed when complete.
+target folder and renamed when complete. :mod:`rfp_sim.recording.expected` and
+:mod:`rfp_sim.recording.viewer_check` check that a running viewer shows a written file
+(``docs/viewer_checks.md``).
 """
 
 from rfp_sim.recording.layout import blueprint as blueprint

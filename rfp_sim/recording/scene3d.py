@@ -22,6 +22,7 @@ from rfp_sim.recording.series import TIMELINE, Sink, time_column
 from rfp_sim.recording.style import (
     ACTUAL_PATH_RGB,
     FORCE_NORM,
+    LARGEST_PUSH_RGB,
     PLANNED_PATH_RGB,
     POLYTOPE_EDGE_RGB,
     POLYTOPE_RGBA,
@@ -32,6 +33,8 @@ from rfp_sim.sim.log import SimLog
 #: Arrow type of a batch of 3-D line strips (rerun's LineStrip3D component).
 _STRIPS = pa.list_(pa.field("item", pa.list_(pa.field("item", pa.float32(), nullable=False), 3),
                             nullable=False))
+#: Shaft radius of the force arrows [UI points].
+ARROW_UI_POINTS = 6.0
 #: Largest smallest singular value ratio of J below which the exact set counts as unbounded.
 RANK_RTOL = 1e-6
 
@@ -143,9 +146,23 @@ def _log_polytopes(stream: Sink, root: str, robot: Robot, log: SimLog,
                         .partition(mesh.edge_counts[drawn]))
 
 
+def _log_largest_push(stream: Sink, root: str, log: SimLog, scale: float) -> None:
+    """The largest push, static: a light arrow where and as it acts at its peak (the status
+    text gives |f| and the time), so the push shows from the first frame: the viewer opens at
+    the start of the timeline, where f is usually still 0."""
+    f_norm = np.linalg.norm(log.f_ext[:log.steps_completed], axis=1)
+    if not f_norm.size or f_norm.max() == 0.0:
+        return
+    k = int(np.argmax(f_norm))
+    stream.log(f"{root}/largest_push", rr.Arrows3D(
+        origins=[log.ee_actual[k]], vectors=[scale * log.f_ext[k]], colors=[LARGEST_PUSH_RGB],
+        radii=rr.Radius.ui_points(ARROW_UI_POINTS)), static=True)
+
+
 def log_scene(stream: Sink, root: str, robot: Robot, log: SimLog,
               record_hz: float, scale: float) -> None:
-    """Links, EE point, force arrow and admissible set at ``record_hz``; the paths once."""
+    """Links, EE point, force arrow and admissible set at ``record_hz``; the paths and the
+    largest push once."""
     every = max(1, round(1.0 / (record_hz * log.dt_s)))
     frames = np.arange(0, log.steps_completed, every)
     if not frames.size:
@@ -156,9 +173,11 @@ def log_scene(stream: Sink, root: str, robot: Robot, log: SimLog,
     _log_robot(stream, root, robot, index, pos, quat)
     stream.send_columns(f"{root}/ee", indexes=index,
                         columns=rr.Points3D.columns(positions=log.ee_actual[frames]))
-    stream.log(f"{root}/force", rr.Arrows3D.from_fields(colors=[FORCE_NORM.color]), static=True)
+    stream.log(f"{root}/force", rr.Arrows3D.from_fields(
+        colors=[FORCE_NORM.color], radii=rr.Radius.ui_points(ARROW_UI_POINTS)), static=True)
     stream.send_columns(f"{root}/force", indexes=index, columns=rr.Arrows3D.columns(
         origins=log.ee_actual[frames], vectors=scale * log.f_ext[frames]))
+    _log_largest_push(stream, root, log, scale)
     if robot.task_dim == 3:  # a planar task space has no 3-D set to draw
         _log_polytopes(stream, root, robot, log, frames, jac, scale)
     stream.log(f"{root}/ee_planned_path", rr.LineStrips3D([log.ee_planned],

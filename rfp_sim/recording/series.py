@@ -42,8 +42,8 @@ class Sink(Protocol):
 
     def send_columns(self, path: str, *, indexes: list[rr.TimeColumn],
                      columns: Iterable[ComponentColumn]) -> None: ...
-#: Spacing of the dots that draw the torque limits [s].
-LIMIT_DOT_S = 0.02
+#: Spacing of the dots that draw the torque limits, alternately at +1 and −1 [s].
+LIMIT_DOT_S = 0.01
 
 
 def time_column(t: np.ndarray) -> list[rr.TimeColumn]:
@@ -119,7 +119,8 @@ def log_series(stream: Sink, root: str, robot: Robot, log: SimLog,
 
 def _log_torques(stream: Sink, root: str, robot: Robot, log: SimLog,
                  index: list[rr.TimeColumn]) -> None:
-    """τ_cmd normalised to [−1, 1] by the limits, one hue per joint; the limits as grey dots."""
+    """τ_cmd normalised to [−1, 1] by the limits, one hue per joint; the limits as grey dots
+    (one series)."""
     lim = robot.limits
     mid, half = 0.5 * (lim.tau_max + lim.tau_min), 0.5 * (lim.tau_max - lim.tau_min)
     names = list(robot.joint_names)
@@ -128,9 +129,9 @@ def _log_torques(stream: Sink, root: str, robot: Robot, log: SimLog,
     if not len(log.t):
         return
     send_scalars(stream, f"{root}/torque/cmd", index, (log.tau_cmd - mid) / half)
+    # one point series for both limits (one legend entry): +1 and −1 in turn, LIMIT_DOT_S apart
     dots = np.arange(log.t[0], log.t[-1] + 1e-12, LIMIT_DOT_S)
     stream.log(f"{root}/torque/limit", rr.SeriesPoints(
-        names=[f"{LIMIT.name} +1", f"{LIMIT.name} −1"], colors=[LIMIT.color] * 2,
-        marker_sizes=[LIMIT.width] * 2), static=True)
+        names=LIMIT.name, colors=[LIMIT.color], marker_sizes=LIMIT.width), static=True)
     send_scalars(stream, f"{root}/torque/limit", time_column(dots),
-                 np.column_stack([np.ones_like(dots), -np.ones_like(dots)]))
+                 np.where(np.arange(len(dots)) % 2 == 0, 1.0, -1.0))

@@ -3,7 +3,11 @@
 One hue per quantity in every run and every recording (tab10-based): the margin (ball radius,
 worst direction) blue for exact and orange for pinv; the directional margin along f green for
 exact and purple for pinv; the planned margins the method's hue as points; |f| and the force
-arrow red; the torque limits grey dots. Joints take the tab10 hues in order.
+arrow red; the joint error olive, the EE error cyan; the torque limits grey dots. Joints take
+the tab10 hues in order. Every plotted series but the limits has a saturated hue (none grey), so
+a screenshot tells a curve from the grid (:mod:`rfp_sim.recording.expected`). Legend names are
+short (the plot's title says what "ball" and "along f" mean) so that a legend fits the band
+beside the data (:data:`rfp_sim.recording.layout.LEGEND_BAND`).
 """
 
 from __future__ import annotations
@@ -21,17 +25,18 @@ class SeriesStyle(NamedTuple):
     width: float = 1.5
 
 
-MARGIN_EXACT = SeriesStyle("margin exact (ball: worst direction)", (31, 119, 180))
-MARGIN_PINV = SeriesStyle("margin pinv (ball)", (255, 127, 14))
-DIRECTIONAL_EXACT = SeriesStyle("along f exact (|f| above: outside)", (44, 160, 44), 2.5)
+MARGIN_EXACT = SeriesStyle("ball exact", (31, 119, 180))
+MARGIN_PINV = SeriesStyle("ball pinv", (255, 127, 14))
+DIRECTIONAL_EXACT = SeriesStyle("along f exact", (44, 160, 44), 2.5)
 DIRECTIONAL_PINV = SeriesStyle("along f pinv", (148, 103, 189), 2.5)
-PLANNED_EXACT = SeriesStyle("planned margin exact", (31, 119, 180), 5.0)
-PLANNED_PINV = SeriesStyle("planned margin pinv", (255, 127, 14), 5.0)
+PLANNED_EXACT = SeriesStyle("plan ball exact", (31, 119, 180), 5.0)
+PLANNED_PINV = SeriesStyle("plan ball pinv", (255, 127, 14), 5.0)
 FORCE_NORM = SeriesStyle("|f|", (214, 39, 40), 2.5)
-ERR_JOINT = SeriesStyle("‖q_ref − q‖ [rad]", (127, 127, 127))
+ERR_JOINT = SeriesStyle("‖q_ref − q‖ [rad]", (188, 189, 34))
 ERR_EE = SeriesStyle("‖p_ref − p‖ [mm]", (23, 190, 207))
-LIMIT = SeriesStyle("limit", (150, 150, 150), 1.5)
+LIMIT = SeriesStyle("limit ±1", (150, 150, 150), 1.5)
 SATURATED = SeriesStyle("saturated joints", (214, 39, 40))
+LARGEST_PUSH_RGB = (255, 152, 150)  # |f|'s red, lighter: the static arrow of the largest push
 PLANNED_PATH_RGB = (44, 160, 44)
 ACTUAL_PATH_RGB = (31, 119, 180)
 POLYTOPE_RGBA = (120, 180, 255, 45)  # faces: faint, so the arm stays visible

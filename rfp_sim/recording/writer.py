@@ -89,7 +89,11 @@ def write_recording(path: str | os.PathLike[str], robot: Robot, runs: Sequence[R
     """
     stream = rr.RecordingStream("rfp-sim")
     scale = options.force_scale_m_per_n
-    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale)
+    ends = [float(r.log.t[-1]) for r in runs if len(r.log.t)]
+    ends += [float(r.trajectory.t[-1] - r.trajectory.t[0]) for r in runs
+             if r.trajectory is not None]  # the node margins' times (series.log_series)
+    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale,
+                     end_s=max(ends) if ends else None)
     with atomic_path(path) as tmp:
         try:
             stream.save(tmp, default_blueprint=plan)

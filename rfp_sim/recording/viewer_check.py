@@ -8,10 +8,12 @@ headless Chromium, ``docs/viewer_check.py``; the native viewer under Xvfb,
    with the file's time range (:func:`~rfp_sim.recording.expected.read_content`) — a recording
    whose first messages have landed has the timeline without a range, or none;
 2. if the viewer can report what it holds, wait until it holds every timed row of the file (the
-   viewer ingests a few milliseconds of messages per painted frame, so a loaded source is not
-   yet a complete store);
+   viewer takes messages in within its frame loop, so a source that has sent everything is
+   not yet a complete store);
 3. move the time cursor to ``at_ns`` (default: the time the recording opens on) and pause;
-4. take whole-window screenshots until two in a row are equal: the picture has settled;
+4. take whole-window screenshots, ``poll_s`` apart, until :data:`SETTLED_SHOTS` in a row are
+   equal: the picture has settled (the native viewer fetches a file's chunks as it draws, so
+   it can be loaded and still paint part of the data);
 5. screenshot every time-series view on screen (not in a tab behind another; a view the
    viewer cannot photograph counts as not on screen) and require its series' colours in at least
    :data:`~rfp_sim.recording.expected.MIN_CURVE_SHARE` of its columns; a view that reports an
@@ -34,6 +36,9 @@ from rfp_sim.recording.expected import (
     curve_share,
     missing_rows,
 )
+
+#: Equal whole-window screenshots in a row that count as a settled picture.
+SETTLED_SHOTS = 3
 
 
 class ViewInfo(NamedTuple):
@@ -165,12 +170,15 @@ def check(viewer: Viewer, content: RecordingContent, *, timeout_s: float,
 
     def settled() -> bool:
         shots.append(viewer.screenshot())
-        return shots[-1] is not None and shots[-1] == shots[-2]
+        last_shots = shots[-SETTLED_SHOTS:]
+        return (len(last_shots) == SETTLED_SHOTS and last_shots[0] is not None
+                and all(shot == last_shots[0] for shot in last_shots))
 
     problems = []
-    if not _wait(settled, deadline, poll_s, clock, sleep):
+    if _wait(settled, deadline, poll_s, clock, sleep):
+        progress(f"{clock() - start:5.0f} s: the picture has settled; testing the plots")
+    else:
         problems.append(f"the picture had not settled after {timeout_s:g} s")
-    progress(f"{clock() - start:5.0f} s: the picture has settled; testing the plots")
     snap = viewer.snapshot() or last[0]
     views = {v.origin: v for v in (snap.views if snap else ()) if v.kind == "TimeSeries"}
     plots = []

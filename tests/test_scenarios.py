@@ -122,8 +122,8 @@ def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
     assert main(["demo"]) == 0
     out = capsys.readouterr().out
     assert (tmp_path / "demo.rrd").stat().st_size > 0
-    header = next(line for line in out.splitlines() if "gA" in line and "gE" in line)
-    assert header.split() == ["gA", "gE"]
+    assert any(line.split() == ["gA", "gE"] for line in out.splitlines())  # the table header
+    assert "push direction by the demo's rule" in out  # no --direction: the rule picks it
     assert len(list((tmp_path / "cache" / "rfp-sim" / "plans").glob("*.npz"))) == 2
 
     def no_planning(*args, **kwargs):

@@ -126,7 +126,11 @@ def encode_recording(robot: Robot, runs: Sequence[RunRecord], *,
     data (see :class:`StaticFirst`)."""
     stream = rr.RecordingStream("rfp-sim")
     scale = options.force_scale_m_per_n
-    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale)
+    ends = [float(r.log.t[-1]) for r in runs if len(r.log.t)]
+    ends += [float(r.trajectory.t[-1] - r.trajectory.t[0]) for r in runs
+             if r.trajectory is not None]  # the node margins' times (series.log_series)
+    plan = blueprint([r.name for r in runs], [r.log for r in runs], scale,
+                     end_s=max(ends) if ends else None)
     encoded = rr.binary_stream(stream)
     try:
         stream.set_sinks(encoded, default_blueprint=plan)

@@ -5,8 +5,10 @@
 field added to the problem is part of the key without touching this module), together with
 the composed model (its MJCF text, payload and scene parts included), the package version and
 a digest of the source of the code that computes a plan (:func:`planning_code_digest`: the
-``planners`` and ``rfp_sim`` packages), so an edited or upgraded planner never reuses a plan
-of the old one. A plan is reused only when all of them match.
+``planners`` package and the parts of ``rfp_sim`` it may import, :data:`PLANNING_PARTS`), so an
+edited or upgraded planner never reuses a plan of the old one, while an edit to the
+applications above it (the command line, the report) keeps every plan. A plan is reused only
+when all of them match.
 
 The cache never fails a run: an entry that does not load (truncated, corrupt, for another
 robot) is planned again and replaced, and a cache folder that cannot be read or written
@@ -50,11 +52,18 @@ def cache_dir() -> Path:
     return Path(root) / "rfp-sim" / "plans"
 
 
+#: The parts of ``rfp_sim`` a plan's computation may import: the modules and subpackages at or
+#: below ``planners`` in the import-layer contract (pyproject ``[tool.importlinter]``).
+PLANNING_PARTS = ("__init__.py", "errors.py", "registration.py", "disturbance", "process",
+                  "model", "polytope", "plan", "sim")
+
+
 def source_digest(roots: list[Path]) -> str:
-    """SHA-256 of the ``.py`` files under the package folders ``roots``, with their paths."""
+    """SHA-256 of the ``.py`` files ``roots`` and those under the package folders among them,
+    with their paths."""
     digest = hashlib.sha256()
     for root in roots:
-        for path in sorted(root.rglob("*.py")):
+        for path in [root] if root.is_file() else sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root.parent).as_posix().encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
@@ -62,8 +71,15 @@ def source_digest(roots: list[Path]) -> str:
 
 @functools.cache
 def planning_code_digest() -> str:
-    """:func:`source_digest` of the ``planners`` and ``rfp_sim`` packages (once a process)."""
-    return source_digest([Path(str(package.__file__)).parent for package in (planners, rfp_sim)])
+    """:func:`source_digest` of the ``planners`` package and of :data:`PLANNING_PARTS` of
+    ``rfp_sim`` (once a process)."""
+    return source_digest(planning_code_roots())
+
+
+def planning_code_roots() -> list[Path]:
+    """The files and folders :func:`planning_code_digest` reads."""
+    base = Path(str(rfp_sim.__file__)).parent
+    return [Path(str(planners.__file__)).parent, *(base / part for part in PLANNING_PARTS)]
 
 
 def cache_key(robot: Robot, problem: PlanningProblem) -> str:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -156,3 +157,31 @@ def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
     before = cache.cache_key(lwr, problem)
     monkeypatch.setattr(cache, "planning_code_digest", lambda: "edited")
     assert cache.cache_key(lwr, problem) != before
+
+
+def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications():
+    """Every ``rfp_sim`` module that importing all of ``planners`` loads (in a fresh
+    interpreter) lies under :func:`planning_code_roots`, and the report and the command line,
+    which cannot change a plan, do not."""
+    import subprocess
+    import sys
+
+    import planners.cache as cache
+
+    script = ("import importlib, pkgutil, sys, planners\n"
+              "for m in pkgutil.walk_packages(planners.__path__, 'planners.'):\n"
+              "    importlib.import_module(m.name)\n"
+              "print('\\n'.join(getattr(sys.modules[n], '__file__', '') or '' for n in "
+              "sorted(sys.modules) if n == 'rfp_sim' or n.startswith('rfp_sim.')))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True).stdout.split()
+    roots = [p.resolve() for p in cache.planning_code_roots()]
+    assert out
+    for path in map(Path, out):
+        assert any(path.resolve() == r or r in path.resolve().parents for r in roots), path
+    import rfp_sim
+
+    base = Path(rfp_sim.__file__).parent.resolve()
+    for application in ("reproduce", "cli", "study", "env"):
+        assert not any(r == base / application or base / application in r.parents
+                       for r in roots)

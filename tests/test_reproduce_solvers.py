@@ -1,23 +1,38 @@
-"""The report's §7.1 section on a small configuration: its tables carry the plans' own counters,
-Fig. 6's history ends at the plan's objective (Σ τᵀτ recomputed from the torques), a failed
-solve is a row with its status, and the recording callback still stops on a signal."""
+"""The report's §7.1 section on a small configuration: its tables carry the plans' own counters
+and the stored timing samples, Fig. 6's history ends at the plan's objective (Σ τᵀτ
+recomputed from the torques), a failed solve is a row with its status, the verdicts follow
+from the tables by their rules, and the recording callback still stops on a signal."""
 
 from __future__ import annotations
+
+import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 import planners.solve.progress as progress
+import rfp_sim.reproduce.solve_timing as solve_timing
+import rfp_sim.reproduce.solver_runs as solver_runs
+import rfp_sim.reproduce.solvers as solvers
 from planners import plan
 from planners.cache import cached_plan
 from rfp_sim.errors import PlanningFailed
+from rfp_sim.reproduce import plans
+from rfp_sim.reproduce.pipelines import PAPER
+from rfp_sim.reproduce.rules import count_rule
 from rfp_sim.reproduce.section import Context
-from rfp_sim.reproduce.solver_runs import SolverSettings
-from rfp_sim.reproduce.solvers import section
 
-SMALL = SolverSettings(intervals=3, payloads_kg=(0.0,), objectives=("gA",),
-                       solvers=("ipopt", "sqp"), max_iter=300, paper_objectives=("gD",),
-                       paper_solvers=("ipopt",), paper_max_iter=3)
+SMALL = replace(plans.QUICK, intervals=3, objectives=("gA", "gD"), payloads_kg=(0.0,),
+                solvers=("ipopt", "sqp"), solve_repeats=3, solve_budget_cpu_s=60.0,
+                paper_finite_differences=True)
+#: the paper pipeline stopped after 3 iterations: its finite-difference g_D fails
+PAPER_CAPPED = replace(PAPER, max_iter=3)
+REAL_PIPELINES = solver_runs.solver_pipelines
+
+
+def _pipelines(cfg):
+    return PAPER_CAPPED, REAL_PIPELINES(cfg)[1]
 
 
 @pytest.fixture(scope="module")
@@ -26,29 +41,36 @@ def result(tmp_path_factory):
     root = tmp_path_factory.mktemp("solvers")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("XDG_CACHE_HOME", str(root / "cache"))
+        mp.setattr(plans, "QUICK", SMALL)
+        for module in (solver_runs, solvers):
+            mp.setattr(module, "solver_pipelines", _pipelines)
         ctx = Context(out_dir=root, quick=True, robot="kuka_lwr4")
-        yield section(ctx, settings=SMALL), ctx
+        yield solvers.section(ctx), ctx, mp
 
 
 def _rows(table) -> list[dict]:
     return [dict(zip(table.columns, row, strict=True)) for row in table.rows]
 
 
-def test_runs_table_holds_the_plans_own_counters_and_history(result, lwr, monkeypatch):
-    res, ctx = result
-    runs = {(r["solver"], r["derivatives"], r["objective"]): r
-            for r in _rows(next(t for t in res.tables if t.key == "solver_runs"))}
-    history = {(h["solver"], h["derivatives"], h["objective"]): h for h in res.data["history"]}
-    monkeypatch.setenv("XDG_CACHE_HOME", str(ctx.out_dir / "cache"))
+def _table(res, key):
+    return next(t for t in res.tables if t.key == key)
+
+
+def test_runs_table_holds_the_plans_own_counters_and_history(result, lwr):
+    res, _, _ = result
+    runs = {(r["pipeline"], r["solver"], r["objective"]): r
+            for r in _rows(_table(res, "solver_runs"))}
+    history = {(h["pipeline"], h["solver"], h["objective"]): h for h in res.data["history"]}
+    _, ours = _pipelines(SMALL)
     for solver in ("ipopt", "sqp"):
-        row = runs[(solver, "exact", "gA")]
+        row = runs[("ours", solver, "gA")]
         # the cached plan, read back from its file (no new solve: the cache holds it)
-        traj = cached_plan(lwr, "gA", intervals=3, solver=solver, max_iter=300, history=True,
-                           torque_headroom=0.0, range_headroom_rad=0.0)  # as the section
+        traj = cached_plan(lwr, "gA", history=True, remember_failure=True, intervals=3,
+                           **ours.plan_kwargs("gA", solver))
         assert row["converged"] and row["iterations"] == traj.meta.iterations
         assert row["f evals"] == traj.meta.n_evals["f"]
-        assert row["solve [s]"] == traj.meta.solve_time_s
-        curve = history[(solver, "exact", "gA")]
+        assert row["solver wall [s]"] == traj.meta.solve_time_s
+        curve = history[("ours", solver, "gA")]
         assert len(curve["objective_value"]) == row["iterations"] + row["attempts"]
         assert curve["objective_value"][-1] == pytest.approx(float(np.sum(traj.tau ** 2)),
                                                              rel=1e-6)
@@ -56,44 +78,73 @@ def test_runs_table_holds_the_plans_own_counters_and_history(result, lwr, monkey
         assert curve["infeasibility"][-1] <= 1e-7
 
 
-def test_a_failed_solve_is_a_row_with_its_status(result):
-    res, _ = result
-    table1 = next(t for t in res.tables if t.key == "table1_solve_time")
-    paper_row = next(r for r in _rows(table1) if r["derivatives"] == "paper")
-    assert paper_row["failed"] == "gD: Maximum_Iterations_Exceeded"
-    assert paper_row["gD ours"] is not None and paper_row["gA ours"] is None
-    run = next(r for r in res.data["runs"] if r["derivatives"] == "paper")
-    assert not run["success"] and run["iterations"] == 3
-    curve = next(h for h in res.data["history"] if h["derivatives"] == "paper")
+def test_table1_is_the_median_and_range_of_the_stored_samples(result, lwr):
+    """Each Table 1 cell is the median / min / max of the samples stored beside the plan
+    cache, read back independently; every cheap problem was timed solve_repeats times."""
+    res, _, _ = result
+    rows = _rows(_table(res, "table1_solve_time"))
+    _, ours = _pipelines(SMALL)
+    for solver in ("ipopt", "sqp"):
+        from planners.api import planning_problem
+
+        _, problem = planning_problem(lwr, "gA", intervals=3, **ours.plan_kwargs("gA", solver))
+        stored = json.loads(solve_timing.timing_path(lwr, problem).read_text())["samples"]
+        cpu = [s["cpu_s"] for s in stored]
+        assert len(cpu) == SMALL.solve_repeats
+        row = next(r for r in rows if (r["solver"], r["objective"]) == (solver, "gA"))
+        assert row["ours: CPU median [s]"] == pytest.approx(float(np.median(cpu)))
+        assert row["ours: CPU min [s]"] == min(cpu) and row["ours: CPU max [s]"] == max(cpu)
+        assert row["ours: samples"] == SMALL.solve_repeats
+
+
+def test_a_failed_solve_is_a_row_with_its_status_and_fd_sqp_is_left_out(result):
+    res, _, _ = result
+    runs = [r for r in res.data["runs"] if r["pipeline"] == "paper"]
+    gd = next(r for r in runs if r["objective"] == "gD")
+    assert not gd["success"] and gd["status"] == "Maximum_Iterations_Exceeded"
+    assert gd["iterations"] == 3 and gd["pipeline_calls"] > 0
+    assert not any(r["solver"] == "sqp" and r["objective"] == "gD" for r in runs)
+    assert "Not run: paper pipeline, sqp, gD, gE, gF" in res.text
+    curve = next(h for h in res.data["history"] if h["pipeline"] == "paper"
+                 and h["objective"] == "gD")
     assert len(curve["objective_value"]) == 3 + 1
 
 
-def test_a_rerun_solves_nothing_and_reports_the_failure_again(result, monkeypatch):
-    """The failed paper-mode solve is remembered by the cache: the re-run's rows (status,
-    iterations, history) are the first run's, with no solve."""
+def test_verdicts_follow_from_the_table_by_their_rules(result):
+    res, _, _ = result
+    runs = _rows(_table(res, "solver_runs"))
+    for pipeline in ("paper", "ours"):
+        mine = {(r["solver"], r["objective"]): r for r in runs if r["pipeline"] == pipeline}
+        pairs = [(mine["ipopt", o], mine["sqp", o]) for o in SMALL.objectives
+                 if ("sqp", o) in mine and mine["ipopt", o]["converged"]
+                 and mine["sqp", o]["converged"]]
+        fewer = sum(ip["iterations"] < sqp["iterations"] for ip, sqp in pairs)
+        verdict = next(v for v in res.verdicts
+                       if v.key == "ip_fewer_iterations" and v.pipeline == pipeline)
+        assert verdict.outcome == count_rule(fewer, len(pairs))
+
+
+def test_a_rerun_solves_nothing_and_reports_the_same(result, monkeypatch):
+    """Plans, failures and timing samples are all stored: the re-run solves nothing."""
     import planners.cache as plan_cache
 
-    res, ctx = result
-    monkeypatch.setenv("XDG_CACHE_HOME", str(ctx.out_dir / "cache"))
+    res, ctx, _ = result
     solves: list[str] = []
-    real = plan_cache.solve
-    monkeypatch.setattr(plan_cache, "solve",
-                        lambda problem, robot, **kw: solves.append(problem.objective)
-                        or real(problem, robot, **kw))
-    again = section(ctx, settings=SMALL)
+    for module in (plan_cache, solve_timing):
+        real = module.solve
+        monkeypatch.setattr(module, "solve", lambda problem, robot, _real=real, **kw:
+                            solves.append(problem.objective) or _real(problem, robot, **kw))
+    again = solvers.section(ctx)
     assert solves == []
-    before, after = ({(r["solver"], r["derivatives"], r["objective"]): (r["status"],
-                      r["iterations"], r["success"]) for r in x.data["runs"]}
-                     for x in (res, again))
-    assert after == before and not after[("ipopt", "paper", "gD")][2]
+    assert again.data["runs"] == res.data["runs"]
 
 
 def test_figure_and_verdicts(result):
-    res, ctx = result
+    res, ctx, _ = result
     assert res.figures == ("fig6_convergence.png",)
     assert (ctx.out_dir / res.figures[0]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    outcomes = {v.claim.split(" (")[0]: v.outcome for v in res.verdicts}
-    assert set(outcomes.values()) <= {"holds", "partly", "fails"}
+    assert {v.outcome for v in res.verdicts} <= {"holds", "partly", "fails", "not run"}
+    assert {v.pipeline for v in res.verdicts} == {"paper", "ours"}
 
 
 def test_the_recording_callback_still_stops_on_a_signal(lwr, monkeypatch):

@@ -5,21 +5,20 @@ times evaluate to the plan's values. No timing is asserted."""
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
 from rfp_sim.plan.margins import node_torques
+from rfp_sim.reproduce import plans
 from rfp_sim.reproduce.polytope_timing import CONE, OPERATIONS
 from rfp_sim.reproduce.section import Context
-from rfp_sim.reproduce.solver_runs import SolverSettings, section_plan
-from rfp_sim.reproduce.timings import TimingSettings, section
+from rfp_sim.reproduce.timings import section
 
-PLANS = SolverSettings(intervals=3, payloads_kg=(0.0,), objectives=("gA", "gF"),
-                       solvers=("ipopt",), max_iter=300, paper_objectives=(),
-                       paper_solvers=(), paper_max_iter=1)
-SMALL = TimingSettings(PLANS, objective_repeats=2, operation_repeats=1)
+SMALL = replace(plans.QUICK, intervals=3, objectives=("gA", "gF"), payloads_kg=(0.0,),
+                objective_repeats=2, operation_repeats=1)
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +26,8 @@ def result(tmp_path_factory):
     root = tmp_path_factory.mktemp("timings")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("XDG_CACHE_HOME", str(root / "cache"))
-        yield section(Context(out_dir=root, quick=True, robot="kuka_lwr4"), settings=SMALL), root
+        mp.setattr(plans, "QUICK", SMALL)
+        yield section(Context(out_dir=root, quick=True, robot="kuka_lwr4")), root
 
 
 def _brute_vertices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -62,14 +62,15 @@ def test_polytopes_agree_with_an_independent_hull(result, lwr, monkeypatch):
     lim = lwr.limits
     nodes = {(n["node"], n["method"]): n for n in res.data["nodes"]}
     checked = 0
-    for objective in PLANS.objectives:
-        traj = section_plan(lwr, objective, "ipopt", "exact", PLANS)  # from the cache
+    _, ours = SMALL.pipelines()
+    for objective in SMALL.objectives:
+        traj = plans.plan_of(lwr, objective, ours, 3)  # from the cache
         tau = node_torques(traj, lwr)
         for k in (0, len(traj.q) - 1):
             expected = _independent(lwr.ee_jacobian(traj.q[k]), tau[k], lim.tau_min,
                                     lim.tau_max)
             for method, (vertices, volume, cone_volume) in expected.items():
-                got = nodes[(f"{objective} 0 kg k={k}", method)]
+                got = nodes[(f"ours {objective} 0 kg k={k}", method)]
                 assert got["vertices"] == vertices
                 assert got["volume_n3"] == pytest.approx(volume, rel=1e-6)
                 if cone_volume is not None:
@@ -83,14 +84,24 @@ def test_tables_count_every_sample_and_the_timed_objectives_are_the_plans(result
     res, root = result
     monkeypatch.setenv("XDG_CACHE_HOME", str(root / "cache"))
     operations = next(t for t in res.tables if t.key == "table4_polytope_operations")
-    nodes = len(res.data["nodes"]) // 2
-    assert [r[0] for r in operations.rows[:len(OPERATIONS)]] == list(OPERATIONS)
-    for row in operations.rows:
-        assert row[4] + row[5] == nodes * SMALL.operation_repeats  # samples + errors
-    values = {o["objective"]: o for o in res.data["objectives"]}
-    traj = section_plan(lwr, "gA", "ipopt", "exact", PLANS)
-    assert values["gA"]["value"] == pytest.approx(float(np.sum(traj.tau ** 2)), rel=1e-9)
-    # g_F by its qhull callbacks (what the solver calls) and by the V-rep pipeline
-    assert values["gF"]["value"] == pytest.approx(values["gF"]["pipeline_value"], rel=1e-6)
-    gf = section_plan(lwr, "gF", "ipopt", "exact", PLANS)
-    assert values["gF"]["value"] == pytest.approx(gf.meta.objective_value, rel=1e-6)
+    cols = list(operations.columns)
+    for pipeline in ("paper", "ours"):
+        rows = [dict(zip(cols, r, strict=True)) for r in operations.rows if r[0] == pipeline]
+        assert [r["operation"] for r in rows] == list(OPERATIONS)
+        nodes = len(SMALL.objectives) * (SMALL.intervals + 1)
+        for row in rows:
+            assert row["samples"] + row["errors"] == nodes * SMALL.operation_repeats
+    values = {(o["pipeline"], o["objective"]): o for o in res.data["objectives"]}
+    paper, ours = SMALL.pipelines()
+    for pipeline in (paper, ours):
+        traj = plans.plan_of(lwr, "gA", pipeline, 3)
+        assert values[pipeline.name, "gA"]["value"] == pytest.approx(
+            float(np.sum(traj.tau ** 2)), rel=1e-9)
+        # g_F by its CasADi form (what the solver calls) and by the V-rep pipeline; for pinv
+        # the V-rep is qhull's hull of the 2ⁿ mapped box corners, which agrees with the
+        # planner's generator form to ~2e-5 (1e-6 for the exact set's few vertices)
+        gf = values[pipeline.name, "gF"]
+        rel = 1e-4 if pipeline.polytope == "pinv" else 1e-6
+        assert gf["value"] == pytest.approx(gf["pipeline_value"], rel=rel)
+        assert gf["value"] == pytest.approx(plans.plan_of(lwr, "gF", pipeline, 3)
+                                            .meta.objective_value, rel=1e-6)

@@ -31,3 +31,21 @@ def save(fig: Any, out_dir: Path, name: str) -> str:
     write_atomic(out_dir / name, lambda f: fig.savefig(f, format="png", dpi=DPI))
     plt.close(fig)
     return name
+
+
+#: Style of a limit (torque limit, tolerance, threshold): neutral, not a data colour.
+LIMIT_STYLE = {"color": "0.4", "linestyle": "--", "linewidth": 1.0}
+
+
+def limit_line(ax: Any, y: float, *, horizontal: bool = True) -> None:
+    """A limit at ``y`` in :data:`LIMIT_STYLE` (grey dashed)."""
+    (ax.axhline if horizontal else ax.axvline)(y, **LIMIT_STYLE)
+
+
+def style_legend(ax: Any, entries: list[tuple[str, dict]], **kwargs: Any) -> None:
+    """A legend of line styles: one proxy line per ``(label, plot keywords)``."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], **{"color": "k", **style}) for _, style in entries]
+    ax.legend(handles, [label for label, _ in entries], fontsize=kwargs.pop("fontsize", 7),
+              **kwargs)

@@ -1,27 +1,27 @@
-r"""Section 3 — Figs 9 and 10: the paper's impulse along g_F's planned direction and opposite.
+r"""Figs 9 and 10: the paper's impulse along g_F's planned direction and opposite, in both
+pipelines.
 
 The test force of §7.3 (Fig. 9) is :math:`f(t) = 350\exp(-(t - 0.5)^2/0.02)` N along a unit
 direction û (87.73 N s). For each cone direction of the run, g_F is planned for a push along
-û (:mod:`.plans`), and both g_E and that g_F are checked under f along +û ("planned") and −û
-("opposite"), without payload:
+û, and both g_E and that g_F are checked under f along +û ("planned") and −û ("opposite"),
+without payload, in each pipeline (:mod:`.pipelines`):
 
 * **statically**, as the paper did: :math:`\tau_k - J_k^T f(t_k)` at the nodes normalised by
-  the limits (eq. 2, :func:`rfp_sim.plan.static_torques.static_torques`); a trajectory *exceeds*
-  when some |ρ| > 1;
-* **in the closed loop**: the plan tracked in MuJoCo by the scenarios' default computed-torque
-  controller with torque saturation (:func:`rfp_sim.sim.simulate`), the peak of the commanded
-  |τ_cmd|/τ_lim per run and the share of steps with a saturated joint.
+  the limits (eq. 2, :func:`rfp_sim.plan.static_torques.static_torques`); the torque a plan
+  needs is the peak |ρ| over joints and nodes, and it *exceeds* the limits when that peak
+  is above 1 — the verdicts use these;
+* **in the closed loop** (beyond the paper): the plan tracked in MuJoCo by the scenarios'
+  default computed-torque controller with torque saturation (:func:`rfp_sim.sim.simulate`),
+  the peak of the commanded |τ_cmd|/τ_lim and the share of steps with a saturated joint.
 
-The same impulse along ``rfp-sim demo``'s direction
-(:data:`~rfp_sim.reproduce.claims.DEMO_PUSH_VECTOR`) is run on g_A and g_E with their exact and
-pinv directional margins over the push (the minimum of s*(t)/p(t),
-:func:`rfp_sim.reproduce.onset_validation.window_prediction`): the demo's push must saturate g_A and
-not g_E.
+§8 also recommends g_E over g_F when the direction is unknown; that is checked on the area
+under each plan's margin curve (any direction), as in Fig. 7
+(:func:`rfp_sim.reproduce.margins_motion.own_auc`).
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -30,9 +30,12 @@ from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.static_torques import static_torques, torque_ratio
-from rfp_sim.reproduce.claims import CLAIMS, DEMO_PUSH_VECTOR
-from rfp_sim.reproduce.plans import ConeDirection, report_plan, settings
-from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
+from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.margins_motion import margins_of, own_auc
+from rfp_sim.reproduce.pipelines import Pipeline
+from rfp_sim.reproduce.plans import ConeDirection, plan_of, settings
+from rfp_sim.reproduce.rules import count_rule
+from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict
 
 #: The paper's test impulse (§7.3, Fig. 9): peak [N], centre [s], width [s²].
 PEAK_N, CENTER_S, WIDTH_S2 = 350.0, 0.5, 0.02
@@ -42,153 +45,143 @@ OBJECTIVES = ("gE", "gF")
 Y_LIMIT = 1.6
 
 
+def less_torque(peak: dict, direction: str) -> bool:
+    """g_F below g_E along its direction AND above g_E opposite (static peaks)."""
+    return (peak[direction, "planned", "gF"] < peak[direction, "planned", "gE"]
+            and peak[direction, "opposite", "gF"] > peak[direction, "opposite", "gE"])
+
+
 def section(ctx: Context) -> SectionResult:
     from controllers import default_controller
-    from rfp_sim.sim import SimConfig, simulate, summarize
 
     cfg = settings(ctx.quick)
     robot = cached_robot(ctx.robot, 0.0)
     controller = default_controller(robot)
-    ge = report_plan(robot, "gE", cfg.intervals, use_cache=ctx.use_cache)
     rows: list[tuple] = []
+    auc_rows: list[tuple] = []
     series: dict[str, Any] = {}
-    figures = [_fig9(ctx)]
-    failed: list[str] = []  # directions whose g_F did not converge, with the reason
-    for cone in cfg.impulse_directions:
-        ctx.progress(f"plan gF {cone.label}")
-        try:
-            gf = report_plan(robot, "gF", cfg.intervals, use_cache=ctx.use_cache, cone=cone)
-        except RfpSimError as e:
-            failed.append(f"g_F {cone.label}: {e}")
-            continue
-        plans = {"gE": ge, "gF": gf}
-        runs: dict[tuple[str, str], dict[str, Any]] = {}
-        for sense, sign in SENSES:
-            push = Impulse(sign * cone.force_unit(), PEAK_N, CENTER_S, WIDTH_S2)
-            for name, traj in plans.items():
-                ctx.progress(f"{name} {cone.label} {sense}")
-                static = static_torques(traj, robot, push)
-                log = simulate(robot, traj, controller, push, SimConfig(compute_margins=False))
-                summary = summarize(log, robot.limits)
-                cmd = torque_ratio(log.tau_cmd, robot.limits.tau_min, robot.limits.tau_max)
-                rows.append((cone.label, sense, name, float(static.peak_ratio.max()),
-                             int(static.peak_ratio.argmax()) + 1, int(static.exceeds.any(1).sum()),
-                             max(summary.peak_tau_cmd_ratio or [np.nan]),
-                             summary.saturated_any_pct, summary.diverged))
-                runs[sense, name] = {"t_nodes_s": static.t, "static_ratio": static.ratio,
-                                     "nominal_ratio": torque_ratio(
-                                         node_torques(traj, robot), robot.limits.tau_min,
-                                         robot.limits.tau_max),
-                                     "t_sim_s": log.t[::10], "cmd_ratio": cmd[::10]}
-        series[cone.label] = {f"{s}/{n}": v for (s, n), v in runs.items()}
-        figures.append(_fig10(ctx, cone, runs, len(figures)))
+    runs: dict[tuple[str, str], dict[tuple[str, str], dict]] = {}
+    failed: list[str] = []
+    pipelines = cfg.pipelines()
+    for pipeline in pipelines:
+        ge = plan_of(robot, "gE", pipeline, cfg.intervals, use_cache=ctx.use_cache)
+        ge_auc = own_auc(pipeline, margins_of(ge, robot, pipeline.polytope))
+        for cone in cfg.impulse_directions:
+            ctx.progress(f"Fig. 10: g_F {cone.label} ({pipeline.name})")
+            try:
+                gf = plan_of(robot, "gF", pipeline, cfg.intervals, use_cache=ctx.use_cache,
+                             cone=cone)
+            except RfpSimError as e:
+                failed.append(f"{pipeline.label}, g_F {cone.label}: {e}")
+                continue
+            auc_rows.append((pipeline.name, cone.label, ge_auc,
+                             own_auc(pipeline, margins_of(gf, robot, pipeline.polytope))))
+            here = runs.setdefault((pipeline.name, cone.label), {})
+            for sense, sign in SENSES:
+                push = Impulse(sign * cone.force_unit(), PEAK_N, CENTER_S, WIDTH_S2)
+                for name, traj in (("gE", ge), ("gF", gf)):
+                    row, run = _one(robot, traj, controller, push)
+                    rows.append((pipeline.name, cone.label, sense, name, *row))
+                    here[sense, name] = run
+            series[f"{pipeline.name}/{cone.label}"] = {
+                f"{s}/{n}": {k: np.asarray(v).tolist() for k, v in r.items()}
+                for (s, n), r in here.items()}
     if not rows:
         raise RfpSimError("no g_F plan converged: " + "; ".join(failed))
-    table = Table("fig10_impulse", f"The {PEAK_N:g} N impulse along g_F's direction and "
-                  "opposite: peak |τ|/τ_lim", ("g_F planned for", "push", "plan",
-                                               "static peak", "joint", "static nodes over",
-                                               "closed-loop peak τ_cmd", "% steps saturated",
-                                               "diverged"), tuple(rows),
-                  ("{}", "{}", "{}", "{:.3f}", "{:d}", "{:d}", "{:.3f}", "{:.1f}", "{}"),
-                  note="Static: eq. 2 at the nodes, no feedback. Closed loop: default "
-                       "computed-torque controller (ω = 50 rad/s), saturated at the limits; "
-                       "τ_cmd is the command before saturation. No payload.")
-    demo_table, demo_verdict = _demo_push(ctx, robot, controller, ge, cfg.intervals)
-    text = (f"Directions: {'; '.join(c.label for c in cfg.impulse_directions)}. Fig. 9 is the "
-            f"force profile (impulse {Impulse(0.0, PEAK_N, CENTER_S, WIDTH_S2).impulse_ns:.2f}"
-            " N s); each Fig. 10 panel shows g_E (left) and g_F (right) under the push along "
-            "g_F's direction (top) and opposite (bottom): eq. 2 at the nodes (markers), the "
-            "closed-loop command (thin) and the planned torques (dotted)."
+    table = Table("fig10_impulse", f"Fig. 10: the {PEAK_N:g} N impulse along g_F's direction "
+                  "and opposite, peak |τ|/τ_lim",
+                  ("pipeline", "g_F planned for", "push", "plan", "static peak", "joint",
+                   "static nodes over", "closed-loop peak τ_cmd", "% steps saturated",
+                   "diverged"), tuple(rows),
+                  ("{}", "{}", "{}", "{}", "{:.3f}", "{:d}", "{:d}", "{:.3f}", "{:.1f}", "{}"),
+                  note="Paper (Fig. 10): plots only — g_E within the limits both ways; g_F "
+                       "below g_E along its direction and beyond the limits opposite. Static: "
+                       "eq. 2 at the nodes, no feedback. Closed loop: default computed-torque "
+                       "controller (ω = 50 rad/s), saturated at the limits; τ_cmd is the "
+                       "command before saturation. No payload.")
+    auc_table = Table("gf_any_direction", "g_E and g_F against a force from any direction: "
+                      "area under the margin curve [N s]",
+                      ("pipeline", "g_F planned for", "g_E AUC [N s]", "g_F AUC [N s]"),
+                      tuple(auc_rows), ("{}", "{}", "{:.1f}", "{:.1f}"),
+                      note="Each pipeline's polytope and area (Fig. 7's section). No payload.")
+    figures = [_fig9(ctx)]
+    for i, cone in enumerate(cfg.impulse_directions):
+        panels = {p.name: runs[p.name, cone.label] for p in pipelines
+                  if (p.name, cone.label) in runs}
+        if panels:
+            figures.append(_fig10(ctx, cone, pipelines, panels, i + 1))
+    verdicts = []
+    for pipeline in pipelines:
+        verdicts += _verdicts(pipeline, rows, auc_rows)
+    text = (f"Directions: {'; '.join(c.label for c in cfg.impulse_directions)}; N = "
+            f"{cfg.intervals}. Fig. 9 is the force profile (impulse "
+            f"{Impulse(0.0, PEAK_N, CENTER_S, WIDTH_S2).impulse_ns:.2f} N s); each Fig. 10 "
+            "shows, per pipeline, g_E and g_F under the push along g_F's direction (top) and "
+            "opposite (bottom). " + " ".join(f"**{p.label}**: {p.describe()}."
+                                             for p in pipelines)
             + "".join(f" Left out: {reason}." for reason in failed))
     return SectionResult(key="impulse", title="§7.3 Expected vs unexpected forces (Figs 9–10)",
-                         text=text, tables=(table, demo_table), figures=tuple(figures),
+                         text=text, tables=(table, auc_table), figures=tuple(figures),
                          data={"series": series, "not_planned": failed},
-                         verdicts=(_verdict(rows, failed), demo_verdict))
+                         verdicts=tuple(verdicts))
 
 
-def _closed_loop(robot: Any, traj: Any, controller: Any, push: Impulse) -> Any:
+def _one(robot: Any, traj: Any, controller: Any, push: Impulse) -> tuple[tuple, dict]:
+    """One plan under one push: the table cells and the curves of Fig. 10."""
     from rfp_sim.sim import SimConfig, simulate, summarize
 
+    static = static_torques(traj, robot, push)
     log = simulate(robot, traj, controller, push, SimConfig(compute_margins=False))
-    return summarize(log, robot.limits)
+    summary = summarize(log, robot.limits)
+    lim = robot.limits
+    cmd = torque_ratio(log.tau_cmd, lim.tau_min, lim.tau_max)
+    cells = (float(np.abs(static.ratio).max()), int(static.peak_ratio.argmax()) + 1,
+             int(static.exceeds.any(1).sum()), max(summary.peak_tau_cmd_ratio or [np.nan]),
+             summary.saturated_any_pct, summary.diverged)
+    return cells, {"t_nodes_s": static.t, "static_ratio": static.ratio,
+                   "nominal_ratio": torque_ratio(node_torques(traj, robot), lim.tau_min,
+                                                 lim.tau_max),
+                   "t_sim_s": log.t[::10], "cmd_ratio": cmd[::10]}
 
 
-class DemoPushRun(NamedTuple):
-    """One plan under the demo's impulse: margins over the push and what the loop did."""
-
-    exact_n: float  # [N] min over the push of the exact directional margin / profile
-    pinv_n: float  # [N] the same for the pinv zonotope
-    static_peak: float  # eq. 2 peak |τ|/τ_lim at the nodes
-    closed_loop_peak: float  # peak |τ_cmd|/τ_lim in the closed loop
-    saturated_pct: float  # % of steps with a saturated joint
-    diverged: bool
-
-
-def demo_push_run(robot: Any, traj: Any, controller: Any) -> DemoPushRun:
-    """The paper's impulse along ``rfp-sim demo``'s direction on one plan (no payload)."""
-    from rfp_sim.disturbance.profiles import resolve_direction
-    from rfp_sim.reproduce.onset_validation import window_prediction
-    from rfp_sim.validation.pushes import ImpulsePush
-
-    u = resolve_direction(DEMO_PUSH_VECTOR)
-    push = Impulse(u, PEAK_N, CENTER_S, WIDTH_S2)
-    exact, pinv = window_prediction(robot, traj, u, ImpulsePush(WIDTH_S2), CENTER_S)
-    summary = _closed_loop(robot, traj, controller, push)
-    return DemoPushRun(exact, pinv, float(static_torques(traj, robot, push).peak_ratio.max()),
-                       max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_any_pct,
-                       summary.diverged)
-
-
-def _demo_push(ctx: Context, robot: Any, controller: Any, ge: Any,
-               intervals: int) -> tuple[Table, Verdict]:
-    """The demo's impulse on g_A and g_E: margins over the push, static and closed loop."""
-    from rfp_sim.disturbance.profiles import resolve_direction
-
-    u = resolve_direction(DEMO_PUSH_VECTOR)
-    rows = []
-    for name, traj in (("gA", report_plan(robot, "gA", intervals, use_cache=ctx.use_cache)),
-                       ("gE", ge)):
-        ctx.progress(f"demo push on {name}")
-        rows.append((name, *demo_push_run(robot, traj, controller)))
-    table = Table("demo_push", f"rfp-sim demo's push: {PEAK_N:g} N impulse along "
-                  f"{tuple(round(float(x), 3) for x in u)}",
-                  ("plan", "exact margin over the push [N]", "pinv margin over the push [N]",
-                   "static peak", "closed-loop peak τ_cmd", "% steps saturated", "diverged"),
-                  tuple(rows), ("{}", "{:.1f}", "{:.1f}", "{:.3f}", "{:.3f}", "{:.1f}", "{}"),
-                  note="Margin over the push: min over the impulse of the directional margin "
-                       "along the push divided by the profile p(t); the push is admissible "
-                       "when it exceeds the peak.")
-    (_, a_exact, _, _, _, a_sat, _), (_, e_exact, _, _, _, e_sat, _) = rows
-    verdict = Verdict(
-        "rfp-sim demo's push: g_A cannot resist it, g_E can", outcome_of(
-            a_sat > 0 and e_sat == 0, a_sat > e_sat),
-        f"exact margin over the push g_A {a_exact:.0f} N, g_E {e_exact:.0f} N against the "
-        f"{PEAK_N:g} N peak; closed loop saturated on {a_sat:.1f} % (g_A) and {e_sat:.1f} % "
-        "(g_E) of the steps", key="demo_push")
-    return table, verdict
-
-
-def _verdict(rows: list[tuple], failed: list[str]) -> Verdict:
-    """Per direction: g_F needs less static torque than g_E along its direction, and exceeds
-    the limits opposite."""
-    peak = {(r[0], r[1], r[2]): r[3] for r in rows}
-    directions = list(dict.fromkeys(r[0] for r in rows))
-    lower = [d for d in directions if peak[d, "planned", "gF"] < peak[d, "planned", "gE"]]
-    worse = [d for d in directions if peak[d, "opposite", "gF"] > peak[d, "opposite", "gE"]]
-    exceeds = [d for d in directions if peak[d, "opposite", "gF"] > 1.0]
-    both = [d for d in lower if d in worse]
-    detail = "; ".join(f"{d}: planned gF {peak[d, 'planned', 'gF']:.2f} vs gE "
+def _verdicts(pipeline: Pipeline, rows: list[tuple], auc_rows: list[tuple]) -> list[Verdict]:
+    mine = [r for r in rows if r[0] == pipeline.name]
+    peak = {(r[1], r[2], r[3]): r[4] for r in mine}
+    directions = list(dict.fromkeys(r[1] for r in mine))
+    both = [d for d in directions if less_torque(peak, d)]
+    detail = "; ".join(f"{d}: along gF {peak[d, 'planned', 'gF']:.2f} vs gE "
                        f"{peak[d, 'planned', 'gE']:.2f}, opposite gF "
                        f"{peak[d, 'opposite', 'gF']:.2f} vs gE {peak[d, 'opposite', 'gE']:.2f}"
                        for d in directions)
-    return Verdict(CLAIMS["gf_direction"],
-                   outcome_of(len(both) == len(directions), bool(lower or worse)),
-                   f"static peak |τ|/τ_lim — {detail}; g_F below g_E along its direction in "
-                   f"{len(lower)}/{len(directions)} directions, above g_E opposite in "
-                   f"{len(worse)}/{len(directions)}, over the limits opposite in "
-                   f"{len(exceeds)}/{len(directions)}"
-                   + (f"; {len(failed)} more directions left out (g_F did not converge)"
-                      if failed else ""), key="gf_direction")
+    over = [d for d in directions if peak[d, "opposite", "gF"] > 1.0]
+    ge_cases = [(d, s) for d in directions for s, _ in SENSES]
+    ge_inside = [c for c in ge_cases if peak[c[0], c[1], "gE"] <= 1.0]
+    auc = [r for r in auc_rows if r[0] == pipeline.name]
+    prefer = [r for r in auc if r[2] > r[3]]
+    n = len(directions)
+    return [
+        Verdict(CLAIMS["gf_less_torque"], count_rule(len(both), n),
+                f"static peak |τ|/τ_lim — {detail}; both halves in {len(both)} of {n}",
+                key="gf_less_torque", pipeline=pipeline.name,
+                here=f"{len(both)}/{n} directions", paper="holds in its Fig. 10"),
+        Verdict(CLAIMS["gf_opposite_exceeds"], count_rule(len(over), n),
+                f"g_F over the limits under the opposite push in {len(over)} of {n} "
+                "directions (" + ", ".join(f"{d} {peak[d, 'opposite', 'gF']:.2f}"
+                                           for d in directions) + ")",
+                key="gf_opposite_exceeds", pipeline=pipeline.name,
+                here=f"{len(over)}/{n} directions", paper="exceeds in its Fig. 10"),
+        Verdict(CLAIMS["ge_within_limits"], count_rule(len(ge_inside), len(ge_cases)),
+                f"g_E within the limits in {len(ge_inside)} of {len(ge_cases)} pushes ("
+                + ", ".join(f"{d} {s} {peak[d, s, 'gE']:.2f}" for d, s in ge_cases) + ")",
+                key="ge_within_limits", pipeline=pipeline.name,
+                here=f"{len(ge_inside)}/{len(ge_cases)} pushes", paper="within, both ways"),
+        Verdict(CLAIMS["ge_for_unknown"], count_rule(len(prefer), len(auc)),
+                f"g_E's area under the margin curve exceeds g_F's in {len(prefer)} of "
+                f"{len(auc)} directions (" + "; ".join(f"{r[1]}: g_E {r[2]:.1f} vs g_F "
+                                                       f"{r[3]:.1f} N s" for r in auc) + ")",
+                key="ge_for_unknown", pipeline=pipeline.name,
+                here=f"{len(prefer)}/{len(auc)} directions", paper="recommendation (§8)"),
+    ]
 
 
 def _fig9(ctx: Context) -> str:
@@ -197,37 +190,49 @@ def _fig9(ctx: Context) -> str:
     fig, axes = subplots(1, 1, width_in=5.0)
     t = np.linspace(0.0, 1.0, 401)
     ax = axes[0, 0]
-    ax.plot(t, PEAK_N * np.exp(-((t - CENTER_S) ** 2) / WIDTH_S2))
+    ax.plot(t, PEAK_N * np.exp(-((t - CENTER_S) ** 2) / WIDTH_S2), label="f(t)")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|f| [N]")
     ax.set_title("Test force f(t) = 350 exp(−(t − 0.5)²/0.02) N")
+    ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return save(fig, ctx.out_dir, "fig9_impulse_profile.png")
 
 
-def _fig10(ctx: Context, cone: ConeDirection, runs: dict, index: int) -> str:
-    from rfp_sim.reproduce.figures import save, subplots
+def _fig10(ctx: Context, cone: ConeDirection, pipelines: tuple[Pipeline, ...],
+           panels: dict[str, dict], index: int) -> str:
+    from rfp_sim.reproduce.figures import limit_line, save, style_legend, subplots
 
-    fig, axes = subplots(len(SENSES), len(OBJECTIVES), sharex=True, sharey=True)
+    columns = [(p, name) for p in pipelines if p.name in panels for name in OBJECTIVES]
+    fig, axes = subplots(len(SENSES), len(columns), sharex=True, sharey=True, width_in=3.4)
+    joints = 0
     for i, (sense, _) in enumerate(SENSES):
-        for j, name in enumerate(OBJECTIVES):
-            ax, run = axes[i, j], runs[sense, name]
-            colors = [f"C{k}" for k in range(run["static_ratio"].shape[1])]
-            for k, color in enumerate(colors):
+        for j, (pipeline, name) in enumerate(columns):
+            ax, run = axes[i, j], panels[pipeline.name][sense, name]
+            joints = run["static_ratio"].shape[1]
+            for k in range(joints):
+                color = f"C{k}"
                 ax.plot(run["t_nodes_s"], run["static_ratio"][:, k], "o-", color=color, ms=3,
-                        lw=1.2, label=f"joint {k + 1}")
+                        lw=1.2)
                 ax.plot(run["t_nodes_s"], run["nominal_ratio"][:, k], ":", color=color, lw=1)
                 ax.plot(run["t_sim_s"], run["cmd_ratio"][:, k], "-", color=color, lw=0.5,
                         alpha=0.6)
             for y in (-1.0, 1.0):
-                ax.axhline(y, color="red", lw=1.2)
+                limit_line(ax, y)
             ax.set_ylim(-Y_LIMIT, Y_LIMIT)  # a diverged run's commands leave the plot
-            ax.set_title(f"{name}, push {sense}", fontsize=9)
+            ax.set_title(f"{pipeline.name}: {name}, push {sense}", fontsize=9)
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     for ax in axes[:, 0]:
-        ax.set_ylabel("τ / τ_lim")
-    axes[0, -1].legend(fontsize=6, ncol=2)
+        ax.set_ylabel("τ / τ_lim [–]")
+    style_legend(axes[0, 0], [
+        ("eq. 2 at the nodes (static)", {"marker": "o", "ms": 3}),
+        ("planned torque", {"linestyle": ":"}),
+        ("closed-loop command", {"linewidth": 0.5}),
+        ("torque limit", {"color": "0.4", "linestyle": "--"}),
+    ], fontsize=6)
+    style_legend(axes[0, -1], [(f"joint {k + 1}", {"color": f"C{k}"}) for k in range(joints)],
+                 fontsize=6, ncol=2)
     fig.suptitle(f"g_F planned for a push {cone.label}", fontsize=10)
     return save(fig, ctx.out_dir, f"fig10_torques_{index}.png")

@@ -9,14 +9,22 @@ own robot if it is another. Per arm:
   (:func:`rfp_sim.plan.margins.plan_margins`) per payload and polytope method, and the g_E − g_D
   improvement over the nodes (mean ± std [N], §7.2.2); the exact margin along the motion of
   g_A, g_D and g_E drawn per arm;
-* **the demo's push** — the paper's 350 N impulse along ``rfp-sim demo``'s direction on g_A
-  and g_E (:func:`rfp_sim.reproduce.impulse.demo_push_run`): does g_A saturate and g_E not;
+* **the demo's push** — the paper's 350 N impulse on g_A and g_E along the direction the
+  demo's rule (:func:`rfp_sim.plan.demo_push.demo_push`) picks from that arm's plans
+  (:func:`rfp_sim.reproduce.demo_check.demo_rows`): the margins over the push put g_A below
+  the peak and g_E above it, and the closed loop saturates g_A and not g_E;
 * **the margin claim** — the quasi-static saturation onset of g_E along the worst exact
   direction, bisected in the closed loop, against the exact and pinv predictions
   (:func:`rfp_sim.reproduce.onset_validation.run_probe`).
 
-The demo's push direction and the whiteboard were chosen on ``kuka_lwr4``; on another arm they
-are simply the same task. The quick run checks the arms without payload, at one instant.
+Every finding is a yes or no per arm; the arm's verdict counts them (:func:`~rfp_sim.reproduce.
+rules.count_rule`: holds in ≥ 80 % of them, fails in ≤ 20 %). On ``kuka_iiwa14`` the §7.2
+findings test the paper's §8.1 ("the relative differences observed should generalize");
+between ``kuka_lwr4`` and ``kuka_lwr4_isir`` every finding must keep its outcome and every
+g_E − g_D mean move by less than :data:`INERTIAL_SHIFT` of the larger for the inertials not to
+matter. The plans are our pipeline's. The whiteboard was chosen on ``kuka_lwr4``; on another
+arm it is simply the same task. The quick run checks the arms without payload, at one
+instant.
 """
 
 from __future__ import annotations
@@ -26,8 +34,10 @@ import numpy as np
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import motion_margins, plan_margins
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.plans import PAYLOAD_KG, report_plan, settings
-from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
+from rfp_sim.reproduce.rules import count_rule
+from rfp_sim.reproduce.section import Context, Outcome, SectionResult, Table, Verdict
 
 ROBOTS = ("kuka_lwr4", "kuka_lwr4_isir", "kuka_iiwa14")
 METHODS = ("exact", "pinv")
@@ -36,6 +46,9 @@ FIGURE_OBJECTIVES = ("gA", "gD", "gE")
 #: Instants of the onset check per arm (quick, full).
 ONSET_INSTANTS = (1, 3)
 CURVE_POINTS = 101
+#: A g_E − g_D mean that moves by this share of the larger between the inertial sets counts
+#: as moved (claim "inertials").
+INERTIAL_SHIFT = 0.10
 
 
 def section(ctx: Context) -> SectionResult:
@@ -61,7 +74,7 @@ def section(ctx: Context) -> SectionResult:
                     traj = plans[objective]
                     curves[f"{name}/{objective}"] = motion_margins(
                         traj, robot, traj.t[0] + t_curve * traj.duration, "exact").tolist()
-                demo_rows += _demo_rows(ctx, name, plans)
+                demo_rows += _demo_rows(ctx, name, cfg.intervals)
                 onset_rows += _onset_rows(ctx, name, plans["gE"])
     tables = (
         Table("model_dependence", "The §7.2 margin claims per robot model",
@@ -74,8 +87,9 @@ def section(ctx: Context) -> SectionResult:
               ("robot", "plan", "exact margin over the push [N]", "% steps saturated",
                "closed-loop peak τ_cmd", "diverged"), tuple(demo_rows),
               ("{}", "{}", "{:.1f}", "{:.1f}", "{:.3f}", "{}"),
-              note="The 350 N impulse along the demo's direction; the push is admissible "
-                   "when the margin over the push exceeds 350 N."),
+              note="The 350 N impulse along the direction the demo's rule picks on each "
+                   "arm's own plans; the push is admissible when the margin over the push "
+                   "exceeds 350 N."),
         Table("model_onsets", "Quasi-static saturation onset of g_E per robot model [N]",
               ("robot", "t* [s]", "side", "measured [N]", "exact [N]", "pinv [N]",
                "exact error [%]", "pinv error [%]"), tuple(onset_rows),
@@ -84,8 +98,12 @@ def section(ctx: Context) -> SectionResult:
                    "direction; predictions over the push window, errors relative to the "
                    "measured onset (the validation section's method)."),
     )
-    per_robot = {name: _verdict(name, margin_rows, demo_rows, onset_rows) for name in robots}
-    verdicts = (*per_robot.values(), _inertials_verdict(per_robot, margin_rows))
+    per_robot = {name: findings(name, margin_rows, demo_rows, onset_rows) for name in robots}
+    verdicts: tuple[Verdict, ...] = tuple(_verdict(n, f) for n, f in per_robot.items())
+    if "kuka_iiwa14" in per_robot:
+        verdicts += (_generalizes("kuka_iiwa14", per_robot["kuka_iiwa14"]),)
+    if {"kuka_lwr4", "kuka_lwr4_isir"} <= set(per_robot):
+        verdicts += (_inertials_verdict(per_robot, margin_rows),)
     text = (f"Objectives {', '.join(objectives)} on N = {cfg.intervals} intervals, payloads "
             f"{', '.join(f'{p:g} kg' for p in payloads)}, robots {', '.join(robots)}. "
             "`kuka_lwr4` carries our estimated LWR4+ inertials, `kuka_lwr4_isir` the CAD "
@@ -115,18 +133,12 @@ def _margin_rows(name: str, payload: float, plans: dict) -> list[tuple]:
     return rows
 
 
-def _demo_rows(ctx: Context, name: str, plans: dict) -> list[tuple]:
-    from controllers import default_controller
-    from rfp_sim.reproduce.impulse import demo_push_run
+def _demo_rows(ctx: Context, name: str, intervals: int) -> list[tuple]:
+    from rfp_sim.reproduce.demo_check import demo_rows
 
-    robot = cached_robot(name, 0.0)
-    rows = []
-    for objective in ("gA", "gE"):
-        ctx.progress(f"{name}: demo push on {objective}")
-        run = demo_push_run(robot, plans[objective], default_controller(robot))
-        rows.append((name, objective, run.exact_n, run.saturated_pct, run.closed_loop_peak,
-                     run.diverged))
-    return rows
+    _, rows = demo_rows(ctx, name, intervals)
+    return [(name, objective, run.margin_over_push_n, run.saturated_pct, run.closed_loop_peak,
+             run.diverged) for objective, run in rows]
 
 
 def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
@@ -147,46 +159,73 @@ def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
     return rows
 
 
-def _verdict(robot: str, margin_rows: list, demo_rows: list, onset_rows: list) -> Verdict:
+def findings(robot: str, margin_rows: list, demo_rows: list,
+             onset_rows: list) -> dict[str, bool]:
+    """The per-arm findings (module docstring), each True where it holds on ``robot``."""
+    from rfp_sim.reproduce.demo_check import PEAK_N
     from rfp_sim.reproduce.onset_validation import QUASI_STATIC_RTOL
 
-    mine = [r for r in margin_rows if r[0] == robot]
-    wins = sum(r[3] == "gE" for r in mine)
-    ahead = sum(r[6] > 0 for r in mine)
+    out = {}
+    for r in (r for r in margin_rows if r[0] == robot):
+        out[f"{r[1]:g} kg {r[2]}: g_E largest AUC"] = r[3] == "gE"
+        out[f"{r[1]:g} kg {r[2]}: g_E ahead of g_D"] = r[6] > 0
     demo = {r[1]: r for r in demo_rows if r[0] == robot}
-    demo_ok = demo["gA"][3] > 0 and demo["gE"][3] == 0
+    if demo:
+        out["demo push separates g_A and g_E"] = (
+            demo["gA"][2] < PEAK_N <= demo["gE"][2] and demo["gA"][3] > 0 and demo["gE"][3] == 0)
     errors = [abs(r[6]) for r in onset_rows if r[0] == robot]
-    onset_ok = max(errors) <= 100 * QUASI_STATIC_RTOL
-    held = wins == len(mine) and ahead == len(mine) and demo_ok and onset_ok
-    partly = wins > 0 or ahead > 0 or demo_ok or onset_ok
+    if errors:
+        out["exact set within 2 % of the onset"] = max(errors) <= 100 * QUASI_STATIC_RTOL
+    return out
+
+
+def _verdict(robot: str, found: dict[str, bool]) -> Verdict:
+    held = [k for k, v in found.items() if v]
+    failed = [k for k, v in found.items() if not v]
     return Verdict(
-        f"on {robot}: g_E most robust and ahead of g_D; the demo's push separates g_A from "
-        "g_E; the exact set predicts the onset", outcome_of(held, partly),
-        f"g_E has the largest AUC in {wins} of {len(mine)} (payload, method) cases and beats "
-        f"g_D on average in {ahead} (" + "; ".join(
-            f"{r[1]:g} kg {r[2]} {r[6]:.1f} ± {r[7]:.1f} N" for r in mine)
-        + f"); demo push saturates g_A on {demo['gA'][3]:.1f} % and g_E on "
-        f"{demo['gE'][3]:.1f} % of the steps (exact margins over the push "
-        f"{demo['gA'][2]:.0f} and {demo['gE'][2]:.0f} N against 350 N); quasi-static onset "
-        f"error of the exact set at most {max(errors):.2f} % over {len(errors)} "
-        f"instant{'s' if len(errors) != 1 else ''}", key=f"model:{robot}")
+        f"on {robot}: the report's key findings hold", count_rule(len(held), len(found)),
+        f"{len(held)} of {len(found)} findings hold" + (f"; not: {'; '.join(failed)}"
+                                                        if failed else ""),
+        key=f"model:{robot}", pipeline="ours", here=f"{len(held)}/{len(found)} findings")
 
 
-def _inertials_verdict(per_robot: dict[str, Verdict], margin_rows: list) -> Verdict:
-    """Do the findings change between our estimated and the CAD LWR4+ inertials?"""
+def _generalizes(robot: str, found: dict[str, bool]) -> Verdict:
+    margins = {k: v for k, v in found.items() if "g_E" in k and "kg" in k}
+    held = sum(margins.values())
+    return Verdict(CLAIMS["generalizes"], count_rule(held, len(margins)),
+                   f"on {robot}: {held} of {len(margins)} §7.2 findings hold"
+                   + "".join(f"; not: {k}" for k, v in margins.items() if not v),
+                   key="generalizes", pipeline="ours", here=f"{held}/{len(margins)} findings",
+                   paper="speculated")
+
+
+def inertials_outcome(flips: int, largest_shift: float) -> Outcome:
+    """fails if a finding flips, partly if only a g_E − g_D mean moves by ≥ 10 % of the
+    larger, holds otherwise."""
+    return "fails" if flips else "partly" if largest_shift >= INERTIAL_SHIFT else "holds"
+
+
+def _inertials_verdict(per_robot: dict[str, dict[str, bool]], margin_rows: list) -> Verdict:
+    """Do the findings, and the numbers, change between our estimated and the CAD LWR4+
+    inertials?"""
     estimate, cad = "kuka_lwr4", "kuka_lwr4_isir"
-    outcome = {name: v.outcome for name, v in per_robot.items()}
+    a, b = per_robot[estimate], per_robot[cad]
+    flipped = [k for k in a if k in b and a[k] != b[k]]
     gain = {(r[0], r[1], r[2]): r[6] for r in margin_rows}
-    shifts = "; ".join(f"{p:g} kg {m} {gain[estimate, p, m]:.1f} → {gain[cad, p, m]:.1f} N"
-                       for (name, p, m) in gain if name == estimate)
-    same = outcome[estimate] == outcome[cad]
+    shifts = []
+    for (name, p, m), value in gain.items():
+        if name == estimate and (cad, p, m) in gain:
+            other = gain[cad, p, m]
+            shifts.append((p, m, value, other,
+                           abs(other - value) / max(abs(value), abs(other), 1e-9)))
+    largest = max((s[4] for s in shifts), default=0.0)
     return Verdict(
-        "the verdicts above do not depend on the LWR4+ link inertials (estimate vs CAD)",
-        outcome_of(same, False),
-        f"compares the outcomes of the per-arm verdicts, not the numbers: {estimate} "
-        f"(estimate) {outcome[estimate]}, {cad} (CAD inertials) {outcome[cad]}; the numbers "
-        f"move — g_E − g_D improvement from the estimate to the CAD inertials: {shifts}",
-        key="model:inertials")
+        CLAIMS["inertials"], inertials_outcome(len(flipped), largest),
+        (f"findings that flip: {'; '.join(flipped)}" if flipped else "no finding flips")
+        + "; g_E − g_D from the estimated to the CAD inertials: " + "; ".join(
+            f"{p:g} kg {m} {v:.1f} → {o:.1f} N ({100 * s:.0f} %)" for p, m, v, o, s in shifts),
+        key="inertials", pipeline="ours",
+        here=f"{len(flipped)} flips, largest shift {100 * largest:.0f} %")
 
 
 def _figure(ctx: Context, robots: tuple[str, ...], curves: dict, t: np.ndarray) -> str:

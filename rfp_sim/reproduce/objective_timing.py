@@ -35,26 +35,38 @@ from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import Cone
 
 
+class CallTimes(NamedTuple):
+    """Median and range of repeated calls [ms], wall and CPU (``time.process_time``)."""
+
+    wall_median_ms: float
+    wall_min_ms: float
+    wall_max_ms: float
+    cpu_median_ms: float
+    cpu_min_ms: float
+    cpu_max_ms: float
+    samples: int
+
+
 class ObjectiveTiming(NamedTuple):
     objective: str
     payload_kg: float
     evaluated: str  # what one CasADi call computes
-    casadi_mean_ms: float
-    casadi_std_ms: float
-    pipeline_mean_ms: float | None
-    pipeline_std_ms: float | None
+    casadi: CallTimes
+    paper_route: CallTimes | None  # V-rep → qhull → LP / volume (g_D–g_F)
     value: float  # the paper's value at the plan (CasADi's cost, sign of the paper)
     pipeline_value: float | None
 
 
-def _stats(run: Callable[[int], object], repeats: int) -> tuple[float, float]:
-    """Mean and std [ms] of ``repeats`` calls ``run(i)``."""
-    times = []
+def call_times(run: Callable[[int], object], repeats: int) -> CallTimes:
+    """Median and range [ms] of ``repeats`` calls ``run(i)``, wall and CPU."""
+    wall, cpu = [], []
     for i in range(repeats):
-        start = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         run(i)
-        times.append((time.perf_counter() - start) * 1e3)
-    return float(np.mean(times)), float(np.std(times))
+        cpu.append((time.process_time() - c) * 1e3)
+        wall.append((time.perf_counter() - w) * 1e3)
+    return CallTimes(float(np.median(wall)), float(min(wall)), float(max(wall)),
+                     float(np.median(cpu)), float(min(cpu)), float(max(cpu)), repeats)
 
 
 def _casadi(problem: PlanningProblem, robot: Robot, traj: Trajectory
@@ -111,12 +123,11 @@ def time_objective(problem: PlanningProblem, robot: Robot, traj: Trajectory,
     """Both evaluations of ``problem.objective`` at the plan ``traj`` (module docstring)."""
     fn, x, what, value = _casadi(problem, robot, traj)
     shifted = x * (1.0 + 1e-9)
-    mean, std = _stats(lambda i: fn(x if i % 2 == 0 else shifted), repeats)
+    casadi_times = call_times(lambda i: fn(x if i % 2 == 0 else shifted), repeats)
     pipeline = _pipeline(problem, robot, traj)
-    p_mean = p_std = p_value = None
+    p_times = p_value = None
     if pipeline is not None:
         p_value = float(pipeline(0))
-        p_mean, p_std = _stats(pipeline, repeats)
+        p_times = call_times(pipeline, repeats)
     kg = robot.payload.mass_kg if robot.payload else 0.0
-    return ObjectiveTiming(problem.objective, kg, what, mean, std, p_mean, p_std, value,
-                           p_value)
+    return ObjectiveTiming(problem.objective, kg, what, casadi_times, p_times, value, p_value)

@@ -1,26 +1,30 @@
-"""The plans the report's sections evaluate, and what ``--quick`` changes.
+"""What a report run plans and simulates, and what ``--quick`` changes.
 
-Every plan is the tracked kind the scenarios and the demo use (trapezoidal transcription,
-the smoothing tie-break: :func:`planners.tracking.tracking_plan`), on T = 1 s, through the plan
-cache (:func:`planners.cache.cached_plan`), so a re-run reuses it — and a solve that failed is
-remembered as failed — and the demo's plans are the report's. The full run uses the paper's
-N = 10 intervals (§7: 11 mesh points).
+:class:`Settings` holds the sizes of a run: the paper's N = 10 intervals over T = 1 s (§7:
+11 mesh points), its six objectives, no payload and its 2 kg (§7.2.2), both solvers (§7.1),
+the directions g_F is planned for (Fig. 10), the perturbed initial guesses of Fig. 8, the
+timing repeats. ``--quick`` is a CI-sized run whose every verdict line says so (N = 4).
+
+Every plan goes through :func:`rfp_sim.reproduce.pipelines.pipeline_plan` (the plan cache,
+with the solver's history), so the sections share them and a re-run solves nothing.
+:func:`report_plan` is a plan of *our* pipeline — the tracked plans the scenarios and the demo
+use (:func:`planners.tracking.tracking_plan` makes the same ones).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planners.cache import cached_plan
-from rfp_sim.errors import PlanningFailed, RfpSimError
 from rfp_sim.model.robot import Robot
-from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.reproduce.pipelines import OURS, PAPER, Pipeline, pipeline_plan_or_error
 
 #: The paper's 2 kg cylindrical payload (§7.2.2) [kg].
 PAYLOAD_KG = 2.0
+#: The paper's number of intervals (§7).
+PAPER_INTERVALS = 10
 
 
 @dataclass(frozen=True)
@@ -55,35 +59,64 @@ UP = ConeDirection("upward (0, 0, +1)", vector=(0.0, 0.0, 1.0))
 
 @dataclass(frozen=True)
 class Settings:
-    """What a run plans and simulates (``--quick`` is the smaller one)."""
+    """What a run plans, simulates and times (``--quick`` is the smaller one)."""
 
     intervals: int
-    objectives: tuple[str, ...]  # Fig. 7; g_F planned for :attr:`gf_direction`
+    objectives: tuple[str, ...]  # the paper's names (g_B is each pipeline's own)
     payloads_kg: tuple[float, ...]
-    gf_direction: ConeDirection  # the g_F of the margins figures
+    solvers: tuple[str, ...]  # §7.1
+    gf_direction: ConeDirection  # the g_F of Figs 7 and 8 and of §7.1
     impulse_directions: tuple[ConeDirection, ...]  # Fig. 10 (g_F planned for each)
+    perturbed_starts: int  # Fig. 8: initial guesses besides the default one
+    solve_repeats: int  # §7.1: timed solves per problem
+    solve_budget_cpu_s: float  # §7.1: a problem whose first solve took more is timed once
+    paper_finite_differences: bool  # the paper pipeline's FD gradients (§7.1)
+    objective_repeats: int  # §7.4, Table 3
+    operation_repeats: int  # §7.4, Table 4, per node
     validation_objectives: tuple[str, ...]
     validation_instants: int  # instants per plan (spread over plan_instants)
     validation_random_directions: int  # random directions per instant (besides the worst)
 
     def describe(self) -> str:
         return (f"N = {self.intervals} intervals (T = 1 s); objectives "
-                f"{', '.join(self.objectives)}; "
-                f"payloads {', '.join(f'{p:g} kg' for p in self.payloads_kg)}; g_F cone "
-                f"directions {'; '.join(d.label for d in self.impulse_directions)}; "
-                f"validation on {', '.join(self.validation_objectives)} at "
-                f"{self.validation_instants} instants x "
-                f"{1 + self.validation_random_directions} directions")
+                f"{', '.join(self.objectives)}; payloads "
+                f"{', '.join(f'{p:g} kg' for p in self.payloads_kg)}; solvers "
+                f"{', '.join(self.solvers)}; g_F cone directions "
+                f"{'; '.join(d.label for d in self.impulse_directions)}; "
+                f"{self.perturbed_starts} perturbed initial guesses per objective (Fig. 8); "
+                f"{self.solve_repeats} timed solves per problem (§7.1); validation on "
+                f"{', '.join(self.validation_objectives)} at {self.validation_instants} "
+                f"instants x {1 + self.validation_random_directions} directions")
+
+    def quick_note(self) -> str:
+        """What a verdict line of this run says when its N is not the paper's ("" if it
+        is)."""
+        if self.intervals == PAPER_INTERVALS:
+            return ""
+        return (f"--quick: N = {self.intervals}, not the paper's {PAPER_INTERVALS}"
+                + ("" if self.paper_finite_differences else
+                   "; the paper pipeline with exact derivatives"))
+
+    def pipelines(self) -> tuple[Pipeline, Pipeline]:
+        """(paper, ours) of this run: the paper pipeline without its finite differences in
+        a quick run."""
+        paper = PAPER if self.paper_finite_differences else replace(
+            PAPER, finite_differences=False, label="paper pipeline (exact derivatives)")
+        return paper, OURS
 
 
-FULL = Settings(intervals=10, objectives=("gA", "gB_sym", "gC", "gD", "gE", "gF"),
-                payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
-                impulse_directions=(FRONT, LEFT, BACK, DOWN, UP),
+FULL = Settings(intervals=PAPER_INTERVALS, objectives=("gA", "gB", "gC", "gD", "gE", "gF"),
+                payloads_kg=(0.0, PAYLOAD_KG), solvers=("ipopt", "sqp"), gf_direction=FRONT,
+                impulse_directions=(FRONT, LEFT, BACK, DOWN, UP), perturbed_starts=5,
+                solve_repeats=5, solve_budget_cpu_s=120.0, paper_finite_differences=True,
+                objective_repeats=20, operation_repeats=10,
                 validation_objectives=("gA", "gE"), validation_instants=8,
                 validation_random_directions=2)
-QUICK = Settings(intervals=4, objectives=("gA", "gD", "gE", "gF"),
-                 payloads_kg=(0.0, PAYLOAD_KG), gf_direction=FRONT,
-                 impulse_directions=(FRONT, UP), validation_objectives=("gE",),
+QUICK = Settings(intervals=4, objectives=("gA", "gC", "gD", "gE", "gF"),
+                 payloads_kg=(0.0, PAYLOAD_KG), solvers=("ipopt", "sqp"), gf_direction=FRONT,
+                 impulse_directions=(FRONT, UP), perturbed_starts=5, solve_repeats=5,
+                 solve_budget_cpu_s=20.0, paper_finite_differences=False,
+                 objective_repeats=5, operation_repeats=3, validation_objectives=("gE",),
                  validation_instants=3, validation_random_directions=1)
 
 
@@ -93,15 +126,19 @@ def settings(quick: bool) -> Settings:
 
 def report_plan(robot: Robot, objective: str, intervals: int, *, use_cache: bool = True,
                 cone: ConeDirection | None = None) -> Trajectory:
-    """One plan of the report (module docstring); a failed solve is an :class:`RfpSimError`
-    naming the objective."""
-    kwargs = (cone or FRONT).plan_kwargs() if objective == "gF" else {}
-    try:
-        return cached_plan(robot, objective, use_cache=use_cache, remember_failure=True,
-                           intervals=intervals,
-                           integrator=PLAN_INTEGRATOR, smoothing=PLAN_SMOOTHING, **kwargs)
-    except PlanningFailed as e:
-        raise RfpSimError(f"planning {objective} on {robot.name} failed: {e}") from e
+    """One plan of our pipeline with interior point (module docstring); a failed solve is an
+    :class:`~rfp_sim.errors.RfpSimError` naming the objective."""
+    return plan_of(robot, objective, OURS, intervals, use_cache=use_cache, cone=cone)
+
+
+def plan_of(robot: Robot, objective: str, pipeline: Pipeline, intervals: int, *,
+            solver: str = "ipopt", use_cache: bool = True,
+            cone: ConeDirection | None = None) -> Trajectory:
+    """One plan of ``pipeline`` (g_F planned for ``cone``, by default :data:`FRONT`); a
+    failed solve is an :class:`~rfp_sim.errors.RfpSimError` naming it."""
+    return pipeline_plan_or_error(robot, objective, pipeline, intervals, solver=solver,
+                                  use_cache=use_cache,
+                                  cone_kwargs=(cone or FRONT).plan_kwargs())
 
 
 def model_caveat(robot: str) -> str:

@@ -3,7 +3,8 @@
 Each operation runs on the robot's own end-effector Jacobians J(q_k) (3, n) and node torques
 τ̄_k along the report's plans, for both polytope methods (``exact``: the admissible set, 2n
 halfspaces; ``pinv``: the paper's zonotope J^{+T}(τ − T)). A sample is one call on one node;
-mean ± std are over nodes × repeats, as the paper's spread is over its trajectories' points:
+median and range are over nodes × repeats (the paper's spread is over its trajectories'
+points):
 
 * force polytope P(q) and residual force polytope P'(q, τ̄): the H-representation;
 * largest inscribed ball: the closed form of :func:`rfp_sim.polytope.largest_ball`, and the
@@ -53,10 +54,14 @@ class NodeCase(NamedTuple):
 
 
 class OperationTiming(NamedTuple):
+    """Median and range over nodes × repeats [µs], wall and CPU (``time.process_time``)."""
+
     operation: str
     method: str
-    mean_us: float
-    std_us: float
+    median_us: float
+    min_us: float
+    max_us: float
+    cpu_median_us: float
     samples: int
     errors: int  # calls that raised a PolytopeError (flat / unbounded / qhull), not timed
 
@@ -83,26 +88,29 @@ def _inputs(case: NodeCase, method: str, lo: np.ndarray, hi: np.ndarray) -> dict
 
 
 def time_operations(cases: Sequence[NodeCase], lo: np.ndarray, hi: np.ndarray,
-                    repeats: int) -> list[OperationTiming]:
+                    repeats: int, methods: Sequence[str] = METHODS) -> list[OperationTiming]:
     """Every operation × method on every node, ``repeats`` calls each [µs]."""
     out = []
-    for method in METHODS:
+    for method in methods:
         calls = _calls(method, lo, hi)
         prepared = [_inputs(c, method, lo, hi) for c in cases]
         for name in OPERATIONS:
-            samples, errors = [], 0
+            samples, cpu, errors = [], [], 0
             for inputs in prepared:
                 for _ in range(repeats):
-                    start = time.perf_counter()
+                    start, start_cpu = time.perf_counter(), time.process_time()
                     try:
                         calls[name](inputs[name])
                     except PolytopeError:
                         errors += 1
                         continue
+                    cpu.append((time.process_time() - start_cpu) * 1e6)
                     samples.append((time.perf_counter() - start) * 1e6)
-            out.append(OperationTiming(name, method, float(np.mean(samples)) if samples else
-                                       float("nan"), float(np.std(samples)) if samples else
-                                       float("nan"), len(samples), errors))
+            nan = float("nan")
+            out.append(OperationTiming(
+                name, method, float(np.median(samples)) if samples else nan,
+                float(min(samples)) if samples else nan, float(max(samples)) if samples else nan,
+                float(np.median(cpu)) if cpu else nan, len(samples), errors))
     return out
 
 

@@ -31,23 +31,51 @@ from typing import IO, Any, NamedTuple
 from rfp_sim import __version__
 from rfp_sim.errors import RfpSimError
 from rfp_sim.process.files import OutputError, write_atomic, write_json_atomic
-from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.claims import CLAIM_SPECS, CLAIMS, MODEL_CLAIM, Claim
 from rfp_sim.reproduce.plans import settings
 from rfp_sim.reproduce.section import Context, Section, SectionResult, Table, Verdict
 
-#: (module, key, title) of every section, in report order (a module may also be given as the
-#: section callable itself).
+#: (module[:function], key, title) of every section, in report order (a module may also be
+#: given as the section callable itself).
 SECTION_MODULES: tuple[tuple[str | Section, str, str], ...] = (
-    ("rfp_sim.reproduce.solvers", "solvers", "§7.1 Interior point vs active set"),
+    ("rfp_sim.reproduce.solvers", "solvers", "§7.1 Interior point vs active set (Tables 1–2, "
+     "Fig. 6)"),
     ("rfp_sim.reproduce.margins_motion", "margins_along_motion",
-     "§7.2 Margins along the motion (Figs 7–8)"),
+     "§7.2.1 Margins along the motion (Fig. 7, footnote 5)"),
+    ("rfp_sim.reproduce.improvement", "improvement", "§7.2.2 g_E against g_D (Fig. 8)"),
     ("rfp_sim.reproduce.impulse", "impulse", "§7.3 Expected vs unexpected forces (Figs 9–10)"),
     ("rfp_sim.reproduce.timings", "timings", "§7.4 Computational runtime (Tables 3–4)"),
+    ("rfp_sim.reproduce.deviations", "deviations", "Deviations from the paper"),
+    ("rfp_sim.reproduce.demo_check", "demo", "rfp-sim demo's push (beyond the paper)"),
     ("rfp_sim.reproduce.onset_validation", "validation",
      "Margin validation against the closed loop (beyond the paper)"),
     ("rfp_sim.reproduce.model_dependence", "model_dependence", "Dependence on the robot model"),
-    ("rfp_sim.reproduce.verdicts", "verdicts", "Verdicts"),
+    ("rfp_sim.reproduce.verdicts:lateral_section", "lateral",
+     "A push from the side on our whiteboard (beyond the paper)"),
+    ("rfp_sim.reproduce.verdicts", "verdicts", "Claims not decided"),
 )
+#: ``--sections`` names: each section's key and its paper names -> the section keys.
+SECTION_NAMES: dict[str, tuple[str, ...]] = {
+    "7.1": ("solvers",), "table1": ("solvers",), "table2": ("solvers",), "fig6": ("solvers",),
+    "7.2": ("margins_along_motion", "improvement"), "fig7": ("margins_along_motion",),
+    "fig8": ("improvement",), "7.3": ("impulse",), "fig9": ("impulse",),
+    "fig10": ("impulse",), "7.4": ("timings",), "table3": ("timings",),
+    "table4": ("timings",),
+    **{key: (key,) for _, key, _ in SECTION_MODULES if key != "verdicts"},
+}
+#: Sections every run includes (cheap, and they read the others' verdicts).
+ALWAYS = ("verdicts",)
+
+
+def select_sections(names: Sequence[str]) -> tuple[str, ...]:
+    """The section keys ``--sections`` names (report order, :data:`ALWAYS` included); an
+    unknown name is an :class:`RfpSimError` listing the valid ones."""
+    unknown = [n for n in names if n not in SECTION_NAMES]
+    if unknown:
+        raise RfpSimError(f"--sections: unknown {', '.join(repr(n) for n in unknown)}; valid "
+                          f"names: {', '.join(SECTION_NAMES)}")
+    wanted = {key for n in names for key in SECTION_NAMES[n]} | set(ALWAYS)
+    return tuple(key for _, key, _ in SECTION_MODULES if key in wanted)
 
 
 class Report(NamedTuple):
@@ -59,18 +87,20 @@ class Report(NamedTuple):
 
 
 def load_section(module: str | Section) -> Section | str:
-    """The module's ``section`` callable, or why there is none (a one-line reason)."""
+    """The callable of ``"module"`` (its ``section``) or ``"module:function"``, or why there
+    is none (a one-line reason)."""
     if callable(module):
         return module
+    name, _, attr = module.partition(":")
     try:
-        mod = importlib.import_module(module)
+        mod = importlib.import_module(name)
     except ModuleNotFoundError as e:
-        if e.name != module:
+        if e.name != name:
             raise
-        return f"{module} is not built yet"
-    func = getattr(mod, "section", None)
+        return f"{name} is not built yet"
+    func = getattr(mod, attr or "section", None)
     if not callable(func):
-        return f"{module} has no callable named 'section'"
+        return f"{name} has no callable named {attr or 'section'!r}"
     return func
 
 
@@ -127,22 +157,88 @@ def render_table(table: Table) -> str:
 
 
 def ordered_verdicts(results: Sequence[SectionResult]) -> list[Verdict]:
-    """Every section's verdicts: the listed claims in :data:`CLAIMS` order, then the others."""
+    """Every section's verdicts: the listed claims in :data:`CLAIMS` order (paper pipeline
+    first), then the others."""
     order = {key: i for i, key in enumerate(CLAIMS)}
+    rank = {"paper": 0, "ours": 1}
     return sorted((v for res in results for v in res.verdicts),
-                  key=lambda v: order.get(v.key, len(order)))
+                  key=lambda v: (order.get(v.key, len(order)), rank.get(v.pipeline, 2)))
+
+
+def tag_quick(results: Sequence[SectionResult], note: str) -> list[SectionResult]:
+    """Every verdict's evidence prefixed with ``note`` (a run whose N is not the paper's)."""
+    if not note:
+        return list(results)
+    return [replace(res, verdicts=tuple(
+        v if v.outcome == "not run" else replace(v, evidence=f"[{note}] {v.evidence}")
+        for v in res.verdicts)) for res in results]
+
+
+def claim_of(key: str) -> Claim | None:
+    """The claim behind a verdict key (the model-dependence verdicts share one)."""
+    if key.startswith("model:"):
+        return MODEL_CLAIM
+    return CLAIM_SPECS.get(key)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def summary_rows(verdicts: Sequence[Verdict]) -> list[tuple[str, ...]]:
+    """One row per claim: claim, where, paper, here (paper pipeline, ours), verdicts, why."""
+    keys = list(dict.fromkeys(v.key or v.claim for v in verdicts))
+    rows: list[tuple[str, ...]] = []
+    for key in keys:
+        mine = {v.pipeline: v for v in verdicts if (v.key or v.claim) == key}
+        claim = claim_of(key)
+        first = next(iter(mine.values()))
+        paper = next((v.paper for v in mine.values() if v.paper), "")
+        short = claim.short if claim and not key.startswith("model:") else first.claim
+        where = claim.where if claim else ""
+        here = {p: (f"{mine[p].here}" if p in mine else "—") for p in ("paper", "ours")}
+        outcome = {p: (f"**{mine[p].outcome}**" if p in mine else "—") for p in ("paper", "ours")}
+        if "" in mine:  # not run, or tested on neither pipeline: the same on both
+            here = dict.fromkeys(here, mine[""].here or "—")
+            outcome = dict.fromkeys(outcome, f"**{mine[''].outcome}**")
+        why = claim.brief if claim else ""
+        if any(v.outcome == "not run" for v in mine.values()):
+            why = next(v.evidence for v in mine.values() if v.outcome == "not run")
+        rows.append((short, where, paper or "—", here["paper"], here["ours"], outcome["paper"],
+                     outcome["ours"], why))
+    return rows
+
+
+def render_summary(verdicts: Sequence[Verdict], meta: dict[str, Any]) -> list[str]:
+    """The single-page summary at the top of the README."""
+    out = ["## Summary: the paper's claims, tested", "",
+           "Each claim in the paper's words, with its rule, is listed under *Claims and rules* "
+           "at the end; every verdict's numbers under *All verdicts*. **paper pipeline**: the "
+           "paper's choices (Euler, pinv, no smoothing or headroom, finite differences); "
+           "**ours**: the plans the scenarios track. — : not tested on that pipeline."
+           + (f" **{meta['quick_note']}** on every line." if meta.get("quick_note") else ""),
+           "", "| claim | where | paper | here: paper pipeline | here: ours | verdict: paper "
+           "pipeline | verdict: ours | why (the rule) |", "|---|---|---|---|---|---|---|---|"]
+    out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in summary_rows(verdicts)]
+    counts = {o: sum(v.outcome == o for v in verdicts)
+              for o in ("holds", "partly", "fails", "not run")}
+    out += ["", "Verdict lines: " + ", ".join(f"{n} {o}" for o, n in counts.items()) + ".", ""]
+    return out
 
 
 def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str:
-    """The report's README: a header, every section, then every verdict
-    (:func:`ordered_verdicts`)."""
+    """The report's README: a header, the summary, every section, the claims with their
+    rules, then every verdict (:func:`ordered_verdicts`)."""
+    verdicts = ordered_verdicts(results)
     out = ["# rfp-sim reproduce", "",
            f"Robot `{meta['robot']}`, {'quick' if meta['quick'] else 'full'} run, rfp-sim "
-           f"{meta['version']}, {meta['elapsed_s']:.0f} s. Raw numbers: `results.json`; "
-           "each table also as `<key>.csv`.", "",
+           f"{meta['version']}, {meta['elapsed_s']:.0f} s wall, {meta.get('cpu_s', 0.0):.0f} s "
+           f"CPU; sections: {', '.join(meta.get('sections', []))}. Raw numbers: "
+           "`results.json`; each table also as `<key>.csv`.", "",
            f"Settings of this run: {meta['settings']}." + (
                f" The full run (without `--quick`): {meta['full_settings']}."
                if meta["quick"] else ""), ""]
+    out += render_summary(verdicts, meta)
     for res in results:
         out += [f"## {res.title}", ""]
         if res.text:
@@ -152,9 +248,15 @@ def render_readme(results: Sequence[SectionResult], meta: dict[str, Any]) -> str
         out += [f"![{name}]({name})" for name in res.figures]
         if res.figures:
             out.append("")
-    verdicts = ordered_verdicts(results)
-    out += ["## All verdicts", "", "| claim | outcome | evidence |", "|---|---|---|"]
-    out += [f"| {v.claim} | **{v.outcome}** | {v.evidence} |" for v in verdicts]
+    out += ["## Claims and rules", "", "Written before the numbers (`rfp_sim/reproduce/"
+            "claims.py`); outcomes by the pure functions of `rfp_sim/reproduce/rules.py`.", "",
+            "| claim | where | the paper's words | rule |", "|---|---|---|---|"]
+    out += [f"| {_cell(c.short)} | {c.where} | “{_cell(c.quote)}” | {_cell(c.rule)} |"
+            for c in (*CLAIM_SPECS.values(), MODEL_CLAIM)]
+    out += ["", "## All verdicts", "", "| claim | pipeline | outcome | evidence |",
+            "|---|---|---|---|"]
+    out += [f"| {_cell(v.claim)} | {v.pipeline or '—'} | **{v.outcome}** | {_cell(v.evidence)} |"
+            for v in verdicts]
     return "\n".join(out) + "\n"
 
 
@@ -182,7 +284,8 @@ def results_json(results: Sequence[SectionResult], meta: dict[str, Any]) -> dict
                            "formats": list(t.formats), "rows": [list(r) for r in t.rows]}
                    for t in res.tables},
         "verdicts": [{"key": v.key, "claim": v.claim, "outcome": v.outcome,
-                      "evidence": v.evidence} for v in res.verdicts],
+                      "evidence": v.evidence, "pipeline": v.pipeline, "here": v.here,
+                      "paper": v.paper} for v in res.verdicts],
     } for res in results]}
 
 
@@ -199,25 +302,32 @@ def write_report(out_dir: Path, results: Sequence[SectionResult], meta: dict[str
 
 
 def run_report(ctx: Context, *, quiet: bool = False,
-               modules: Sequence[tuple[str | Section, str, str]] = SECTION_MODULES) -> Report:
-    """Run every section of ``modules`` and write the report into ``ctx.out_dir``.
+               modules: Sequence[tuple[str | Section, str, str]] = SECTION_MODULES,
+               only: Sequence[str] | None = None) -> Report:
+    """Run every section of ``modules`` (those whose key is in ``only``, if given) and write
+    the report into ``ctx.out_dir``.
 
     The sections and the writer work in a hidden folder inside ``ctx.out_dir``; only when all
     is written are its files moved into ``ctx.out_dir`` (README.md last), so an interrupted run
     leaves no partial report and an earlier report in the folder stays whole until then.
     """
-    start = time.perf_counter()
-    sections = [(key, title, load_section(module)) for module, key, title in modules]
+    start, start_cpu = time.perf_counter(), time.process_time()
+    sections = [(key, title, load_section(module)) for module, key, title in modules
+                if only is None or key in only]
     try:
         ctx.out_dir.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=".reproduce-", dir=ctx.out_dir))
     except OSError as e:
         raise OutputError(f"cannot write {ctx.out_dir}: {e.strerror or e}") from e
     try:
-        results = run_sections(replace(ctx, out_dir=staging), sections, quiet=quiet)
+        note = settings(ctx.quick).quick_note()
+        results = tag_quick(run_sections(replace(ctx, out_dir=staging), sections,
+                                         quiet=quiet), note)
         elapsed = time.perf_counter() - start
         meta = {"robot": ctx.robot, "quick": ctx.quick, "workers": ctx.workers,
                 "use_cache": ctx.use_cache, "version": __version__, "elapsed_s": elapsed,
+                "cpu_s": time.process_time() - start_cpu,
+                "sections": [key for key, _, _ in sections], "quick_note": note,
                 "settings": settings(ctx.quick).describe(),
                 "full_settings": settings(False).describe()}
         write_report(staging, results, meta)

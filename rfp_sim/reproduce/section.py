@@ -60,14 +60,17 @@ class Verdict:
     """One of the paper's claims checked here: ``outcome`` with the numbers behind it.
 
     ``key`` names the claim among :data:`rfp_sim.reproduce.claims.CLAIMS`, or a finding of the
-    report's own (``demo_push``, ``lateral_push``, ``model:<robot>``); the verdicts section
-    reports every listed claim no section decided as "not run".
+    report's own (``model:<robot>``); the verdicts section reports every listed claim no
+    section decided as "not run". ``pipeline`` names the pipeline the claim was tested on.
     """
 
     claim: str
     outcome: Outcome
     evidence: str  # one sentence with the numbers, and the reason where it differs
     key: str = ""
+    pipeline: str = ""  # "paper" or "ours" (rfp_sim.reproduce.pipelines), "" for neither
+    here: str = ""  # the deciding number(s) of this run, short (the summary's "here" cell)
+    paper: str = ""  # what the paper reports for it, short
 
 
 @dataclass(frozen=True)

@@ -1,135 +1,149 @@
-"""The solves of the report's §7.1: one plan per objective, solver, payload and derivative mode.
+"""The solves of the report's §7.1: every objective, solver and payload, in both pipelines.
 
-Every run plans the paper's problem on the report's robot (T = 1 s, the planners' default
-trapezoidal transcription, the paper's torque and joint bounds without headroom, no
-smoothing) through the plan cache with the solver's iteration history (``meta.history``), so
-a re-run reuses the plans and their Fig. 6 curves.
+Each run plans with a pipeline of :mod:`~rfp_sim.reproduce.pipelines` through the plan cache
+with the solver's iteration history, so a re-run reuses the plans and their Fig. 6 curves and
+the other sections get the same plans:
+
+* the **paper pipeline** — the paper's problem and derivatives; its active-set solves of
+  g_D–g_F are left out in the full run (finite-difference gradients with sqpmethod: the paper's
+  own took 590–19 903 s, ours would take hours), named in the table;
+* **our pipeline without its tie-break** — our problem as planned for tracking, but without
+  the smoothing solve that follows (a further IPOPT solve whichever solver came first, so it
+  would blur the comparison of solvers).
+
 A solve that does not converge is a :class:`Run` with ``success`` false and the solver's
 status, its counters and history taken from :class:`~rfp_sim.errors.PlanningFailed`; the
 cache remembers it too (``remember_failure``), so a re-run reports it without solving again.
+Every problem is then timed :attr:`Settings.solve_repeats` times (:mod:`.solve_timing`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import replace
 from typing import NamedTuple
 
-from planners.cache import cached_plan
+from planners.api import planning_problem
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.meta import HistoryMeta, PlanMeta
 from rfp_sim.plan.trajectory import Trajectory
-from rfp_sim.reproduce.paper_tables import PAPER_OBJECTIVES
-
-#: Derivative modes: CasADi's exact derivatives, or the paper's finite differences + L-BFGS.
-DERIVATIVES = ("exact", "paper")
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """Which solves the section runs (``--quick`` runs fewer)."""
-
-    intervals: int
-    payloads_kg: tuple[float, ...]
-    objectives: tuple[str, ...]
-    solvers: tuple[str, ...]
-    max_iter: int  # per attempt, exact derivatives
-    paper_objectives: tuple[str, ...]  # run again with the paper's derivatives (g_D–g_F)
-    paper_solvers: tuple[str, ...]
-    paper_max_iter: int
-
-    def describe(self) -> str:
-        paper = (f"the paper's finite-difference gradients + L-BFGS for "
-                 f"{', '.join(self.paper_objectives)} with {', '.join(self.paper_solvers)} "
-                 f"(at most {self.paper_max_iter} iterations)" if self.paper_objectives else
-                 "no paper-faithful runs")
-        return (f"N = {self.intervals} intervals; payloads "
-                f"{', '.join(f'{kg:g} kg' for kg in self.payloads_kg)}; objectives "
-                f"{', '.join(self.objectives)} with {', '.join(self.solvers)} and exact "
-                f"derivatives (at most {self.max_iter} iterations per attempt); {paper}")
-
-
-FULL = SolverSettings(intervals=10, payloads_kg=(0.0, 2.0), objectives=PAPER_OBJECTIVES,
-                      solvers=("ipopt", "sqp"), max_iter=300, paper_objectives=("gD", "gE", "gF"),
-                      paper_solvers=("ipopt",), paper_max_iter=60)
-QUICK = SolverSettings(intervals=4, payloads_kg=(0.0,), objectives=("gA", "gE"),
-                       solvers=("ipopt", "sqp"), max_iter=300, paper_objectives=("gE",),
-                       paper_solvers=("ipopt",), paper_max_iter=20)
+from rfp_sim.reproduce import solve_timing
+from rfp_sim.reproduce.pipelines import FD_OBJECTIVES, Pipeline, pipeline_plan
+from rfp_sim.reproduce.plans import Settings
+from rfp_sim.reproduce.solve_timing import Spread
 
 
 class Run(NamedTuple):
     """One solve's outcome (counters are None where the solver did not report them)."""
 
+    pipeline: str  # "paper" or "ours"
     payload_kg: float
     solver: str
-    derivatives: str  # "exact" or "paper"
-    objective: str
+    objective: str  # the paper's name (g_B: the pipeline's own, see Pipeline.g_b)
     status: str
     success: bool
     iterations: int | None
     attempts: int | None
-    solve_s: float | None
+    solve_s: float | None  # wall, the solver alone, of the solve that made the plan
     build_s: float | None
     function_evals: int | None  # objective evaluations (sqpmethod: f and g together)
     gradient_evals: int | None  # objective gradients (sqpmethod: with the constraint Jacobian)
     jacobian_evals: int | None  # constraint Jacobians
-    pipeline_calls: int | None  # paper mode: polytope pipelines, finite differences included
+    pipeline_calls: int | None  # paper FD mode: polytope pipelines, differences included
     objective_value: float | None  # the paper's units at the returned iterate
     history: HistoryMeta | None
+    timing: Spread | None  # the repeated solves (CPU and wall, whole solve call)
 
 
-def _run(key: tuple[float, str, str, str], meta: PlanMeta, success: bool) -> Run:
+class LeftOut(NamedTuple):
+    pipeline: str
+    solver: str
+    objectives: tuple[str, ...]
+    reason: str
+
+
+def solver_pipelines(cfg: Settings) -> tuple[Pipeline, Pipeline]:
+    """(paper, ours) as §7.1 runs them: ours without the smoothing tie-break."""
+    paper, ours = cfg.pipelines()
+    return paper, replace(ours, smoothing=0.0, label="our pipeline without the tie-break")
+
+
+def left_out(pipeline: Pipeline) -> LeftOut | None:
+    """The solves of ``pipeline`` §7.1 does not run, and why (None: all run)."""
+    if pipeline.finite_differences:
+        return LeftOut(pipeline.name, "sqp", FD_OBJECTIVES,
+                       "active set with finite-difference gradients of g_D–g_F: the paper's "
+                       "own took 590–19 903 s each (Table 1) and ours would take hours")
+    return None
+
+
+def _run(key: tuple[str, float, str, str], meta: PlanMeta, success: bool,
+         timing: Spread | None) -> Run:
     evals = meta.n_evals or {}
     return Run(*key, status=meta.status or "unknown", success=success,
                iterations=meta.iterations, attempts=meta.attempts, solve_s=meta.solve_time_s,
                build_s=meta.build_time_s, function_evals=evals.get("f"),
                gradient_evals=evals.get("grad_f"), jacobian_evals=evals.get("jac_g"),
                pipeline_calls=evals.get("pipeline_calls"), objective_value=meta.objective_value,
-               history=meta.history)
+               history=meta.history, timing=timing)
 
 
-def section_plan(robot: Robot, objective: str, solver: str, derivatives: str,
-                 settings: SolverSettings, *, use_cache: bool = True) -> Trajectory:
-    """The plan of one run, with its history (the cache's key; raises PlanningFailed)."""
-    paper = derivatives == "paper"
-    return cached_plan(robot, objective, use_cache=use_cache, history=True,
-                       remember_failure=True, intervals=settings.intervals, solver=solver,
-                       max_iter=settings.paper_max_iter if paper else settings.max_iter,
-                       baseline="paper" if paper else None, torque_headroom=0.0,
-                       range_headroom_rad=0.0)
-
-
-def solve_one(robot: Robot, objective: str, solver: str, derivatives: str,
-              settings: SolverSettings, *, use_cache: bool = True) -> Run:
+def solve_one(robot: Robot, objective: str, solver: str, pipeline: Pipeline, cfg: Settings, *,
+              use_cache: bool = True) -> Run:
     """Plan once (through the cache); a failed solve is a Run with ``success`` false."""
-    key = (robot.payload.mass_kg if robot.payload else 0.0, solver, derivatives, objective)
+    key = (pipeline.name, robot.payload.mass_kg if robot.payload else 0.0, solver, objective)
     try:
-        traj = section_plan(robot, objective, solver, derivatives, settings,
-                            use_cache=use_cache)
+        traj = pipeline_plan(robot, objective, pipeline, cfg.intervals, solver=solver,
+                             use_cache=use_cache, cone_kwargs=cfg.gf_direction.plan_kwargs())
     except PlanningFailed as e:
         last = e.stats.get("trajectory")
         if isinstance(last, Trajectory):
-            return _run(key, last.meta, False)
+            return _run(key, last.meta, False, None)
         return Run(*key, status=str(e), success=False, iterations=None, attempts=None,
                    solve_s=None, build_s=None, function_evals=None, gradient_evals=None,
                    jacobian_evals=None, pipeline_calls=None, objective_value=None,
-                   history=None)
-    return _run(key, traj.meta, True)
+                   history=None, timing=None)
+    return _run(key, traj.meta, True, None)
 
 
-def all_runs(robot_name: str, settings: SolverSettings, *, use_cache: bool = True,
+def combos(cfg: Settings) -> list[tuple[Pipeline, float, str, str]]:
+    """(pipeline, payload, solver, objective) of every solve §7.1 runs, in run order."""
+    out = []
+    for pipeline in solver_pipelines(cfg):
+        skip = left_out(pipeline)
+        for kg in cfg.payloads_kg:
+            for solver in cfg.solvers:
+                for objective in cfg.objectives:
+                    if skip and solver == skip.solver and objective in skip.objectives:
+                        continue
+                    out.append((pipeline, kg, solver, objective))
+    return out
+
+
+def problem_of(robot: Robot, objective: str, solver: str, pipeline: Pipeline,
+               cfg: Settings) -> tuple[Robot, object]:
+    """The planning problem of one run (what the timing store is keyed on)."""
+    name = pipeline.objective(objective)
+    kwargs = {"intervals": cfg.intervals, **pipeline.plan_kwargs(name, solver)}
+    if name == "gF":
+        kwargs.update(cfg.gf_direction.plan_kwargs())
+    return planning_problem(robot, name, **kwargs)
+
+
+def all_runs(robot_name: str, cfg: Settings, *, use_cache: bool = True,
              progress: Callable[[str], None] = lambda message: None) -> list[Run]:
-    """Every combination of ``settings``, payload by payload, exact derivatives first."""
+    """Every solve of :func:`combos`, then their interleaved timing repeats."""
+    robots = {kg: Robot.load(robot_name, payload=kg) for kg in cfg.payloads_kg}
     runs = []
-    for kg in settings.payloads_kg:
-        robot = Robot.load(robot_name, payload=kg)
-        combos = [(s, "exact", o) for s in settings.solvers for o in settings.objectives]
-        combos += [(s, "paper", o) for s in settings.paper_solvers
-                   for o in settings.paper_objectives]
-        for solver, derivatives, objective in combos:
-            progress(f"§7.1: {objective} with {solver} ({derivatives} derivatives), "
-                     f"{kg:g} kg")
-            runs.append(solve_one(robot, objective, solver, derivatives, settings,
-                                  use_cache=use_cache))
-    return runs
+    for pipeline, kg, solver, objective in combos(cfg):
+        progress(f"§7.1: {objective} with {solver} ({pipeline.name}), {kg:g} kg")
+        runs.append(solve_one(robots[kg], objective, solver, pipeline, cfg,
+                              use_cache=use_cache))
+    problems = [problem_of(robots[kg], objective, solver, pipeline, cfg)
+                for pipeline, kg, solver, objective in combos(cfg)]
+    samples = solve_timing.repeat(problems, cfg.solve_repeats,  # type: ignore[arg-type]
+                                  budget_cpu_s=cfg.solve_budget_cpu_s, use_stored=use_cache,
+                                  progress=progress)
+    return [r._replace(timing=solve_timing.spread(s)) for r, s in zip(runs, samples,
+                                                                      strict=True)]

@@ -1,19 +1,21 @@
-"""§7.1 of the paper, interior point against active set: Tables 1–2 and Fig. 6, ours beside
-the paper's.
+"""§7.1 of the paper, interior point against active set: Tables 1–2 and Fig. 6, the paper's
+numbers beside both pipelines', and the claims of §7.1 and §8 about them.
 
 Ours: IPOPT (interior point) and CasADi ``sqpmethod`` + daqp (active set) on the runs of
-:mod:`~rfp_sim.reproduce.solver_runs`; time is the solver's own (``solve_time_s``, the NLP's
-construction excluded), function and gradient evaluations are the objective's (CasADi's
-counters; ``sqpmethod`` evaluates the objective with the constraints and its gradient with the
-constraint Jacobian in one call each). The paper's (Knitro) numbers are typed in from its
-tables (:mod:`~rfp_sim.reproduce.paper_tables`).
+:mod:`~rfp_sim.reproduce.solver_runs`. Time is the repeated solves' CPU time
+(``time.process_time``, the NLP's construction included; median and range over the samples,
+the wall time and the load beside it, :mod:`~rfp_sim.reproduce.solve_timing`); function and
+gradient evaluations are the objective's (CasADi's counters; ``sqpmethod`` evaluates the
+objective with the constraints and its gradient with the constraint Jacobian in one call
+each). The paper's (Knitro) numbers are typed in from its tables
+(:mod:`~rfp_sim.reproduce.paper_tables`); where a rule can be applied to them, the verdict line
+says what it gives on the paper's own numbers.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
-
-import numpy as np
 
 from planners.solve.single import FEASIBILITY_TOL
 from rfp_sim.reproduce.claims import CLAIMS
@@ -22,209 +24,315 @@ from rfp_sim.reproduce.paper_tables import (
     TABLE1_SOLVE_S,
     TABLE2_FUNCTION_EVALS,
     TABLE2_GRADIENT_EVALS,
-    MeanStd,
 )
-from rfp_sim.reproduce.section import (
-    Cell,
-    Context,
-    Outcome,
-    SectionResult,
-    Table,
-    Verdict,
-    span,
-)
-from rfp_sim.reproduce.solver_runs import FULL, QUICK, Run, SolverSettings, all_runs
+from rfp_sim.reproduce.plans import settings
+from rfp_sim.reproduce.rules import all_rule, count_rule, majority_rule, within_factor
+from rfp_sim.reproduce.section import Context, Outcome, SectionResult, Table, Verdict
+from rfp_sim.reproduce.solver_runs import Run, all_runs, left_out, solver_pipelines
 
 FIGURE = "fig6_convergence.png"
 SIMPLE, POLYTOPE = ("gA", "gB", "gC"), ("gD", "gE", "gF")
+#: The factor between successive infeasibilities that counts as a rise (back and forth).
+RISE_FACTOR = 2.0
+#: g_E and g_F "about as fast as" g_D: within this factor (claim residual_no_slower).
+SAME_SPEED_FACTOR = 3.0
+#: "at least 3 orders of magnitude" (claim polytope_slower).
+ORDERS_RATIO = 1000.0
 _SOLVER_NAMES = {"ipopt": "interior point (IPOPT)", "sqp": "active set (sqpmethod + daqp)"}
 
 
-def _paper(table: dict, kg: float, solver: str, objective: str) -> float | int | None:
-    value = table.get((kg, solver, objective))
-    return float(value.mean) if isinstance(value, MeanStd) else value
+def cpu_median(run: Run | None) -> float | None:
+    return None if run is None or run.timing is None else run.timing.cpu_median_s
 
 
-def _wide(runs: Sequence[Run], key: str, title: str, field: str, paper: dict, fmt: str,
-          note: str) -> Table:
-    """Tables 1–2 layout: a row per payload × solver × derivatives, ours and the paper's
-    value per objective, and the failed runs' statuses."""
-    objectives = list(dict.fromkeys(r.objective for r in runs))
-    groups = list(dict.fromkeys((r.payload_kg, r.solver, r.derivatives) for r in runs))
-    index = {(r.payload_kg, r.solver, r.derivatives, r.objective): r for r in runs}
+def ip_faster_case(ip: Run, sqp: Run) -> bool | None:
+    """Interior point faster in one pair: its slowest CPU sample below active set's fastest,
+    or active set did not converge where it did; None if interior point did not converge or
+    a timing is missing."""
+    if not ip.success or ip.timing is None:
+        return None
+    if not sqp.success:
+        return True
+    if sqp.timing is None:
+        return None
+    return ip.timing.cpu_max_s < sqp.timing.cpu_min_s
+
+
+def rises(infeasibility: Sequence[float | None], factor: float = RISE_FACTOR) -> int:
+    """How often the infeasibility rises by more than ``factor`` from one iterate to the
+    next (values floored at 1e-16; None skipped)."""
+    values = [max(v, 1e-16) for v in infeasibility if v is not None]
+    return sum(b > factor * a for a, b in itertools.pairwise(values))
+
+
+def _pairs(runs: Sequence[Run], pipeline: str) -> list[tuple[Run, Run]]:
+    """(interior point, active set) runs of one pipeline, per (payload, objective)."""
+    index = {(r.payload_kg, r.solver, r.objective): r for r in runs if r.pipeline == pipeline}
+    return [(ip, index[kg, "sqp", o]) for (kg, s, o), ip in index.items()
+            if s == "ipopt" and (kg, "sqp", o) in index]
+
+
+def _verdict(key: str, pipeline: str, outcome: Outcome, evidence: str, here: str,
+             paper: str = "") -> Verdict:
+    return Verdict(CLAIMS[key], outcome, evidence, key=key, pipeline=pipeline, here=here,
+                   paper=paper)
+
+
+def _paper_ratio(kg: float) -> float:
+    simple = max(TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for o in SIMPLE)
+    slow = min(TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for o in POLYTOPE)
+    return slow / simple
+
+
+def verdicts(runs: Sequence[Run], pipeline: str) -> list[Verdict]:
+    """The §7.1 and §8 solver claims on one pipeline's runs (rules in :mod:`.claims`)."""
+    pairs = _pairs(runs, pipeline)
+    mine = [r for r in runs if r.pipeline == pipeline]
+    out = []
+    both = [(ip, sqp) for ip, sqp in pairs if ip.success and sqp.success
+            and ip.iterations is not None and sqp.iterations is not None]
+    fewer = sum(ip.iterations < sqp.iterations for ip, sqp in both)  # type: ignore[operator]
+    out.append(_verdict("ip_fewer_iterations", pipeline, count_rule(fewer, len(both)),
+                        f"interior point took fewer iterations in {fewer} of {len(both)} pairs "
+                        "where both converged (" + "; ".join(
+                            f"{ip.objective} {ip.payload_kg:g} kg {ip.iterations} vs "
+                            f"{sqp.iterations}" for ip, sqp in both) + ")",
+                        f"{fewer}/{len(both)} pairs", "IP fewer in Fig. 6"))
+    cases = [(ip, sqp, ip_faster_case(ip, sqp)) for ip, sqp in pairs]
+    decided = [c for c in cases if c[2] is not None]
+    faster = sum(bool(c[2]) for c in decided)
+    paper_faster = sum(TABLE1_SOLVE_S[(kg, "ipopt", o)].mean < TABLE1_SOLVE_S[(kg, "sqp", o)].mean
+                       for kg in (0.0, 2.0) for o in (*SIMPLE, *POLYTOPE))
+    out.append(_verdict(
+        "ip_faster", pipeline, count_rule(faster, len(decided)),
+        f"interior point faster (its slowest CPU sample below active set's fastest, or "
+        f"active set unconverged) in {faster} of {len(decided)} pairs — " + "; ".join(
+            f"{ip.objective} {ip.payload_kg:g} kg: {_cpu(ip)} vs {_cpu(sqp)}"
+            for ip, sqp, _ in decided) + f" (the rule on the paper's Table 1: {paper_faster} "
+        "of 12)", f"{faster}/{len(decided)} pairs", f"{paper_faster}/12 pairs"))
+    counted = [(ip, sqp) for ip, sqp in pairs if None not in (
+        ip.function_evals, ip.gradient_evals, sqp.function_evals, sqp.gradient_evals)]
+    more = sum(sqp.function_evals > ip.function_evals  # type: ignore[operator]
+               and sqp.gradient_evals > ip.gradient_evals  # type: ignore[operator]
+               for ip, sqp in counted)
+    paper_more = sum(TABLE2_FUNCTION_EVALS[(kg, "sqp", o)] > TABLE2_FUNCTION_EVALS[(kg, "ipopt", o)]
+                     and TABLE2_GRADIENT_EVALS[(kg, "sqp", o)]
+                     > TABLE2_GRADIENT_EVALS[(kg, "ipopt", o)]
+                     for kg in (0.0, 2.0) for o in (*SIMPLE, *POLYTOPE))
+    out.append(_verdict(
+        "sqp_more_evaluations", pipeline, majority_rule(more, len(counted)),
+        f"active set made more objective and more gradient evaluations in {more} of "
+        f"{len(counted)} pairs (the rule on the paper's Table 2: {paper_more} of 12)",
+        f"{more}/{len(counted)} pairs", f"{paper_more}/12 pairs"))
+    loaded = [r for r in mine if r.payload_kg > 0]
+    converged = sum(r.success for r in loaded)
+    out.append(_verdict(
+        "payload_handled", pipeline, all_rule(converged, len(loaded)),
+        f"{converged} of {len(loaded)} solves with the payload converged"
+        + "".join(f"; {r.objective} {r.solver}: {r.status}" for r in loaded if not r.success),
+        f"{converged}/{len(loaded)} solves", "all converged"))
+    histories = [(ip, sqp) for ip, sqp in pairs if ip.history and sqp.history]
+    wobble = sum(rises(sqp.history.infeasibility) > rises(ip.history.infeasibility)  # type: ignore[union-attr]
+                 for ip, sqp in histories)
+    out.append(_verdict(
+        "sqp_back_and_forth", pipeline, count_rule(wobble, len(histories)),
+        f"active set's infeasibility rose > {RISE_FACTOR:g}× between iterates more often than "
+        f"interior point's in {wobble} of {len(histories)} pairs (" + "; ".join(
+            f"{ip.objective} {ip.payload_kg:g} kg {rises(sqp.history.infeasibility)} vs "  # type: ignore[union-attr]
+            f"{rises(ip.history.infeasibility)}" for ip, sqp in histories) + ")",  # type: ignore[union-attr]
+        f"{wobble}/{len(histories)} pairs", "visible in Fig. 6"))
+    out.append(_orders(mine, pipeline))
+    out.append(_same_speed(mine, pipeline))
+    return out
+
+
+def _cpu(run: Run) -> str:
+    if not run.success:
+        return f"unconverged ({run.status})"
+    t = run.timing
+    return "—" if t is None else f"{t.cpu_median_s:.3g} s ({t.cpu_min_s:.3g}–{t.cpu_max_s:.3g})"
+
+
+def _ip_median(runs: Sequence[Run], kg: float, objective: str) -> float | None:
+    run = next((r for r in runs if r.payload_kg == kg and r.solver == "ipopt"
+                and r.objective == objective and r.success), None)
+    return cpu_median(run)
+
+
+def _ran(runs: Sequence[Run], kg: float, objectives: Sequence[str]) -> list[str]:
+    """The objectives of ``objectives`` with an interior-point run at ``kg``."""
+    return [o for o in objectives if any(r.payload_kg == kg and r.solver == "ipopt"
+                                         and r.objective == o for r in runs)]
+
+
+def orders_outcome(ratios: Sequence[float]) -> Outcome:
+    """polytope_slower: holds if every payload's ratio is ≥ 1000×, fails if none is, partly
+    otherwise; "not run" without ratios."""
+    held = sum(r >= ORDERS_RATIO for r in ratios)
+    if not ratios:
+        return "not run"
+    return "holds" if held == len(ratios) else "fails" if held == 0 else "partly"
+
+
+def _orders(runs: Sequence[Run], pipeline: str) -> Verdict:
+    ratios, parts = [], []
+    for kg in dict.fromkeys(r.payload_kg for r in runs):
+        simple = [_ip_median(runs, kg, o) for o in _ran(runs, kg, SIMPLE)]
+        slow = [_ip_median(runs, kg, o) for o in _ran(runs, kg, POLYTOPE)]
+        if not simple or not slow:
+            continue
+        if None in simple or None in slow:
+            parts.append(f"{kg:g} kg: not every interior-point solve converged")
+            continue
+        ratio = min(slow) / max(simple)  # type: ignore[type-var, operator]
+        ratios.append(ratio)
+        parts.append(f"{kg:g} kg: {min(slow):.3g} s / {max(simple):.3g} s = "  # type: ignore[type-var]
+                     f"{ratio:.3g}×")
+    outcome = orders_outcome(ratios)
+    paper = ", ".join(f"{_paper_ratio(kg):.0f}× at {kg:g} kg" for kg in (0.0, 2.0))
+    own = orders_outcome([_paper_ratio(kg) for kg in (0.0, 2.0)])
+    return _verdict("polytope_slower", pipeline, outcome,
+                    "fastest polytope objective over slowest simple one, interior point, median "
+                    f"CPU time — {'; '.join(parts)} (paper, Table 1: {paper}: by this rule "
+                    f"the paper's own numbers give {own})", "; ".join(parts), paper)
+
+
+def _same_speed(runs: Sequence[Run], pipeline: str) -> Verdict:
+    inside, parts = 0, []
+    n = 0
+    for kg in dict.fromkeys(r.payload_kg for r in runs):
+        g_d = _ip_median(runs, kg, "gD")
+        for objective in ("gE", "gF"):
+            other = _ip_median(runs, kg, objective)
+            if g_d is None or other is None:
+                continue
+            n += 1
+            ok = within_factor(other, g_d, SAME_SPEED_FACTOR)
+            inside += ok
+            parts.append(f"{objective}/gD {kg:g} kg {other / g_d:.2f}")
+    table = {(kg, o): TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for kg in (0.0, 2.0)
+             for o in ("gD", "gE", "gF")}
+    paper = ", ".join(f"{table[kg, o] / table[kg, 'gD']:.2f}" for kg in (0.0, 2.0)
+                      for o in ("gE", "gF"))
+    return _verdict("residual_no_slower", pipeline, count_rule(inside, n),
+                    f"{inside} of {n} within a factor {SAME_SPEED_FACTOR:g} of g_D — "
+                    + "; ".join(parts) + f" (paper: {paper})", f"{inside}/{n} within 3×",
+                    f"ratios {paper}")
+
+
+def _long_table(runs: Sequence[Run], key: str, title: str, paper: dict, values: tuple[str, ...],
+                fmt: str, note: str) -> Table:
+    """One row per (payload, solver, objective): the paper's value, then each pipeline's."""
+    index = {(r.pipeline, r.payload_kg, r.solver, r.objective): r for r in runs}
+    pipelines = list(dict.fromkeys(r.pipeline for r in runs))
+    keys = list(dict.fromkeys((r.payload_kg, r.solver, r.objective) for r in runs))
     rows = []
-    for kg, solver, derivatives in groups:
-        cells: list[Cell] = [kg, solver, derivatives]
-        failed = []
-        for objective in objectives:
-            run = index.get((kg, solver, derivatives, objective))
-            cells.append(None if run is None else getattr(run, field))
-            cells.append(_paper(paper, kg, solver, objective))
-            if run is not None and not run.success:
-                failed.append(f"{objective}: {run.status}")
-        rows.append((*cells, "; ".join(failed)))
-    columns = ("payload [kg]", "solver", "derivatives",
-               *(f"{o} {who}" for o in objectives for who in ("ours", "paper")), "failed")
-    formats = ("{:g}", "{}", "{}", *(fmt for _ in objectives for _ in range(2)), "{}")
+    for kg, solver, objective in keys:
+        cells: list = [kg, solver, objective, *_paper_cells(paper, kg, solver, objective)]
+        for name in pipelines:
+            run = index.get((name, kg, solver, objective))
+            cells += [None if run is None else _value(run, v) for v in values]
+        rows.append(tuple(cells))
+    paper_cols = ("paper", "paper std") if key == "table1_solve_time" else ("paper",)
+    columns = ("payload [kg]", "solver", "objective", *paper_cols,
+               *(f"{p}: {v}" for p in pipelines for v in values))
+    formats = ("{:g}", "{}", "{}", *(("{:.2f}",) * len(paper_cols) if key == "table1_solve_time"
+                                     else ("{}",)),
+               *(fmt if not v.startswith(("converged", "samples")) else "{}"
+                 for _ in pipelines for v in values))
     return Table(key=key, title=title, columns=columns, rows=tuple(rows), formats=formats,
                  note=note)
 
 
+def _paper_cells(paper: dict, kg: float, solver: str, objective: str) -> tuple:
+    value = paper.get((kg, solver, objective))
+    if value is None:
+        return (None, None) if paper is TABLE1_SOLVE_S else (None,)
+    if paper is TABLE1_SOLVE_S:
+        return (value.mean, value.std)
+    return (value,)
+
+
+def _value(run: Run, name: str) -> object:
+    t = run.timing
+    return {"CPU median [s]": t.cpu_median_s if t else None,
+            "CPU min [s]": t.cpu_min_s if t else None,
+            "CPU max [s]": t.cpu_max_s if t else None,
+            "wall median [s]": t.wall_median_s if t else None,
+            "samples": t.samples if t else None,
+            "converged": run.success,
+            "f evals": run.function_evals, "grad f evals": run.gradient_evals}[name]
+
+
 def _runs_table(runs: Sequence[Run]) -> Table:
-    columns = ("payload [kg]", "solver", "derivatives", "objective", "status", "converged",
-               "iterations", "attempts", "solve [s]", "build [s]", "f evals", "grad f evals",
-               "jac g evals", "pipeline calls", "objective value")
-    rows = tuple((r.payload_kg, r.solver, r.derivatives, r.objective, r.status, r.success,
+    columns = ("pipeline", "payload [kg]", "solver", "objective", "status", "converged",
+               "iterations", "attempts", "solver wall [s]", "build wall [s]", "f evals",
+               "grad f evals", "jac g evals", "pipeline calls", "objective value",
+               "samples", "load min", "load max")
+    rows = tuple((r.pipeline, r.payload_kg, r.solver, r.objective, r.status, r.success,
                   r.iterations, r.attempts, r.solve_s, r.build_s, r.function_evals,
-                  r.gradient_evals, r.jacobian_evals, r.pipeline_calls, r.objective_value)
+                  r.gradient_evals, r.jacobian_evals, r.pipeline_calls, r.objective_value,
+                  r.timing.samples if r.timing else None,
+                  r.timing.load_min if r.timing else None,
+                  r.timing.load_max if r.timing else None)
                  for r in runs)
-    formats = ("{:g}", "{}", "{}", "{}", "{}", "{}", "{}", "{}", "{:.3f}", "{:.2f}", "{}", "{}",
-               "{}", "{}", "{:.6g}")
+    formats = ("{}", "{:g}", "{}", "{}", "{}", "{}", "{}", "{}", "{:.3f}", "{:.2f}", "{}", "{}",
+               "{}", "{}", "{:.6g}", "{}", "{:.2f}", "{:.2f}")
     return Table(key="solver_runs", title="Every §7.1 solve", columns=columns, rows=rows,
                  formats=formats, note="Iterations and evaluation counts are summed over the "
                  "attempts (sqpmethod retries once with damped steps). Pipeline calls count the "
-                 "paper-faithful mode's polytope evaluations, finite differences included. Build "
-                 "time is the transcription and the solver's construction (and, for g_F with exact "
-                 "derivatives, the g_A solve it starts from).")
+                 "paper pipeline's polytope evaluations, finite differences included. Solver "
+                 "and build wall times are those of the solve that made the cached plan; load "
+                 "is the 1-minute load average when each timed solve started.")
 
 
-def _verdict(key: str, outcome: Outcome, evidence: str) -> Verdict:
-    return Verdict(claim=CLAIMS[key], outcome=outcome, evidence=evidence, key=key)
-
-
-def _paper_ip_ratios() -> str:
-    parts = []
-    for kg in (0.0, 2.0):
-        ratio = [TABLE1_SOLVE_S[(kg, "sqp", o)].mean / TABLE1_SOLVE_S[(kg, "ipopt", o)].mean
-                 for o in (*SIMPLE, *POLYTOPE)]
-        parts.append(f"{span(ratio, '.2g')}x at {kg:g} kg")
-    return ", ".join(parts)
-
-
-def _paper_polytope_ratios() -> str:
-    parts = []
-    for kg in (0.0, 2.0):
-        simple = max(TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for o in SIMPLE)
-        slow = min(TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for o in POLYTOPE)
-        parts.append(f"{slow:g} s against {simple:g} s at {kg:g} kg (>= {slow / simple:.3g}x)")
-    return "; ".join(parts)
-
-
-def _iterations(runs: Sequence[Run]) -> str:
-    """Median iterations per solver over the converged exact-derivative solves (Fig. 6)."""
-    medians = []
-    for solver in ("ipopt", "sqp"):
-        counts = [r.iterations for r in runs if r.solver == solver and r.success
-                  and r.derivatives == "exact" and r.iterations is not None]
-        if counts:
-            medians.append(f"{_SOLVER_NAMES.get(solver, solver).split(' (')[0]} "
-                           f"{np.median(counts):g}")
-    return f"; median iterations: {', '.join(medians)}" if medians else ""
-
-
-def ip_verdict(runs: Sequence[Run]) -> Verdict:
-    """Interior point faster than active set: every exact pair (objective × payload)."""
-    index = {(r.payload_kg, r.solver, r.derivatives, r.objective): r for r in runs}
-    ratios, losses = [], []
-    for (kg, solver, derivatives, objective), ip in index.items():
-        sqp = index.get((kg, "sqp", derivatives, objective))
-        if solver != "ipopt" or sqp is None or not ip.success:
-            continue
-        if sqp.success and sqp.solve_s and ip.solve_s:
-            ratios.append(sqp.solve_s / ip.solve_s)
-            if sqp.solve_s <= ip.solve_s:
-                losses.append(f"{objective} {kg:g} kg")
-        elif not sqp.success:
-            ratios.append(np.inf)  # active set did not converge where interior point did
-    if not ratios:
-        return _verdict("ip_faster", "not run", "no pair of converged solves")
-    finite = [r for r in ratios if np.isfinite(r)]
-    wins = len(ratios) - len(losses)
-    spread = (f"active set / interior point solve time {span(finite, '.2g')}x "
-              f"(median {np.median(finite):.2g}x)" if finite else "")
-    unconverged = len(ratios) - len(finite)
-    evidence = (f"interior point faster in {wins} of {len(ratios)} pairs; {spread}"
-                + (f"; active set did not converge in {unconverged}" if unconverged else "")
-                + (f"; slower for {', '.join(losses)}" if losses else "")
-                + _iterations(runs) + f" (paper, Table 1: {_paper_ip_ratios()})")
-    outcome: Outcome = ("holds" if not losses else "partly" if wins > len(ratios) / 2
-                        else "fails")
-    return _verdict("ip_faster", outcome, evidence)
-
-
-def polytope_verdict(runs: Sequence[Run]) -> Verdict:
-    """g_D–g_F against g_A–g_C, interior point, per payload: the slowest simple objective
-    against the fastest polytope one, with exact and with the paper's derivatives."""
-    parts, orders = [], []
-    for kg in dict.fromkeys(r.payload_kg for r in runs):
-        simple = [r.solve_s for r in runs if r.payload_kg == kg and r.solver == "ipopt"
-                  and r.objective in SIMPLE and r.success and r.solve_s]
-        if not simple:
-            continue
-        for derivatives in ("exact", "paper"):
-            polytope = [r for r in runs if r.payload_kg == kg and r.solver == "ipopt"
-                        and r.derivatives == derivatives and r.objective in POLYTOPE
-                        and r.solve_s]
-            slow = [r.solve_s for r in polytope if r.solve_s]
-            if slow:
-                ratio = min(slow) / max(simple)
-                orders.append((derivatives, np.log10(ratio)))
-                stopped = sum(not r.success for r in polytope)
-                parts.append(f"{kg:g} kg, {derivatives} derivatives: g_D–g_F "
-                             f"{span(slow, '.3g')} s against g_A–g_C "
-                             f"{span(simple, '.3g')} s (>= {ratio:.3g}x"
-                             + (f"; {stopped} stopped unconverged, their time a lower bound"
-                                if stopped else "") + ")")
-    if not parts:
-        return _verdict("polytope_slower", "not run", "no interior-point solves of both")
-    # like for like with the paper: its g_D–g_F had finite-difference gradients
-    paper_like = [o for d, o in orders if d == "paper"] or [o for _, o in orders]
-    least = min(paper_like)
-    outcome: Outcome = "holds" if least >= 2 else "partly" if least >= 1 else "fails"
-    return _verdict("polytope_slower", outcome,
-                    "; ".join(parts) + " (holds from 100x, partly from 10x; paper, Table 1, "
-                    f"interior point: {_paper_polytope_ratios()})")
-
-
-def section(ctx: Context, settings: SolverSettings | None = None) -> SectionResult:
-    """§7.1: run the solves, lay out Tables 1–2, draw Fig. 6, decide two claims."""
-    settings = settings or (QUICK if ctx.quick else FULL)
-    runs = all_runs(ctx.robot, settings, use_cache=ctx.use_cache, progress=ctx.progress)
-    solvers = ", ".join(_SOLVER_NAMES.get(s, s) for s in settings.solvers)
-    text = (f"Solvers: {solvers}. Runs: {settings.describe()}"
-            + (" (`--quick`: a few solves for CI; the full run has the 2 kg payload, all six "
-               "objectives, N = 10 and the paper's derivatives for g_D–g_F)"
-               if ctx.quick else "")
-            + ". Problem: the paper's task on the whiteboard, T = 1 s, trapezoidal "
-            "transcription, no smoothing term; a failed solve is reported with its status "
-            "(the cache remembers it: a re-run reports it without solving; `--no-cache` "
-            "solves again). "
-            "The paper's numbers are Knitro's with finite-difference objective gradients and "
-            "L-BFGS (our `paper` derivatives), on another machine and at N = 10: compare "
-            "ratios, not seconds.")
-    note_time = ("Solve time [s] without the NLP's construction; paper: Table 1 (mean of 4 "
-                 "samples). A failed solve's time is until it stopped.")
+def section(ctx: Context) -> SectionResult:
+    """§7.1: run and time the solves, lay out Tables 1–2, draw Fig. 6, decide the claims."""
+    cfg = settings(ctx.quick)
+    runs = all_runs(ctx.robot, cfg, use_cache=ctx.use_cache, progress=ctx.progress)
+    pipelines = solver_pipelines(cfg)
+    skipped = [s for s in map(left_out, pipelines) if s]
+    text = (f"Solvers: {', '.join(_SOLVER_NAMES.get(s, s) for s in cfg.solvers)}; N = "
+            f"{cfg.intervals}, payloads {', '.join(f'{kg:g} kg' for kg in cfg.payloads_kg)}. "
+            + " ".join(f"**{p.label}** ({p.name}): {p.describe()}." for p in pipelines)
+            + "".join(f" Not run: {s.pipeline} pipeline, {s.solver}, "
+                      f"{', '.join(s.objectives)} ({s.reason})." for s in skipped)
+            + f" Each problem is solved {cfg.solve_repeats} times in interleaved rounds (a "
+            f"problem whose first solve took more than {cfg.solve_budget_cpu_s:g} s CPU once); "
+            "times are CPU seconds of the whole solve call (time.process_time), median and "
+            "range, wall time beside; samples are stored with the plan cache and reused by a "
+            "re-run (`--no-cache` solves and times again). A failed solve is reported with its "
+            "status and its time until it stopped. The paper's numbers are Knitro's on an "
+            "i7-6700K: compare ratios, not seconds.")
+    loads = [x for r in runs if r.timing for x in (r.timing.load_min, r.timing.load_max)]
+    if loads:
+        text += f" Load average (1 min) during the timed solves: {min(loads):.1f}–{max(loads):.1f}."
+    note_time = ("CPU seconds of the repeated solves (NLP construction included), median and "
+                 "range; paper: Table 1, mean and std of 4 samples (wall).")
     tables = (
-        _wide(runs, "table1_solve_time", "Table 1: time to converge [s]", "solve_s",
-              TABLE1_SOLVE_S, "{:.2f}", note_time),
-        _wide(runs, "table2_function_evals", "Table 2 (left): objective evaluations",
-              "function_evals", TABLE2_FUNCTION_EVALS, "{}", "Paper: Table 2, function "
-              "evaluations."),
-        _wide(runs, "table2_gradient_evals", "Table 2 (right): gradient evaluations",
-              "gradient_evals", TABLE2_GRADIENT_EVALS, "{}", "Paper: Table 2, gradient "
-              "evaluations; ours count the objective gradient (finite differences of the "
-              "paper mode are in `pipeline calls`)."),
+        _long_table(runs, "table1_solve_time", "Table 1: time to converge [s]",
+                    TABLE1_SOLVE_S, ("CPU median [s]", "CPU min [s]", "CPU max [s]",
+                                     "wall median [s]", "samples", "converged"),
+                    "{:.3g}", note_time),
+        _long_table(runs, "table2_evaluations", "Table 2: objective and gradient evaluations",
+                    TABLE2_FUNCTION_EVALS, ("f evals", "grad f evals"), "{}",
+                    "Paper: Table 2, function evaluations (its gradient evaluations are in the "
+                    "verdict; ours count the objective's gradient, the finite differences of "
+                    "the paper pipeline are in `pipeline calls` of the runs table)."),
         _runs_table(runs),
     )
     figure = convergence_figure(runs, ctx.out_dir, FIGURE, FEASIBILITY_TOL)
-    data = {"settings": settings.describe(),
-            "runs": [{k: v for k, v in r._asdict().items() if k != "history"} for r in runs],
-            "history": [{"payload_kg": r.payload_kg, "solver": r.solver,
-                         "derivatives": r.derivatives, "objective": r.objective,
+    data = {"settings": cfg.describe(),
+            "runs": [{k: (v._asdict() if hasattr(v, "_asdict") else v)
+                      for k, v in r._asdict().items() if k != "history"} for r in runs],
+            "history": [{"pipeline": r.pipeline, "payload_kg": r.payload_kg, "solver": r.solver,
+                         "objective": r.objective,
                          **({} if r.history is None else {
                              "objective_value": list(r.history.objective),
                              "infeasibility": list(r.history.infeasibility),
                              "attempt": list(r.history.attempt)})} for r in runs]}
-    return SectionResult(key="solvers", title="§7.1 Interior point vs active set", text=text,
-                         tables=tables, figures=(figure,), data=data,
-                         verdicts=(ip_verdict(runs), polytope_verdict(runs)))
+    found = [v for p in pipelines for v in verdicts(runs, p.name)]
+    return SectionResult(key="solvers", title="§7.1 Interior point vs active set (Tables 1–2, "
+                         "Fig. 6)", text=text, tables=tables, figures=(figure,), data=data,
+                         verdicts=tuple(found))
+

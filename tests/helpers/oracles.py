@@ -31,3 +31,30 @@ def mujoco_inverse_dynamics(robot, q: np.ndarray, v: np.ndarray, a: np.ndarray) 
     data.qpos[qpos], data.qvel[dof], data.qacc[dof] = q, v, a
     mujoco.mj_inverse(model, data)
     return data.qfrc_inverse[dof].copy()
+
+
+def pinv_radius(J: np.ndarray, tau: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """Largest origin-centred ball in the zonotope J^{+T}(τ − t), t in the torque box: the
+    smallest facet offset of the scipy ConvexHull of the 2ⁿ mapped box corners."""
+    import itertools
+
+    from scipy.spatial import ConvexHull
+
+    corners = np.array(list(itertools.product(*zip(lo, hi, strict=True))))  # (2ⁿ, n)
+    hull = ConvexHull((tau - corners) @ np.linalg.pinv(J))  # rows J^{+T}(τ − t)
+    return float(np.min(-hull.equations[:, -1]))
+
+
+def mujoco_site_jacobian(robot, q: np.ndarray) -> np.ndarray:
+    """(3, n) linear Jacobian of the EE site in world axes by MuJoCo's ``mj_jacSite``,
+    independent of Pinocchio (the robot's own ``ee_jacobian``)."""
+    import mujoco
+
+    model = robot.mj_model
+    data = mujoco.MjData(model)
+    joints = [model.joint(name) for name in robot.mj_joint_names]
+    data.qpos[[j.qposadr[0] for j in joints]] = q
+    mujoco.mj_forward(model, data)
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jacp, None, robot.mj_site_id)
+    return jacp[:, [j.dofadr[0] for j in joints]]

@@ -43,9 +43,12 @@ def limit_line(ax: Any, y: float, *, horizontal: bool = True) -> None:
 
 
 def style_legend(ax: Any, entries: list[tuple[str, dict]], **kwargs: Any) -> None:
-    """A legend of line styles: one proxy line per ``(label, plot keywords)``."""
+    """A legend of line styles: one proxy line per ``(label, plot keywords)``; a legend the
+    axes already has stays."""
     from matplotlib.lines import Line2D
 
+    if ax.get_legend() is not None:
+        ax.add_artist(ax.get_legend())
     handles = [Line2D([], [], **{"color": "k", **style}) for _, style in entries]
     ax.legend(handles, [label for label, _ in entries], fontsize=kwargs.pop("fontsize", 7),
               **kwargs)

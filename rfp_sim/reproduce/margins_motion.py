@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rfp_sim.model.robot import cached_robot
-from rfp_sim.plan.margins import plan_margins
+from rfp_sim.plan.margins import motion_margins, plan_margins
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import PAYLOAD_KG, plan_label, plan_of, settings
@@ -44,12 +44,21 @@ class Margins(NamedTuple):
     node_auc_n_s: float  # trapezoid through the nodes [N s]
     motion_min_n: float
     motion_auc_n_s: float  # continuous [N s]
+    curve_t_s: np.ndarray  # (CURVE_POINTS,) times of the continuous margin [s]
+    curve_n: np.ndarray  # (CURVE_POINTS,) the continuous margin along the motion [N]
+
+
+#: Points of the drawn continuous margin over the motion.
+CURVE_POINTS = 201
 
 
 def margins_of(traj: object, robot: object, method: str) -> Margins:
     m = plan_margins(traj, robot, method)  # type: ignore[arg-type]
     auc = float(np.sum(0.5 * np.diff(m.t) * (m.margin_n[1:] + m.margin_n[:-1])))
-    return Margins(m.t, np.asarray(m.margin_n), auc, m.motion_min_n, m.area_n_s)
+    t = np.linspace(float(m.t[0]), float(m.t[-1]), CURVE_POINTS)
+    curve = motion_margins(traj, robot, t, method)  # type: ignore[arg-type]
+    return Margins(m.t, np.asarray(m.margin_n), auc, m.motion_min_n, m.area_n_s, t,
+                   np.asarray(curve))
 
 
 def own_auc(pipeline: Pipeline, m: Margins) -> float:
@@ -159,7 +168,7 @@ def first_node(found: dict, pipeline: Pipeline) -> Verdict:
 
 def _fig7(ctx: Context, found: dict, pipelines: tuple[Pipeline, ...],
           payloads: tuple[float, ...], objectives: tuple[str, ...]) -> str:
-    from rfp_sim.reproduce.figures import save, subplots
+    from rfp_sim.reproduce.figures import save, style_legend, subplots
 
     fig, axes = subplots(len(payloads), len(pipelines), sharex=True)
     for i, kg in enumerate(payloads):
@@ -167,13 +176,22 @@ def _fig7(ctx: Context, found: dict, pipelines: tuple[Pipeline, ...],
             ax = axes[i, j]
             for k, objective in enumerate(objectives):
                 m = found[pipeline.name, kg, objective, pipeline.polytope]
-                ax.plot(m.t_s, m.node_n, "o-", color=f"C{k}", ms=3, lw=1.2,
-                        label=plan_label(objective) + (" (front)" if objective == "gF" else ""))
+                label = plan_label(objective) + (" (front)" if objective == "gF" else "")
+                if pipeline.name == "paper":  # judged by its points: drawn through them
+                    ax.plot(m.t_s, m.node_n, "o-", color=f"C{k}", ms=3, lw=1.2, label=label)
+                else:  # judged by the motion: the continuous margin, the nodes marked
+                    ax.plot(m.curve_t_s, m.curve_n, "-", color=f"C{k}", lw=1.2, label=label)
+                    ax.plot(m.t_s, m.node_n, "o", color=f"C{k}", ms=3)
             ax.set_title(f"{pipeline.label}, {kg:g} kg, {pipeline.polytope} margins",
                          fontsize=9)
-            ax.set_ylabel("margin at the nodes [N]")
+            ax.set_ylabel("margin, any direction [N]")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
+    style_legend(axes[-1, -1], [("node margin", {"marker": "o", "linestyle": "", "ms": 3}),
+                                ("through the nodes (paper pipeline)",
+                                 {"marker": "o", "ms": 3}),
+                                ("along the motion (ours)", {})], fontsize=7,
+                 loc="lower right")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     return save(fig, ctx.out_dir, "fig7_margins.png")

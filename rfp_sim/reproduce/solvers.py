@@ -220,37 +220,37 @@ def _same_speed(runs: Sequence[Run], pipeline: str) -> Verdict:
                     f"ratios {paper}")
 
 
-def _long_table(runs: Sequence[Run], key: str, title: str, paper: dict, values: tuple[str, ...],
-                fmt: str, note: str) -> Table:
-    """One row per (payload, solver, objective): the paper's value, then each pipeline's."""
+def _long_table(runs: Sequence[Run], key: str, title: str,
+                paper: Sequence[tuple[str, dict, str]], values: tuple[str, ...], fmt: str,
+                note: str) -> Table:
+    """One row per (payload, solver, objective): the paper's values (``paper``: column,
+    table, format), then each pipeline's ``values``."""
     index = {(r.pipeline, r.payload_kg, r.solver, r.objective): r for r in runs}
     pipelines = list(dict.fromkeys(r.pipeline for r in runs))
     keys = list(dict.fromkeys((r.payload_kg, r.solver, r.objective) for r in runs))
     rows = []
     for kg, solver, objective in keys:
-        cells: list = [kg, solver, objective, *_paper_cells(paper, kg, solver, objective)]
+        cells: list = [kg, solver, objective]
+        cells += [_paper_value(table, column, kg, solver, objective)
+                  for column, table, _ in paper]
         for name in pipelines:
             run = index.get((name, kg, solver, objective))
             cells += [None if run is None else _value(run, v) for v in values]
         rows.append(tuple(cells))
-    paper_cols = ("paper", "paper std") if key == "table1_solve_time" else ("paper",)
-    columns = ("payload [kg]", "solver", "objective", *paper_cols,
+    columns = ("payload [kg]", "solver", "objective", *(c for c, _, _ in paper),
                *(f"{p}: {v}" for p in pipelines for v in values))
-    formats = ("{:g}", "{}", "{}", *(("{:.2f}",) * len(paper_cols) if key == "table1_solve_time"
-                                     else ("{}",)),
+    formats = ("{:g}", "{}", "{}", *(f for _, _, f in paper),
                *(fmt if not v.startswith(("converged", "samples")) else "{}"
                  for _ in pipelines for v in values))
     return Table(key=key, title=title, columns=columns, rows=tuple(rows), formats=formats,
                  note=note)
 
 
-def _paper_cells(paper: dict, kg: float, solver: str, objective: str) -> tuple:
-    value = paper.get((kg, solver, objective))
-    if value is None:
-        return (None, None) if paper is TABLE1_SOLVE_S else (None,)
-    if paper is TABLE1_SOLVE_S:
-        return (value.mean, value.std)
-    return (value,)
+def _paper_value(table: dict, column: str, kg: float, solver: str, objective: str) -> object:
+    value = table.get((kg, solver, objective))
+    if value is None or not hasattr(value, "mean"):
+        return value
+    return value.std if column.endswith("std [s]") else value.mean
 
 
 def _value(run: Run, name: str) -> object:
@@ -311,14 +311,17 @@ def section(ctx: Context) -> SectionResult:
                  "range; paper: Table 1, mean and std of 4 samples (wall).")
     tables = (
         _long_table(runs, "table1_solve_time", "Table 1: time to converge [s]",
-                    TABLE1_SOLVE_S, ("CPU median [s]", "CPU min [s]", "CPU max [s]",
-                                     "wall median [s]", "samples", "converged"),
-                    "{:.3g}", note_time),
+                    (("paper [s]", TABLE1_SOLVE_S, "{:.2f}"),
+                     ("paper std [s]", TABLE1_SOLVE_S, "{:.2f}")),
+                    ("CPU median [s]", "CPU min [s]", "CPU max [s]", "wall median [s]",
+                     "samples", "converged"), "{:.3g}", note_time),
         _long_table(runs, "table2_evaluations", "Table 2: objective and gradient evaluations",
-                    TABLE2_FUNCTION_EVALS, ("f evals", "grad f evals"), "{}",
-                    "Paper: Table 2, function evaluations (its gradient evaluations are in the "
-                    "verdict; ours count the objective's gradient, the finite differences of "
-                    "the paper pipeline are in `pipeline calls` of the runs table)."),
+                    (("paper f evals", TABLE2_FUNCTION_EVALS, "{}"),
+                     ("paper grad evals", TABLE2_GRADIENT_EVALS, "{}")),
+                    ("f evals", "grad f evals"), "{}",
+                    "Paper: Table 2 (function and gradient evaluations of the problem). Ours "
+                    "count the objective's evaluations and gradients; the finite differences "
+                    "of the paper pipeline are in `pipeline calls` of the runs table."),
         _runs_table(runs),
     )
     figure = convergence_figure(runs, ctx.out_dir, FIGURE, FEASIBILITY_TOL)

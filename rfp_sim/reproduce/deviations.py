@@ -127,9 +127,9 @@ def section(ctx: Context) -> SectionResult:
         ("Hessian of g_A–g_C", "L-BFGS (10 pairs)", "exact (CasADi)", "not in g_E − g_D; "
          "our IPOPT L-BFGS takes 140–890 iterations on them where Table 2 shows ~20 "
          "gradient evaluations, so it would time our L-BFGS, not the paper's", *blank),
-        ("NLP solver", "Knitro 12 (interior point, active set)",
-         "IPOPT 3.14 + MUMPS, CasADi sqpmethod + daqp", "not measurable (no Knitro here)",
-         *blank),
+        ("NLP solver", "Knitro (interior point, active set; version not given)",
+         "IPOPT + MUMPS and sqpmethod + daqp, through CasADi 3.8",
+         "not measurable (no Knitro here)", *blank),
         ("solver stop", "Knitro's defaults (not stated)",
          "tol 1e-6; paper pipeline's L-BFGS runs: stagnation stop (PAPER_STOP), ≤ "
          f"{PAPER.max_iter} iterations", "not measurable", *blank),

@@ -147,7 +147,7 @@ def _cost_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming]) -> Verdict:
 
 def _share_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming],
                    ops: list[OperationTiming], nodes: int) -> Verdict:
-    median = {r.operation: r.median_us for r in ops}
+    median = {r.operation: r.cpu_median_us for r in ops}
     shares, parts = [], []
     for r in rows:
         if r.objective not in OPERATIONS_OF or r.paper_route is None:
@@ -155,12 +155,12 @@ def _share_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming],
         used = OPERATIONS_OF[r.objective]
         if not all(o in median for o in used):
             continue
-        share = nodes * sum(median[o] for o in used) * 1e-3 / r.paper_route.wall_median_ms
+        share = nodes * sum(median[o] for o in used) * 1e-3 / r.paper_route.cpu_median_ms
         shares.append(share)
         parts.append(f"{r.objective} {100 * share:.0f} %")
     return Verdict(CLAIMS["operations_explain_cost"], share_outcome(shares),
                    "share of the paper's route's evaluation time taken by the Table 4 "
-                   f"operations it performs ({nodes} nodes, wall medians): " + ", ".join(parts),
+                   f"operations it performs ({nodes} nodes, CPU medians): " + ", ".join(parts),
                    key="operations_explain_cost", pipeline=pipeline.name,
                    here=", ".join(parts), paper="the operations are the reason")
 
@@ -212,7 +212,7 @@ def section(ctx: Context) -> SectionResult:
             data["operations"] += [{"pipeline": pipeline.name, **r._asdict()} for r in ops]
             data["nodes"] += node_results(cases, *limits)
             verdicts.append(_cost_verdict(pipeline, mine))
-            if pipeline.finite_differences:
+            if pipeline.name == "paper":  # the paper's route is the paper pipeline's
                 verdicts.append(_share_verdict(pipeline, mine, ops, cfg.intervals + 1))
         loads.append(os.getloadavg()[0])
     tables = [_objective_table(objective_rows)]

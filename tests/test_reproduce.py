@@ -407,3 +407,14 @@ def test_quasi_static_onsets_match_the_exact_set_within_2_percent(report):
     for r in quasi:
         assert abs(r["exact window [N]"] / r["measured [N]"] - 1.0) < 0.02
         assert r["pinv window [N]"] >= r["exact window [N]"] - 1e-9
+
+
+def test_sections_are_named_by_the_paper_or_by_key():
+    from rfp_sim.reproduce.report import select_sections
+
+    assert select_sections(["7.1", "fig8"]) == ("solvers", "improvement", "verdicts")
+    assert select_sections(["7.2"]) == ("margins_along_motion", "improvement", "verdicts")
+    assert select_sections(["table4", "models", "demo"]) == ("timings", "demo",
+                                                             "model_dependence", "verdicts")
+    with pytest.raises(RfpSimError, match="unknown 'fig99'; valid names: 7.1"):
+        select_sections(["fig99"])

@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import node_margins
 from rfp_sim.reproduce.claims import CLAIMS
@@ -104,7 +105,15 @@ def _span(values: tuple[float, ...]) -> tuple[Cell, Cell, Cell]:
 def section(ctx: Context) -> SectionResult:
     cfg = settings(ctx.quick)
     pipelines = cfg.pipelines()
-    found = {(p.name, kg): improvement(ctx, p, kg) for p in pipelines for kg in cfg.payloads_kg}
+    found, failed = {}, []
+    for p in pipelines:
+        for kg in cfg.payloads_kg:
+            try:
+                found[p.name, kg] = improvement(ctx, p, kg)
+            except RfpSimError as e:
+                failed.append(str(e))
+    if not found:
+        raise RfpSimError("no pair of g_D and g_E plans converged: " + "; ".join(failed))
     rows = []
     for (name, kg), imp in found.items():
         paper = PAPER_IMPROVEMENT_N.get(kg, (None, None))
@@ -126,7 +135,9 @@ def section(ctx: Context) -> SectionResult:
                        "undefined there.")
     verdicts = []
     for p in pipelines:
-        mine = {kg: found[p.name, kg] for kg in cfg.payloads_kg}
+        mine = {kg: found[p.name, kg] for kg in cfg.payloads_kg if (p.name, kg) in found}
+        if not mine:
+            continue
         ahead = {kg: positive(imp) for kg, imp in mine.items()}
         size = {kg: matches_paper(imp, kg) for kg, imp in mine.items()}
         detail = "; ".join(
@@ -137,14 +148,16 @@ def section(ctx: Context) -> SectionResult:
             for kg, imp in mine.items())
         here = "; ".join(f"{kg:g} kg {imp.mean_n:.1f} ± {imp.std0_n:.1f}"
                          for kg, imp in mine.items())
-        kgs = list(mine)
+        first, last = (ahead.get(kg) for kg in (cfg.payloads_kg[0], cfg.payloads_kg[-1]))
+        size_first, size_last = (size.get(kg) for kg in (cfg.payloads_kg[0],
+                                                          cfg.payloads_kg[-1]))
         verdicts.append(Verdict(
-            CLAIMS["ge_beats_gd"], pair_rule(ahead[kgs[0]], ahead[kgs[-1]]),
+            CLAIMS["ge_beats_gd"], pair_rule(first, last),
             f"g_E − g_D positive for the default start and every perturbed start at "
             f"{sum(ahead.values())} of {len(ahead)} payloads — {detail}",
             key="ge_beats_gd", pipeline=p.name, here=here, paper="53.2 ± 6.52; 40.55 ± 21.37"))
         verdicts.append(Verdict(
-            CLAIMS["ge_gd_size"], pair_rule(size[kgs[0]], size[kgs[-1]]),
+            CLAIMS["ge_gd_size"], pair_rule(size_first, size_last),
             "within the paper's mean ± its ± at "
             f"{sum(bool(v) for v in size.values())} of {len(size)} payloads — {detail}",
             key="ge_gd_size", pipeline=p.name, here=here,
@@ -153,7 +166,8 @@ def section(ctx: Context) -> SectionResult:
             "nodes (both ddof given); the spread over perturbed initial guesses is the "
             "uncertainty of the mean. " + " ".join(f"**{p.label}**: {p.describe()}."
                                                    for p in pipelines)
-            + f" N = {cfg.intervals}, interior point.")
+            + f" N = {cfg.intervals}, interior point."
+            + "".join(f" Left out: {reason}." for reason in failed))
     return SectionResult(key="improvement", title="§7.2.2 g_E against g_D (Fig. 8)", text=text,
                          tables=(table,), figures=(_fig8(ctx, found, pipelines,
                                                          cfg.payloads_kg),),
@@ -173,7 +187,10 @@ def _fig8(ctx: Context, found: dict, pipelines: tuple[Pipeline, ...],
     colours = {"gD": "tab:red", "gE": "tab:blue"}
     for i, pipeline in enumerate(pipelines):
         for j, kg in enumerate(payloads):
-            ax, imp = axes[i, j], found[pipeline.name, kg]
+            ax, imp = axes[i, j], found.get((pipeline.name, kg))
+            if imp is None:
+                ax.set_title(f"{pipeline.label}, {kg:g} kg: not planned", fontsize=9)
+                continue
             for objective, curve in (("gD", imp.g_d_n), ("gE", imp.g_e_n)):
                 ax.fill_between(imp.t_s, 0.0, curve, color=colours[objective], alpha=0.15)
                 ax.plot(imp.t_s, curve, "o-", color=colours[objective], ms=3, lw=1.4)

@@ -64,7 +64,11 @@ def section(ctx: Context) -> SectionResult:
     failed: list[str] = []
     pipelines = cfg.pipelines()
     for pipeline in pipelines:
-        ge = plan_of(robot, "gE", pipeline, cfg.intervals, use_cache=ctx.use_cache)
+        try:
+            ge = plan_of(robot, "gE", pipeline, cfg.intervals, use_cache=ctx.use_cache)
+        except RfpSimError as e:
+            failed.append(f"{pipeline.label}: {e}")
+            continue
         ge_auc = own_auc(pipeline, margins_of(ge, robot, pipeline.polytope))
         for cone in cfg.impulse_directions:
             ctx.progress(f"Fig. 10: g_F {cone.label} ({pipeline.name})")
@@ -112,7 +116,8 @@ def section(ctx: Context) -> SectionResult:
             figures.append(_fig10(ctx, cone, pipelines, panels, i + 1))
     verdicts = []
     for pipeline in pipelines:
-        verdicts += _verdicts(pipeline, rows, auc_rows)
+        if any(r[0] == pipeline.name for r in rows):
+            verdicts += _verdicts(pipeline, rows, auc_rows)
     text = (f"Directions: {'; '.join(c.label for c in cfg.impulse_directions)}; N = "
             f"{cfg.intervals}. Fig. 9 is the force profile (impulse "
             f"{Impulse(0.0, PEAK_N, CENTER_S, WIDTH_S2).impulse_ns:.2f} N s); each Fig. 10 "

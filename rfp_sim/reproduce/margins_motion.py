@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import motion_margins, plan_margins
 from rfp_sim.reproduce.claims import CLAIMS
@@ -71,26 +72,31 @@ def best_of(values: dict[str, float]) -> str:
     return max(values, key=values.__getitem__)
 
 
-def collect(ctx: Context) -> dict[tuple[str, float, str, str], Margins]:
-    """(pipeline, payload, objective, method) -> margins of the interior-point plans."""
+def collect(ctx: Context) -> tuple[dict[tuple[str, float, str, str], Margins], list[str]]:
+    """(pipeline, payload, objective, method) -> margins of the interior-point plans, and the
+    plans that failed (left out, each with the reason)."""
     cfg = settings(ctx.quick)
-    out = {}
+    out, failed = {}, []
     for pipeline in cfg.pipelines():
         for kg in cfg.payloads_kg:
             robot = cached_robot(ctx.robot, kg)
             for objective in cfg.objectives:
                 ctx.progress(f"Fig. 7: {objective} ({pipeline.name}), {kg:g} kg")
-                traj = plan_of(robot, objective, pipeline, cfg.intervals,
-                               use_cache=ctx.use_cache, cone=cfg.gf_direction)
+                try:
+                    traj = plan_of(robot, objective, pipeline, cfg.intervals,
+                                   use_cache=ctx.use_cache, cone=cfg.gf_direction)
+                except RfpSimError as e:
+                    failed.append(str(e))
+                    continue
                 for method in METHODS:
                     out[pipeline.name, kg, objective, method] = margins_of(traj, robot, method)
-    return out
+    return out, failed
 
 
 def section(ctx: Context) -> SectionResult:
     cfg = settings(ctx.quick)
     pipelines = cfg.pipelines()
-    found = collect(ctx)
+    found, failed = collect(ctx)
     rows = tuple((p, kg, plan_label(o, cfg.gf_direction), method,
                   method == next(x for x in pipelines if x.name == p).polytope,
                   float(m.node_n[0]), float(m.node_n.min()), float(m.node_n.mean()),
@@ -117,7 +123,8 @@ def section(ctx: Context) -> SectionResult:
             + f" g_F is planned for a push {cfg.gf_direction.label} and judged against any "
             "direction like the others (Fig. 7 of the paper shows g_A–g_E). Active-set plans "
             "are not drawn: the paper pipeline has none for g_D–g_F (§7.1) and ours are "
-            "planned without the tie-break there.")
+            "planned without the tie-break there."
+            + "".join(f" Left out: {reason}." for reason in failed))
     figure = _fig7(ctx, found, pipelines, cfg.payloads_kg, cfg.objectives)
     return SectionResult(
         key="margins_along_motion", title="§7.2.1 Margins along the motion (Fig. 7, footnote 5)",
@@ -175,7 +182,9 @@ def _fig7(ctx: Context, found: dict, pipelines: tuple[Pipeline, ...],
         for j, pipeline in enumerate(pipelines):
             ax = axes[i, j]
             for k, objective in enumerate(objectives):
-                m = found[pipeline.name, kg, objective, pipeline.polytope]
+                m = found.get((pipeline.name, kg, objective, pipeline.polytope))
+                if m is None:
+                    continue
                 label = plan_label(objective) + (" (front)" if objective == "gF" else "")
                 if pipeline.name == "paper":  # judged by its points: drawn through them
                     ax.plot(m.t_s, m.node_n, "o-", color=f"C{k}", ms=3, lw=1.2, label=label)

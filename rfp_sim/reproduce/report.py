@@ -60,7 +60,7 @@ SECTION_NAMES: dict[str, tuple[str, ...]] = {
     "7.2": ("margins_along_motion", "improvement"), "fig7": ("margins_along_motion",),
     "fig8": ("improvement",), "7.3": ("impulse",), "fig9": ("impulse",),
     "fig10": ("impulse",), "7.4": ("timings",), "table3": ("timings",),
-    "table4": ("timings",),
+    "table4": ("timings",), "models": ("model_dependence",),
     **{key: (key,) for _, key, _ in SECTION_MODULES if key != "verdicts"},
 }
 #: Sections every run includes (cheap, and they read the others' verdicts).

@@ -159,7 +159,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "While the absolute values shown in our results will vary across different "
         "manipulators, we speculate that the relative differences observed should generalize "
         "to manipulators of different sizes and with more or less joints.",
-        "On kuka_iiwa14 (our pipeline): per (payload, method) case g_E has the largest area "
+        "On kuka_iiwa14 (our pipeline, exact margins): per payload g_E has the largest area "
         "under the curve and beats g_D on average; " + _COUNT.format(cases="the findings")
         + "."),
     # the report's own findings
@@ -220,8 +220,8 @@ CLAIM_SPECS = {key: c._replace(brief=_BRIEF[key]) for key, c in CLAIM_SPECS.item
 #: The per-arm verdicts of the model-dependence section (keys ``model:<robot>``).
 MODEL_CLAIM = Claim(
     "the report's key findings hold on this arm", "beyond the paper",
-    "on each bundled 7-DoF arm: g_E has the largest area and beats g_D in every (payload, "
-    "method) case, the demo's push separates g_A and g_E, the exact set predicts the onset",
+    "on each bundled 7-DoF arm: g_E has the largest area and beats g_D at every payload "
+    "(exact margins), the demo's push separates g_A and g_E, the exact set predicts the onset",
     "Each finding yes or no on the arm; " + _COUNT.format(cases="the findings") + ".",
     "per finding; ≥ 80 % / ≤ 20 %")
 

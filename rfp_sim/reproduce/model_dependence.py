@@ -17,14 +17,15 @@ own robot if it is another. Per arm:
   direction, bisected in the closed loop, against the exact and pinv predictions
   (:func:`rfp_sim.reproduce.onset_validation.run_probe`).
 
-Every finding is a yes or no per arm; the arm's verdict counts them (:func:`~rfp_sim.reproduce.
-rules.count_rule`: holds in ≥ 80 % of them, fails in ≤ 20 %). On ``kuka_iiwa14`` the §7.2
-findings test the paper's §8.1 ("the relative differences observed should generalize");
-between ``kuka_lwr4`` and ``kuka_lwr4_isir`` every finding must keep its outcome and every
-g_E − g_D mean move by less than :data:`INERTIAL_SHIFT` of the larger for the inertials not to
-matter. The plans are our pipeline's. The whiteboard was chosen on ``kuka_lwr4``; on another
-arm it is simply the same task. The quick run checks the arms without payload, at one
-instant.
+Every finding is a yes or no per arm, the margins judged by our pipeline's exact set (the
+pinv rows of the table are for information); the arm's verdict counts them
+(:func:`~rfp_sim.reproduce.rules.count_rule`: holds in ≥ 80 % of them, fails in ≤ 20 %).
+On ``kuka_iiwa14`` the §7.2 findings test the paper's §8.1 ("the relative differences
+observed should generalize"). Between ``kuka_lwr4`` and ``kuka_lwr4_isir`` every finding must
+keep its outcome, and every g_E − g_D mean move by less than :data:`INERTIAL_SHIFT` of the
+larger, for the inertials not to matter. The plans are our pipeline's. The whiteboard was
+chosen on ``kuka_lwr4``; on another arm it is simply the same task. The quick run checks the
+arms without payload, at one instant.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ FIGURE_OBJECTIVES = ("gA", "gD", "gE")
 #: Instants of the onset check per arm (quick, full).
 ONSET_INSTANTS = (1, 3)
 CURVE_POINTS = 101
+#: The polytope the findings are judged by: our pipeline's (the pinv rows are information).
+OWN_METHOD = "exact"
 #: A g_E − g_D mean that moves by this share of the larger between the inertial sets counts
 #: as moved (claim "inertials").
 INERTIAL_SHIFT = 0.10
@@ -166,9 +169,9 @@ def findings(robot: str, margin_rows: list, demo_rows: list,
     from rfp_sim.reproduce.onset_validation import QUASI_STATIC_RTOL
 
     out = {}
-    for r in (r for r in margin_rows if r[0] == robot):
-        out[f"{r[1]:g} kg {r[2]}: g_E largest AUC"] = r[3] == "gE"
-        out[f"{r[1]:g} kg {r[2]}: g_E ahead of g_D"] = r[6] > 0
+    for r in (r for r in margin_rows if r[0] == robot and r[2] == OWN_METHOD):
+        out[f"{r[1]:g} kg: g_E largest AUC"] = r[3] == "gE"
+        out[f"{r[1]:g} kg: g_E ahead of g_D"] = r[6] > 0
     demo = {r[1]: r for r in demo_rows if r[0] == robot}
     if demo:
         out["demo push separates g_A and g_E"] = (

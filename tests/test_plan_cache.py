@@ -164,7 +164,7 @@ def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
     assert cache.cache_key(lwr, problem) != before
 
 
-def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications():
+def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications(tmp_path):
     """Every ``rfp_sim`` module that importing all of ``planners`` loads (in a fresh
     interpreter) lies under :func:`planning_code_roots`, and the report and the command line,
     which cannot change a plan, do not."""
@@ -178,8 +178,11 @@ def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications():
               "    importlib.import_module(m.name)\n"
               "print('\\n'.join(getattr(sys.modules[n], '__file__', '') or '' for n in "
               "sorted(sys.modules) if n == 'rfp_sim' or n.startswith('rfp_sim.')))\n")
+    # run outside the checkout: `python -c` puts its folder first on sys.path, which from the
+    # repository root would import the source tree instead of the installed package this
+    # process imported
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         check=True).stdout.split()
+                         check=True, cwd=tmp_path).stdout.split()
     roots = [p.resolve() for p in cache.planning_code_roots()]
     assert out
     for path in map(Path, out):

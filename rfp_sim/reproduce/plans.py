@@ -53,6 +53,7 @@ class ConeDirection:
 FRONT = ConeDirection("from the front (0°)", angle_deg=0.0)
 LEFT = ConeDirection("from the left (90°)", angle_deg=90.0)
 BACK = ConeDirection("from the back (180°)", angle_deg=180.0)
+RIGHT = ConeDirection("from the right (270°)", angle_deg=270.0)
 DOWN = ConeDirection("downward (0, 0, −1)", vector=(0.0, 0.0, -1.0))
 UP = ConeDirection("upward (0, 0, +1)", vector=(0.0, 0.0, 1.0))
 
@@ -107,7 +108,7 @@ class Settings:
 
 FULL = Settings(intervals=PAPER_INTERVALS, objectives=("gA", "gB", "gC", "gD", "gE", "gF"),
                 payloads_kg=(0.0, PAYLOAD_KG), solvers=("ipopt", "sqp"), gf_direction=FRONT,
-                impulse_directions=(FRONT, LEFT, BACK, DOWN, UP), perturbed_starts=5,
+                impulse_directions=(FRONT, LEFT, BACK, RIGHT, DOWN, UP), perturbed_starts=5,
                 solve_repeats=5, solve_budget_cpu_s=120.0, paper_finite_differences=True,
                 objective_repeats=20, operation_repeats=10,
                 validation_objectives=("gA", "gE"), validation_instants=8,

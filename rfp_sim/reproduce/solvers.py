@@ -38,6 +38,7 @@ RISE_FACTOR = 2.0
 SAME_SPEED_FACTOR = 3.0
 #: "at least 3 orders of magnitude" (claim polytope_slower).
 ORDERS_RATIO = 1000.0
+_PIPELINE_NAMES = {"paper": "paper pipeline", "ours": "ours"}
 _SOLVER_NAMES = {"ipopt": "interior point (IPOPT)", "sqp": "active set (sqpmethod + daqp)"}
 
 
@@ -227,7 +228,10 @@ def _long_table(runs: Sequence[Run], key: str, title: str,
     table, format), then each pipeline's ``values``."""
     index = {(r.pipeline, r.payload_kg, r.solver, r.objective): r for r in runs}
     pipelines = list(dict.fromkeys(r.pipeline for r in runs))
-    keys = list(dict.fromkeys((r.payload_kg, r.solver, r.objective) for r in runs))
+    solvers = list(dict.fromkeys(r.solver for r in runs))
+    objectives = list(dict.fromkeys(r.objective for r in runs))
+    keys = sorted(dict.fromkeys((r.payload_kg, r.solver, r.objective) for r in runs),
+                  key=lambda k: (k[0], solvers.index(k[1]), objectives.index(k[2])))
     rows = []
     for kg, solver, objective in keys:
         cells: list = [kg, solver, objective]
@@ -238,7 +242,7 @@ def _long_table(runs: Sequence[Run], key: str, title: str,
             cells += [None if run is None else _value(run, v) for v in values]
         rows.append(tuple(cells))
     columns = ("payload [kg]", "solver", "objective", *(c for c, _, _ in paper),
-               *(f"{p}: {v}" for p in pipelines for v in values))
+               *(f"{_PIPELINE_NAMES.get(p, p)}: {v}" for p in pipelines for v in values))
     formats = ("{:g}", "{}", "{}", *(f for _, _, f in paper),
                *(fmt if not v.startswith(("converged", "samples")) else "{}"
                  for _ in pipelines for v in values))

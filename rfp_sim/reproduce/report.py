@@ -185,6 +185,11 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+def _short(v: Verdict) -> str:
+    """The summary's "here" cell: the verdict's own, or its evidence's first clause."""
+    return v.here or v.evidence.split(";")[0].split(" — ")[0]
+
+
 def summary_rows(verdicts: Sequence[Verdict]) -> list[tuple[str, ...]]:
     """One row per claim: claim, where, paper, here (paper pipeline, ours), verdicts, why."""
     keys = list(dict.fromkeys(v.key or v.claim for v in verdicts))
@@ -196,10 +201,12 @@ def summary_rows(verdicts: Sequence[Verdict]) -> list[tuple[str, ...]]:
         paper = next((v.paper for v in mine.values() if v.paper), "")
         short = claim.short if claim and not key.startswith("model:") else first.claim
         where = claim.where if claim else ""
-        here = {p: (f"{mine[p].here}" if p in mine else "—") for p in ("paper", "ours")}
+        if "" in mine and mine[""].outcome != "not run":  # the report's own: our plans
+            mine.setdefault("ours", mine.pop(""))
+        here = {p: (_short(mine[p]) if p in mine else "—") for p in ("paper", "ours")}
         outcome = {p: (f"**{mine[p].outcome}**" if p in mine else "—") for p in ("paper", "ours")}
-        if "" in mine:  # not run, or tested on neither pipeline: the same on both
-            here = dict.fromkeys(here, mine[""].here or "—")
+        if "" in mine:  # not run: on both
+            here = dict.fromkeys(here, "—")
             outcome = dict.fromkeys(outcome, f"**{mine[''].outcome}**")
         why = claim.brief if claim else ""
         if any(v.outcome == "not run" for v in mine.values()):
@@ -215,7 +222,8 @@ def render_summary(verdicts: Sequence[Verdict], meta: dict[str, Any]) -> list[st
            "Each claim in the paper's words, with its rule, is listed under *Claims and rules* "
            "at the end; every verdict's numbers under *All verdicts*. **paper pipeline**: the "
            "paper's choices (Euler, pinv, no smoothing or headroom, finite differences); "
-           "**ours**: the plans the scenarios track. — : not tested on that pipeline."
+           "**ours**: the plans the scenarios track (the findings beyond the paper are tested "
+           "on them). — : not tested on that pipeline."
            + (f" **{meta['quick_note']}** on every line." if meta.get("quick_note") else ""),
            "", "| claim | where | paper | here: paper pipeline | here: ours | verdict: paper "
            "pipeline | verdict: ours | why (the rule) |", "|---|---|---|---|---|---|---|---|"]

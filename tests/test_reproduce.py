@@ -416,5 +416,5 @@ def test_sections_are_named_by_the_paper_or_by_key():
     assert select_sections(["7.2"]) == ("margins_along_motion", "improvement", "verdicts")
     assert select_sections(["table4", "models", "demo"]) == ("timings", "demo",
                                                              "model_dependence", "verdicts")
-    with pytest.raises(RfpSimError, match="unknown 'fig99'; valid names: 7.1"):
+    with pytest.raises(RfpSimError, match=r"unknown 'fig99'; valid names: 7\.1"):
         select_sections(["fig99"])

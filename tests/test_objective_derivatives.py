@@ -267,3 +267,35 @@ def test_one_sided_gf_counts_both_sides_of_every_node(lwr):
         lwr.inverse_dynamics(q[k], v[k], (v[k] - v[k - 1]) / h) for k in range(1, M)]
     reference = 0.5 * sum(volume(q[k], node[k]) + volume(q[k], before[k]) for k in range(M))
     assert value == pytest.approx(reference, rel=1e-9)
+
+
+def test_paper_baseline_plans_gf_in_the_cone_of_its_vectors(lwr):
+    """The finite-difference baseline's g_F term is −Σ_k V(P_k ∩ C(t_k)) with C(t_k) the
+    problem's own cone: built from its vectors when given (here a downward push), not from
+    its angle. Reference: the V-rep hull ∩ an independently built downward cone at each node
+    of the board-path guess; the front cone gives a different sum, so the test tells the two
+    apart."""
+    from planners.api import planning_problem
+    from planners.initial_guess import board_path_guess
+    from planners.objectives.paper_baseline import build_paper_objective, pipeline_volume
+    from planners.transcription import torque_limits, transcribe
+
+    _, problem = planning_problem(lwr, "gF", intervals=3, polytope="pinv", baseline="paper",
+                                  cone_vectors=(0.0, 0.0, -1.0))
+    nlp, var = transcribe(problem, lwr)
+    term = build_paper_objective(nlp, var)
+    guess = board_path_guess(lwr, problem)
+    x_mx = cs.MX.sym("x", nlp.x.shape[0])
+    value = -float(cs.Function("f", [x_mx], [term.mx_cost(x_mx)])(nlp.pack(guess)))
+    lo, hi = torque_limits(problem, lwr)
+    qs = guess["q"].T  # (M, n)
+    taus = np.vstack([guess["tau"].T, lwr.gravity_torques(qs[-1])])  # τ̄_M = g(q_M)
+
+    def total(cone: Cone) -> float:
+        return sum(pipeline_volume(lwr.ee_jacobian(q), t, lo, hi, "pinv", cone)
+                   for q, t in zip(qs, taus, strict=True))
+
+    down = total(Cone.from_vector(np.array([0.0, 0.0, -1.0]), 30.0, 8))
+    front = total(Cone.from_angle(0.0, 30.0, 8))
+    assert value == pytest.approx(down, rel=1e-9)  # same arithmetic, summed in another order
+    assert abs(down - front) > 0.05 * max(down, front)

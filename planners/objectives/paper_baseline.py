@@ -124,12 +124,12 @@ def build_paper_objective(nlp: Transcription, var: TrajectoryVariables) -> Objec
     """−Σ_k (radius or volume) through :class:`PipelineCallback`; L-BFGS Hessian."""
     problem, robot = nlp.problem, nlp.robot
     limits = torque_limits(problem, robot)
-    spec = problem.cone
-    cone = (Cone.from_angle(spec.direction_deg, spec.half_angle_deg, int(spec.planes))
-            if problem.objective == "gF" else None)
+    # g_F's cone C(t_k) per node, from its angle or its vectors (one, or one per node)
+    cones: list[Cone | None] = (list(problem.cone.cones(problem.num_points))
+                                if problem.objective == "gF" else [None] * problem.num_points)
     counter: dict = {}
     callbacks = [PipelineCallback(f"pipeline_{k}", robot, problem.objective, problem.polytope,
-                                  limits, counter, cone) for k in range(problem.num_points)]
+                                  limits, counter, cones[k]) for k in range(problem.num_points)]
     args_fn = cs.Function("node_args", [nlp.x],
                           [e for k in range(problem.num_points)
                            for e in (var.q[:, k], var.node_tau[:, k])])

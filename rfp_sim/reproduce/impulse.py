@@ -5,9 +5,7 @@ The test force of §7.3 (Fig. 9) is :math:`f(t) = 350\exp(-(t - 0.5)^2/0.02)` N 
 direction û (87.73 N s). For each cone direction of the run, g_F is planned for a push along
 û, and both g_E and that g_F are checked under f along +û ("planned") and −û ("opposite"),
 without payload, in each pipeline (:mod:`.pipelines`). The directions are the four sides of
-the paper's Fig. 5 (0°, 90°, 180°, 270°) and a downward and an upward push; the paper
-pipeline's finite-difference g_F supports the sides only (its baseline reads a cone's angle,
-not a vector):
+the paper's Fig. 5 (0°, 90°, 180°, 270°) and a downward and an upward push:
 
 * **statically**, as the paper did: :math:`\tau_k - J_k^T f(t_k)` at the nodes normalised by
   the limits (eq. 2, :func:`rfp_sim.plan.static_torques.static_torques`); the torque a plan
@@ -74,11 +72,6 @@ def section(ctx: Context) -> SectionResult:
             continue
         ge_auc = own_auc(pipeline, margins_of(ge, robot, pipeline.polytope))
         for cone in cfg.impulse_directions:
-            if cone.vector is not None and pipeline.finite_differences:
-                failed.append(f"{pipeline.label}, g_F {cone.label}: the finite-difference "
-                              "baseline (planners.objectives.paper_baseline) plans a cone "
-                              "given by its angle only and would plan this one from the front")
-                continue
             ctx.progress(f"Fig. 10: g_F {cone.label} ({pipeline.name})")
             try:
                 gf = plan_of(robot, "gF", pipeline, cfg.intervals, use_cache=ctx.use_cache,

@@ -32,7 +32,6 @@ from planners.transcription import transcribe
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.trajectory import Trajectory
-from rfp_sim.polytope import Cone
 
 
 class CallTimes(NamedTuple):
@@ -105,13 +104,12 @@ def _pipeline(problem: PlanningProblem, robot: Robot, traj: Trajectory
     tau = node_torques(traj, robot)  # (M, n)
     lo = robot.limits.tau_min * problem.torque_scale
     hi = robot.limits.tau_max * problem.torque_scale
-    spec = problem.cone
-    cone = Cone.from_angle(spec.direction_deg, spec.half_angle_deg, int(spec.planes))
+    cones = problem.cone.cones(len(traj.q))  # C(t_k), from the cone's angle or its vectors
 
     def run(i: int) -> float:
         if objective == "gF":
             return sum(pipeline_volume(J, t, lo, hi, problem.polytope, cone)
-                       for J, t in zip(jac, tau, strict=True))
+                       for J, t, cone in zip(jac, tau, cones, strict=True))
         return sum(pipeline_radius(J, t if objective == "gE" else None, lo, hi,
                                    problem.polytope) for J, t in zip(jac, tau, strict=True))
 

@@ -8,8 +8,12 @@ u = K_p e + K_d ė places the poles of
           s = \omega(-\zeta \pm j\sqrt{1-\zeta^2}),
 
 so :math:`K_p = \omega^2` [1/s²] and :math:`K_d = 2\zeta\omega` [1/s] for a bandwidth ω [rad/s]
-and damping ratio ζ. ``method="place"`` uses Ackermann's formula (``control.acker``, which
-accepts the repeated poles of ζ = 1); ``method="lqr"`` solves the Riccati equation with
+and damping ratio ζ. ``method="place"`` is Ackermann's formula, which for a chain of
+integrators in companion form (:math:`A` the shift, :math:`B = e_n`) reduces to the coefficients
+of the desired characteristic polynomial, :math:`K = (a_0, \dots, a_{n-1})` for
+:math:`\prod_i (s - p_i) = s^n + a_{n-1}s^{n-1} + \dots + a_0` (exact for the repeated poles
+of ζ = 1; ``control.acker`` gives the same K and is the tests' oracle); ``method="lqr"`` solves
+the Riccati equation with python-control's ``control.lqr``, with
 
 .. math:: Q = \mathrm{diag}(\omega^4,\; 4\zeta^2\omega^2 - 2\omega^2), \quad R = 1,
 
@@ -23,14 +27,28 @@ unit error; :meth:`PDGains.scaled` turns them into N·m/rad for a PD law on torq
 
 from __future__ import annotations
 
+from types import ModuleType
 from typing import NamedTuple
 
-import control
 import numpy as np
 
 from rfp_sim.errors import RfpSimError
 
 METHODS = ("place", "lqr")
+
+
+def _control() -> ModuleType:
+    """python-control, imported for an LQR design only: it pulls in scipy.signal and
+    matplotlib, about a second of CPU that every process building a default controller (each
+    study worker, each Dask worker) would otherwise pay for a closed-form result."""
+    import control
+
+    return control
+
+
+def _placed(poles: np.ndarray) -> np.ndarray:
+    """Ackermann's gain (a_0, …, a_{n−1}) of the integrator chain for ``poles`` (n,)."""
+    return np.real(np.poly(poles))[:0:-1]
 
 
 class PDGains(NamedTuple):
@@ -68,20 +86,19 @@ def design_gains(bandwidth_rad_s: float, damping_ratio: float, n: int,
     if n < 1:
         raise RfpSimError(f"number of joints must be >= 1, got {n}")
     w, z = float(bandwidth_rad_s), float(damping_ratio)
-    A = np.array([[0.0, 1.0], [0.0, 0.0]])  # state (e, ė), input −u
-    B = np.array([[0.0], [1.0]])
     if integral:
         if method != "place":
             raise RfpSimError(f"integral action is designed by 'place' only, not {method!r}")
         return _design_pid(w, z, n)
     if method == "place":
-        poles = _pd_poles(w, z)
-        K = np.asarray(control.acker(A, B, poles), dtype=float).reshape(-1)
+        K = _placed(_pd_poles(w, z))
     elif method == "lqr":
         q_rate = 4 * z * z * w * w - 2 * w * w
         if q_rate < -1e-12:
             raise RfpSimError(f"method 'lqr' needs damping ratio >= 1/sqrt(2), got {z}")
-        K, _, _ = control.lqr(A, B, np.diag([w**4, max(q_rate, 0.0)]), np.eye(1))
+        A = np.array([[0.0, 1.0], [0.0, 0.0]])  # state (e, ė), input −u
+        B = np.array([[0.0], [1.0]])
+        K, _, _ = _control().lqr(A, B, np.diag([w**4, max(q_rate, 0.0)]), np.eye(1))
         K = np.asarray(K, dtype=float).reshape(-1)
     else:
         raise RfpSimError(f"unknown gain design method {method!r}; valid methods: {list(METHODS)}")
@@ -96,8 +113,5 @@ def _pd_poles(w: float, z: float) -> np.ndarray:
 
 def _design_pid(w: float, z: float, n: int) -> PDGains:
     """Ackermann on the triple integrator (∫e, e, ė): poles of the PD pair and −ω."""
-    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
-    B = np.array([[0.0], [0.0], [1.0]])
-    poles = np.concatenate([_pd_poles(w, z), [-w]])
-    K = np.real(np.asarray(control.acker(A, B, poles), dtype=complex)).reshape(-1)
+    K = _placed(np.concatenate([_pd_poles(w, z), [-w]]))
     return PDGains(np.full(n, K[1]), np.full(n, K[2]), np.full(n, K[0]))

@@ -1,4 +1,4 @@
-"""Controllers: gains from python-control, saturation, and the control laws against MuJoCo."""
+"""Controllers: gains (python-control the oracle), saturation, the laws against MuJoCo."""
 
 from __future__ import annotations
 
@@ -42,6 +42,36 @@ def test_lqr_gives_the_same_gains_and_needs_enough_damping():
 def test_pid_gains_triple_pole():
     g = design_gains(20.0, 1.0, 1, integral=True)
     np.testing.assert_allclose([g.ki[0], g.kp[0], g.kd[0]], [20.0**3, 3 * 20.0**2, 3 * 20.0])
+
+
+@pytest.mark.parametrize(("w", "z"), [(50.0, 1.0), (30.0, 0.6), (12.0, 1.8)])
+def test_placed_gains_equal_python_controls_ackermann(w, z):
+    """The closed-form placement (characteristic-polynomial coefficients) against
+    ``control.acker`` on the (∫e, e, ė) and (e, ė) integrator chains; rtol 1e-10: both are a
+    few products of ω and ζ, rounded differently."""
+    root = np.sqrt(complex(z * z - 1.0))
+    pd_poles = w * np.array([-z + root, -z - root])
+    chain3 = (np.diag([1.0, 1.0], 1), np.array([[0.0], [0.0], [1.0]]))
+    k_ref = np.real(np.asarray(control.acker(*chain3, np.append(pd_poles, -w)))).ravel()
+    g = design_gains(w, z, 2, integral=True)
+    np.testing.assert_allclose([g.ki[0], g.kp[0], g.kd[0]], k_ref, rtol=1e-10)
+    chain2 = (np.diag([1.0], 1), np.array([[0.0], [1.0]]))
+    k_ref = np.real(np.asarray(control.acker(*chain2, pd_poles))).ravel()
+    g = design_gains(w, z, 2)
+    np.testing.assert_allclose([g.kp[0], g.kd[0]], k_ref, rtol=1e-10)
+
+
+def test_designing_default_gains_leaves_python_control_unimported():
+    """A study worker or a Dask worker builds the default controller; python-control (about
+    a second of imports) is needed for LQR only. Checked in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from controllers import design_gains; design_gains(50.0, 1.0, 7, "
+            "integral=True); design_gains(50.0, 0.7, 7); print('control' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"
 
 
 def test_saturation_clips_and_flags():

@@ -6,10 +6,11 @@ settings, disturbance and seed — so the rows do not depend on the backend or t
 workers.
 
 - :class:`LocalBackend` — ``workers`` = 1 runs in this process; more use a
-  :func:`~rfp_sim.process.worker_pool.worker_pool` (``fork`` where available, so workers start
-  with the models already imported; workers ignore Ctrl-C, which the study handles, and end
-  silently when the pool is terminated; a worker that dies stops the study in one line,
-  where a bare ``multiprocessing`` pool would wait forever).
+  :func:`~rfp_sim.process.worker_pool.worker_pool` (``fork`` where available, after
+  :func:`~rfp_sim.study.episode.warm_up` has built the first episode's loop here, so workers
+  start with every module imported and the robot composed; workers ignore Ctrl-C, which
+  the study handles, and end silently when the pool is terminated; a worker that dies stops
+  the study in one line, where a bare ``multiprocessing`` pool would wait forever).
 - :class:`~rfp_sim.study.dask_backend.DaskBackend` — ``distributed.Client`` on a new
   ``LocalCluster`` of ``local_workers`` single-threaded worker processes, or on the user's
   scheduler (``tcp://HOST:8786`` or a scheduler file); its workers must be able to import
@@ -28,7 +29,7 @@ from typing import Any, Protocol
 from rfp_sim.errors import RfpSimError
 from rfp_sim.process.worker_pool import WorkerDied, worker_pool
 from rfp_sim.study.dask_backend import DaskBackend as DaskBackend
-from rfp_sim.study.episode import EpisodeTask, run_episode
+from rfp_sim.study.episode import EpisodeTask, run_episode, warm_up
 
 
 class Backend(Protocol):
@@ -62,6 +63,7 @@ class LocalBackend:
             for task in tasks:
                 yield run_episode(task)
             return
+        warm_up(tasks)  # the forked workers inherit the imports and the composed robot
         try:
             with worker_pool(min(self.workers, len(tasks))) as pool:
                 yield from pool.imap_unordered(run_episode, tasks)

@@ -16,7 +16,7 @@ traceback).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,6 +63,14 @@ def _parts_for(task: EpisodeTask) -> EpisodeParts:
         _parts[slot] = build(task.settings.replace(disturbance=task.disturbance,
                                                    disturbance_params={}))
     return _parts[slot]
+
+
+def warm_up(tasks: Sequence[EpisodeTask]) -> None:
+    """Build the first task's loop in this process: every module an episode needs is then
+    imported and the robot composed, so processes forked from this one start warm instead of
+    paying the imports again each (python-control and scipy.signal among them)."""
+    if tasks:
+        _parts_for(tasks[0])
 
 
 def row_identity(task: EpisodeTask) -> dict[str, Any]:

@@ -87,3 +87,13 @@ def test_flat_pinv_zonotope_takes_the_spectral_rows():
         u = u / np.linalg.norm(u)
         assert directional_margin(J, tau, lo, hi, u, "pinv") == pytest.approx(
             lp_exit(J, tau, lo, hi, u, "pinv"), rel=1e-6, abs=1e-6)
+
+
+def test_a_force_whose_squares_underflow_keeps_its_direction():
+    """The far tail of a Gaussian impulse (350 N · exp(−378) ≈ 1e-162 N, whose squares
+    underflow to 0) is a nonzero force: its margin is the LP's along its direction."""
+    J, tau, lo, hi = random_case(3, 7, 3)
+    u = np.array([0.6, -0.8, 0.0])
+    for method in METHODS:
+        tiny = directional_margin(J, tau, lo, hi, 1e-162 * u, method)
+        assert tiny == pytest.approx(lp_exit(J, tau, lo, hi, u, method), rel=1e-8, abs=1e-8)

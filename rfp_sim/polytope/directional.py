@@ -55,12 +55,16 @@ def ray_exit(A: np.ndarray, b: np.ndarray, used: np.ndarray, u: np.ndarray) -> n
 
 
 def _unit(direction: np.ndarray) -> np.ndarray:
-    norm = np.linalg.norm(direction, axis=-1, keepdims=True)  # (..., 1)
-    zero = np.flatnonzero(norm[..., 0].reshape(-1) == 0.0)
+    """``direction`` / ‖direction‖ per row, defined for every row with a nonzero entry: the row
+    is first divided by its largest magnitude, so a force whose squares underflow (the far
+    tail of a Gaussian impulse, 1e-162 N) still has its direction."""
+    peak = np.max(np.abs(direction), axis=-1, keepdims=True)  # (..., 1)
+    zero = np.flatnonzero(peak[..., 0].reshape(-1) == 0.0)
     if zero.size:
         raise PolytopeError(f"direction must be nonzero; zero at rows {zero[:10].tolist()} — "
                             "mask the steps without a force before calling directional_margin")
-    return direction / norm
+    scaled = direction / peak
+    return scaled / np.linalg.norm(scaled, axis=-1, keepdims=True)
 
 
 def _pinv_exit(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,

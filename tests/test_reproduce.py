@@ -123,6 +123,27 @@ def test_report_has_summary_readme_figures_json_and_csv(report):
     assert _verdict(data, "ip_faster", "")["outcome"] == "not run"
 
 
+def test_summary_counts_are_the_cells_of_its_claim_table(report):
+    """The count line under the summary equals a recount of the table's two verdict columns
+    as printed, and the JSON has one verdict per claim and pipeline (so no cell hides one)."""
+    (result, _), _ = report
+    readme = result.readme.read_text()
+    summary = readme[readme.index("## Summary"):readme.index("\n## ", readme.index("## Summary")
+                                                             + 3)]
+    rows = [line for line in summary.splitlines() if line.startswith("| ")][1:]  # no header
+    cells = [c.strip().strip("*") for row in rows
+             for c in re.split(r"(?<!\\)\|", row)[1:-1][5:7]]
+    line = re.search(r"Verdicts in this table \((\d+) claims[^)]*\): (.+)\.", summary)
+    assert line and int(line.group(1)) == len(rows)
+    printed = {o: int(n) for n, o in re.findall(r"(\d+) (holds|partly|fails|not run)",
+                                                 line.group(2))}
+    assert printed == {o: cells.count(o) for o in ("holds", "partly", "fails", "not run")}
+    data = _data(result)
+    pairs = [(v["key"] or v["claim"], v["pipeline"]) for s in data["sections"]
+             for v in s["verdicts"]]
+    assert len(pairs) == len(set(pairs))
+
+
 def _markdown_tables(readme: str) -> dict[str, list[list[str]]]:
     """Title -> body rows of every table the README prints (cells as printed)."""
     tables, lines = {}, readme.splitlines()

@@ -194,7 +194,11 @@ def summary_rows(verdicts: Sequence[Verdict]) -> list[tuple[str, ...]]:
     keys = list(dict.fromkeys(v.key or v.claim for v in verdicts))
     rows: list[tuple[str, ...]] = []
     for key in keys:
-        mine = {v.pipeline: v for v in verdicts if (v.key or v.claim) == key}
+        theirs = [v for v in verdicts if (v.key or v.claim) == key]
+        mine = {v.pipeline: v for v in theirs}
+        if len(mine) < len(theirs):  # one cell per claim and pipeline: none may be dropped
+            raise RfpSimError(f"claim {key!r} has {len(theirs)} verdicts for "
+                              f"{len(mine)} pipelines: each pipeline judges a claim once")
         claim = claim_of(key)
         first = next(iter(mine.values()))
         paper = next((v.paper for v in mine.values() if v.paper), "")
@@ -226,10 +230,12 @@ def render_summary(verdicts: Sequence[Verdict], meta: dict[str, Any]) -> list[st
            + (f" **{meta['quick_note']}** on every line." if meta.get("quick_note") else ""),
            "", "| claim | where | paper | here: paper pipeline | here: ours | verdict: paper "
            "pipeline | verdict: ours | why (the rule) |", "|---|---|---|---|---|---|---|---|"]
-    out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in summary_rows(verdicts)]
-    counts = {o: sum(v.outcome == o for v in verdicts)
-              for o in ("holds", "partly", "fails", "not run")}
-    out += ["", "Verdict lines: " + ", ".join(f"{n} {o}" for o, n in counts.items()) + ".", ""]
+    rows = summary_rows(verdicts)
+    out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    cells = [cell.strip("*") for row in rows for cell in row[5:7]]  # the two verdict columns
+    counts = {o: cells.count(o) for o in ("holds", "partly", "fails", "not run")}
+    out += ["", f"Verdicts in this table ({len(rows)} claims × 2 pipelines; — : not tested): "
+            + ", ".join(f"{n} {o}" for o, n in counts.items()) + ".", ""]
     return out
 
 

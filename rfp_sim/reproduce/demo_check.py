@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.demo_push import demo_push, static_directional_margins
@@ -30,6 +31,7 @@ from rfp_sim.reproduce.impulse import CENTER_S, PEAK_N, WIDTH_S2
 from rfp_sim.reproduce.plans import report_plan, settings
 from rfp_sim.reproduce.rules import pair_rule
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict
+from rfp_sim.sim import SimConfig, simulate, summarize
 
 #: The profile's share of its peak below which a time is outside the push.
 WINDOW_SHARE = 0.02
@@ -64,7 +66,6 @@ def margin_over_push(robot: Any, traj: Any, u: np.ndarray, center_s: float = CEN
 
 def demo_push_run(robot: Any, traj: Any, controller: Any, u: np.ndarray) -> DemoPushRun:
     """The paper's impulse along ``u`` on one plan (no payload)."""
-    from rfp_sim.sim import SimConfig, simulate, summarize
 
     push = Impulse(u, PEAK_N, CENTER_S, WIDTH_S2)
     log = simulate(robot, traj, controller, push, SimConfig(compute_margins=False))
@@ -83,7 +84,6 @@ def separates(a: DemoPushRun, e: DemoPushRun) -> tuple[bool, bool]:
 
 def demo_rows(ctx: Context, robot_name: str, intervals: int) -> tuple[np.ndarray, list[tuple]]:
     """The rule's direction and the rows (plan, run) of g_A and g_E on one robot."""
-    from controllers import default_controller
 
     robot = cached_robot(robot_name, 0.0)
     plans = {o: report_plan(robot, o, intervals, use_cache=ctx.use_cache) for o in ("gA", "gE")}

@@ -16,6 +16,7 @@ finite-difference solves take minutes); its default start is shown both ways.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -24,6 +25,7 @@ from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import node_margins
 from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.figures import save, style_legend, subplots
 from rfp_sim.reproduce.perturbed_starts import SEED_STD_RAD, perturbed_plan
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import plan_of, settings
@@ -55,7 +57,6 @@ def _nodes(traj: object, robot: object, method: str) -> np.ndarray:
 
 def improvement(ctx: Context, pipeline: Pipeline, kg: float) -> Improvement:
     """The default-start and perturbed-start improvements of one pipeline and payload."""
-    from dataclasses import replace
 
     cfg = settings(ctx.quick)
     robot = cached_robot(ctx.robot, kg)
@@ -181,8 +182,6 @@ def section(ctx: Context) -> SectionResult:
 
 def _fig8(ctx: Context, found: dict, pipelines: tuple[Pipeline, ...],
           payloads: tuple[float, ...]) -> str:
-    from rfp_sim.reproduce.figures import save, style_legend, subplots
-
     fig, axes = subplots(len(pipelines), len(payloads), sharey=True)
     colours = {"gD": "tab:red", "gE": "tab:blue"}
     for i, pipeline in enumerate(pipelines):

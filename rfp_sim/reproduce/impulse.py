@@ -26,17 +26,20 @@ from typing import Any
 
 import numpy as np
 
+from controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.static_torques import static_torques, torque_ratio
 from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.figures import limit_line, save, style_legend, subplots
 from rfp_sim.reproduce.margins_motion import margins_of, own_auc
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import ConeDirection, plan_of, settings
 from rfp_sim.reproduce.rules import count_rule
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict
+from rfp_sim.sim import SimConfig, simulate, summarize
 
 #: The paper's test impulse (§7.3, Fig. 9): peak [N], centre [s], width [s²].
 PEAK_N, CENTER_S, WIDTH_S2 = 350.0, 0.5, 0.02
@@ -53,8 +56,6 @@ def less_torque(peak: dict, direction: str) -> bool:
 
 
 def section(ctx: Context) -> SectionResult:
-    from controllers import default_controller
-
     cfg = settings(ctx.quick)
     robot = cached_robot(ctx.robot, 0.0)
     controller = default_controller(robot)
@@ -134,7 +135,6 @@ def section(ctx: Context) -> SectionResult:
 
 def _one(robot: Any, traj: Any, controller: Any, push: Impulse) -> tuple[tuple, dict]:
     """One plan under one push: the table cells and the curves of Fig. 10."""
-    from rfp_sim.sim import SimConfig, simulate, summarize
 
     static = static_torques(traj, robot, push)
     log = simulate(robot, traj, controller, push, SimConfig(compute_margins=False))
@@ -191,8 +191,6 @@ def _verdicts(pipeline: Pipeline, rows: list[tuple], auc_rows: list[tuple]) -> l
 
 
 def _fig9(ctx: Context) -> str:
-    from rfp_sim.reproduce.figures import save, subplots
-
     fig, axes = subplots(1, 1, width_in=5.0)
     t = np.linspace(0.0, 1.0, 401)
     ax = axes[0, 0]
@@ -207,8 +205,6 @@ def _fig9(ctx: Context) -> str:
 
 def _fig10(ctx: Context, cone: ConeDirection, pipelines: tuple[Pipeline, ...],
            panels: dict[str, dict], index: int) -> str:
-    from rfp_sim.reproduce.figures import limit_line, save, style_legend, subplots
-
     columns = [(p, name) for p in pipelines if p.name in panels for name in OBJECTIVES]
     fig, axes = subplots(len(SENSES), len(columns), sharex=True, sharey=True, width_in=3.4)
     joints = 0

@@ -27,6 +27,7 @@ from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import motion_margins, plan_margins
 from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.figures import save, style_legend, subplots
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import PAYLOAD_KG, plan_label, plan_of, settings
 from rfp_sim.reproduce.rules import count_rule
@@ -175,8 +176,6 @@ def first_node(found: dict, pipeline: Pipeline) -> Verdict:
 
 def _fig7(ctx: Context, found: dict, pipelines: tuple[Pipeline, ...],
           payloads: tuple[float, ...], objectives: tuple[str, ...]) -> str:
-    from rfp_sim.reproduce.figures import save, style_legend, subplots
-
     fig, axes = subplots(len(payloads), len(pipelines), sharex=True)
     for i, kg in enumerate(payloads):
         for j, pipeline in enumerate(pipelines):

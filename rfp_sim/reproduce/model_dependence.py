@@ -35,7 +35,11 @@ import numpy as np
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import motion_margins, plan_margins
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.prediction.instants import reference_at, worst_direction
 from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.demo_check import PEAK_N, demo_rows
+from rfp_sim.reproduce.figures import save, subplots
+from rfp_sim.reproduce.onset_validation import QUASI_STATIC_RTOL, Probe, run_probe, spread_instants
 from rfp_sim.reproduce.plans import PAYLOAD_KG, report_plan, settings
 from rfp_sim.reproduce.rules import count_rule
 from rfp_sim.reproduce.section import Context, Outcome, SectionResult, Table, Verdict
@@ -137,17 +141,12 @@ def _margin_rows(name: str, payload: float, plans: dict) -> list[tuple]:
 
 
 def _demo_rows(ctx: Context, name: str, intervals: int) -> list[tuple]:
-    from rfp_sim.reproduce.demo_check import demo_rows
-
     _, rows = demo_rows(ctx, name, intervals)
     return [(name, objective, run.margin_over_push_n, run.saturated_pct, run.closed_loop_peak,
              run.diverged) for objective, run in rows]
 
 
 def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
-    from rfp_sim.prediction.instants import reference_at, worst_direction
-    from rfp_sim.reproduce.onset_validation import Probe, run_probe, spread_instants
-
     robot = cached_robot(name, 0.0)
     count = ONSET_INSTANTS[0 if ctx.quick else 1]
     rows = []
@@ -165,8 +164,6 @@ def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:
 def findings(robot: str, margin_rows: list, demo_rows: list,
              onset_rows: list) -> dict[str, bool]:
     """The per-arm findings (module docstring), each True where it holds on ``robot``."""
-    from rfp_sim.reproduce.demo_check import PEAK_N
-    from rfp_sim.reproduce.onset_validation import QUASI_STATIC_RTOL
 
     out = {}
     for r in (r for r in margin_rows if r[0] == robot and r[2] == OWN_METHOD):
@@ -232,8 +229,6 @@ def _inertials_verdict(per_robot: dict[str, dict[str, bool]], margin_rows: list)
 
 
 def _figure(ctx: Context, robots: tuple[str, ...], curves: dict, t: np.ndarray) -> str:
-    from rfp_sim.reproduce.figures import save, subplots
-
     fig, axes = subplots(1, len(robots), sharey=True, width_in=3.6)
     for ax, name in zip(axes[0], robots, strict=True):
         for objective in FIGURE_OBJECTIVES:

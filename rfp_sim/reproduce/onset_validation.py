@@ -46,6 +46,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from controllers import default_controller
 from rfp_sim.disturbance.directions import force_direction_from_angle
 from rfp_sim.model.robot import Robot, cached_robot
 from rfp_sim.plan.trajectory import Trajectory
@@ -60,6 +61,7 @@ from rfp_sim.prediction.onset import MeasuredOnset, saturation_onset
 from rfp_sim.prediction.pushes import ImpulsePush, PushProfile, RampPush
 from rfp_sim.process.worker_pool import worker_pool
 from rfp_sim.reproduce.claims import CLAIMS
+from rfp_sim.reproduce.figures import save, subplots
 from rfp_sim.reproduce.plans import report_plan, settings
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict, outcome_of
 
@@ -87,7 +89,6 @@ def push_profile(name: str) -> PushProfile:
 
 def controller_for(robot: Robot, name: str) -> Any:
     """The computed-torque controller of :data:`CONTROLLERS` named ``name`` on ``robot``."""
-    from controllers import default_controller
 
     return default_controller(robot, bandwidth_rad_s=CONTROLLERS[name], damping=1.0,
                               integral=True)
@@ -364,8 +365,6 @@ def _exact_margin_verdict(cases: Sequence[Case]) -> Verdict:
 
 
 def _scatter(ctx: Context, cases: Sequence[Case]) -> str:
-    from rfp_sim.reproduce.figures import save, subplots
-
     fig, axes = subplots(len(CONTROLLERS), len(PUSHES), width_in=4.0, height_in=3.8)
     styles = {"static": ("o", "#4c72b0"), "pinv": ("s", "#dd8452"), "linear": ("^", "#55a868")}
     for row, controller in zip(axes, CONTROLLERS, strict=True):

@@ -36,6 +36,7 @@ from rfp_sim.errors import PlanningFailed, RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.reproduce.solve_timing import timed_plan
 
 #: Iterations each solve of the paper pipeline may take: what its L-BFGS runs need (with
 #: exact gradients the g_E plan of this problem took 1123 IPOPT iterations, g_D 73); its
@@ -102,7 +103,6 @@ def pipeline_plan(robot: Robot, objective: str, pipeline: Pipeline, intervals: i
                   cone_kwargs: dict | None = None) -> Trajectory:
     """One plan of ``pipeline`` (raises :class:`~rfp_sim.errors.PlanningFailed`; the cache
     remembers a failure and replays it). ``cone_kwargs`` are g_F's cone keywords."""
-    from rfp_sim.reproduce.solve_timing import timed_plan
 
     name = pipeline.objective(objective)
     kwargs = {"intervals": intervals, **pipeline.plan_kwargs(name, solver)}

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rfp_sim.disturbance.profiles import resolve_direction
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.reproduce.pipelines import OURS, PAPER, Pipeline, pipeline_plan_or_error
@@ -38,7 +39,6 @@ class ConeDirection:
 
     def force_unit(self) -> np.ndarray:
         """Unit force (3,) of a push along this direction (world)."""
-        from rfp_sim.disturbance.profiles import resolve_direction
 
         if self.vector is not None:
             return resolve_direction(self.vector)

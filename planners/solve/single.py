@@ -49,6 +49,8 @@ attempts; if all fail, the first failure is raised.
 A solve that does not succeed raises :class:`~rfp_sim.errors.PlanningFailed` carrying the
 problem, the solver stats and, under ``stats["trajectory"]``, the last iterate as a trajectory
 marked ``failed`` (for ``--keep-failed``).
+
+The finite-difference baseline is imported only for ``baseline='paper'``.
 """
 
 from __future__ import annotations

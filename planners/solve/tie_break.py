@@ -32,6 +32,8 @@ weighted by the multiplier of the retention row), or L-BFGS where the problem as
 whatever the problem's solver. The
 plan's ``iterations``, ``attempts``, ``solve_time_s`` and ``build_time_s`` count all three
 solves; ``n_evals`` and ``history`` are the first solve's, ``status`` the third's.
+
+The finite-difference baseline is imported only for ``baseline='paper'``.
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ A direction file is plain text with one force direction ``x y z`` per node (N + 
 finite numbers, not all zero (the vectors are normalised). Anything else — a missing file, a
 directory, a binary or oversized file, a bad row, the wrong number of rows — is one
 :class:`DirectionFileError` naming the file and, where there is one, the line.
+
+The planners are imported when a cone is built, not with the parser (start-up time).
 """
 
 from __future__ import annotations

@@ -14,6 +14,9 @@ The default push direction comes from a rule applied to the current plans
 (:func:`rfp_sim.plan.demo_push.demo_push`: the direction of the largest gap between the two
 plans' static directional margins at the impulse's peak time), never from a claim it should
 make hold; ``--direction`` / ``--direction-vector`` push elsewhere.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
 """
 
 from __future__ import annotations

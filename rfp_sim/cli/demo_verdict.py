@@ -20,6 +20,9 @@ seen not to at b > a (the ends of their brackets), the simulation shows the firs
 saturating and the second not for peaks in [a, b] — assuming saturation is monotone in the
 peak, which the bisection assumes too; printed as whole newtons inside [a, b]. There is no such
 range when the first plan's onset is not below the second's.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
 """
 
 from __future__ import annotations

@@ -11,6 +11,9 @@ instant and joint it expects to saturate first, the predicted deflection at onse
 limit, a deflection over :data:`~rfp_sim.prediction.MAX_DEFLECTION_RAD`, the plant's torque at
 the deflected state implying another onset, the zonotope promising more than the exact set).
 Exit 0 whatever the numbers; 2 for bad input.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
 """
 
 from __future__ import annotations

@@ -4,6 +4,9 @@
 prints the solver status and exits 2 without writing, unless ``--keep-failed`` (then the last
 iterate is written with ``meta.failed`` true). Live progress (iteration, objective,
 infeasibility) goes to stderr when stdout is a terminal or with ``--verbose``.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ import argparse
 import os
 from pathlib import Path
 
+from rfp_sim.errors import RfpSimError
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.options import argtypes
 
@@ -44,7 +45,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _section_names(text: str) -> tuple[str, ...]:
     """``--sections`` value: the section keys it names (unknown names listed in the error)."""
-    from rfp_sim.errors import RfpSimError
     from rfp_sim.reproduce.report import select_sections
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
@@ -58,7 +58,6 @@ def _section_names(text: str) -> tuple[str, ...]:
 
 def _check_out_dir(out: Path) -> None:
     """The folder is (or can be made) a directory we can write into, before any work."""
-    from rfp_sim.errors import RfpSimError
     from rfp_sim.process.files import check_outputs
 
     if out.exists() and not out.is_dir():
@@ -69,7 +68,6 @@ def _check_out_dir(out: Path) -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from rfp_sim.errors import RfpSimError
     from rfp_sim.model.robot import cached_robot
     from rfp_sim.reproduce.plans import settings
     from rfp_sim.reproduce.report import ordered_verdicts, run_report

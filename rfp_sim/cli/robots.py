@@ -1,4 +1,8 @@
-"""``rfp-sim robots`` and ``rfp-sim info``: what models there are and what they hold."""
+"""``rfp-sim robots`` and ``rfp-sim info``: what models there are and what they hold.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
+"""
 
 from __future__ import annotations
 

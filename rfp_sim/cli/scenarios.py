@@ -1,4 +1,8 @@
-"""``rfp-sim scenario <name>``: the closed-loop scenarios of the :mod:`scenarios` package."""
+"""``rfp-sim scenario <name>``: the closed-loop scenarios of the :mod:`scenarios` package.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
+"""
 
 from __future__ import annotations
 

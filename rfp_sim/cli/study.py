@@ -13,6 +13,7 @@ import types
 from typing import NoReturn
 
 from rfp_sim.disturbance.parameters import DISTURBANCES, KINDS
+from rfp_sim.errors import RfpSimError
 from rfp_sim.options import argtypes
 
 MAX_EPISODES = 1_000_000
@@ -174,6 +175,4 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def raise_error(message: str) -> NoReturn:
-    from rfp_sim.errors import RfpSimError
-
     raise RfpSimError(message)

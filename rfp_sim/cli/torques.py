@@ -6,6 +6,9 @@ limits. The force profile is the paper's impulse (default: 350 N centred at 0.5 
 0.02 s²) or a constant force; its direction is a side (``--direction DEG``, the side the push
 comes from) or a vector (``--direction-vector X Y Z``, the force itself). Exit 0 whether or not
 the limits are exceeded; 2 for bad input.
+
+Heavy layers are imported inside the command's function, not with this module, so ``rfp-sim
+--help`` and a bad option answer at once (``benchmarks/startup.py``).
 """
 
 from __future__ import annotations

@@ -15,6 +15,9 @@ or a vector (the force's own direction).
   that overlap in time add up, so |f| can exceed the largest single peak.
 - :class:`Noise` — white noise through a 2nd-order Butterworth low-pass of ``cutoff_hz``,
   scaled to the requested standard deviation per axis, linearly interpolated in time.
+
+SciPy's signal module (about a second to import) is imported by the one draw that filters
+noise.
 """
 
 from __future__ import annotations

@@ -26,6 +26,8 @@ scripted disturbance. Observations: :mod:`rfp_sim.env.observation`.
   "sync" | "async", ...)``. Gymnasium's default autoreset is ``NEXT_STEP``: after a sub-env
   terminates or truncates, the *next* ``step`` resets it (that call's action is ignored and
   its reward is 0) and returns the first observation of the new episode.
+
+Rerun is imported when an episode is recorded, not with the environment.
 """
 
 from __future__ import annotations

@@ -4,6 +4,9 @@ The plant, the controller's model, the trajectory and the :class:`~rfp_sim.sim.C
 are made once per distinct setting and reused across episodes (loading a robot composes its
 MJCF and builds Pinocchio; planning takes a solve). Robots are kept per process in
 :func:`~rfp_sim.model.robot.cached_robot`'s cache, so study workers load each model once.
+
+The planners (CasADi) are imported only when a plan must be made, and the controllers when the
+loop is built, so making the environment from a saved plan stays light.
 """
 
 from __future__ import annotations

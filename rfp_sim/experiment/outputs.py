@@ -9,6 +9,8 @@ path is a result: ``failed`` with its reason), 2 for bad input (an
 :class:`~rfp_sim.errors.RfpSimError`, see :data:`rfp_sim.experiment.run.EXIT_BAD_INPUT`),
 :data:`EXIT_DIVERGED` (3) when a simulation failed numerically — then the metrics
 (``"diverged": true``, steps completed) and the partial recording are still written.
+
+Rerun is imported only when a recording is written.
 """
 
 from __future__ import annotations

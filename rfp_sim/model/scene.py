@@ -3,6 +3,9 @@
 Both are plain frozen dataclasses; :func:`add_whiteboard` and :func:`add_payload` add them to a
 ``dm_control.mjcf`` model (:func:`rfp_sim.model.compose.compose` calls them). The planners use
 :class:`Whiteboard` for the task constraint of §6.2.1.
+
+MuJoCo is imported by the one helper that uses it (a rotation to a quaternion), so the scene's
+geometry (the whiteboard, the payload) imports without it.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ adam always builds a floating-base model: the functions below fix the base at th
 (H = I₄, zero base velocity) and keep the joint block ``[6:]``. adam ignores joint armature,
 which is why the bundled models have none. The EE Jacobian is the derivative of adam's forward
 kinematics of the EE point, J = ∂p/∂q, which is the linear Jacobian in world axes.
+
+adam and CasADi are imported when a symbolic model is first built: only the planners need them.
 """
 
 from __future__ import annotations

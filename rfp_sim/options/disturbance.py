@@ -13,6 +13,9 @@ defaults and messages are the table's:
 
 A bad value is ``argument --peak: peak must be a finite number >= 0 and <= 1e+06 [N], got
 '1e9'`` (argparse names the option, the table the parameter, its range and the value).
+
+The disturbance specs are imported when the options are checked, not when the parser is built
+(start-up time).
 """
 
 from __future__ import annotations

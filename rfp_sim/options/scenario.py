@@ -3,6 +3,9 @@
 A scenario module defines ``NAME``, ``HELP``, ``add_options(parser)`` and
 ``make_disturbance(args, rng, duration_s) -> Disturbance``; :func:`build_parser` adds the
 options every scenario has (input plan, robot, controller, outputs) to the scenario's own.
+
+The model and recording layers are imported when their defaults are needed, not when the parser
+is built (start-up time).
 """
 
 from __future__ import annotations

@@ -17,6 +17,8 @@ ignored unless b < 0 beyond rounding (:func:`~rfp_sim.polytope.halfspaces.violat
 then no force can fix the violation and the radius is ``-inf``. If
 no row constrains (J = 0, exact) the radius is ``+inf``. For an infinite radius ``direction``
 is the zero vector.
+
+SciPy's LP solver is imported by the LP reference only.
 """
 
 from __future__ import annotations

@@ -8,6 +8,8 @@ entities under its origin). :func:`missing_rows` compares that with what a viewe
 :func:`curve_share` tells a plot with curves from an empty one in a screenshot of the view: a
 curve over the run crosses most columns of the plot in its series' colour, a legend's swatches
 only a few (:data:`MIN_CURVE_SHARE`).
+
+Pillow is imported by the screenshot check only.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""Matplotlib figures of the report: made without a display, saved atomically as PNG."""
+"""Matplotlib figures of the report: made without a display, saved atomically as PNG.
+
+Matplotlib is imported when the first figure is drawn, after its backend is chosen.
+"""
 
 from __future__ import annotations
 

@@ -11,6 +11,8 @@ The README prints each table cell as ``Table.formats[j].format(value)``; the CSV
 prints. Every file is written atomically (:mod:`rfp_sim.process.files`) into a hidden folder and
 moved
 into place when the report is complete, the README last (:func:`run_report`).
+
+tqdm is imported only when a progress bar is shown.
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@
 A malformed address, an ``http://`` address (that is the dashboard, port 8787, not the
 scheduler), a missing port or an unreadable file is one :class:`~rfp_sim.errors.RfpSimError`
 naming the input — no network is touched for that.
+
+Dask is imported only when a scheduler address is checked: local studies never load it.
 """
 
 from __future__ import annotations

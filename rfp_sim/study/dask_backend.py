@@ -14,6 +14,8 @@ Every failure of the cluster ends in one line, never in Dask's traceback:
 
 Dask's own log lines: none with ``quiet``; else a user's cluster's warnings and errors and a
 LocalCluster's errors. Those of a lost connection are always dropped (the one line says it).
+
+Dask is imported only when this backend runs: local studies never load it.
 """
 
 from __future__ import annotations

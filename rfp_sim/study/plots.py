@@ -10,6 +10,8 @@ a PDF beside it.
   the sweep brackets it (the smallest failing peak, a line down to the largest peak that held;
   a hollow marker at the largest peak tried where none failed) — the arrays of
   :mod:`rfp_sim.study.sweep_onsets`.
+
+Matplotlib is imported when the plots are drawn, at the end of a study.
 """
 
 from __future__ import annotations

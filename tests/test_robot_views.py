@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from rfp_sim.errors import ModelError
 from rfp_sim.model.compose import bundled_robots
 from rfp_sim.model.robot import Robot
 
@@ -48,6 +49,28 @@ def test_rnea_equals_mj_inverse(robot_and_states):
         np.testing.assert_allclose(tau_pin, data.qfrc_inverse, rtol=0, atol=TOL)
         np.testing.assert_allclose(robot.inverse_dynamics(q, v, a), data.qfrc_inverse,
                                    rtol=0, atol=TOL)
+
+
+def test_row_batched_views_equal_mujoco(robot_and_states):
+    """``inverse_dynamics_rows`` and ``ee_jacobians`` over all states at once against
+    ``mj_inverse`` and ``mj_jacSite`` per state (TOL as above); bad shapes name the input."""
+    robot, qs, vs, accs = robot_and_states
+    data = robot.new_data()
+    tau_rows, jac_rows = robot.inverse_dynamics_rows(qs, vs, accs), robot.ee_jacobians(qs,
+                                                                                     full=True)
+    jac_mj = np.zeros((3, robot.nq))
+    for k, (q, v, a) in enumerate(zip(qs, vs, accs, strict=True)):
+        _mj_state(robot, data, q, v, a)
+        mujoco.mj_inverse(robot.mj_model, data)
+        np.testing.assert_allclose(tau_rows[k], data.qfrc_inverse, rtol=0, atol=TOL)
+        mujoco.mj_jacSite(robot.mj_model, data, jac_mj, None, robot.mj_site_id)
+        np.testing.assert_allclose(jac_rows[k], jac_mj, rtol=0, atol=TOL)
+    np.testing.assert_allclose(robot.ee_jacobians(qs), jac_rows[:, list(robot.task_axes)],
+                               rtol=0, atol=TOL)
+    with pytest.raises(ModelError, match=r"v must have shape \(K,"):
+        robot.inverse_dynamics_rows(qs, vs[:, :2], accs)
+    with pytest.raises(ModelError, match="same rows"):
+        robot.inverse_dynamics_rows(qs, vs[:3], accs)
 
 
 def test_mass_matrix_equals_mj_full_m(robot_and_states):

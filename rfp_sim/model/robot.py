@@ -181,6 +181,35 @@ class Robot:
         )[:3]
         return jac if full else jac[list(self.task_axes)]
 
+    def _check_rows(self, rows: np.ndarray, name: str = "q") -> np.ndarray:
+        rows = np.ascontiguousarray(rows, dtype=float)
+        if rows.ndim != 2 or rows.shape[1] != self.nq:
+            raise ModelError(f"{name} must have shape (K, {self.nq}), got {rows.shape}")
+        return rows
+
+    def ee_jacobians(self, q_rows: np.ndarray, *, full: bool = False) -> np.ndarray:
+        """:meth:`ee_jacobian` of each row of ``q_rows`` (K, n): (K, m, n), (K, 3, n) with
+        ``full`` — the inputs checked once, one Pinocchio call per row."""
+        q_rows = self._check_rows(q_rows)
+        out = np.empty((q_rows.shape[0], 3, self.nq))  # (K, 3, n)
+        model, data, frame = self.pin_model, self.pin_data, self.pin_frame_id
+        world = pin.LOCAL_WORLD_ALIGNED
+        for k, q in enumerate(q_rows):
+            out[k] = pin.computeFrameJacobian(model, data, q, frame, world)[:3]
+        return out if full else out[:, list(self.task_axes)]
+
+    def inverse_dynamics_rows(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """:meth:`inverse_dynamics` of each row of (K, n) ``q``, ``v``, ``a``: (K, n) [N m]."""
+        q, v, a = self._check_rows(q), self._check_rows(v, "v"), self._check_rows(a, "a")
+        if not q.shape == v.shape == a.shape:
+            raise ModelError(f"q, v and a must have the same rows, got {q.shape}, {v.shape}, "
+                             f"{a.shape}")
+        out = np.empty_like(q)  # (K, n)
+        model, data, rnea = self.pin_model, self.pin_data, pin.rnea
+        for k in range(q.shape[0]):
+            out[k] = rnea(model, data, q[k], v[k], a[k])
+        return out
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q) [kg m²], (n, n), symmetric."""
         mat = pin.crba(self.pin_model, self.pin_data, self._check_q(q))

@@ -117,7 +117,7 @@ def node_margins(traj: Trajectory, robot: Robot, method: str = "exact", *,
     motion."""
     traj.check_robot(robot)
     lim = robot.limits
-    jac = np.stack([robot.ee_jacobian(q) for q in traj.q])  # (M, m, n)
+    jac = robot.ee_jacobians(traj.q)  # (M, m, n)
     tau = node_torques(traj, robot) if residual else None
     return largest_ball(jac, tau, lim.tau_min, lim.tau_max, method)
 
@@ -170,8 +170,8 @@ def motion_margins(traj: Trajectory, robot: Robot, t: np.ndarray, method: str = 
     times t (K,) [s] (``side`` as there), with τ(t) = M(q)a + h(q, v) of that motion."""
     lim = robot.limits
     ref = traj.sample(np.asarray(t, float).ravel(), side)
-    J = np.stack([robot.ee_jacobian(q) for q in ref.q])  # (K, m, n)
-    torque = np.stack([robot.inverse_dynamics(*x) for x in zip(*ref, strict=True)])
+    J = robot.ee_jacobians(ref.q)  # (K, m, n)
+    torque = robot.inverse_dynamics_rows(*ref)
     return np.asarray(largest_ball(J, torque if residual else None, lim.tau_min,
                                    lim.tau_max, method).radius_n)
 

@@ -86,7 +86,7 @@ def static_torques(traj: Trajectory, robot: Robot,
     """
     traj.check_robot(robot)
     f = node_forces(traj, force)  # (M, 3)
-    jac = np.stack([robot.ee_jacobian(q, full=True) for q in traj.q])  # (M, 3, n)
+    jac = robot.ee_jacobians(traj.q, full=True)  # (M, 3, n)
     tau = node_torques(traj, robot) - np.einsum("kmn,km->kn", jac, f)  # (M, n)
     lim = robot.limits
     return StaticTorques(t=traj.t.copy(), force_world_n=f, tau_nm=tau,

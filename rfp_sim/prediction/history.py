@@ -55,9 +55,9 @@ def static_prediction(robot: Robot, log: SimLog) -> StaticPrediction | None:
     pushed = np.flatnonzero(force_norm > 0.0)
     if pushed.size == 0:
         return None
-    jac = np.stack([robot.ee_jacobian(log.q_ref[k]) for k in pushed])  # (P, m, n)
-    tau = np.stack([robot.inverse_dynamics(log.q_ref[k], log.v_ref[k], log.a_ref[k])
-                    for k in pushed])  # (P, n)
+    jac = robot.ee_jacobians(log.q_ref[pushed])  # (P, m, n)
+    tau = robot.inverse_dynamics_rows(log.q_ref[pushed], log.v_ref[pushed],
+                                      log.a_ref[pushed])  # (P, n)
     margin = np.asarray(directional_margin(jac, tau, lim.tau_min, lim.tau_max,
                                            log.f_ext[pushed][:, axes], "exact"), dtype=float)
     positive = margin > 0.0

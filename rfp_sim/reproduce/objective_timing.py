@@ -100,7 +100,7 @@ def _pipeline(problem: PlanningProblem, robot: Robot, traj: Trajectory
     objective = problem.objective
     if objective not in ("gD", "gE", "gF"):
         return None
-    jac = np.stack([robot.ee_jacobian(q) for q in traj.q])  # (M, 3, n)
+    jac = robot.ee_jacobians(traj.q)  # (M, m, n)
     tau = node_torques(traj, robot)  # (M, n)
     lo = robot.limits.tau_min * problem.torque_scale
     hi = robot.limits.tau_max * problem.torque_scale

@@ -5,9 +5,9 @@
 field added to the problem is part of the key without touching this module), together with
 the composed model (its MJCF text, payload and scene parts included), the package version and
 a digest of the source of the code that computes a plan (:func:`planning_code_digest`: the
-``planners`` package and the parts of ``rfp_sim`` it may import, :data:`PLANNING_PARTS`), so an
-edited or upgraded planner never reuses a plan of the old one, while an edit to the
-applications above it (the command line, the report) keeps every plan. A plan is reused only
+``planners`` package and every first-party module its imports reach), so an edited or
+upgraded planner never reuses a plan of the old one, while an edit to code a plan never runs
+(the simulator, the command line, the report) keeps every plan. A plan is reused only
 when all of them match.
 
 The cache never fails a run: an entry that does not load (truncated, corrupt, for another
@@ -24,11 +24,13 @@ re-run). An interrupted solve raises ``Interrupted`` and is never remembered.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import functools
 import hashlib
 import json
 import os
+import pkgutil
 import warnings
 from pathlib import Path
 from typing import Any
@@ -53,12 +55,6 @@ def cache_dir() -> Path:
     return Path(root) / "rfp-sim" / "plans"
 
 
-#: The parts of ``rfp_sim`` a plan's computation may import: the modules and subpackages at or
-#: below ``planners`` in the import-layer contract (pyproject ``[tool.importlinter]``).
-PLANNING_PARTS = ("__init__.py", "errors.py", "registration.py", "disturbance", "process",
-                  "model", "polytope", "plan", "sim")
-
-
 def source_digest(roots: list[Path]) -> str:
     """SHA-256 of the ``.py`` files ``roots`` and those under the package folders among them,
     with their paths."""
@@ -72,15 +68,62 @@ def source_digest(roots: list[Path]) -> str:
 
 @functools.cache
 def planning_code_digest() -> str:
-    """:func:`source_digest` of the ``planners`` package and of :data:`PLANNING_PARTS` of
-    ``rfp_sim`` (once a process)."""
+    """:func:`source_digest` of :func:`planning_code_roots` (once a process)."""
     return source_digest(planning_code_roots())
 
 
 def planning_code_roots() -> list[Path]:
-    """The files and folders :func:`planning_code_digest` reads."""
-    base = Path(str(rfp_sim.__file__)).parent
-    return [Path(str(planners.__file__)).parent, *(base / part for part in PLANNING_PARTS)]
+    """The source files a plan's computation can run: every module of ``planners`` and every
+    first-party module reachable from them through ``import`` statements (at module level or
+    inside functions), with the packages that contain them, found by reading the sources —
+    so an edit to the simulator or the applications keeps every plan, and a module the
+    planners start to import joins the key by itself."""
+    bases = {package.__name__: Path(str(package.__file__)).parent.parent
+             for package in (planners, rfp_sim)}
+    todo = [f"planners.{m.name}" for m in pkgutil.walk_packages(planners.__path__)] + ["planners"]
+    seen: dict[str, Path] = {}
+    while todo:
+        name = todo.pop()
+        path = _module_file(name, bases)
+        if path is None or name in seen:
+            continue
+        seen[name] = path
+        todo += _parents(name) + _imported(path, name)
+    return sorted(set(seen.values()))
+
+
+def _module_file(name: str, bases: dict[str, Path]) -> Path | None:
+    """The source of first-party module ``name`` (a package's ``__init__.py``), or None."""
+    top = name.split(".")[0]
+    if top not in bases:
+        return None
+    stem = bases[top].joinpath(*name.split("."))
+    for path in (stem / "__init__.py", stem.with_suffix(".py")):
+        if path.is_file():
+            return path
+    return None
+
+
+def _parents(name: str) -> list[str]:
+    parts = name.split(".")
+    return [".".join(parts[:i]) for i in range(1, len(parts))]
+
+
+def _imported(path: Path, name: str) -> list[str]:
+    """Every module ``path`` (module ``name``) imports, and ``from X import y`` as ``X.y`` too
+    (``y`` may be a submodule)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: list[str] = []
+    for node in ast.walk(ast.parse(path.read_bytes())):
+        if isinstance(node, ast.Import):
+            found += [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, *([base] if base else [])])
+            found += [base, *(f"{base}.{alias.name}" for alias in node.names)]
+    return found
 
 
 def cache_key(robot: Robot, problem: PlanningProblem) -> str:

@@ -166,8 +166,8 @@ def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
 
 def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications(tmp_path):
     """Every ``rfp_sim`` module that importing all of ``planners`` loads (in a fresh
-    interpreter) lies under :func:`planning_code_roots`, and the report and the command line,
-    which cannot change a plan, do not."""
+    interpreter) is among :func:`planning_code_roots`, and the simulator, the recording, the
+    report and the command line, which cannot change a plan, are not."""
     import subprocess
     import sys
 
@@ -190,6 +190,6 @@ def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications(tmp
     import rfp_sim
 
     base = Path(rfp_sim.__file__).parent.resolve()
-    for application in ("reproduce", "cli", "study", "env"):
+    for application in ("reproduce", "cli", "study", "env", "sim", "recording"):
         assert not any(r == base / application or base / application in r.parents
                        for r in roots)

@@ -33,7 +33,7 @@ import os
 import pkgutil
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import planners
 import rfp_sim
@@ -56,14 +56,47 @@ def cache_dir() -> Path:
 
 
 def source_digest(roots: list[Path]) -> str:
-    """SHA-256 of the ``.py`` files ``roots`` and those under the package folders among them,
-    with their paths."""
+    """SHA-256 of the code of the ``.py`` files ``roots`` and those under the package folders
+    among them, with their paths: of each file's syntax tree without its docstrings, so
+    comments, layout and documentation do not change it."""
     digest = hashlib.sha256()
     for root in roots:
         for path in [root] if root.is_file() else sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root.parent).as_posix().encode())
-            digest.update(path.read_bytes())
+            digest.update(_code_of(path).encode())
     return digest.hexdigest()
+
+
+def _code_of(path: Path) -> str:
+    """``ast.dump`` of ``path`` with every module, class and function docstring removed."""
+    return _read(path).code
+
+
+class _Source(NamedTuple):
+    code: str  # ast.dump without docstrings
+    imports: tuple[tuple[int, str, tuple[str, ...]], ...]  # (level, module, names) per import
+
+
+def _read(path: Path) -> _Source:
+    """``path``'s docstring-free dump and import statements (parsed once per content)."""
+    return _parse(path.read_bytes())
+
+
+@functools.cache
+def _parse(source: bytes) -> _Source:
+    tree = ast.parse(source)
+    imports: list[tuple[int, str, tuple[str, ...]]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imports += [(0, alias.name, ()) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            imports.append((node.level, node.module or "", tuple(a.name for a in node.names)))
+        elif isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:] or [ast.Pass()]
+    return _Source(ast.dump(tree), tuple(imports))
 
 
 @functools.cache
@@ -114,15 +147,12 @@ def _imported(path: Path, name: str) -> list[str]:
     (``y`` may be a submodule)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: list[str] = []
-    for node in ast.walk(ast.parse(path.read_bytes())):
-        if isinstance(node, ast.Import):
-            found += [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, *([base] if base else [])])
-            found += [base, *(f"{base}.{alias.name}" for alias in node.names)]
+    for level, module, names in _read(path).imports:
+        base = module
+        if level:
+            anchor = package.split(".")[: len(package.split(".")) - level + 1]
+            base = ".".join([*anchor, *([module] if module else [])])
+        found += [base, *(f"{base}.{alias}" for alias in names)]
     return found
 
 

@@ -144,8 +144,9 @@ def test_a_remembered_failure_is_replayed_without_solving(monkeypatch, tmp_path,
 
 
 def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
-    """The key holds a digest of the planning code's sources: editing a .py file changes the
-    digest (other files do not), and a changed digest changes the key."""
+    """The key holds a digest of the planning code's sources: editing a .py file's code
+    changes the digest (other files, comments and docstrings do not), and a changed digest
+    changes the key."""
     import planners.cache as cache
     from planners.api import planning_problem
 
@@ -156,6 +157,8 @@ def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
     first = cache.source_digest([package])
     (package / "notes.txt").write_text("not code")
     assert cache.source_digest([package]) == first
+    (package / "a.py").write_text('"""Documented."""\n\nX = 1  # a comment\n')
+    assert cache.source_digest([package]) == first  # documentation is not code
     (package / "sub" / "b.py").write_text("Y = 3\n")
     assert cache.source_digest([package]) != first
     _, problem = planning_problem(lwr, "gA", intervals=3)

@@ -165,3 +165,38 @@ def test_failure_rate_interval_is_wilsons(failures, episodes):
     ci = binomtest(failures, episodes).proportion_ci(0.95, method="wilson")
     assert wilson_interval(failures, episodes) == pytest.approx((ci.low, ci.high), abs=1e-12)
 
+
+
+def test_summary_is_rewritten_while_the_study_runs(plan_files, tmp_path, monkeypatch):
+    """With the summary due after every row, the summary.json that the study has written when
+    it asks for row i + 1 counts the i rows it was given (episodes, failures per plan, recounted
+    here from those rows) and says the study is not complete."""
+    import importlib
+
+    from rfp_sim.study import execute, make_spec
+    from rfp_sim.study.backends import LocalBackend
+
+    runner = importlib.import_module("rfp_sim.study.run_study")  # the module, not the function
+    monkeypatch.setattr(runner, "SUMMARY_EVERY_S", 0.0)
+    out = tmp_path / "live"
+    seen: list[tuple[dict, list[dict]]] = []
+
+    class Watched(LocalBackend):
+        def results(self, tasks):
+            given: list[dict] = []
+            for row in super().results(tasks):
+                if given:
+                    seen.append((json.loads((out / "summary.json").read_text()), list(given)))
+                given.append(row)
+                yield row
+
+    spec = make_spec(trajectories=plan_files, **STUDY)
+    execute(spec, out, Watched(1))
+    assert len(seen) == spec.task_count - 1
+    for summary, given in seen:
+        assert summary["episodes_finished"] == len(given) and not summary["complete"]
+        for label, part in summary["per_trajectory"].items():
+            mine = [r for r in given if r["trajectory"] == label]
+            assert part["episodes"] == len(mine)
+            assert part["failures"] == sum(r["failed"] for r in mine)
+    assert json.loads((out / "summary.json").read_text())["complete"]

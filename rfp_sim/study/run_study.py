@@ -7,6 +7,8 @@
                       sweep={"direction": range(0, 360, 30), "peak": range(100, 501, 100)},
                       out="sweep/", workers=2)           # a pyarrow.Table, one row per episode
 
+While it runs, ``summary.json`` is rewritten every :data:`SUMMARY_EVERY_S` with the rows so
+far (``"complete": false``); the Parquet, CSV and plots are written at the end.
 Interrupting it (Ctrl-C) stops the backend, writes the outputs of the finished rows and
 re-raises ``KeyboardInterrupt``; the same call later computes only the missing episodes.
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 import numbers
 import os
 import sys
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,9 @@ from rfp_sim.study.spec import (
 from rfp_sim.study.store import StudyStore, study_folder
 from rfp_sim.study.summary import per_trajectory, seeded_settings
 from rfp_sim.study.sweep_onsets import sweep_onsets
+
+#: How often a running study rewrites its summary.json with the rows so far [s].
+SUMMARY_EVERY_S = 10.0
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -151,6 +157,7 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
     bar = tqdm(total=len(tasks), initial=len(done), disable=quiet, file=sys.stderr,
                unit="episode", desc="study", dynamic_ncols=True)
     interrupted, error = False, None
+    next_summary = time.monotonic() + SUMMARY_EVERY_S
     results = backend.results(pending) if pending else iter(())
     try:
         for row in results:
@@ -160,6 +167,10 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
             rows.append(row)  # first: a Ctrl-C between the two leaves the row in the table
             store.append(row)  # (and, if not yet on disk, it is recomputed on resume)
             bar.update(1)
+            if time.monotonic() >= next_summary:
+                write_json_atomic(store.folder / "summary.json",
+                                  summary_record(spec, to_table(rows, order)))
+                next_summary = time.monotonic() + SUMMARY_EVERY_S
     except KeyboardInterrupt:
         interrupted = True
         interrupt_handled()  # the finished episodes are written below, then reported
@@ -181,14 +192,20 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
     return table
 
 
+def summary_record(spec: StudySpec, table: pa.Table) -> dict[str, Any]:
+    """The summary JSON of the rows in ``table`` (``complete`` once every episode is in)."""
+    summary = per_trajectory(table, seeded_settings(spec)) if table.num_rows else {}
+    total = spec.task_count
+    return {"episodes_total": total, "episodes_finished": table.num_rows,
+            "complete": table.num_rows == total, "study": spec.describe(),
+            "per_trajectory": summary}
+
+
 def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Table:
     """Parquet, CSV, summary JSON and plots of the rows in ``table``."""
     store.write_tables(table)
-    summary = per_trajectory(table, seeded_settings(spec)) if table.num_rows else {}
-    total = spec.task_count
-    record: dict[str, Any] = {"episodes_total": total, "episodes_finished": table.num_rows,
-                              "complete": table.num_rows == total, "study": spec.describe(),
-                              "per_trajectory": summary}
+    record = summary_record(spec, table)
+    summary = record["per_trajectory"]
     if summary:
         failure_rate_plot(summary, store.folder / "failure_rate.png")
     onsets = sweep_onsets(spec, table)

@@ -1,12 +1,12 @@
 """Throughput of studies and the cost of the environment, measured side by side in one run.
 
-(1) episodes per second of one study (a 1 s g_E plan under random pushes, recording off) with
-1 and 2 local worker processes and on a 2-worker Dask ``LocalCluster`` (wall time including
-the pool or cluster start, and for Dask also from its first to its last row), and the
-speed-up 1 → 2 workers; (2) the environment's ``step`` against the bare
-:meth:`rfp_sim.sim.ClosedLoop.step` over the same action period and force, per step. The
-machine's load average is recorded beside the numbers: other processes on a shared machine
-skew the worker speed-up most.
+(1) episodes per second and CPU seconds per episode of one study (a g_E plan under random
+pushes, recording off; 64 episodes by default) with 1 and 2 local worker processes and on a
+2-worker Dask ``LocalCluster`` (wall time including the pool or cluster start, and for Dask
+also from its first to its last row), and the speed-up 1 → 2 workers; (2) the environment's
+``step`` against the bare :meth:`rfp_sim.sim.ClosedLoop.step` over the same action period and
+force, per step. The machine's load average is recorded beside the numbers: other processes on
+a shared machine skew the worker speed-up most.
 
     python benchmarks/study.py --json
 """
@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import sys
 import time
 from pathlib import Path
@@ -33,15 +34,26 @@ from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
 PLAN = Path(__file__).parents[1] / "tests" / "data" / "sim_reference_ge.npz"
 
 
+def _cpu_s() -> float:
+    """CPU time [s] of this process and of its children that have ended (pool workers)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def _study_rate(backend: Backend, episodes: int, seed: int) -> dict[str, float]:
+    """Episodes per second of wall time (the pool's or cluster's start included) and CPU
+    seconds per episode (this process and its finished children: the pool's workers)."""
     spec = make_spec(trajectories=[PLAN], disturbance="random", episodes=episodes, seed=seed)
     tasks = spec.tasks()
     stamps: list[float] = []
-    start = time.perf_counter()
+    cpu, start = _cpu_s(), time.perf_counter()
     for _ in backend.results(tasks):
         stamps.append(time.perf_counter())
     wall = stamps[-1] - start
-    out = {"episodes": len(tasks), "wall_s": wall, "episodes_per_s": len(tasks) / wall}
+    cpu = _cpu_s() - cpu
+    out = {"episodes": len(tasks), "wall_s": wall, "episodes_per_s": len(tasks) / wall,
+           "cpu_s": cpu, "cpu_s_per_episode": cpu / len(tasks)}
     if len(stamps) > 2:
         out["episodes_per_s_after_first"] = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     return out
@@ -96,7 +108,7 @@ def _env_overhead(repeat: int) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--episodes", type=int, default=24)
+    parser.add_argument("--episodes", type=int, default=64)
     parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
     load_before = os.getloadavg()
@@ -110,10 +122,10 @@ def main() -> None:
         "study": {"local_1_worker": one, "local_2_workers": two, "dask_localcluster_2": dask,
                   "speedup_1_to_2_workers": two["episodes_per_s"] / one["episodes_per_s"]},
         "env_step": env,
-        "targets": {"speedup_1_to_2_workers_min": 1.7, "env_over_bare_max": 1.5},
+        "targets": {"speedup_1_to_2_workers_min": 1.8, "env_over_bare_max": 1.5},
     }
     result["targets_met"] = {
-        "speedup": result["study"]["speedup_1_to_2_workers"] >= 1.7,
+        "speedup": result["study"]["speedup_1_to_2_workers"] >= 1.8,
         "env_over_bare": env["env_over_bare"] <= 1.5,
     }
     if args.json:

@@ -11,6 +11,8 @@ without a bounded non-empty set get a ``Clear``.
 
 from __future__ import annotations
 
+import functools
+
 import mujoco
 import numpy as np
 import pyarrow as pa
@@ -95,18 +97,28 @@ def _segments(edges: np.ndarray) -> pa.Array:
     return pa.ListArray.from_arrays(offsets, points, type=_STRIPS)
 
 
+@functools.lru_cache(maxsize=8)
+def _static_geometry(robot: Robot) -> tuple[tuple[str, rr.AsComponents], ...]:
+    """(entity path below ``robot/``, archetype) of every drawable geom, built once per
+    robot: the geometry is the model's, the same in every recording of it."""
+    model = robot.mj_model
+    out = []
+    for g in range(model.ngeom):
+        arch = _geom_archetype(model, g)
+        if arch is not None:
+            out.append((f"{_body_entity(model, int(model.geom_bodyid[g]))}/geom{g}", arch))
+    return tuple(out)
+
+
 def _log_robot(stream: Sink, root: str, robot: Robot, index: list[rr.TimeColumn],
                pos: np.ndarray, quat: np.ndarray) -> None:
     model = robot.mj_model
-    for b in range(model.nbody):
-        path = f"{root}/robot/{_body_entity(model, b)}"
-        for g in np.flatnonzero(model.geom_bodyid == b):
-            arch = _geom_archetype(model, int(g))
-            if arch is not None:
-                stream.log(f"{path}/geom{g}", arch, static=True)
-        if b > 0:
-            stream.send_columns(path, indexes=index, columns=rr.Transform3D.columns(
-                translation=pos[:, b], quaternion=quat[:, b]))
+    for path, arch in _static_geometry(robot):
+        stream.log(f"{root}/robot/{path}", arch, static=True)
+    for b in range(1, model.nbody):
+        stream.send_columns(f"{root}/robot/{_body_entity(model, b)}", indexes=index,
+                            columns=rr.Transform3D.columns(translation=pos[:, b],
+                                                           quaternion=quat[:, b]))
 
 
 def _log_polytopes(stream: Sink, root: str, robot: Robot, log: SimLog,

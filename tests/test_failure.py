@@ -10,15 +10,16 @@ from rfp_sim.sim.failure import FailureCriteria, FailureMonitor
 
 
 def _scan(err: np.ndarray, sat: np.ndarray, criteria: FailureCriteria, dt: float):
-    """Step by step: error above the bound, or `sat` True for max_saturated_s / dt steps."""
+    """Step by step: error above the bound, or `sat` True for max_saturated_s / dt steps
+    (step, reason's start, kind)."""
     need = int(np.ceil(criteria.max_saturated_s / dt - 1e-9))
     streak = 0
     for k in range(len(err)):
         streak = streak + 1 if sat[k] else 0
         if not err[k] <= criteria.max_err_ee_m:
-            return k, "EE tracking error"
+            return k, "EE tracking error", "tracking"
         if streak >= need:
-            return k, "torque saturated"
+            return k, "torque saturated", "saturated"
     return None
 
 
@@ -41,7 +42,7 @@ def test_blocks_and_whole_run_find_the_scanned_failure(seed):
             assert got is None
         else:
             assert got is not None and got.step == expected[0]
-            assert got.reason.startswith(expected[1])
+            assert got.reason.startswith(expected[1]) and got.kind == expected[2]
 
 
 def test_bad_bounds_are_errors():

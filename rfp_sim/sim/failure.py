@@ -13,12 +13,17 @@ the episode) and the studies (which check a whole log): a run fails at the first
 
 :class:`FailureMonitor` carries the length of the current saturated streak between blocks, so
 checking a log in one block or in many gives the same step and reason.
+
+Each failure has a :class:`FailureKind` beside its free-text reason — one member per way of
+failing above, plus ``none`` for a run that did not fail — the category a study's table
+(``failure_kind``) and summary count by.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -41,11 +46,27 @@ class FailureCriteria:
                 raise RfpSimError(f"failure bound {name} must be positive, got {value}")
 
 
+class FailureKind(StrEnum):
+    """How a run failed: the criteria of the module docstring, in that order (``none``: it
+    did not)."""
+
+    NONE = "none"
+    TRACKING = "tracking"  # EE tracking error above max_err_ee_m
+    SATURATED = "saturated"  # a joint saturated for max_saturated_s in a row
+    THROWN_OFF = "thrown_off"  # a physical runaway: an outcome
+    DIVERGED = "diverged"  # a numerical failure of the simulation
+
+
+#: Every failure kind's name, in :class:`FailureKind` order (the categories of a table).
+FAILURE_KINDS: tuple[str, ...] = tuple(kind.value for kind in FailureKind)
+
+
 @dataclass(frozen=True)
 class Failure:
-    """The first failed step (index into the log) and why."""
+    """The first failed step (index into the log), how and why."""
 
     step: int
+    kind: FailureKind
     reason: str
 
 
@@ -65,11 +86,12 @@ class FailureMonitor:
         """Next block: EE errors (B,) [m] and whether any joint saturated (B,) at each step."""
         offset, self._offset = self._offset, self._offset + len(err_ee_m)
         first = len(err_ee_m)
-        reason = ""
+        reason, kind = "", FailureKind.NONE
         bound = self.criteria.max_err_ee_m
         if first and not np.maximum.reduce(err_ee_m) <= bound:  # the max is NaN if one is
             first = int(np.flatnonzero(~(err_ee_m <= bound))[0])  # NaN fails too
             reason = f"EE tracking error {above(float(err_ee_m[first]) * 1e3, bound * 1e3, 'mm')}"
+            kind = FailureKind.TRACKING
         sat = np.asarray(saturated_any, dtype=bool)
         streaks = math.isfinite(self._streak_limit) and sat.size > 0
         if streaks and not np.logical_or.reduce(sat, axis=None):
@@ -78,11 +100,11 @@ class FailureMonitor:
             run = _streaks(sat, self._streak)
             long_enough = np.flatnonzero(run >= self._streak_limit)
             if long_enough.size and long_enough[0] < first:
-                first = int(long_enough[0])
+                first, kind = int(long_enough[0]), FailureKind.SATURATED
                 reason = (f"torque saturated for {self.criteria.max_saturated_s * 1e3:.3g} ms "
                           f"in a row")
             self._streak = int(run[-1])
-        return Failure(offset + first, reason) if reason else None
+        return Failure(offset + first, kind, reason) if reason else None
 
     def check(self, log: SimLog) -> Failure | None:
         """The first failure of a whole log (a runaway last: it ends the log)."""
@@ -97,9 +119,10 @@ def stopped_failure(step: int, divergence_reason: str, thrown_off_reason: str
                     ) -> Failure | None:
     """The failure of a run that ended early at ``step``, if it did."""
     if divergence_reason:
-        return Failure(step, f"diverged: {divergence_reason}")
+        return Failure(step, FailureKind.DIVERGED, f"diverged: {divergence_reason}")
     if thrown_off_reason:
-        return Failure(step, f"thrown off its path: {thrown_off_reason}")
+        return Failure(step, FailureKind.THROWN_OFF,
+                       f"thrown off its path: {thrown_off_reason}")
     return None
 
 

@@ -27,7 +27,7 @@ from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimLog, summarize
-from rfp_sim.sim.failure import FailureMonitor
+from rfp_sim.sim.failure import FailureKind, FailureMonitor
 from rfp_sim.study.onsets import onset_columns
 
 
@@ -91,6 +91,7 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
     onsets = onset_columns(_onset_key(task), parts, task.disturbance,
                            measure=task.measure_onset)
     return {**row, **metrics(log), "failed": failure is not None,
+            "failure_kind": (failure.kind if failure else FailureKind.NONE).value,
             "failure_reason": failure.reason if failure else "",
             "failure_time_s": failure.step * log.dt_s if failure else float("nan"), **onsets}
 

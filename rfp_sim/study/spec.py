@@ -29,8 +29,10 @@ from rfp_sim.errors import RfpSimError
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.study.episode import EpisodeTask
 
-SWEEPABLE_SETTINGS = ("payload_kg", "bandwidth_rad_s", "damping", "max_err_ee_m",
-                      "max_saturated_s")
+#: The episode settings a sweep may vary, with their units ("1": dimensionless).
+SETTING_UNITS = {"payload_kg": "kg", "bandwidth_rad_s": "rad/s", "damping": "1",
+                 "max_err_ee_m": "m", "max_saturated_s": "s"}
+SWEEPABLE_SETTINGS = tuple(SETTING_UNITS)
 MAX_EPISODES = 1_000_000
 #: Default cap on a study's episodes (plans × sweep points × episodes). Every task is built in
 #: memory before the first episode runs (a few hundred bytes and tens of microseconds each), so

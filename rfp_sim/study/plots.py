@@ -1,8 +1,10 @@
 """Plots of a study (matplotlib, no display needed): each a PNG at :data:`DPI` with an SVG and
 a PDF beside it.
 
-- ``failure_rate.png`` — failure rate per trajectory, with its 95 % Wilson interval where its
-  episodes vary with their seed (:mod:`rfp_sim.study.summary`).
+- ``failure_rate.png`` — for a sweep, the failure rate of each plan at each value of the
+  sweep's axis (``direction`` where it is swept, :func:`~rfp_sim.study.summary.rate_axis`),
+  one line per plan on one scale; without a sweep, a bar per plan; whiskers: the 95 % Wilson
+  interval where the episodes vary with their seed (:mod:`rfp_sim.study.summary`).
 - ``sweep_polar.png`` — for an impulse sweep over ``direction`` and ``peak``, one polar panel
   per plan on one radial scale [N]: per direction the predicted onset (the ``static``
   prediction, hollow where a check flags it; the curve between directions dotted where
@@ -17,7 +19,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NamedTuple
 
 import numpy as np
 
@@ -44,31 +46,94 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def failure_rate_plot(summary: Mapping[str, Mapping[str, Any]], path: Path) -> Path:
-    """Bars of the failure rate per trajectory with 95 % interval whiskers."""
+class RatesAlong(NamedTuple):
+    """Failure rates along a sweep axis (:func:`~rfp_sim.study.summary.rates_along`)."""
+
+    axis: str  # the sweep axis, e.g. "direction"
+    unit: str  # its unit (the table's field metadata), e.g. "deg"
+    per_trajectory: Mapping[str, Mapping[str, Any]]
+
+
+def failure_rate_figure(summary: Mapping[str, Mapping[str, Any]],
+                        along: RatesAlong | None = None) -> Any:
+    """The ``failure_rate`` figure. With a sweep, one panel per plan on shared scales: a bar
+    per value of the sweep's axis (the failed share of the episodes at that value) and the
+    plan's rate over all its episodes as a dashed line; without one, a bar per plan. Whiskers:
+    the 95 % Wilson interval where the episodes of a bar vary with their seed. Each plan's
+    bars (rectangles, heights in %) have the ``gid`` ``"<label>/failure_rate"``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = list(summary)
-    rate = np.array([summary[k]["failure_rate"] for k in labels], dtype=float)
-    ci = np.array([summary[k]["failure_rate_ci95"] or (np.nan, np.nan) for k in labels],
-                  dtype=float)  # (T, 2); NaN where the rate is a value, not an estimate
-    fig, ax = plt.subplots(figsize=(max(4.0, 1.2 * len(labels) + 2), 3.6))
-    x = np.arange(len(labels))
-    ax.bar(x, 100 * rate, color="#4c72b0")
-    has = np.isfinite(ci[:, 0])
+    if along is None:
+        labels = list(summary)
+        fig, ax = plt.subplots(figsize=(max(4.0, 1.2 * len(labels) + 2), 3.6))
+        for k, label in enumerate(labels):
+            entry = summary[label]
+            _bars(ax, np.array([k]), [entry["failure_rate"]], [entry["failure_rate_ci95"]],
+                  "#4c72b0", f"{label}/failure_rate",
+                  name="failed episodes" if k == 0 else "_nolegend_")
+        ax.set_xticks(range(len(labels)),
+                      [f"{k}\n(n={summary[k]['episodes']})" for k in labels])
+        ax.set_title("Episodes failed per plan", fontsize=10)
+        axes = [ax]
+    else:
+        labels = list(along.per_trajectory)
+        values = [float(v) for v in along.per_trajectory[labels[0]][along.axis]]
+        panel_in = max(3.6, 0.3 * len(values) + 1.6)  # width of one panel [in]
+        fig, grid = plt.subplots(1, len(labels), sharex=True, sharey=True, squeeze=False,
+                                 figsize=(panel_in * len(labels) + 0.6, 3.8))
+        axes = list(grid[0])
+        for ax, label in zip(axes, labels, strict=True):
+            entry = along.per_trajectory[label]
+            _bars(ax, np.arange(len(values)), entry["failure_rate"],
+                  entry["failure_rate_ci95"], "#4c72b0", f"{label}/failure_rate",
+                  name=f"failed at this {along.axis}")
+            whole = summary[label]["failure_rate"] if label in summary else np.nan
+            ax.axhline(100 * whole, color="#c44e52", ls="--", lw=1.0,
+                       label="all the plan's episodes")
+            ax.set_title(f"{label} (n={sum(entry['episodes'])})", fontsize=10)
+            unit = f" [{along.unit}]" if along.unit and along.unit != "1" else ""
+            ax.set_xlabel(f"{along.axis}{unit}")
+        axes[0].set_xticks(range(len(values)), [f"{v:g}" for v in values],
+                           rotation=90 if len(values) > 8 else 0)
+        fig.suptitle(f"Episodes failed by {along.axis} (bars: over every other sweep point "
+                     "and replicate)", fontsize=10)
+    axes[0].set_ylim(0, 105)
+    axes[0].set_ylabel("failure rate [%]")
+    for ax in axes:
+        ax.grid(axis="y", alpha=0.3)
+        ax.tick_params(axis="x", labelsize=8)
+    handles, names = axes[0].get_legend_handles_labels()
+    handles.append(matplotlib.lines.Line2D([], [], color="black", marker="_", ls="", ms=8))
+    names.append("whiskers: 95 % Wilson (seeded episodes only)")
+    fig.legend(handles, names, loc="lower center", ncol=1 if along is None else 3, fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0.0, 0.16 if along is None else 0.1, 1.0, 1.0))
+    return fig
+
+
+def _bars(ax: Any, x: np.ndarray, rate: Any, ci: Any, color: str, gid: str,
+          name: str = "failure rate") -> None:
+    """Bars of ``rate`` (fractions) [%] at ``x`` with whiskers where ``ci`` has an interval."""
+    rate = np.array(rate, dtype=float)
+    bounds = np.array([c if c is not None else (np.nan, np.nan) for c in ci],
+                      dtype=float).reshape(-1, 2)  # (V, 2); NaN: a value, not an estimate
+    for bar in ax.bar(x, 100 * rate, width=0.7, color=color, label=name):
+        bar.set_gid(gid)
+    has = np.isfinite(bounds[:, 0])
     if has.any():
         ax.errorbar(x[has], 100 * rate[has],
-                    yerr=100 * np.abs(np.stack([rate - ci[:, 0], ci[:, 1] - rate]))[:, has],
-                    fmt="none", ecolor="black", capsize=5)
-    ax.set_xticks(x, [f"{k}\n(n={summary[k]['episodes']})" for k in labels])
-    ax.set_ylim(0, 100)
-    ax.set_ylabel("failure rate [%]\n(whiskers: 95 % Wilson, seeded runs)")
-    ax.set_title("Episodes failed per trajectory")
-    fig.tight_layout()
-    return _save(fig, path)
+                    yerr=100 * np.abs(np.stack([rate - bounds[:, 0],
+                                                bounds[:, 1] - rate]))[:, has],
+                    fmt="none", ecolor="black", capsize=4, lw=0.9)
+
+
+def failure_rate_plot(summary: Mapping[str, Mapping[str, Any]], path: Path,
+                      along: RatesAlong | None = None) -> Path:
+    """Write :func:`failure_rate_figure` to ``path`` (and its SVG and PDF)."""
+    return _save(failure_rate_figure(summary, along), path)
 
 
 #: (label, marker, colour) of what the polar figure draws per direction.

@@ -31,7 +31,7 @@ from rfp_sim.process.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
 from rfp_sim.study.dask_address import DEFAULT_CONNECT_TIMEOUT_S
 from rfp_sim.study.episode import ERROR, row_identity
-from rfp_sim.study.plots import failure_rate_plot, sweep_polar_plot
+from rfp_sim.study.plots import RatesAlong, failure_rate_plot, sweep_polar_plot
 from rfp_sim.study.rows import to_table
 from rfp_sim.study.spec import (
     MAX_TASKS,
@@ -42,7 +42,7 @@ from rfp_sim.study.spec import (
     check_size,
 )
 from rfp_sim.study.store import StudyStore, study_folder
-from rfp_sim.study.summary import per_trajectory, seeded_settings
+from rfp_sim.study.summary import per_trajectory, rate_axis, rates_along, seeded_settings
 from rfp_sim.study.sweep_onsets import sweep_onsets
 
 
@@ -184,16 +184,31 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
 def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Table:
     """Parquet, CSV, summary JSON and plots of the rows in ``table``."""
     store.write_tables(table)
-    summary = per_trajectory(table, seeded_settings(spec)) if table.num_rows else {}
+    seeded = seeded_settings(spec) if table.num_rows else {}
+    summary = per_trajectory(table, seeded) if table.num_rows else {}
     total = spec.task_count
     record: dict[str, Any] = {"episodes_total": total, "episodes_finished": table.num_rows,
                               "complete": table.num_rows == total, "study": spec.describe(),
                               "per_trajectory": summary}
+    along = _rates_along(spec, table, seeded) if table.num_rows else None
+    if along is not None:
+        record["failure_rate_along"] = {"axis": along.axis, "unit": along.unit,
+                                        "per_trajectory": along.per_trajectory}
     if summary:
-        failure_rate_plot(summary, store.folder / "failure_rate.png")
+        failure_rate_plot(summary, store.folder / "failure_rate.png", along)
     onsets = sweep_onsets(spec, table)
     if onsets:
         record["sweep_onsets"] = {k: o.as_json() for k, o in onsets.items()}
         sweep_polar_plot(onsets, store.folder / "sweep_polar.png")
     write_json_atomic(store.folder / "summary.json", record)
     return table
+
+
+def _rates_along(spec: StudySpec, table: pa.Table, seeded: Mapping[int, bool]
+                 ) -> RatesAlong | None:
+    """The failure rates along the study's :func:`rate_axis` (None without a sweep)."""
+    axis = rate_axis(spec.sweep)
+    if axis is None:
+        return None
+    unit = (table.schema.field(axis).metadata or {}).get(b"unit", b"").decode()
+    return RatesAlong(axis, unit, rates_along(table, axis, seeded))

@@ -16,10 +16,11 @@ For each trajectory: episodes, failures and the failure rate over all its episod
 cell's interval when the study has one cell with seeded variation; over a sweep the rate is the
 share of the grid's episodes that failed, a description of the grid rather than an estimate,
 so it has none — and ``failure_rate_interval`` says which; ``cells``, per setting, the same
-with each cell's own interval; the failure kinds (a push that throws the arm off its path is a
-failure; ``diverged`` is a numerical failure of the simulation); the saturation rate (share of
-episodes in which some joint saturated) and the mean % of steps saturated; quantiles (50, 90,
-99 %) of the max EE tracking error; the smallest exact margin.
+with each cell's own interval; ``failure_kinds``, the failed episodes counted by their
+``failure_kind`` (:data:`~rfp_sim.sim.failure.FAILURE_KINDS`: a push that throws the arm off
+its path is a failure; ``diverged`` is a numerical failure of the simulation); the saturation
+rate (share of episodes in which some joint saturated) and the mean % of steps saturated;
+quantiles (50, 90, 99 %) of the max EE tracking error; the smallest exact margin.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
+
+from rfp_sim.sim.failure import FAILURE_KINDS
 
 if TYPE_CHECKING:
     from rfp_sim.disturbance.specs import DisturbanceSpec
@@ -48,16 +51,6 @@ def wilson_interval(failures: int, episodes: int, z: float = Z_95) -> tuple[floa
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     scale = 1 + z * z / n
     return max(0.0, (centre - half) / scale), min(1.0, (centre + half) / scale)
-
-
-_KINDS = (("EE tracking", "tracking"), ("torque saturated", "saturation"),
-          ("thrown off", "thrown off"), ("diverged", "diverged"), ("error", "error"))
-
-
-def _kind(reason: str) -> str:
-    """tracking, saturation, thrown off (a physical runaway), diverged (numerical) or error
-    (see :mod:`rfp_sim.sim.failure`)."""
-    return next((kind for prefix, kind in _KINDS if reason.startswith(prefix)), "other")
 
 
 def _finite(values: np.ndarray) -> np.ndarray:
@@ -130,11 +123,8 @@ def per_trajectory(table: pa.Table, seeded: Mapping[int, bool] | None = None
             interval = (f"none: the rate pools the {len(cells)} settings of the sweep; each "
                         "cell has its own (Wilson 95 % over its seeded replicates, none where "
                         "they are deterministic)")
-        reasons: dict[str, int] = {}
-        for i in idx:
-            reason = _kind(str(cols["failure_reason"][i])) if cols["failed"][i] else ""
-            if reason:
-                reasons[reason] = reasons.get(reason, 0) + 1
+        kinds = [cols["failure_kind"][i] for i in idx if cols["failed"][i]]
+        reasons = {kind: kinds.count(kind) for kind in FAILURE_KINDS if kind in kinds}
         out[label] = {
             **whole, "failure_rate_interval": interval,
             "cells": [{"setting": s, **c} for s, c in cells.items()],
@@ -145,4 +135,40 @@ def per_trajectory(table: pa.Table, seeded: Mapping[int, bool] | None = None
                                        for q in QUANTILES} if err.size else None,
             "min_margin_exact_n": float(margin.min()) if margin.size else None,
         }
+    return out
+
+
+def rate_axis(sweep: Mapping[str, Any]) -> str | None:
+    """The sweep axis the failure rates are shown along: ``direction`` where it is swept (the
+    side a push comes from), else the first axis; None without a sweep."""
+    return "direction" if "direction" in sweep else next(iter(sweep), None)
+
+
+def rates_along(table: pa.Table, axis: str, seeded: Mapping[int, bool] | None = None
+                ) -> dict[str, dict[str, Any]]:
+    """Per trajectory and value of the sweep ``axis`` (ascending): episodes, failures and the
+    failure rate of the episodes at that value, over every other sweep point and replicate.
+
+    Where ``axis`` is the study's only sweep axis a value is one cell, and a seeded cell
+    (``seeded``, as in :func:`per_trajectory`) gets its Wilson interval; where other axes are
+    swept too the rate pools their points, a description of the grid with no interval."""
+    cols = table.to_pydict()
+    settings_at: dict[float, set[int]] = {}
+    for value, setting in zip(cols[axis], cols["setting"], strict=True):
+        settings_at.setdefault(float(value), set()).add(int(setting))
+    one_cell = all(len(s) == 1 for s in settings_at.values())
+    values = sorted(settings_at)
+    out: dict[str, dict[str, Any]] = {}
+    for label in dict.fromkeys(cols["trajectory"]):
+        entry: dict[str, list[Any]] = {axis: values, "episodes": [], "failures": [],
+                                       "failure_rate": [], "failure_rate_ci95": []}
+        for value in values:
+            failed = np.array([f for t, v, f in zip(cols["trajectory"], cols[axis],
+                                                    cols["failed"], strict=True)
+                               if t == label and float(v) == value], dtype=bool)
+            (setting,) = settings_at[value] if one_cell else (-1,)
+            cell = _rate(failed, one_cell and (seeded is None or seeded.get(setting, True)))
+            for name in ("episodes", "failures", "failure_rate", "failure_rate_ci95"):
+                entry[name].append(cell[name])
+        out[label] = entry
     return out

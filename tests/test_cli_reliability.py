@@ -168,7 +168,7 @@ def _bad_plan(case: str, src: Path, path: Path) -> list[str]:
              "payload-string": ["meta field 'payload_kg'", "'2'"],
              "task-not-object": ["meta field 'task'", "an object"],
              "board-unknown-key": ["task.whiteboard", "unknown keys ['colour']"],
-             "outside-joint-range": ["leaves the limits", "q[3] of joint a2"]}[case]
+             "outside-joint-range": ["leaves the limits", "q of joint a2 at node 4"]}[case]
     if case == "complex":
         arrays["tau"] = arrays["tau"] + 1j
     elif case == "bytes":

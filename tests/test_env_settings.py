@@ -67,7 +67,7 @@ def test_bad_initial_states_are_refused_by_name(env, case):
     if case == "outside-range":
         q0 = start.copy()
         q0[3] = _joint_range(env)[3, 1] + 0.1  # [rad] past the upper limit of joint 4
-        options, words = {"q0": q0}, r"q0\[3\] = .* is outside joint"
+        options, words = {"q0": q0}, r"q0 of joint 4 \(\w+\) is .* outside its range"
     else:
         options, words = {
             "nan": ({"q0": np.full(n, np.nan)}, r"q0 must be 7 finite joint angles.*q0\[0\]"),

@@ -109,5 +109,5 @@ def test_robot_override_and_old_files_warn_in_one_line(edited, tmp_path):
     Trajectory(traj.t, traj.q, traj.v, tau, traj.retarget(bundled).meta).save(
         tmp_path / "over.npz")
     _one_line_error(rfp_sim("margins", str(tmp_path / "over.npz")), "leaves the limits",
-                    "tau[2] of joint a6")
+                    "tau of joint a6 at node 3")
     assert sorted(os.listdir(tmp_path)) == ["old.npz", "over.npz"]

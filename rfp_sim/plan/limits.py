@@ -34,8 +34,10 @@ def _worst(values: np.ndarray, low: np.ndarray, high: np.ndarray, names: tuple[s
     if not np.any(bad):
         return None
     k, j = np.unravel_index(int(np.argmax(np.where(bad, excess, -np.inf))), excess.shape)
-    return (f"{label}[{k}] of joint {names[j]} is {values[k, j]:.6g} {unit}, outside "
-            f"[{low[j]:.6g}, {high[j]:.6g}] {unit} ({int(bad.sum())} values outside)")
+    # 7 significant digits round each number by at most 5e-8 of it, well inside the 1e-6
+    # slack it exceeds, so the printed value is outside the printed range too
+    return (f"{label} of joint {names[j]} at node {k + 1} is {values[k, j]:.7g} {unit}, "
+            f"outside [{low[j]:.7g}, {high[j]:.7g}] {unit} ({int(bad.sum())} values outside)")
 
 
 def limit_violations(traj: Trajectory, robot: Robot) -> list[str]:

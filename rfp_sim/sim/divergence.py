@@ -14,6 +14,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from rfp_sim.sim.shown import shown_pair
+
 _UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
              mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -54,5 +56,7 @@ class DivergenceMonitor:
         if np.any(bad_value[row]):
             return row, "non-finite joint velocity"
         joint = int(np.argmax(np.abs(v_block[row]) / self.speed_bound_rad_s))
-        return row, (f"runaway joint speed: joint {joint + 1} at {v_block[row, joint]:.3g} "
-                     f"rad/s exceeds {self.speed_bound_rad_s[joint]:.3g} rad/s")
+        speed = float(v_block[row, joint])
+        shown, bound = shown_pair(abs(speed), float(self.speed_bound_rad_s[joint]))
+        return row, (f"runaway joint speed: joint {joint + 1} at {'-' if speed < 0 else ''}"
+                     f"{shown} rad/s exceeds {bound} rad/s")

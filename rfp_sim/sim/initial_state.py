@@ -12,6 +12,7 @@ import numpy as np
 
 from rfp_sim.errors import SimulationError
 from rfp_sim.model.robot import Robot
+from rfp_sim.sim.shown import shown_pair
 
 
 def _vector(name: str, value: object, n: int, what: str) -> np.ndarray:
@@ -35,9 +36,12 @@ def checked_q0(robot: Robot, q0: object) -> np.ndarray:
     outside = np.flatnonzero((q < lim.q_min) | (q > lim.q_max))
     if outside.size:
         j = int(outside[0])
+        low, high = float(lim.q_min[j]), float(lim.q_max[j])
+        shown, bound = shown_pair(float(q[j]), low if q[j] < low else high)
+        lo, hi = (bound, f"{high:.3g}") if q[j] < low else (f"{low:.3g}", bound)
         raise SimulationError(
-            f"q0[{j}] = {q[j]:g} rad is outside joint {robot.joint_names[j]}'s range "
-            f"[{lim.q_min[j]:g}, {lim.q_max[j]:g}] rad")
+            f"q0 of joint {j + 1} ({robot.joint_names[j]}) is {shown} rad, outside its "
+            f"range [{lo}, {hi}] rad")
     return q
 
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from rfp_sim.sim.failure import Failure, FailureCriteria, FailureMonitor, above
 from rfp_sim.sim.log import SimLog
+from rfp_sim.sim.shown import shown_pair
 
 RESISTED, HELD, FAILED, DIVERGED = "resisted", "saturated, held its path", "failed", "diverged"
 
@@ -91,7 +92,8 @@ class RunVerdict:
         peak, bound = self.peak_err_ee_m * 1e3, self.criteria.max_err_ee_m * 1e3
         if peak > bound:
             return f"EE error up to {above(peak, bound, 'mm')}"
-        return f"EE error up to {peak:.1f} mm (bound {bound:g} mm)"
+        shown, limit = shown_pair(peak, bound)
+        return f"EE error up to {shown} mm (bound {limit} mm)"
 
     def lines(self) -> list[str]:
         """The verdict and each fact, one per line."""
@@ -108,9 +110,9 @@ class RunVerdict:
         else:
             out.append("outside the exact admissible set: never")
         if self.peak_err_ee_m is not None:
-            out.append(f"peak EE tracking error: {self.peak_err_ee_m * 1e3:.1f} mm at "
-                       f"t = {self.peak_err_ee_s:.3f} s (failure bound "
-                       f"{self.criteria.max_err_ee_m * 1e3:g} mm)")
+            peak, bound = shown_pair(self.peak_err_ee_m * 1e3, self.criteria.max_err_ee_m * 1e3)
+            out.append(f"peak EE tracking error: {peak} mm at t = {self.peak_err_ee_s:.3f} s "
+                       f"(failure bound {bound} mm)")
         if self.range_limit_s is not None:
             out.append(f"range limit: {_joints(self.range_limit_joints)} reached it at "
                        f"t = {self.range_limit_s:.3f} s")

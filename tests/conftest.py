@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import pytest
 
-from rfp_sim.model.robot import Robot
+from rfp_sim.model.robot import Robot, cached_robot
 from rfp_sim.plan.trajectory import Trajectory
 
 PAYLOAD_KG = 2.0  # the paper's payload
@@ -18,16 +18,9 @@ PAYLOAD_KG = 2.0  # the paper's payload
 
 @pytest.fixture(scope="session")
 def robot_of() -> Callable[..., Robot]:
-    """``robot_of(name, payload_kg=0.0)``: a bundled robot, loaded once per session."""
-    loaded: dict[tuple[str, float], Robot] = {}
-
-    def get(name: str, payload_kg: float = 0.0) -> Robot:
-        key = (name, float(payload_kg))
-        if key not in loaded:
-            loaded[key] = Robot.load(name, payload=payload_kg)
-        return loaded[key]
-
-    return get
+    """``robot_of(name, payload_kg=0.0)``: a bundled robot, loaded once per process
+    (:func:`~rfp_sim.model.robot.cached_robot`, which the studies use too)."""
+    return cached_robot
 
 
 @pytest.fixture(scope="session")

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from rfp_sim.errors import RfpSimError
 from rfp_sim.options import argtypes
-from rfp_sim.options.scenario import add_direction_options, direction_arg
+from rfp_sim.options.scenario import add_controller_options, add_direction_options, direction_arg
 
 if TYPE_CHECKING:
     from rfp_sim.prediction import OnsetPrediction, PushProfile
@@ -59,11 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", type=methods, default=("static", "pinv", "linear"),
                    metavar="M[,M...]", help="predictions to print, from static, pinv, linear "
                                             "(default all)")
-    p.add_argument("--bandwidth", type=argtypes.positive, default=50.0, metavar="RAD_S",
-                   help="controller bandwidth [rad/s] (default 50)")
-    p.add_argument("--damping", type=argtypes.positive, default=1.0,
-                   help="damping ratio (default 1)")
-    p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
+    add_controller_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_onset)
 

@@ -14,6 +14,7 @@ from typing import NoReturn
 
 from rfp_sim.disturbance.parameters import DISTURBANCES, KINDS
 from rfp_sim.options import argtypes
+from rfp_sim.options.scenario import add_controller_options
 
 MAX_EPISODES = 1_000_000
 MAX_SWEEP_VALUES = 100_000
@@ -86,10 +87,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="payload mass at the EE [kg] (default 0)")
     p.add_argument("--unknown-payload", action="store_true",
                    help="the controller's model leaves the payload out")
-    p.add_argument("--bandwidth", type=argtypes.positive, default=50.0, metavar="RAD_S",
-                   help="controller bandwidth [rad/s] (default 50)")
-    p.add_argument("--damping", type=argtypes.positive, default=1.0, help="damping (default 1)")
-    p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
+    add_controller_options(p)
     p.add_argument("--disturbance", required=True, metavar="NAME",
                    help=", ".join(DISTURBANCES))
     p.add_argument("--set", nargs="+", type=key_value, default=[], action="extend",

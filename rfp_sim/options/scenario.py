@@ -41,12 +41,26 @@ def add_common_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=argtypes.sim_duration, default=None, metavar="S",
                    help="simulated time [s], at most "
                         f"{argtypes.MAX_SIM_DURATION_S:g} (default: the trajectory's)")
-    p.add_argument("--bandwidth", type=argtypes.positive, default=50.0, metavar="RAD_S",
-                   help="controller bandwidth [rad/s] (default 50)")
-    p.add_argument("--damping", type=argtypes.positive, default=1.0,
-                   help="damping ratio (default 1)")
-    p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
+    add_controller_options(p)
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
+
+
+#: Defaults of :func:`add_controller_options`: :func:`controllers.default_controller`'s
+#: (written here so that the command line builds its parsers before NumPy loads).
+DEFAULT_BANDWIDTH_RAD_S = 50.0
+DEFAULT_DAMPING = 1.0
+
+
+def add_controller_options(p: argparse.ArgumentParser) -> None:
+    """``--bandwidth``, ``--damping``, ``--no-integral``: the computed-torque controller of
+    :func:`controllers.default_controller` (error poles at −ω with damping ζ, ∫e unless
+    ``--no-integral``), the same for every command that tracks a plan."""
+    p.add_argument("--bandwidth", type=argtypes.positive, default=DEFAULT_BANDWIDTH_RAD_S,
+                   metavar="RAD_S",
+                   help=f"controller bandwidth ω [rad/s] (default {DEFAULT_BANDWIDTH_RAD_S:g})")
+    p.add_argument("--damping", type=argtypes.positive, default=DEFAULT_DAMPING, metavar="ZETA",
+                   help=f"damping ratio ζ of the error poles (default {DEFAULT_DAMPING:g})")
+    p.add_argument("--no-integral", action="store_true", help="computed torque without ∫e")
 
 
 def add_recording_options(p: argparse.ArgumentParser) -> None:

@@ -19,18 +19,11 @@ sys.path.insert(0, str(HERE.parent))  # tests/ for helpers and the test module i
 
 from test_sim_reference import EVERY, REFERENCE, ROWS, _run  # noqa: E402
 
-from rfp_sim.model.robot import Robot  # noqa: E402
+from rfp_sim.model.robot import cached_robot  # noqa: E402
 
 
 def main() -> None:
-    loaded: dict[tuple[str, float], Robot] = {}
-
-    def robot_of(name: str, payload_kg: float = 0.0) -> Robot:
-        key = (name, float(payload_kg))
-        if key not in loaded:
-            loaded[key] = Robot.load(name, payload=payload_kg)
-        return loaded[key]
-
+    robot_of = cached_robot  # what the tests' robot_of fixture gives
     lwr = robot_of("kuka_lwr4")
     summary: dict[str, dict[str, object]] = {}
     rows: dict[str, np.ndarray] = {"minjerk_random/f_ext_table": ROWS["minjerk_random/f_ext_table"]}

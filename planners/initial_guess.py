@@ -28,9 +28,9 @@ kinematic defects.
 :math:`8 \sum_{i<j<k} \rho_i \rho_j \rho_k |\det(g_i, g_j, g_k)|` has a kink wherever two
 generators are parallel, and the seed's zeros (q_3 = q_5 = 0) make J_1 ∥ J_3 on the LWR: its
 board path would start exactly on the kink. For that problem every seed joint is moved by
-:data:`PINV_VOLUME_SEED_OFFSET_RAD` first (the guess still satisfies every equality). Measured
-on 12 pinv g_F plans at N = 10 (0°, 90°, 315°; both integrators and payloads): median 62 → 44
-iterations, and the one plan that needed a second start no longer does.
+:data:`PINV_VOLUME_SEED_OFFSET_RAD` first (the guess still satisfies every equality), so the
+solve starts where the volume is differentiable and its first steps follow a gradient rather
+than a kink.
 """
 
 from __future__ import annotations

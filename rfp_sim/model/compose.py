@@ -103,8 +103,9 @@ def _name_unnamed(root: mjcf.RootElement) -> None:
     """Name each unnamed body/geom/site/camera/light ``unnamed_<kind>_<i>``, in one pass.
 
     dm_control would give each the same kind of name while writing the XML, but finds the
-    index of each by scanning all its siblings: quadratic in their number (thousands of static
-    bodies took minutes). A name the user already took is left to dm_control.
+    index of each by scanning all its siblings: quadratic in their number, which dominates the
+    composition of a scene with thousands of static bodies. A name the user already took is
+    left to dm_control.
     """
     for kind in _NAMED_KINDS:
         elements = root.find_all(kind)

@@ -90,8 +90,8 @@ class StaticFirst:
         self.queued.clear()
 
 
-#: Longest wait for Rerun to encode what was logged [s]. It encodes into memory, far faster
-#: than this (a fraction of a second per episode); only a stuck encoder reaches it.
+#: Longest wait for Rerun to encode what was logged [s]. It encodes into memory, so a working
+#: encoder never comes near it; only a stuck one reaches it.
 ENCODE_TIMEOUT_S = 120.0
 #: Each wait for Rerun is cut into slices this long [s]; between them a signal's handler runs.
 _WAIT_SLICE_S = 0.2

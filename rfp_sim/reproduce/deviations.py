@@ -125,8 +125,8 @@ def section(ctx: Context) -> SectionResult:
          "gB_sym: normalised distance to both limits", "not in g_E − g_D; Fig. 7 shows both "
          "pipelines' g_B", *blank),
         ("Hessian of g_A–g_C", "L-BFGS (10 pairs)", "exact (CasADi)", "not in g_E − g_D; "
-         "our IPOPT L-BFGS takes 140–890 iterations on them where Table 2 shows ~20 "
-         "gradient evaluations, so it would time our L-BFGS, not the paper's", *blank),
+         "our IPOPT L-BFGS needs far more iterations on them than the gradient evaluations "
+         "of Table 2, so it would time our L-BFGS, not the paper's", *blank),
         ("NLP solver", "Knitro (interior point, active set; version not given)",
          "IPOPT + MUMPS and sqpmethod + daqp, through CasADi 3.8",
          "not measurable (no Knitro here)", *blank),

@@ -11,9 +11,9 @@ the paper's numbers.
   objective gradients with an L-BFGS Hessian of 10 pairs (§7.1,
   :mod:`planners.objectives.paper_baseline`), each solve allowed :data:`PAPER_MAX_ITER`
   iterations. g_A–g_C get CasADi's exact derivatives: their finite differences are those of
-  a smooth closed form, and our L-BFGS takes 140–890 iterations on them where the paper's
-  interior point needed ~20 gradient evaluations (Table 2), so it would time our L-BFGS,
-  not theirs (the deviations section measures that choice).
+  a smooth closed form, and our L-BFGS needs far more iterations on them than the gradient
+  evaluations of the paper's interior point (Table 2), so it would time our L-BFGS, not
+  theirs (the deviations section measures that choice).
 * :data:`OURS` — the defaults of the plans the scenarios and the demo track
   (:func:`planners.tracking.tracking_plan`): trapezoidal transcription with one-sided
   margins, the exact admissible set, the smoothing tie-break, torque and joint-range
@@ -37,9 +37,9 @@ from rfp_sim.model.robot import Robot
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.plan.trajectory import Trajectory
 
-#: Iterations each solve of the paper pipeline may take: what its L-BFGS runs need (with
-#: exact gradients the g_E plan of this problem took 1123 IPOPT iterations, g_D 73); its
-#: finite-difference runs may stop earlier, by the stagnation rule of
+#: Iterations each solve of the paper pipeline may take: L-BFGS needs several times the
+#: iterations of the exact Hessian (:data:`OURS_MAX_ITER`) on these problems, so the cap is
+#: set well above it; its finite-difference runs may stop earlier, by the stagnation rule of
 #: ``planners.solve.single.PAPER_STOP``.
 PAPER_MAX_ITER = 1500
 #: The planners' default iteration limit, ours.

@@ -10,8 +10,8 @@ that only scales it — the row carries
   their reasons;
 - ``measured_onset_n`` [N]: the smallest peak at which the same closed loop saturates,
   bisected in MuJoCo to 0.5 % (:func:`rfp_sim.prediction.saturation_onset`) — only when the
-  study asks for it (``measure_onset``: a bisection per direction costs about as much as ten
-  episodes); NaN otherwise.
+  study asks for it (``measure_onset``: a bisection runs the closed loop once per halving of
+  its bracket, per direction); NaN otherwise.
 
 None of them depends on the peak or the replicate, so each process computes them once per
 plan and setting of everything else (:func:`onset_columns` keeps them). Other disturbances

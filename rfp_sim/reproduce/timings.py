@@ -100,9 +100,9 @@ def _objective_table(rows: list[tuple[Pipeline, ObjectiveTiming]]) -> Table:
                  formats=("{}", "{}", "{:g}", "{}", "{:.4f}", "{:.4f}", "{:.4f}", "{:.4f}",
                           "{:d}", "{:.3f}", "{:.3f}", "{:.4f}", "{:.2f}"),
                  note="CasADi: the objective's function of the NLP variables as the solver "
-                 "calls it, at the plan's x (the Python call's overhead included). The paper's route: "
-                 "V-rep → qhull → LP (or volume) summed over the nodes, with the pipeline's "
-                 "polytope. Paper: Table 3, mean ± std of 10 samples (Julia, i7-6700K).")
+                 "calls it, at the plan's x (the Python call's overhead included). The paper's "
+                 "route: V-rep → qhull → LP (or volume) summed over the nodes, with the "
+                 "pipeline's polytope. Paper: Table 3, mean ± std of 10 samples (Julia, i7-6700K).")
 
 
 def _operation_table(rows: list[tuple[str, OperationTiming]], nodes: dict[str, int]) -> Table:

@@ -35,7 +35,7 @@ def test_python_m_impulse_writes_metrics(traj_file, tmp_path):
     assert body["scenario"] == "impulse" and body["diverged"] is False
     assert body["impulse_ns"] == pytest.approx(87.73, abs=0.05)
     assert body["max_f_ext_n"] == pytest.approx(350.0, rel=1e-3)
-    assert len(body["saturated_pct"]) == 7
+    assert len(body["saturated_pct_per_joint"]) == 7
 
 
 @pytest.mark.parametrize("name", ["directional", "random"])
@@ -140,7 +140,7 @@ def test_demo_fresh_then_cached(tmp_path, monkeypatch, capsys):
     resisted = [line.split(":")[0].strip() for line in out.splitlines()
                 if line.startswith("  g") and "resisted" in line]
     for name, run in body["runs"].items():
-        assert (name in resisted) == (run["saturated_any_pct"] == 0
+        assert (name in resisted) == (run["saturated_pct"] == 0
                                       and run["max_err_ee_m"] <= 0.05)
         assert run["verdict"] in ("resisted", "saturated, held its path", "failed")
     assert "prediction: exact margin over the push" in out and "Simulated onsets" in out

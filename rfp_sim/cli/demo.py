@@ -156,7 +156,7 @@ def _sides_table(robot: Robot, plans: dict[str, Trajectory], peak_n: float) -> s
         for log in logs:
             s: RunSummary = summarize(log)
             verdict = judge(log, robot.limits.q_min, robot.limits.q_max).outcome
-            cells.append(f"{s.saturated_any_pct:5.1f}% {s.time_outside_exact_s:6.3f} s "
+            cells.append(f"{s.saturated_pct:5.1f}% {s.time_outside_exact_s:6.3f} s "
                          f"{_SHORT[verdict]:>9}")
         lines.append(f"{side:5.0f}°  " + "".join(f"{c:>{width}}" for c in cells))
     return "\n".join(lines)

@@ -28,7 +28,8 @@ def summary_rows(s: RunSummary) -> list[tuple[str, object]]:
         ("max EE error [mm]", None if s.max_err_ee_m is None else 1e3 * s.max_err_ee_m),
         ("RMS EE error [mm]", None if s.rms_err_ee_m is None else 1e3 * s.rms_err_ee_m),
     ]
-    rows += [(f"saturated % joint {i + 1}", pct) for i, pct in enumerate(s.saturated_pct)]
+    rows += [(f"saturated % joint {i + 1}", pct)
+             for i, pct in enumerate(s.saturated_pct_per_joint)]
     rows += [("min margin exact [N]", s.min_margin_exact_n),
              ("min margin pinv [N]", s.min_margin_pinv_n),
              ("max |f_ext| [N]", s.max_f_ext_n),

@@ -161,7 +161,7 @@ def status_text(name: str, description: str, log: SimLog,
         else:
             lines.append(f"- completed {log.steps_completed} steps ({log.duration_s:g} s)")
         lines += [f"- outside the exact set {s.time_outside_exact_s:.3f} s",
-                  f"- a joint saturated {s.saturated_any_pct:.1f} % of steps"]
+                  f"- a joint saturated {s.saturated_pct:.1f} % of steps"]
 
     def num(value: float | None, fmt: str) -> str:
         return "n/a" if value is None else format(value, fmt)

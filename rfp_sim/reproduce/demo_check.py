@@ -71,7 +71,7 @@ def demo_push_run(robot: Any, traj: Any, controller: Any, u: np.ndarray) -> Demo
     summary = summarize(log, robot.limits)
     return DemoPushRun(margin_over_push(robot, traj, u),
                        float(static_torques(traj, robot, push).peak_ratio.max()),
-                       max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_any_pct,
+                       max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_pct,
                        summary.diverged)
 
 

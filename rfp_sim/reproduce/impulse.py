@@ -143,7 +143,7 @@ def _one(robot: Any, traj: Any, controller: Any, push: Impulse) -> tuple[tuple, 
     cmd = torque_ratio(log.tau_cmd, lim.tau_min, lim.tau_max)
     cells = (float(np.abs(static.ratio).max()), int(static.peak_ratio.argmax()) + 1,
              int(static.exceeds.any(1).sum()), max(summary.peak_tau_cmd_ratio or [np.nan]),
-             summary.saturated_any_pct, summary.diverged)
+             summary.saturated_pct, summary.diverged)
     return cells, {"t_nodes_s": static.t, "static_ratio": static.ratio,
                    "nominal_ratio": torque_ratio(node_torques(traj, robot), lim.tau_min,
                                                  lim.tau_max),

@@ -27,8 +27,8 @@ class RunSummary:
     rms_err_joint_rad: float | None
     max_err_ee_m: float | None
     rms_err_ee_m: float | None
-    saturated_pct: list[float]  # per joint, % of steps
-    saturated_any_pct: float  # % of steps with at least one joint saturated
+    saturated_pct_per_joint: list[float]  # per joint, % of steps with it saturated
+    saturated_pct: float  # % of steps with at least one joint saturated
     min_margin_exact_n: float | None
     min_margin_pinv_n: float | None
     max_f_ext_n: float | None
@@ -73,8 +73,8 @@ def summarize(log: SimLog, limits: Limits | None = None) -> RunSummary:
         rms_err_joint_rad=_stat(log.err_joint_rad, lambda x: np.sqrt(np.mean(x * x))),
         max_err_ee_m=_stat(log.err_ee_m, np.max),
         rms_err_ee_m=_stat(log.err_ee_m, lambda x: np.sqrt(np.mean(x * x))),
-        saturated_pct=[float(x) for x in sat],
-        saturated_any_pct=sat_any,
+        saturated_pct_per_joint=[float(x) for x in sat],
+        saturated_pct=sat_any,
         min_margin_exact_n=_stat(log.margin_exact_n, np.min),
         min_margin_pinv_n=_stat(log.margin_pinv_n, np.min),
         max_f_ext_n=_stat(f_norm, np.max),

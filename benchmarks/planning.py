@@ -79,7 +79,7 @@ def solver_rows(intervals: int, caps: dict, *, lbfgs: bool) -> list[dict]:
                                                        if lbfgs else [])
     rows = []
     for payload in (0.0, 2.0):
-        robot = Robot.load(DEFAULT_ROBOT, payload=payload)
+        robot = Robot.load(DEFAULT_ROBOT, payload_kg=payload)
         for solver, hessian in configs:
             for objective in OBJECTIVES:
                 row = _run(robot, objective, intervals=intervals, solver=solver, hessian=hessian,
@@ -130,7 +130,7 @@ def _gf_row(task: tuple) -> dict:
     from rfp_sim.polytope import Cone, cone_volume
 
     label, direction, method, integrator, payload, intervals = task
-    robot = Robot.load(DEFAULT_ROBOT, payload=payload)
+    robot = Robot.load(DEFAULT_ROBOT, payload_kg=payload)
     kwargs = ({"cone_direction_deg": direction} if isinstance(direction, float)
               else {"cone_vectors": direction})
     cpu, wall = time.process_time(), time.perf_counter()

@@ -69,11 +69,11 @@ def planning_problem(
     (N + 1 of them) for a time-varying cone (:mod:`planners.cone_spec`).
     """
     if not isinstance(robot, Robot):
-        robot = Robot.load(robot, payload=payload_kg or 0.0)
+        robot = Robot.load(robot, payload_kg=payload_kg or 0.0)
     carried = robot.payload.mass_kg if robot.payload else 0.0
     if payload_kg is not None and abs(payload_kg - carried) > 1e-12:
         raise ProblemError(f"payload_kg={payload_kg} differs from the loaded robot's payload "
-                           f"{carried} kg; load the robot with Robot.load(..., payload=kg)")
+                           f"{carried} kg; load the robot with Robot.load(..., payload_kg=kg)")
     board = robot.whiteboard
     if board is None:
         raise ProblemError(f"robot {robot.name!r} has no whiteboard (task space of dimension "

@@ -31,7 +31,7 @@ def _volumes(robot: Robot, traj, vectors: np.ndarray) -> np.ndarray:
     (2.0, {"cone_vectors": [0.0, 0.0, -1.0], "polytope": "pinv"}),
 ])
 def test_gf_converges_for_any_direction(payload, kwargs):
-    robot = Robot.load("kuka_lwr4", payload=payload)
+    robot = Robot.load("kuka_lwr4", payload_kg=payload)
     traj = plan(robot, "gF", intervals=4, one_sided=False, **kwargs)
     assert traj.meta.success, traj.meta.status
     axes = ConeSpec(**{k: v for k, v in (("direction_deg", kwargs.get("cone_direction_deg", 0.0)),

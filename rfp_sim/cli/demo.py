@@ -68,7 +68,7 @@ def _demo(args: argparse.Namespace) -> int:
     from rfp_sim.sim.verdict import judge
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
-    robot = Robot.load(args.robot, payload=args.payload)
+    robot = Robot.load(args.robot, payload_kg=args.payload)
     plans = {}
     for objective in DEMO_OBJECTIVES:
         print(f"planning {objective} on {robot.name} ...", flush=True)

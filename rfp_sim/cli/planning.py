@@ -152,7 +152,7 @@ def _plan(args: argparse.Namespace) -> int:
     check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot,
                                         "--direction-file": args.direction_file})
     cone_vectors = cone_options.cone_vectors(args)
-    robot = Robot.load(args.robot, payload=args.payload, whiteboard=_board(args))
+    robot = Robot.load(args.robot, payload_kg=args.payload, whiteboard=_board(args))
     progress = args.verbose or sys.stdout.isatty()
     try:
         traj = plan(robot, args.objective, intervals=args.intervals, duration_s=args.duration,

@@ -77,7 +77,7 @@ def robot_info(robot: Robot) -> dict:
 def _info(args: argparse.Namespace) -> int:
     from rfp_sim.model.robot import Robot
 
-    robot = Robot.load(args.robot, ee_site=args.ee_site, payload=args.payload)
+    robot = Robot.load(args.robot, ee_site=args.ee_site, payload_kg=args.payload)
     info = robot_info(robot)
     if args.json:
         print(json.dumps(info))

@@ -27,7 +27,7 @@ def load_inputs(args: argparse.Namespace) -> tuple[Robot, Trajectory]:
     outside the plant's joint range or torque limits is tracked with a warning.
     """
     if not args.traj:
-        robot = Robot.load(args.robot or DEFAULT_ROBOT, payload=args.payload or 0.0)
+        robot = Robot.load(args.robot or DEFAULT_ROBOT, payload_kg=args.payload or 0.0)
         objective = args.objective or DEFAULT_OBJECTIVE
         return robot, tracking_plan(robot, objective, use_cache=not args.no_cache)
     traj = Trajectory.load(args.traj)
@@ -73,7 +73,7 @@ def _same_model(requested: str, planned: str) -> bool:
 
 def make_controller(args: argparse.Namespace, robot: Robot) -> ComputedTorque:
     """Computed torque (with ∫e unless ``--no-integral``) on the plant or payload-free model."""
-    model = (Robot.load(robot.source, ee_site=robot.ee_site, payload=None)
+    model = (Robot.load(robot.source, ee_site=robot.ee_site)
              if args.unknown_payload else None)
     return default_controller(robot, bandwidth_rad_s=args.bandwidth, damping=args.damping,
                               integral=not args.no_integral, model=model)

@@ -2,7 +2,7 @@
 
 .. code-block:: python
 
-    robot = Robot.load("kuka_lwr4", payload=Payload(2.0))
+    robot = Robot.load("kuka_lwr4", payload_kg=2.0)   # or payload=Payload(2.0, radius_m=...)
     robot.ee_position(q)          # (3,) [m], world frame (Pinocchio)
     robot.ee_jacobian(q)          # (m, n) linear Jacobian at the EE point, world axes
     robot.casadi.mass_matrix      # casadi.Function q -> M(q)
@@ -14,6 +14,8 @@ environment exerts on the EE.
 from __future__ import annotations
 
 import functools
+import math
+import numbers
 import os
 import tempfile
 from dataclasses import dataclass
@@ -109,16 +111,17 @@ class Robot:
         robot: str | os.PathLike[str] = DEFAULT_ROBOT,
         *,
         ee_site: str = "ee",
-        payload: Payload | float | None = None,
+        payload_kg: float = 0.0,
+        payload: Payload | None = None,
         whiteboard: Whiteboard | bool | None = True,
     ) -> Robot:
         """Load a bundled robot by name, or a user's MJCF by path.
 
-        ``payload`` may be a :class:`Payload`, a mass [kg] (a default-sized cylinder) or None.
+        ``payload_kg`` [kg] > 0 adds a default-sized cylinder of that mass at the EE;
+        ``payload`` a :class:`Payload` of any size instead (give one or the other).
         ``whiteboard=True`` adds the default :class:`Whiteboard` for 3-D task spaces.
         """
-        if isinstance(payload, int | float):
-            payload = None if payload == 0 else Payload(mass_kg=float(payload))
+        payload = _payload(payload_kg, payload)
         board = Whiteboard() if whiteboard is True else (whiteboard or None)
         composed = compose(robot, ee_site=ee_site, payload=payload, whiteboard=board)
         return cls(composed, payload=payload, whiteboard=composed.whiteboard, ee_site=ee_site)
@@ -209,8 +212,22 @@ class Robot:
         return f"Robot({self.name!r}, nq={self.nq}{pay})"
 
 
+def _payload(payload_kg: object, payload: object) -> Payload | None:
+    """The payload of :meth:`Robot.load`'s ``payload_kg`` or ``payload`` (None: none)."""
+    if payload is not None and not isinstance(payload, Payload):
+        raise ModelError(f"payload must be a Payload, got {payload!r}; give a mass [kg] as "
+                         "payload_kg")
+    mass = float(payload_kg) if isinstance(payload_kg, numbers.Real) \
+        and not isinstance(payload_kg, bool) else math.nan
+    if not (math.isfinite(mass) and mass >= 0):
+        raise ModelError(f"payload_kg must be a finite number >= 0 [kg], got {payload_kg!r}")
+    if payload is not None and mass:
+        raise ModelError(f"give payload_kg ({mass:g} kg) or payload ({payload}), not both")
+    return payload if payload is not None else (Payload(mass_kg=mass) if mass else None)
+
+
 @functools.lru_cache(maxsize=16)
 def cached_robot(name: str, payload_kg: float = 0.0) -> Robot:
     """The robot ``name`` (bundled name or MJCF path) with a payload of ``payload_kg`` [kg]
     (0: none), loaded once per process: a study worker or a report loads each model once."""
-    return Robot.load(name, payload=payload_kg if payload_kg > 0 else None)
+    return Robot.load(name, payload_kg=payload_kg)

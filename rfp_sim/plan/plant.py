@@ -32,8 +32,8 @@ def robot_for_plan(plan: Trajectory | PlanMeta, *, robot: str | None = None,
     board = meta.whiteboard if meta.whiteboard is not None else True
     overridden = (robot is not None and robot != name) or payload != meta.payload_kg
     if overridden:
-        loaded = Robot.load(robot or name, ee_site=meta.ee_site, payload=payload,
-                          whiteboard=board)
+        loaded = Robot.load(robot or name, ee_site=meta.ee_site, payload_kg=payload,
+                            whiteboard=board)
         warnings.warn(f"{source} was planned on {name} with payload {meta.payload_kg:g} kg; "
                       f"using {loaded.source} with payload {payload:g} kg as asked",
                       RfpSimWarning, stacklevel=2)
@@ -43,7 +43,7 @@ def robot_for_plan(plan: Trajectory | PlanMeta, *, robot: str | None = None,
         raise TrajectoryError(
             f"{source} was planned on {meta.model_source}, which no longer exists; "
             "pass --robot NAME_OR_PATH to evaluate it on another model")
-    loaded = Robot.load(name, ee_site=meta.ee_site, payload=payload, whiteboard=board)
+    loaded = Robot.load(name, ee_site=meta.ee_site, payload_kg=payload, whiteboard=board)
     if meta.model_sha256 is None:
         warnings.warn(f"{source} has no model hash (an older file): assuming it was planned "
                       f"on {loaded.source}, payload {payload:g} kg", RfpSimWarning,

@@ -44,13 +44,13 @@ class Variant(NamedTuple):
 
 
 def _load(name: str, kg: float) -> Robot:
-    return Robot.load(name, payload=kg if kg > 0 else None)
+    return Robot.load(name, payload_kg=kg)
 
 
 def _nearer_board(name: str, kg: float) -> Robot:
     board = Whiteboard()
     x, y, z = board.center_m
-    return Robot.load(name, payload=kg if kg > 0 else None,
+    return Robot.load(name, payload_kg=kg,
                       whiteboard=replace(board, center_m=(x - BOARD_SHIFT_M, y, z)))
 
 

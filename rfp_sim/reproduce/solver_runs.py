@@ -134,7 +134,7 @@ def problem_of(robot: Robot, objective: str, solver: str, pipeline: Pipeline,
 def all_runs(robot_name: str, cfg: Settings, *, use_cache: bool = True,
              progress: Callable[[str], None] = lambda message: None) -> list[Run]:
     """Every solve of :func:`combos`, then their interleaved timing repeats."""
-    robots = {kg: Robot.load(robot_name, payload=kg) for kg in cfg.payloads_kg}
+    robots = {kg: Robot.load(robot_name, payload_kg=kg) for kg in cfg.payloads_kg}
     runs = []
     for pipeline, kg, solver, objective in combos(cfg):
         progress(f"§7.1: {objective} with {solver} ({pipeline.name}), {kg:g} kg")

@@ -181,7 +181,7 @@ def section(ctx: Context) -> SectionResult:
         limits = None
         mine: list[ObjectiveTiming] = []
         for kg in cfg.payloads_kg[:1]:  # the paper's Table 3 has one row per objective
-            robot = Robot.load(ctx.robot, payload=kg)
+            robot = Robot.load(ctx.robot, payload_kg=kg)
             limits = robot.limits.tau_min, robot.limits.tau_max
             for objective in cfg.objectives:
                 ctx.progress(f"§7.4: timing {objective} ({pipeline.name}), {kg:g} kg")

@@ -180,3 +180,6 @@ def test_rates_along_a_single_seeded_axis_get_wilson_intervals():
     pooled = table.append_column("direction", pa.array([0.0, 90.0, 0.0, 90.0, 0.0, 90.0]))
     pooled = pooled.set_column(1, "setting", pa.array([0, 1, 2, 3, 4, 5]))
     assert rates_along(pooled, "peak_max", None)["p"]["failure_rate_ci95"] == [None, None]
+    # a table cut short by an interrupt may hold one setting per value of a two-axis sweep
+    assert rates_along(table, "peak_max", None, other_axes=True)["p"]["failure_rate_ci95"] \
+        == [None, None]

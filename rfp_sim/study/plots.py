@@ -1,10 +1,11 @@
 """Plots of a study (matplotlib, no display needed): each a PNG at :data:`DPI` with an SVG and
 a PDF beside it.
 
-- ``failure_rate.png`` — for a sweep, the failure rate of each plan at each value of the
-  sweep's axis (``direction`` where it is swept, :func:`~rfp_sim.study.summary.rate_axis`),
-  one line per plan on one scale; without a sweep, a bar per plan; whiskers: the 95 % Wilson
-  interval where the episodes vary with their seed (:mod:`rfp_sim.study.summary`).
+- ``failure_rate.png`` — for a sweep, one panel per plan on one scale: the failure rate at
+  each value of the sweep's axis (``direction`` where it is swept,
+  :func:`~rfp_sim.study.summary.rate_axis`), a bar each, and the plan's overall rate; without
+  a sweep, a bar per plan; whiskers: the 95 % Wilson interval where the episodes vary with
+  their seed (:mod:`rfp_sim.study.summary`).
 - ``sweep_polar.png`` — for an impulse sweep over ``direction`` and ``peak``, one polar panel
   per plan on one radial scale [N]: per direction the predicted onset (the ``static``
   prediction, hollow where a check flags it; the curve between directions dotted where

@@ -211,4 +211,5 @@ def _rates_along(spec: StudySpec, table: pa.Table, seeded: Mapping[int, bool]
     if axis is None:
         return None
     unit = (table.schema.field(axis).metadata or {}).get(b"unit", b"").decode()
-    return RatesAlong(axis, unit, rates_along(table, axis, seeded))
+    return RatesAlong(axis, unit, rates_along(table, axis, seeded,
+                                              other_axes=len(spec.sweep) > 1))

@@ -144,19 +144,20 @@ def rate_axis(sweep: Mapping[str, Any]) -> str | None:
     return "direction" if "direction" in sweep else next(iter(sweep), None)
 
 
-def rates_along(table: pa.Table, axis: str, seeded: Mapping[int, bool] | None = None
-                ) -> dict[str, dict[str, Any]]:
+def rates_along(table: pa.Table, axis: str, seeded: Mapping[int, bool] | None = None, *,
+                other_axes: bool = False) -> dict[str, dict[str, Any]]:
     """Per trajectory and value of the sweep ``axis`` (ascending): episodes, failures and the
     failure rate of the episodes at that value, over every other sweep point and replicate.
 
     Where ``axis`` is the study's only sweep axis a value is one cell, and a seeded cell
     (``seeded``, as in :func:`per_trajectory`) gets its Wilson interval; where other axes are
-    swept too the rate pools their points, a description of the grid with no interval."""
+    swept too (``other_axes``, or several settings share a value in the table) the rate pools
+    their points, a description of the grid with no interval."""
     cols = table.to_pydict()
     settings_at: dict[float, set[int]] = {}
     for value, setting in zip(cols[axis], cols["setting"], strict=True):
         settings_at.setdefault(float(value), set()).add(int(setting))
-    one_cell = all(len(s) == 1 for s in settings_at.values())
+    one_cell = not other_axes and all(len(s) == 1 for s in settings_at.values())
     values = sorted(settings_at)
     out: dict[str, dict[str, Any]] = {}
     for label in dict.fromkeys(cols["trajectory"]):

@@ -63,11 +63,11 @@ FAILURE_KINDS: tuple[str, ...] = tuple(kind.value for kind in FailureKind)
 
 @dataclass(frozen=True)
 class Failure:
-    """The first failed step (index into the log), how and why."""
+    """The first failed step (index into the log), why (in words) and its kind."""
 
     step: int
-    kind: FailureKind
     reason: str
+    kind: FailureKind
 
 
 class FailureMonitor:
@@ -104,7 +104,7 @@ class FailureMonitor:
                 reason = (f"torque saturated for {self.criteria.max_saturated_s * 1e3:.3g} ms "
                           f"in a row")
             self._streak = int(run[-1])
-        return Failure(offset + first, kind, reason) if reason else None
+        return Failure(offset + first, reason, kind) if reason else None
 
     def check(self, log: SimLog) -> Failure | None:
         """The first failure of a whole log (a runaway last: it ends the log)."""
@@ -119,10 +119,10 @@ def stopped_failure(step: int, divergence_reason: str, thrown_off_reason: str
                     ) -> Failure | None:
     """The failure of a run that ended early at ``step``, if it did."""
     if divergence_reason:
-        return Failure(step, FailureKind.DIVERGED, f"diverged: {divergence_reason}")
+        return Failure(step, f"diverged: {divergence_reason}", FailureKind.DIVERGED)
     if thrown_off_reason:
-        return Failure(step, FailureKind.THROWN_OFF,
-                       f"thrown off its path: {thrown_off_reason}")
+        return Failure(step, f"thrown off its path: {thrown_off_reason}",
+                       FailureKind.THROWN_OFF)
     return None
 
 

@@ -71,7 +71,7 @@ def _demo(args: argparse.Namespace) -> int:
     from rfp_sim.sim.verdict import judge
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
-    robot = Robot.load(args.robot, payload=args.payload)
+    robot = Robot.load(args.robot, payload_kg=args.payload)
     plans = {}
     for objective in DEMO_OBJECTIVES:
         print(f"planning {objective} on {robot.name} ...", flush=True)
@@ -159,7 +159,7 @@ def _sides_table(robot: Robot, plans: dict[str, Trajectory], peak_n: float) -> s
         for log in logs:
             s: RunSummary = summarize(log)
             verdict = judge(log, robot.limits.q_min, robot.limits.q_max).outcome
-            cells.append(f"{s.saturated_any_pct:5.1f}% {s.time_outside_exact_s:6.3f} s "
+            cells.append(f"{s.saturated_pct:5.1f}% {s.time_outside_exact_s:6.3f} s "
                          f"{_SHORT[verdict]:>9}")
         lines.append(f"{side:5.0f}°  " + "".join(f"{c:>{width}}" for c in cells))
     return "\n".join(lines)

@@ -119,3 +119,27 @@ def test_results_keep_their_order_in_imap():
     with worker_pool(3) as pool:
         assert list(pool.imap(_fail, [0, 1, 3, 4])) == [0, 1, 3, 4]
         assert sorted(pool.imap_unordered(_fail, [0, 1, 3])) == [0, 1, 3]
+
+
+_KILLED_IDLE = textwrap.dedent("""
+    import os, signal, sys, time
+    from rfp_sim.process.worker_pool import worker_pool
+
+    try:
+        with worker_pool(1) as pool:
+            assert pool.map(abs, [-1]) == [1]
+            time.sleep(0.3)  # the idle worker now waits for a task, holding the queue's lock
+            os.kill(pool.workers[0].pid, signal.SIGKILL)
+            time.sleep(0.3)
+            raise RuntimeError("stop")
+    except RuntimeError:
+        print("stopped")
+""")
+
+
+def test_a_pool_whose_idle_worker_was_killed_still_stops():
+    """A worker killed while it waits for a task keeps the task queue's lock; stopping the pool
+    must not wait for it forever (it did: CPython's Pool.terminate acquires that lock)."""
+    done = subprocess.run([sys.executable, "-c", _KILLED_IDLE], capture_output=True, text=True,
+                          timeout=60, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr

@@ -22,6 +22,7 @@ at, and one that has died raises :class:`WorkerDied` naming how.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import multiprocessing.pool
 import signal
@@ -36,6 +37,8 @@ from rfp_sim.errors import RfpSimError
 _SIGNALS = {signal.SIGINT, signal.SIGTERM}
 #: How often the workers are looked at while waiting for a result [s].
 POLL_S = 0.5
+#: How long ``Pool.terminate`` may wait for the task queue's lock before it is freed [s].
+TERMINATE_WAIT_S = 2.0
 T = TypeVar("T")
 
 
@@ -127,8 +130,29 @@ def worker_pool(processes: int) -> Iterator[WorkerPool]:
     try:
         yield WorkerPool(pool, workers)
     except BaseException:
-        pool.terminate()
-        pool.join()
+        _terminate(pool)
         raise
     pool.close()
+    pool.join()
+
+
+def _terminate(pool: multiprocessing.pool.Pool) -> None:
+    """``pool.terminate()`` that cannot hang on a worker that died waiting for a task.
+
+    An idle worker holds the task queue's read lock while it waits; one that is killed there
+    (SIGTERM to the process group, the OOM killer) never releases it, and ``Pool.terminate``
+    then blocks forever acquiring it (CPython gh-96062). The pool is terminated from a helper
+    thread; if that has not finished after :data:`TERMINATE_WAIT_S` — live workers give the
+    lock up at once when the pool sends them its sentinels, so only a dead one keeps it —
+    the lock is released on the dead worker's behalf.
+    """
+    stopper = threading.Thread(target=pool.terminate, name="pool-terminate", daemon=True)
+    stopper.start()
+    stopper.join(TERMINATE_WAIT_S)
+    if stopper.is_alive():
+        lock = getattr(getattr(pool, "_inqueue", None), "_rlock", None)
+        if lock is not None:
+            with contextlib.suppress(ValueError):  # released meanwhile
+                lock.release()
+        stopper.join()
     pool.join()

@@ -1,17 +1,16 @@
 """Planner benchmark in the layout of the paper's Tables 1–2.
 
-``python benchmarks/planning.py --json`` solves, on ``kuka_lwr4`` with N = 10, every objective
-× solver (IPOPT, SQP: ``sqpmethod`` + daqp with the convexified exact Hessian, the default of
-``--solver sqp``) × payload (0, 2 kg) and reports solve seconds, iterations, function and
-gradient evaluations and each run's convergence status (``convergence``, ``all_converged``);
-``--sqp-lbfgs`` adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode
-(finite-difference gradients of the V-rep → qhull → LP pipeline, IPOPT with L-BFGS and the
-acceptable-level stop of :mod:`planners.solve.single`, ``--paper-max-iter`` iterations; both in
-``paper_faithful_settings``) and the ratio of its solve time to the exact-derivative g_E's
-(IPOPT), both measured in this run (``gE_time_ratio_both_converged`` says whether both
-converged).
-Failed solves are reported with their status, not hidden. ``--quick`` uses N = 4 and smaller
-iteration caps.
+``python benchmarks/planning.py --json`` solves, on ``kuka_lwr4`` with N = 10, every objective ×
+solver (IPOPT, SQP: ``sqpmethod`` + daqp with the convexified exact Hessian, the default of
+``--solver sqp``) × payload (0, 2 kg) and reports solve seconds, iterations, function and gradient
+evaluations and each run's convergence status (``convergence``, ``all_converged``); ``--sqp-lbfgs``
+adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode (finite-difference gradients of
+the V-rep → qhull → LP pipeline, IPOPT with L-BFGS and the acceptable-level stop of
+:mod:`rfp_sim.planners.solve.single`, ``--paper-max-iter`` iterations; both in
+``paper_faithful_settings``) and the ratio of its solve time to the exact-derivative g_E's (IPOPT),
+both measured in this run (``gE_time_ratio_both_converged`` says whether both converged). Failed
+solves are reported with their status, not hidden. ``--quick`` uses N = 4 and smaller iteration
+caps.
 
 **g_F over the direction grid** (:func:`gf_direction_grid`, run by ``--gf-grid``): the cone
 from every side 0:360:45 and from above and below, both polytope methods, both integrators,
@@ -41,10 +40,10 @@ from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from planners import OBJECTIVES, plan  # noqa: E402
 from rfp_sim.errors import PlanningFailed  # noqa: E402
 from rfp_sim.model.compose import DEFAULT_ROBOT  # noqa: E402
 from rfp_sim.model.robot import Robot  # noqa: E402
+from rfp_sim.planners import OBJECTIVES, plan  # noqa: E402
 
 #: Paper, Table 1 (Knitro, i7-6700K, no payload, interior point) [s], for reference.
 PAPER_IP_SECONDS = {"gA": 0.07, "gB": 0.08, "gC": 0.11, "gD": 150.46, "gE": 261.66,
@@ -108,8 +107,8 @@ def paper_faithful_rows(intervals: int, cap: int) -> list[dict]:
 
 def paper_faithful_settings(cap: int) -> dict:
     """How the paper-faithful rows were solved and when they count as converged."""
-    from planners.objectives.paper_baseline import FD_STEP
-    from planners.solve.single import PAPER_STOP
+    from rfp_sim.planners.objectives.paper_baseline import FD_STEP
+    from rfp_sim.planners.solve.single import PAPER_STOP
 
     return {"solver": "ipopt", "hessian": "limited-memory, history 10",
             "objective_gradient": f"forward differences, step {FD_STEP:g}, one node per call",
@@ -125,8 +124,8 @@ GF_DIRECTIONS: tuple[tuple[str, object], ...] = (
 
 def _gf_row(task: tuple) -> dict:
     """One g_F plan of the grid and its expected / reversed cone volumes."""
-    from planners.objectives.ball_rows import active_columns
     from rfp_sim.plan.margins import node_torques
+    from rfp_sim.planners.objectives.ball_rows import active_columns
     from rfp_sim.polytope import Cone, cone_volume
 
     label, direction, method, integrator, payload, intervals = task
@@ -147,7 +146,7 @@ def _gf_row(task: tuple) -> dict:
            "iterations": meta.get("iterations"), "attempts": meta.get("attempts"),
            "build_s": meta.get("build_time_s"), "objective_value": meta.get("objective_value")}
     if traj is not None:
-        from planners.cone_spec import ConeSpec
+        from rfp_sim.planners.cone_spec import ConeSpec
 
         axis = ConeSpec(**({"direction_deg": direction} if isinstance(direction, float)
                            else {"vectors": direction})).axes(1)[0]

@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from simulation import _trajectory
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot

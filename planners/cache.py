@@ -1,7 +1,7 @@
 """A best-effort on-disk cache of plans, keyed on the planning problem.
 
-:func:`cached_plan` builds the :class:`~planners.problem.PlanningProblem` that
-:func:`planners.plan` would solve and hashes all of its fields (``dataclasses.asdict``, so a
+:func:`cached_plan` builds the :class:`~rfp_sim.planners.problem.PlanningProblem` that
+:func:`rfp_sim.planners.plan` would solve and hashes all of its fields (``dataclasses.asdict``, so a
 field added to the problem is part of the key without touching this module), together with
 the composed model (its MJCF text, payload and scene parts included), the package version and
 a digest of the source of the code that computes a plan (:func:`planning_code_digest`: the
@@ -35,15 +35,15 @@ import warnings
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import planners
 import rfp_sim
-from planners.api import planning_problem
-from planners.problem import PlanningProblem
-from planners.solve import solve
+import rfp_sim.planners
 from rfp_sim import __version__
 from rfp_sim.errors import PlanningFailed, RfpSimError, RfpSimWarning
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.solve import solve
 from rfp_sim.process.files import OutputError, json_ready
 
 _warned: set[Path] = set()  # folders already reported as unusable in this process
@@ -111,13 +111,13 @@ def planning_code_roots() -> list[Path]:
     inside functions), with the packages that contain them, found by reading the sources —
     so an edit to the simulator or the applications keeps every plan, and a module the
     planners start to import joins the key by itself."""
-    bases = {package.__name__: Path(str(package.__file__)).parent.parent
-             for package in (planners, rfp_sim)}
-    todo = [f"planners.{m.name}" for m in pkgutil.walk_packages(planners.__path__)] + ["planners"]
+    base = Path(str(rfp_sim.__file__)).parent.parent
+    todo = [m.name for m in pkgutil.walk_packages(rfp_sim.planners.__path__, "rfp_sim.planners.")]
+    todo.append("rfp_sim.planners")
     seen: dict[str, Path] = {}
     while todo:
         name = todo.pop()
-        path = _module_file(name, bases)
+        path = _module_file(name, base)
         if path is None or name in seen:
             continue
         seen[name] = path
@@ -125,12 +125,12 @@ def planning_code_roots() -> list[Path]:
     return sorted(set(seen.values()))
 
 
-def _module_file(name: str, bases: dict[str, Path]) -> Path | None:
-    """The source of first-party module ``name`` (a package's ``__init__.py``), or None."""
-    top = name.split(".")[0]
-    if top not in bases:
+def _module_file(name: str, base: Path) -> Path | None:
+    """The source of ``rfp_sim`` module ``name`` below ``base`` (a package's ``__init__.py``),
+    or None for a module of another distribution."""
+    if name.split(".")[0] != "rfp_sim":
         return None
-    stem = bases[top].joinpath(*name.split("."))
+    stem = base.joinpath(*name.split("."))
     for path in (stem / "__init__.py", stem.with_suffix(".py")):
         if path.is_file():
             return path
@@ -202,7 +202,7 @@ def _remembered_failure(path: Path, robot: Robot, problem: PlanningProblem,
 
 def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
                 remember_failure: bool = False, **plan_kwargs: Any) -> Trajectory:
-    """:func:`planners.plan` ``(robot, objective, **plan_kwargs)``, reusing a cached plan.
+    """:func:`rfp_sim.planners.plan` ``(robot, objective, **plan_kwargs)``, reusing a cached plan.
 
     With ``use_cache=False`` it plans and neither reads nor writes the cache. A
     ``warm_start`` changes where the solver starts, not the problem, so a call with one

@@ -38,11 +38,11 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.problem import PlanningProblem
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.node_times import uniform_node_times
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.planners.problem import PlanningProblem
 from rfp_sim.process.interrupts import deferred_signals
 
 #: Seed of the IK (7-DoF arms) [rad]; joint 1 is replaced by the target's azimuth.

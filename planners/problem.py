@@ -1,9 +1,8 @@
 r"""What to plan: the task on the whiteboard, the bounds, the objective and the solver.
 
-This module only *describes* a problem (rockit style): :mod:`planners.transcription` turns a
-:class:`PlanningProblem` into an NLP and :mod:`planners.solve.single` solves it. Everything here is
-a
-frozen dataclass of plain numbers and names, so a problem can be stored in a trajectory's
+This module only *describes* a problem (rockit style): :mod:`rfp_sim.planners.transcription` turns a
+:class:`PlanningProblem` into an NLP and :mod:`rfp_sim.planners.solve.single` solves it. Everything
+here is a frozen dataclass of plain numbers and names, so a problem can be stored in a trajectory's
 ``meta`` and compared.
 
 Task (paper §6.2.1, docs/design.md §4): the EE point starts at :math:`p_I` and ends at
@@ -20,11 +19,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from planners.cone_spec import ConeSpec
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.scene import Whiteboard
 from rfp_sim.plan.trajectory import INTEGRATORS
+from rfp_sim.planners.cone_spec import ConeSpec
 from rfp_sim.polytope import METHODS
 
 #: Objective names: eqs. (14)–(19) of the paper plus ``gB_sym``, the corrected eq. (15).
@@ -101,29 +100,28 @@ class Task:
 class PlanningProblem:
     r"""A complete description of one trajectory optimisation (paper §6, docs/design.md §4).
 
-    ``intervals`` is the number of intervals N (M = N + 1 nodes), ``duration_s`` the horizon
-    T [s]. ``velocity_scale`` and ``torque_scale`` shrink the model's |v| and τ limits (1 = the
-    MJCF limits). ``polytope`` selects ``exact`` or ``pinv`` for g_D–g_F; ``baseline="paper"``
-    selects the paper's finite-difference derivative setup
-    (:mod:`planners.objectives.paper_baseline`, always
-    L-BFGS); ``hessian="limited-memory"`` asks for L-BFGS with the fast objectives too.
-    ``integrator`` selects the kinematic defect (``trapezoidal``, the default, whose plan is a
-    motion the simulator can track with exactly the planned torques at the nodes; ``euler``,
-    the paper's scheme). ``one_sided`` (None: on for trapezoidal plans) bounds the motion's
-    torque on both sides of each node, where a trapezoidal plan's acceleration jumps, and
-    makes g_E count both sides, so that the planned margin is the one the simulation meets;
-    g_F counts both sides only with ``one_sided=True``.
-    ``smoothing`` ε ∈ [0, 1) asks for the smoothest motion (least :math:`\sum_k h \lVert a_k
-    \rVert^2`) among the plans that keep at least 1 − ε of the objective's improvement over
-    the g_A plan of the same problem (:mod:`planners.solve.tie_break`; 0, the paper's problem, by
-    default). The ball objectives are flat in the motion of joints whose columns hardly bound
-    the ball (the LWR's wrist), so the optimiser may leave them zig-zagging from node to node.
-    ``torque_headroom`` r ∈ [0, 1) bounds every planned torque (τ_k, g(q_M) and the one-sided
-    torques) by (1 − r)(τ_min, τ_max), leaving r of each limit to the tracking controller's
-    feedback, while the objectives' residuals and margins keep the full limits (0 is the
-    paper's bound; the default :data:`TORQUE_HEADROOM`). ``range_headroom_rad`` keeps every
-    q_k that far inside the joint range [rad], where the simulated joint's limit acts (0: the
-    full range; default :data:`RANGE_HEADROOM_RAD`).
+    ``intervals`` is the number of intervals N (M = N + 1 nodes), ``duration_s`` the horizon T [s].
+    ``velocity_scale`` and ``torque_scale`` shrink the model's |v| and τ limits (1 = the MJCF
+    limits). ``polytope`` selects ``exact`` or ``pinv`` for g_D–g_F; ``baseline="paper"`` selects
+    the paper's finite-difference derivative setup
+    (:mod:`rfp_sim.planners.objectives.paper_baseline`, always L-BFGS); ``hessian="limited-memory"``
+    asks for L-BFGS with the fast objectives too. ``integrator`` selects the kinematic defect
+    (``trapezoidal``, the default, whose plan is a motion the simulator can track with exactly the
+    planned torques at the nodes; ``euler``, the paper's scheme). ``one_sided`` (None: on for
+    trapezoidal plans) bounds the motion's torque on both sides of each node, where a trapezoidal
+    plan's acceleration jumps, and makes g_E count both sides, so that the planned margin is the one
+    the simulation meets; g_F counts both sides only with ``one_sided=True``. ``smoothing`` ε ∈ [0,
+    1) asks for the smoothest motion (least :math:`\sum_k h \lVert a_k \rVert^2`) among the plans
+    that keep at least 1 − ε of the objective's improvement over the g_A plan of the same problem
+    (:mod:`rfp_sim.planners.solve.tie_break`; 0, the paper's problem, by default). The ball
+    objectives are flat in the motion of joints whose columns hardly bound the ball (the LWR's
+    wrist), so the optimiser may leave them zig-zagging from node to node. ``torque_headroom`` r ∈
+    [0, 1) bounds every planned torque (τ_k, g(q_M) and the one-sided torques) by (1 − r)(τ_min,
+    τ_max), leaving r of each limit to the tracking controller's feedback, while the objectives'
+    residuals and margins keep the full limits (0 is the paper's bound; the default
+    :data:`TORQUE_HEADROOM`). ``range_headroom_rad`` keeps every q_k that far inside the joint range
+    [rad], where the simulated joint's limit acts (0: the full range; default
+    :data:`RANGE_HEADROOM_RAD`).
     """
 
     robot: str = DEFAULT_ROBOT

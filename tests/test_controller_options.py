@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from controllers import default_controller
 from rfp_sim.cli import build_parser
 from rfp_sim.cli import main as cli_main
+from rfp_sim.controllers import default_controller
 
 PLAN = Path(__file__).parent / "data" / "sim_reference_ge.npz"
 OPTIONS = ("--bandwidth", "--damping", "--no-integral")

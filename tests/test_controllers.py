@@ -7,7 +7,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers import ComputedTorque, FeedforwardPD, PDGains, TorqueSaturation, design_gains
+from rfp_sim.controllers import (
+    ComputedTorque,
+    FeedforwardPD,
+    PDGains,
+    TorqueSaturation,
+    design_gains,
+)
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Reference
@@ -67,7 +73,7 @@ def test_designing_default_gains_leaves_python_control_unimported():
     import subprocess
     import sys
 
-    code = ("import sys; from controllers import design_gains; design_gains(50.0, 1.0, 7, "
+    code = ("import sys; from rfp_sim.controllers import design_gains; design_gains(50.0, 1.0, 7, "
             "integral=True); design_gains(50.0, 0.7, 7); print('control' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers import default_controller
 from rfp_sim.cli.demo_verdict import headline, separating_range, simulated_onset
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse, resolve_direction
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.prediction import ONSET_RTOL, OnsetPrediction

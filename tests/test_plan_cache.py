@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
-import planners.cache as cache
+import rfp_sim.planners.cache as cache
 from rfp_sim.errors import RfpSimWarning
 from rfp_sim.plan.meta import PlanMeta
 
@@ -147,8 +147,8 @@ def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
     """The key holds a digest of the planning code's sources: editing a .py file's code
     changes the digest (other files, comments and docstrings do not), and a changed digest
     changes the key."""
-    import planners.cache as cache
-    from planners.api import planning_problem
+    import rfp_sim.planners.cache as cache
+    from rfp_sim.planners.api import planning_problem
 
     package = tmp_path / "pkg"
     (package / "sub").mkdir(parents=True)
@@ -174,10 +174,10 @@ def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications(tmp
     import subprocess
     import sys
 
-    import planners.cache as cache
+    import rfp_sim.planners.cache as cache
 
-    script = ("import importlib, pkgutil, sys, planners\n"
-              "for m in pkgutil.walk_packages(planners.__path__, 'planners.'):\n"
+    script = ("import importlib, pkgutil, sys, rfp_sim.planners as planners\n"
+              "for m in pkgutil.walk_packages(planners.__path__, 'rfp_sim.planners.'):\n"
               "    importlib.import_module(m.name)\n"
               "print('\\n'.join(getattr(sys.modules[n], '__file__', '') or '' for n in "
               "sorted(sys.modules) if n == 'rfp_sim' or n.startswith('rfp_sim.')))\n")

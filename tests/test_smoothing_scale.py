@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from helpers.objective_values import objective_value
 
-from planners import plan
-from planners.problem import PlanningProblem, ProblemError
 from rfp_sim.plan.tracked import PLAN_SMOOTHING
+from rfp_sim.planners import plan
+from rfp_sim.planners.problem import PlanningProblem, ProblemError
 
 #: (objective, N): g_F at a coarser grid (its volumes are the slow part of the suite).
 CASES = [("gA", 6), ("gB", 6), ("gB_sym", 6), ("gC", 6), ("gD", 6), ("gE", 6), ("gF", 4)]

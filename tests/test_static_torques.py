@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
-from controllers import ComputedTorque, design_gains
 from rfp_sim.cli import main
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse, resolve_direction
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.static_torques import static_torques, torque_ratio

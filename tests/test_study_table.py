@@ -23,7 +23,7 @@ from helpers.trajectories import Q_START, hold, min_jerk
 from PIL import Image
 from scipy.stats import binomtest
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import simulate

@@ -1,6 +1,6 @@
 """``rfp-sim demo``: plan g_A and g_E on the default arm, push both with the paper's impulse.
 
-Plans (or reuses the plans in the plan cache, :mod:`planners.cache`) torque minimisation g_A
+Plans (or reuses the plans in the plan cache, :mod:`rfp_sim.planners.cache`) torque minimisation g_A
 and the residual-force-polytope ball g_E (N = 10, T = 1 s) on ``kuka_lwr4``, tracks each in
 MuJoCo under the 350 N impulse of §7.3, writes ``demo.rrd`` (both runs side by side) and prints
 the two runs' summaries next to each other with each run's verdict, then the headline
@@ -62,12 +62,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from planners.tracking import tracking_plan
     from rfp_sim.cli.demo_verdict import headline, simulated_onset
     from rfp_sim.disturbance.profiles import Impulse, resolve_direction
     from rfp_sim.experiment.outputs import Run, write_outputs
     from rfp_sim.model.robot import Robot
     from rfp_sim.options.scenario import recording_options
+    from rfp_sim.planners.tracking import tracking_plan
     from rfp_sim.sim.verdict import judge
 
     check_outputs({"--rrd": args.rrd, "--metrics": args.metrics}, {"--robot": args.robot})
@@ -120,7 +120,7 @@ def _direction(args: argparse.Namespace, robot: Robot,
 def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
           peak_n: float) -> SimLog:
     """Track ``traj`` with the default controller under the impulse along ``direction``."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.disturbance.profiles import Impulse
     from rfp_sim.sim import SimConfig, simulate
 
@@ -133,7 +133,7 @@ def _margins(robot: Robot, plans: dict[str, Trajectory],
     """Each plan's static prediction of its onset under the impulse along ``u``: the exact
     directional margin over the push at the reference [N] (:mod:`rfp_sim.prediction`), with
     its validity flag."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.disturbance.profiles import Impulse
     from rfp_sim.prediction import ImpulsePush, predict_onset
 

@@ -17,7 +17,12 @@ import sys
 
 import numpy as np
 
-from planners.problem import (
+from rfp_sim.cli import cone_options
+from rfp_sim.errors import PlanningFailed, RfpSimError
+from rfp_sim.model.compose import DEFAULT_ROBOT
+from rfp_sim.model.scene import Whiteboard
+from rfp_sim.options import argtypes
+from rfp_sim.planners.problem import (
     DEFAULT_END_ST_M,
     DEFAULT_START_ST_M,
     HESSIANS,
@@ -27,11 +32,6 @@ from planners.problem import (
     SOLVERS,
     TORQUE_HEADROOM,
 )
-from rfp_sim.cli import cone_options
-from rfp_sim.errors import PlanningFailed, RfpSimError
-from rfp_sim.model.compose import DEFAULT_ROBOT
-from rfp_sim.model.scene import Whiteboard
-from rfp_sim.options import argtypes
 from rfp_sim.polytope import METHODS
 from rfp_sim.process.files import check_outputs
 
@@ -149,8 +149,8 @@ def _board(args: argparse.Namespace) -> Whiteboard | bool:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from planners import plan
     from rfp_sim.model.robot import Robot
+    from rfp_sim.planners import plan
 
     check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot,
                                         "--direction-file": args.direction_file})

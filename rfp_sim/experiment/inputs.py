@@ -6,8 +6,7 @@ from __future__ import annotations
 import argparse
 import warnings
 
-from controllers import ComputedTorque, default_controller
-from planners.tracking import tracking_plan
+from rfp_sim.controllers import ComputedTorque, default_controller
 from rfp_sim.errors import ModelError, RfpSimWarning, TrajectoryError
 from rfp_sim.model.compose import DEFAULT_ROBOT, resolve_model_path
 from rfp_sim.model.robot import Robot
@@ -16,6 +15,7 @@ from rfp_sim.plan.limits import limit_violations
 from rfp_sim.plan.plant import robot_for_plan
 from rfp_sim.plan.tracked import DEFAULT_OBJECTIVE
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.planners.tracking import tracking_plan
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, Trajectory]:

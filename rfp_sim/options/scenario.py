@@ -48,7 +48,7 @@ def add_common_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-cache", action="store_true", help="plan again even if cached")
 
 
-#: Defaults of :func:`add_controller_options`: :func:`controllers.default_controller`'s
+#: Defaults of :func:`add_controller_options`: :func:`rfp_sim.controllers.default_controller`'s
 #: (written here so that the command line builds its parsers before NumPy loads).
 DEFAULT_BANDWIDTH_RAD_S = 50.0
 DEFAULT_DAMPING = 1.0
@@ -56,7 +56,7 @@ DEFAULT_DAMPING = 1.0
 
 def add_controller_options(p: argparse.ArgumentParser) -> None:
     """``--bandwidth``, ``--damping``, ``--no-integral``: the computed-torque controller of
-    :func:`controllers.default_controller` (error poles at −ω with damping ζ, ∫e unless
+    :func:`rfp_sim.controllers.default_controller` (error poles at −ω with damping ζ, ∫e unless
     ``--no-integral``), the same for every command that tracks a plan."""
     p.add_argument("--bandwidth", type=argtypes.positive, default=DEFAULT_BANDWIDTH_RAD_S,
                    metavar="RAD_S",
@@ -101,8 +101,8 @@ def direction_arg(args: argparse.Namespace) -> float | list[float]:
 
 def build_parser(scenario: ModuleType, parser: argparse.ArgumentParser | None = None
                  ) -> argparse.ArgumentParser:
-    """The parser of ``python -m scenarios.<name>`` (or ``parser``, filled in)."""
-    p = parser or argtypes.Parser(prog=f"python -m scenarios.{scenario.NAME}",
+    """The parser of ``python -m rfp_sim.scenarios.<name>`` (or ``parser``, filled in)."""
+    p = parser or argtypes.Parser(prog=f"python -m rfp_sim.scenarios.{scenario.NAME}",
                                   description=scenario.HELP)
     add_common_options(p)
     scenario.add_options(p)

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.demo_push import demo_push, static_directional_margins

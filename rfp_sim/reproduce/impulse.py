@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import cached_robot

@@ -46,7 +46,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.directions import force_direction_from_angle
 from rfp_sim.model.robot import Robot, cached_robot
 from rfp_sim.plan.trajectory import Trajectory

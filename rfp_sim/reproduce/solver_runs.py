@@ -23,11 +23,11 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import NamedTuple
 
-from planners.api import planning_problem
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.meta import HistoryMeta, PlanMeta
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.planners.api import planning_problem
 from rfp_sim.reproduce import solve_timing
 from rfp_sim.reproduce.pipelines import FD_OBJECTIVES, Pipeline, pipeline_plan
 from rfp_sim.reproduce.plans import Settings

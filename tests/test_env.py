@@ -227,3 +227,18 @@ def test_a_plan_file_brings_its_own_robot(tmp_path, robot_of):
         DisturbanceEnv(trajectory=str(path), robot="kuka_lwr4")
     spec = make_spec(trajectories=[path], disturbance="none")
     assert spec.trajectories[0].trajectory.meta.model_sha256 == variant.sha256
+
+
+def test_a_users_modules_named_like_ours_do_not_shadow_the_package(tmp_path):
+    """The package installs nothing top-level but ``rfp_sim``: a script folder with its own
+    ``scenarios.py``, ``planners.py``, ``controllers.py`` and ``mjcf.py`` still makes and steps
+    the environment (run from that folder, which Python puts first on sys.path)."""
+    for name in ("scenarios", "planners", "controllers", "mjcf"):
+        (tmp_path / f"{name}.py").write_text("raise ImportError('the user\\'s own module')\n")
+    plan = Path(__file__).parent / "data" / "sim_reference_ge.npz"
+    code = ("import gymnasium as gym, rfp_sim\n"
+            f"env = gym.make('rfp_sim/Disturbance-v0', trajectory={str(plan)!r})\n"
+            "env.reset(seed=0); env.step(env.action_space.sample()); print('ok')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=300)
+    assert done.stdout.strip() == "ok", done.stderr

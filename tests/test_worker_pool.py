@@ -128,7 +128,7 @@ _KILLED_IDLE = textwrap.dedent("""
     try:
         with worker_pool(1) as pool:
             assert pool.map(abs, [-1]) == [1]
-            time.sleep(0.3)  # the idle worker now waits for a task, holding the queue's lock
+            time.sleep(0.3)  # the worker is idle, waiting for its next task
             os.kill(pool.workers[0].pid, signal.SIGKILL)
             time.sleep(0.3)
             raise RuntimeError("stop")
@@ -138,8 +138,8 @@ _KILLED_IDLE = textwrap.dedent("""
 
 
 def test_a_pool_whose_idle_worker_was_killed_still_stops():
-    """A worker killed while it waits for a task keeps the task queue's lock; stopping the pool
-    must not wait for it forever (it did: CPython's Pool.terminate acquires that lock)."""
+    """A worker killed while it waits for a task: stopping the pool must not wait for it
+    (multiprocessing.Pool's terminate did, forever, on the task queue's lock it kept)."""
     done = subprocess.run([sys.executable, "-c", _KILLED_IDLE], capture_output=True, text=True,
                           timeout=60, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr

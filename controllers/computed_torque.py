@@ -11,15 +11,19 @@ perfect model the error obeys :math:`\ddot e + K_d \dot e + K_p e = 0`; gains fr
 anti-windup: under saturation the integral keeps growing, which is what a test of "can the
 robot hold this force" wants to see).
 
-Hot path (every control step): the errors (e, ė, Σe) live in one preallocated (3n,) buffer,
-with the rectangle rule :math:`\int e\,dt = \Delta t \sum_j e_j` folded into the gains, and
-the feedback is one product with the stacked gains
-:math:`[\mathrm{diag}\,K_p \;\; \mathrm{diag}\,K_d \;\; \mathrm{diag}\,K_i \Delta t]`
-(n, 3n): a command is five small numpy calls and one RNEA — the same sum as above up to the
-order of the floating-point operations.
+Hot path (every control step): the rectangle rule :math:`\int e\,dt = \Delta t \sum_j e_j`
+is folded into the integral gain, and the feedback
+:math:`a_{cmd} = ((K_p e + K_d \dot e) + (K_i \Delta t) \sum_j e_j) + a_{ref}` is evaluated
+element by element, in that order, by :func:`feedback_acceleration` — for one arm (n,) in
+:meth:`ComputedTorque.command` and for K arms (K, n) at once in :class:`ComputedTorqueArms`,
+the closed loop's batched form (:mod:`rfp_sim.sim.batch`). Elementwise operations round each
+entry the same way whatever the array's shape, so an arm stepped alone and the same arm
+stepped among K others get the same bits; only the RNEA stays one call per arm.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -27,7 +31,25 @@ import pinocchio as pin
 from controllers.base import TorqueController
 from controllers.gains import PDGains
 from controllers.saturation import TorqueSaturation
+from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
+
+
+def feedback_acceleration(gains: tuple[np.ndarray, np.ndarray, np.ndarray | None],
+                          e: np.ndarray, e_dot: np.ndarray, error_sum: np.ndarray,
+                          a_ref: np.ndarray, out: np.ndarray, scratch: np.ndarray) -> np.ndarray:
+    r"""a_cmd = ((K_p e + K_d ė) + (K_i Δt) Σe) + a_ref [rad/s²] into ``out``, element by element.
+
+    ``gains`` is (K_p [1/s²], K_d [1/s], K_i Δt [1/s²] or None); every array has the same
+    shape, (n,) or (K, n) (or broadcasts to it); ``scratch`` is a buffer of that shape.
+    """
+    kp, kd, ki_dt = gains
+    np.multiply(kp, e, out=out)
+    out += np.multiply(kd, e_dot, out=scratch)
+    if ki_dt is not None:
+        out += np.multiply(ki_dt, error_sum, out=scratch)
+    out += a_ref
+    return out
 
 
 class ComputedTorque(TorqueController):
@@ -39,11 +61,9 @@ class ComputedTorque(TorqueController):
         self.model = model
         self.gains = gains.checked(model.nq, model.name)
         n = model.nq
-        self._errors = np.zeros(3 * n)  # (3n,): e [rad], ė [rad/s], Σe over control steps [rad]
-        self._e, self._e_dot, self._error_sum = (self._errors[i * n:(i + 1) * n]
-                                                 for i in range(3))
-        self._gain_matrix = np.zeros((n, 3 * n))  # (n, 3n), set with the period in reset()
-        self._integrating = self.gains.ki is not None
+        self._e, self._e_dot = np.zeros(n), np.zeros(n)  # [rad], [rad/s]
+        self._error_sum = np.zeros(n)  # Σe over control steps [rad]
+        self._a_cmd, self._scratch = np.zeros(n), np.zeros(n)
         self._pin_model = model.pin_model
         self._pin_data = model.pin_model.createData()  # own workspace: model.pin_data stays free
         self.reset(self.control_period_s)
@@ -54,22 +74,92 @@ class ComputedTorque(TorqueController):
         acceleration, which :mod:`rfp_sim.prediction`'s linear model of the loop reads."""
         return self.gains
 
+    def feedback_gains(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(K_p [1/s²], K_d [1/s], K_i Δt [1/s²] or None), each (n,), at the control period
+        of the last :meth:`reset`: the gains :func:`feedback_acceleration` takes."""
+        kp, kd, ki = self.gains
+        return kp, kd, None if ki is None else ki * self.control_period_s
+
+    @classmethod
+    def batched(cls, controllers: Sequence[ComputedTorque]) -> ComputedTorqueArms:
+        """The law of K arms' controllers evaluated at once (:class:`ComputedTorqueArms`)."""
+        return ComputedTorqueArms(controllers)
+
     def command(self, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
                 a_ref: np.ndarray) -> np.ndarray:
-        e = self._e
-        np.subtract(q_ref, q, e)  # (n,) [rad]
-        np.subtract(v_ref, v, self._e_dot)  # (n,) [rad/s]
-        if self._integrating:
-            np.add(self._error_sum, e, self._error_sum)  # Δt Σe = ∫e dt
-        a_cmd = np.dot(self._gain_matrix, self._errors)  # (n,) [rad/s²] K_p e + K_d ė + K_i ∫e
-        a_cmd += a_ref
+        e = np.subtract(q_ref, q, out=self._e)  # (n,) [rad]
+        e_dot = np.subtract(v_ref, v, out=self._e_dot)  # (n,) [rad/s]
+        if self._gains[2] is not None:
+            np.add(self._error_sum, e, out=self._error_sum)  # Δt Σe = ∫e dt
+        a_cmd = feedback_acceleration(self._gains, e, e_dot, self._error_sum, a_ref,
+                                      self._a_cmd, self._scratch)  # (n,) [rad/s²]
         return pin.rnea(self._pin_model, self._pin_data, q, v, a_cmd)  # a new array each call
 
     def reset(self, control_period_s: float = 1e-3) -> None:
         super().reset(control_period_s)
-        self._errors[:] = 0.0
-        kp, kd, ki = self.gains
-        n = kp.shape[0]
-        self._gain_matrix[:, :n] = np.diag(kp)
-        self._gain_matrix[:, n:2 * n] = np.diag(kd)
-        self._gain_matrix[:, 2 * n:] = 0.0 if ki is None else np.diag(ki * self.control_period_s)
+        self._error_sum[:] = 0.0
+        self._gains = self.feedback_gains()
+
+
+class ComputedTorqueArms:
+    """K :class:`ComputedTorque` laws as one: gains and error sums (K, n), one RNEA per arm.
+
+    Arm i uses controller i's model, gains and control period (each arm gets its own Pinocchio
+    workspace, so one controller may serve several arms). The closed loop calls
+    :meth:`reset` for an arm after ``controllers[i].reset(period)`` and :meth:`command` at
+    each control step (:class:`rfp_sim.sim.controller.ArmControllers`). The errors [e, ė]
+    (K, 2, n) come from one subtraction of the stacked state from the stacked reference and
+    meet the stacked gains [K_p, K_d] in one product; the sums are
+    :func:`feedback_acceleration`'s, in its order.
+    """
+
+    def __init__(self, controllers: Sequence[ComputedTorque]) -> None:
+        if not controllers or not all(isinstance(c, ComputedTorque) for c in controllers):
+            raise RfpSimError("ComputedTorqueArms needs one ComputedTorque per arm")
+        n = controllers[0].model.nq
+        if any(c.model.nq != n for c in controllers):
+            raise RfpSimError("the arms' controllers must all have the same number of joints")
+        self.controllers = tuple(controllers)
+        k = len(controllers)
+        self._integrating = any(c.gains.ki is not None for c in controllers)
+        self._gains = np.zeros((k, 2, n))  # [K_p, K_d] per arm
+        self._ki_dt = np.zeros((k, n))
+        self._errors, self._products = np.zeros((k, 2, n)), np.zeros((k, 2, n))
+        self._error_sum = np.zeros((k, n))
+        self._a_cmd, self._scratch = np.zeros((k, n)), np.zeros((k, n))
+        self._e, self._kp_e, self._kd_e_dot = self._errors[:, 0], self._products[:, 0], \
+            self._products[:, 1]  # (K, n) views
+        self._pin = [(c._pin_model, c._pin_model.createData()) for c in controllers]
+        self._rows = [self._a_cmd[i] for i in range(k)]  # (n,) views, one per arm
+        for i in range(k):
+            self.reset(i)
+
+    def reset(self, arm: int) -> None:
+        """Take arm ``arm``'s gains at its controller's current period; clear its Σe."""
+        kp, kd, ki_dt = self.controllers[arm].feedback_gains()
+        self._gains[arm, 0], self._gains[arm, 1] = kp, kd
+        self._ki_dt[arm] = 0.0 if ki_dt is None else ki_dt
+        self._error_sum[arm] = 0.0
+
+    def command(self, arms: Sequence[int], state: np.ndarray, reference: np.ndarray,
+                out: np.ndarray) -> None:
+        """τ_cmd [N·m] of ``arms`` into their rows of ``out`` (K, n), from ``state`` (K, 2, n)
+        = [q, v] and ``reference`` (K, 3, n) = [q_ref, v_ref, a_ref]; the other rows of
+        ``out`` and their Σe are left as they are."""
+        errors = np.subtract(reference[:, :2], state, out=self._errors)  # (K, 2, n) [e, ė]
+        e, a_cmd, error_sum = self._e, self._a_cmd, self._error_sum
+        if self._integrating:
+            if len(arms) == e.shape[0]:
+                error_sum += e
+            else:
+                error_sum[arms] += e[arms]
+        np.multiply(self._gains, errors, out=self._products)  # (K, 2, n) [K_p e, K_d ė]
+        np.add(self._kp_e, self._kd_e_dot, out=a_cmd)
+        if self._integrating:
+            a_cmd += np.multiply(self._ki_dt, error_sum, out=self._scratch)
+        a_cmd += reference[:, 2]
+        rnea, pins, rows = pin.rnea, self._pin, self._rows
+        for i in arms:
+            model, data = pins[i]
+            q, v = state[i]
+            out[i] = rnea(model, data, q, v, rows[i])

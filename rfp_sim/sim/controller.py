@@ -8,10 +8,16 @@ step the loop calls :meth:`Controller.command` for the unsaturated τ_cmd [N·m]
 with the controller's :attr:`Controller.saturation` limits (a command exactly on a limit is not
 saturated: the actuator delivers it). :class:`ControlOutput` is the triple one control step
 yields.
+
+K arms stepped in lock-step (:mod:`rfp_sim.sim.batch`) evaluate their laws at once through
+:class:`ArmControllers`: a controller class that offers ``batched(controllers)`` returns one
+(for example :class:`controllers.ComputedTorque`, whose arithmetic runs on (K, n) arrays);
+any other controller is called arm by arm (:mod:`rfp_sim.sim.arm_controllers`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -52,4 +58,21 @@ class Controller(Protocol):
     def reset(self, control_period_s: float = 1e-3) -> None:
         """Forget internal state (integrators, filters) before a run; ``command`` will then be
         called every ``control_period_s`` [s]."""
+        ...
+
+
+class ArmControllers(Protocol):
+    """The control laws of K arms evaluated together; rows are arms, n joints each."""
+
+    def reset(self, arm: int) -> None:
+        """Arm ``arm`` starts a run: its controller was just reset (with the control period);
+        take its gains and clear its internal state."""
+        ...
+
+    def command(self, arms: Sequence[int], state: np.ndarray, reference: np.ndarray,
+                out: np.ndarray) -> None:
+        """Unsaturated τ_cmd [N·m] of ``arms`` into their rows of ``out`` (K, n), from
+        ``state`` (K, 2, n) = [q [rad], v [rad/s]] and ``reference`` (K, 3, n) = [q_ref,
+        v_ref, a_ref]; other rows are left alone (their entries may be stale or non-finite
+        and must not be used)."""
         ...

@@ -41,30 +41,28 @@ The log's ``v_ref`` is the reference at t_k. ``SimConfig.integrator_consistent_r
 False turns the shift off. The reference is the trajectory's sampler
 (:meth:`rfp_sim.plan.trajectory.Trajectory.sample`: cubic Hermite for an explicit-Euler plan,
 constant acceleration per interval for a trapezoidal one).
+
+The stepping itself is :class:`~rfp_sim.sim.batch.BatchLoop`'s, K closed loops in lock-step
+with (K, ·) arrays; :class:`ClosedLoop` is its one-arm case, so one arm and a batch run the
+same code.
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
 from rfp_sim.disturbance.profiles import Disturbance
-from rfp_sim.errors import SimulationError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
+from rfp_sim.sim.batch import Arm, BatchLoop, DisturbanceDraw
 from rfp_sim.sim.buffers import RunBuffers
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import Controller
-from rfp_sim.sim.divergence import DivergenceMonitor
-from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHooks
-from rfp_sim.sim.initial_state import checked_q0, checked_v0
 from rfp_sim.sim.log import SimLog
 
-#: Draws one episode's scripted disturbance from a seeded generator.
-DisturbanceDraw = Callable[[np.random.Generator], Disturbance | None]
+__all__ = ["ClosedLoop", "DisturbanceDraw"]
 
 
 class ClosedLoop:
@@ -73,7 +71,8 @@ class ClosedLoop:
     ``disturbance`` is the scripted force on the EE (a function of time since the start), or
     a ``draw(rng) -> Disturbance`` that :meth:`reset` calls with a generator seeded by its
     ``seed`` (random pushes drawn per episode); :attr:`scripted` is the episode's disturbance.
-    :meth:`reset` must be called before :meth:`step`.
+    :meth:`reset` must be called before :meth:`step`. A view of a one-arm
+    :class:`~rfp_sim.sim.batch.BatchLoop` (:attr:`batch`).
     """
 
     def __init__(self, robot: Robot, trajectory: Trajectory, controller: Controller,
@@ -81,59 +80,50 @@ class ClosedLoop:
                  disturbance: Disturbance | DisturbanceDraw | None = None,
                  hooks: StepHooks | None = None) -> None:
         self.robot, self.trajectory, self.controller = robot, trajectory, controller
-        self.config = config or SimConfig()
         self.disturbance = disturbance
-        self.scripted: Disturbance | None = disturbance if isinstance(disturbance, Disturbance) \
-            else None
         self.hooks = hooks or StepHooks()
-        trajectory.check_robot(robot)
-        model = robot.mj_model
-        if abs(model.opt.timestep - self.config.dt_s) > 1e-15:
-            model = mujoco.MjModel.from_xml_string(robot.composed.xml)  # private copy, new dt
-            model.opt.timestep = self.config.dt_s
-        self.model = model
-        self.steps_planned = self.config.num_steps(trajectory.duration)
-        v_max, cfg = robot.limits.v_max, self.config
+        self.batch = BatchLoop([Arm(robot, trajectory, controller, disturbance, self.hooks)],
+                               config)
+        self.config = self.batch.config
+        self.model: mujoco.MjModel = self.batch.models[0]
+        self.data: mujoco.MjData = self.batch.datas[0]
+        self.steps_planned = int(self.batch.steps_planned[0])
         #: (n,) [rad/s]: a joint faster than this ends the run (diverged or thrown off)
-        self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
-                                          cfg.runaway_speed_rad_s)
-        self.data = mujoco.MjData(model)
-        self._buffers: RunBuffers | None = None
+        self.speed_bound_rad_s: np.ndarray = self.batch.speed_bound_rad_s[0]
 
     # ------------------------------------------------------------------ state
     @property
+    def scripted(self) -> Disturbance | None:
+        """The episode's scripted disturbance (drawn at :meth:`reset` for a ``draw``)."""
+        return self.batch.scripted[0]
+
+    @property
     def k(self) -> int:
         """Physics steps completed since :meth:`reset`."""
-        return self._run.k
+        return self.current().k
 
     @property
     def done(self) -> bool:
         """True once the run reached ``steps_planned``, diverged or was thrown off its path."""
-        run = self._run
+        run = self.current()
         return run.stopped or run.k >= self.steps_planned
 
     @property
     def diverged(self) -> bool:
-        return self._run.diverged
+        return self.current().diverged
 
     @property
     def divergence_reason(self) -> str:
-        return self._run.reason
+        return self.current().reason
 
     @property
     def thrown_off(self) -> bool:
         """The arm was thrown off its path (a physical runaway, not an error)."""
-        return bool(self._run.thrown_off)
-
-    @property
-    def _run(self) -> RunBuffers:
-        if self._buffers is None:
-            raise SimulationError("ClosedLoop.reset() must be called before stepping")
-        return self._buffers
+        return bool(self.current().thrown_off)
 
     def current(self) -> RunBuffers:
         """The run's buffers; row ``k`` is the current state (valid unless diverged)."""
-        return self._run
+        return self.batch.run(0)
 
     # ------------------------------------------------------------------ run
     def reset(self, seed: int | None = None, q0: np.ndarray | None = None,
@@ -143,26 +133,7 @@ class ClosedLoop:
         ``seed`` seeds the generator a disturbance ``draw`` gets (None: fresh entropy); the
         loop itself is deterministic, so a fixed disturbance ignores it.
         """
-        q_start = self.trajectory.q[0] if q0 is None else checked_q0(self.robot, q0)
-        v_start = self.trajectory.v[0] if v0 is None else checked_v0(self.robot, v0)
-        if self.disturbance is not None and not isinstance(self.disturbance, Disturbance):
-            self.scripted = self.disturbance(np.random.default_rng(seed))
-        cfg, traj, steps = self.config, self.trajectory, self.steps_planned
-        dt = cfg.dt_s
-        t = traj.t[0] + dt * np.arange(steps + 1)  # (K + 1,): row K is the state after the run
-        f_ext = np.zeros((steps + 1, 3)) if self.scripted is None else \
-            np.asarray(self.scripted.force_world(t - traj.t[0]), dtype=float)
-        if f_ext.shape != (steps + 1, 3) or not np.all(np.isfinite(f_ext)):
-            raise SimulationError(f"disturbance must give finite (K, 3) forces, got {f_ext.shape}")
-        model, data, robot = self.model, self.data, self.robot
-        mujoco.mj_resetData(model, data)
-        data.qpos[:] = q_start
-        data.qvel[:] = v_start
-        self.controller.reset(dt * cfg.control_every)
-        self._monitor = DivergenceMonitor(data, self.speed_bound_rad_s)
-        self._buffers = RunBuffers.allocate(robot, model, data, traj, t, f_ext, cfg,
-                                            self.controller.saturation)
-        self.step(steps=0)  # step 1 of the initial state
+        self.batch.reset_arm(0, seed, q0, v0)
 
     def step(self, extra_force: np.ndarray | None = None, extra_torque: np.ndarray | None = None,
              steps: int = 1) -> int:
@@ -173,104 +144,10 @@ class ClosedLoop:
         ``extra_torque`` (n,) [N·m] is added to the controller's command before saturation at
         each control step among them (and is part of the logged τ_cmd).
         """
-        run = self._run
-        k0 = run.k
-        k1 = min(k0 + max(int(steps), 0), self.steps_planned)
-        if run.stopped:
-            return 0
-        if extra_force is not None and k1 > k0:
-            run.f_ext[k0:k1] += np.asarray(extra_force, dtype=float)
-        push_steps = np.any(run.f_ext[k0:k1] != 0.0, axis=1).tolist()
-        residual = None if extra_torque is None else np.asarray(extra_torque, dtype=float)
-        model, data, every = self.model, self.data, self.config.control_every
-        check_every, dt, act, last = self.config.check_every, self.config.dt_s, run.act, \
-            self.steps_planned - 1
-        # hot loop: live MjData views, bound functions, Python lists for per-step flags
-        qpos, qvel, qfrc_bias, site_pos = data.qpos, data.qvel, data.qfrc_bias, run.site_pos
-        qfrc, ctrl, zero3, site = data.qfrc_applied, data.ctrl, run.zero3, run.site
-        step1, step2, jac_site, mul_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite, \
-            mujoco.mj_mulM
-        apply_ft, maximum, minimum = mujoco.mj_applyFT, np.maximum, np.minimum
-        command = self.controller.command
-        tau_lo, tau_hi = run.tau_lo, run.tau_hi
-        before, after = tuple(self.hooks.before_step), tuple(self.hooks.after_step)
-        q_log, v_log, q_ref, v_ctrl, a_ref = run.q, run.v, run.q_ref, run.v_ctrl, run.a_ref
-        tau_cmd, f_ext, clipped, clock = run.tau_cmd, run.f_ext, run.clipped, run.clock
-        jac, m_a, bias, ee = run.jac, run.m_a, run.bias, run.ee
-        direct_ctrl, body, monitor, with_margins = run.direct_ctrl, run.body, self._monitor, \
-            run.with_margins
-        tau, pushed_last, observed = run.tau, run.pushed_last, run.observed
-        for k in range(k0, k1 + 1):
-            if k != observed:  # step 1 of the state at t_k
-                step1(model, data)
-                clock[k] = data.time
-                q_log[k] = qpos
-                v_log[k] = qvel
-                if with_margins:
-                    jac_site(model, data, jac[k], None, site)
-                    mul_m(model, data, m_a[k], a_ref[k])
-                    bias[k] = qfrc_bias
-                ee[k] = site_pos
-            if k == k1:
-                break
-            if k % every == 0:
-                tau = command(q_log[k], v_log[k], q_ref[k], v_ctrl[k], a_ref[k])
-                if residual is not None:
-                    tau = tau + residual
-                if direct_ctrl:  # clip straight into ctrl
-                    minimum(maximum(tau, tau_lo, out=ctrl), tau_hi, out=ctrl)
-                else:
-                    ctrl[act] = minimum(maximum(tau, tau_lo, out=clipped), tau_hi,
-                                        out=clipped) / run.gear
-            tau_cmd[k] = tau
-            if push_steps[k - k0]:
-                qfrc.fill(0.0)
-                apply_ft(model, data, f_ext[k], zero3, site_pos, body, qfrc)
-                pushed_last = True
-            elif pushed_last:
-                qfrc.fill(0.0)
-                pushed_last = False
-            for hook in before:
-                hook(k, data)
-            step2(model, data)
-            for hook in after:
-                hook(k, data)
-            if (k + 1) % check_every == 0 or k == last:
-                start = k + 1 - ((k % check_every) + 1)
-                if monitor.unstable():  # MuJoCo reset the data: its clock jumped back
-                    jumped = np.flatnonzero(
-                        np.abs(clock[start:k + 1] - dt * np.arange(start, k + 1)) > 0.5 * dt)
-                    run.k = start + int(jumped[0]) if jumped.size else k + 1
-                    run.reason = monitor.warning() or "MuJoCo instability warning"
-                    return run.k - k0
-                bad = monitor.runaway(v_log[start:k + 1])
-                if bad is not None:
-                    self._runaway(start + bad[0], bad[1])
-                    return run.k - k0
-        run.k, run.tau, run.pushed_last, run.observed = k1, tau, pushed_last, k1
-        return k1 - k0
-
-    def _runaway(self, row: int, reason: str) -> None:
-        """End the run at ``row``, whose speed is non-finite or beyond the bound: diverged,
-        or thrown off its path if the energy balance holds (module docstring)."""
-        run = self._run
-        finite = bool(np.all(np.isfinite(run.v[row])) and np.all(np.isfinite(run.q[row])))
-        run.k = row + (1 if finite else 0)
-        if not finite:
-            run.reason = reason
-            return
-        rows = slice(0, row + 1)
-        balance = energy_balance(self.model, run.site, run.q[rows], run.v[rows],
-                                 np.clip(run.tau_cmd[rows], run.tau_lo, run.tau_hi),
-                                 run.f_ext[rows], self.config.dt_s)
-        if balance.numerical:
-            run.reason = (f"{reason}, with {balance.created_j:.3g} J of energy that neither the "
-                          f"initial state, the motors nor the push supplied (energy scale "
-                          f"{balance.scale_j:.3g} J)")
-        else:
-            run.thrown_off = (f"{reason}; its energy is accounted for (the motors and the push "
-                              f"supplied {balance.supplied_j:.3g} J)")
+        force = None if extra_force is None else np.asarray(extra_force, dtype=float)[None]
+        torque = None if extra_torque is None else np.asarray(extra_torque, dtype=float)[None]
+        return int(self.batch.step(steps, force, torque)[0])
 
     def log(self) -> SimLog:
         """The :class:`SimLog` of the steps completed so far."""
-        return self._run.assemble(self.robot, self.config.dt_s, self.steps_planned)
+        return self.batch.log(0)

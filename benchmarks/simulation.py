@@ -8,6 +8,13 @@ point, force arrow, admissible-set mesh and edges — at ``--record-hz``, defaul
 is the best of ``--repeat`` runs after warm-ups (one-time costs such as Rerun's first
 ``send_columns`` in a process are excluded); ``cost_vs_a`` is time / time(a).
 
+``batched`` compares, in CPU time (``time.process_time``, best of ``--repeat`` interleaved
+rounds, with wall time beside it and the load average before and after), per arm-step with
+margins and a push on every step (the paper's impulse, a different direction and peak per
+arm): bare ``mj_step``; the one-arm :class:`~rfp_sim.sim.ClosedLoop`; a
+:class:`~rfp_sim.sim.batch.BatchLoop` of ``--arms`` arms, stepping only and with its logs
+(margins of every row); and each target with ``met``.
+
     python benchmarks/simulation.py --json
 """
 
@@ -15,13 +22,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import tempfile
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from timing import best_of
+from timing import best_of, interleaved_cpu
 
 from controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
@@ -29,7 +37,8 @@ from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
-from rfp_sim.sim import SimConfig, simulate
+from rfp_sim.sim import ClosedLoop, SimConfig, simulate
+from rfp_sim.sim.batch import Arm, BatchLoop
 
 STEPS, DT = 1000, 1e-3
 
@@ -46,11 +55,74 @@ def _trajectory(robot: Robot) -> Trajectory:
     return Trajectory(t, q, v, tau, {"robot": robot.name, "joint_names": list(robot.joint_names)})
 
 
+def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str, object]:
+    """Per arm-step CPU cost of the one-arm loop and of a batch of ``arms`` (module doc)."""
+    model = robot.mj_model
+
+    def controller() -> ComputedTorque:
+        return ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
+
+    def bare() -> None:
+        data = mujoco.MjData(model)
+        data.qpos[:] = traj.q[0]
+        for _ in range(STEPS):
+            mujoco.mj_step(model, data)
+
+    pushes = [Impulse(360.0 * i / arms, 100.0 + 100.0 * i / arms) for i in range(arms)]
+    one = ClosedLoop(robot, traj, controller(), disturbance=pushes[0])
+    batch = BatchLoop([Arm(robot, traj, controller(), push) for push in pushes])
+
+    def one_step() -> None:
+        one.reset()
+        one.step(steps=STEPS)
+
+    def one_log() -> None:
+        one_step()
+        one.log()
+
+    def batch_step() -> None:
+        batch.reset()
+        batch.step(STEPS)
+
+    def batch_log() -> None:
+        batch_step()
+        batch.logs()
+
+    fns = {"bare_mj_step": bare, "k1_step": one_step, "k1_with_log": one_log,
+           f"k{arms}_step": batch_step, f"k{arms}_with_logs": batch_log}
+    arm_steps = {"bare_mj_step": STEPS, "k1_step": STEPS, "k1_with_log": STEPS,
+                 f"k{arms}_step": STEPS * arms, f"k{arms}_with_logs": STEPS * arms}
+    batch_log()
+    one_log()  # warm-up
+    load_before = os.getloadavg()
+    best = interleaved_cpu(fns, rounds)
+    base = best["bare_mj_step"]["cpu_s"] / STEPS
+    rows = {name: {**row, "cpu_us_per_arm_step": 1e6 * row["cpu_s"] / arm_steps[name],
+                   "cost_vs_bare_mj_step": row["cpu_s"] / arm_steps[name] / base}
+            for name, row in best.items()}
+    step_cost = rows[f"k{arms}_step"]["cost_vs_bare_mj_step"]
+    log_cost = rows[f"k{arms}_with_logs"]["cost_vs_bare_mj_step"]
+    return {
+        "arms": arms, "rounds": rounds, "load_average_before": load_before,
+        "load_average_after": os.getloadavg(), "per_arm_step": rows,
+        "targets": {
+            f"k{arms}_step_cost_vs_bare_max": {"target": 2.0, "value": step_cost,
+                                               "met": step_cost <= 2.0},
+            f"k{arms}_with_logs_cost_vs_bare_max": {"target": 2.0, "value": log_cost,
+                                                    "met": log_cost <= 2.0},
+        },
+        "notes": "CPU time, best of `rounds` interleaved rounds; margins on, the paper's "
+                 "impulse (non-zero at every step) on every arm; *_with_logs adds the SimLogs "
+                 "with the margins of every row; the K = 1 rows are the one-arm ClosedLoop",
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--robot", default=DEFAULT_ROBOT)
+    parser.add_argument("--arms", type=int, default=16, help="arms of the batch (default 16)")
     parser.add_argument("--record-hz", type=float, default=RecordingOptions().record_hz,
                         help="rate of the recording's 3-D frames [Hz] (default 100)")
     args = parser.parse_args()
@@ -122,12 +194,16 @@ def main() -> None:
         >= 50.0,
         "c_cost_vs_a": result["layers"]["c_margins"]["cost_vs_a"] <= 4.0,
     }
+    result["batched"] = _batched(robot, traj, args.arms, max(args.repeat, 3))
     if args.json:
         print(json.dumps(result, indent=2))
         return
     for name, row in result["layers"].items():
         print(f"{name:<26} {row['real_time_factor']:8.1f}x real time  "
               f"{row['us_per_step']:7.2f} us/step  {row['cost_vs_a']:5.2f}x (a)")
+    for name, row in result["batched"]["per_arm_step"].items():  # type: ignore[index]
+        print(f"{name:<26} {row['cpu_us_per_arm_step']:7.2f} us CPU per arm-step  "
+              f"{row['cost_vs_bare_mj_step']:5.2f}x bare mj_step")
 
 
 if __name__ == "__main__":

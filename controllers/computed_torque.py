@@ -102,15 +102,19 @@ class ComputedTorque(TorqueController):
 
 
 class ComputedTorqueArms:
-    """K :class:`ComputedTorque` laws as one: gains and error sums (K, n), one RNEA per arm.
+    r"""K :class:`ComputedTorque` laws as one: gains and error sums (K, n), one RNEA per arm.
 
     Arm i uses controller i's model, gains and control period (each arm gets its own Pinocchio
     workspace, so one controller may serve several arms). The closed loop calls
     :meth:`reset` for an arm after ``controllers[i].reset(period)`` and :meth:`command` at
-    each control step (:class:`rfp_sim.sim.controller.ArmControllers`). The errors [e, ė]
-    (K, 2, n) come from one subtraction of the stacked state from the stacked reference and
-    meet the stacked gains [K_p, K_d] in one product; the sums are
-    :func:`feedback_acceleration`'s, in its order.
+    each control step (:class:`rfp_sim.sim.controller.ArmControllers`), on the buffers it
+    :meth:`bind` s (views of each arm's rows made once). The errors
+    :math:`E = [e, \dot e, \sum e]` (K, 3, n) come from one subtraction of the stacked state
+    from the stacked reference (and one addition to the sums); they meet the stacked gains
+    :math:`G = [K_p, K_d, K_i \Delta t]` in one product, whose terms are added in
+    :func:`feedback_acceleration`'s order, :math:`((K_p e + K_d \dot e) + K_i \Delta t
+    \sum e) + a_{ref}`. An arm without an integral term has :math:`K_i \Delta t = 0` and
+    :math:`\sum e = 0`, so its sum adds an exact zero.
     """
 
     def __init__(self, controllers: Sequence[ComputedTorque]) -> None:
@@ -121,45 +125,49 @@ class ComputedTorqueArms:
             raise RfpSimError("the arms' controllers must all have the same number of joints")
         self.controllers = tuple(controllers)
         k = len(controllers)
-        self._integrating = any(c.gains.ki is not None for c in controllers)
-        self._gains = np.zeros((k, 2, n))  # [K_p, K_d] per arm
-        self._ki_dt = np.zeros((k, n))
-        self._errors, self._products = np.zeros((k, 2, n)), np.zeros((k, 2, n))
-        self._error_sum = np.zeros((k, n))
-        self._a_cmd, self._scratch = np.zeros((k, n)), np.zeros((k, n))
-        self._e, self._kp_e, self._kd_e_dot = self._errors[:, 0], self._products[:, 0], \
-            self._products[:, 1]  # (K, n) views
+        self._integrates = [c.gains.ki is not None for c in controllers]
+        self._gains = np.zeros((k, 3, n))  # [K_p [1/s²], K_d [1/s], K_i Δt [1/s²]] per arm
+        self._errors = np.zeros((k, 3, n))  # [e [rad], ė [rad/s], Σe [rad]] per arm
+        self._products = np.zeros((k, 3, n))  # [K_p e, K_d ė, K_i Δt Σe]
+        self._a_cmd = np.zeros((k, n))  # [rad/s²]
+        self._e_e_dot, self._e, self._error_sum = self._errors[:, :2], self._errors[:, 0], \
+            self._errors[:, 2]  # views
+        self._terms = self._products[:, 0], self._products[:, 1], self._products[:, 2]
         self._pin = [(c._pin_model, c._pin_model.createData()) for c in controllers]
-        self._rows = [self._a_cmd[i] for i in range(k)]  # (n,) views, one per arm
+        self.bind(np.zeros((k, 2, n)), np.zeros((k, 3, n)), np.zeros((k, n)))
         for i in range(k):
             self.reset(i)
+
+    def bind(self, state: np.ndarray, reference: np.ndarray, out: np.ndarray) -> None:
+        """Evaluate from ``state`` (K, 2, n) = [q, v] and ``reference`` (K, 3, n) = [q_ref,
+        v_ref, a_ref] into ``out`` (K, n) [N·m] from now on (views made here, once)."""
+        self._state, self._ref_q_v, self._a_ref = state, reference[:, :2], reference[:, 2]
+        self._arms = [(model, data, state[i, 0], state[i, 1], self._a_cmd[i], out[i])
+                      for i, (model, data) in enumerate(self._pin)]
 
     def reset(self, arm: int) -> None:
         """Take arm ``arm``'s gains at its controller's current period; clear its Σe."""
         kp, kd, ki_dt = self.controllers[arm].feedback_gains()
         self._gains[arm, 0], self._gains[arm, 1] = kp, kd
-        self._ki_dt[arm] = 0.0 if ki_dt is None else ki_dt
+        self._gains[arm, 2] = 0.0 if ki_dt is None else ki_dt
         self._error_sum[arm] = 0.0
 
-    def command(self, arms: Sequence[int], state: np.ndarray, reference: np.ndarray,
-                out: np.ndarray) -> None:
-        """τ_cmd [N·m] of ``arms`` into their rows of ``out`` (K, n), from ``state`` (K, 2, n)
-        = [q, v] and ``reference`` (K, 3, n) = [q_ref, v_ref, a_ref]; the other rows of
+    def command(self, arms: Sequence[int]) -> None:
+        """τ_cmd [N·m] of ``arms`` into their rows of the bound ``out``; the other rows of
         ``out`` and their Σe are left as they are."""
-        errors = np.subtract(reference[:, :2], state, out=self._errors)  # (K, 2, n) [e, ė]
-        e, a_cmd, error_sum = self._e, self._a_cmd, self._error_sum
-        if self._integrating:
-            if len(arms) == e.shape[0]:
-                error_sum += e
-            else:
-                error_sum[arms] += e[arms]
-        np.multiply(self._gains, errors, out=self._products)  # (K, 2, n) [K_p e, K_d ė]
-        np.add(self._kp_e, self._kd_e_dot, out=a_cmd)
-        if self._integrating:
-            a_cmd += np.multiply(self._ki_dt, error_sum, out=self._scratch)
-        a_cmd += reference[:, 2]
-        rnea, pins, rows = pin.rnea, self._pin, self._rows
+        np.subtract(self._ref_q_v, self._state, out=self._e_e_dot)  # (K, 2, n) [e, ė]
+        e, error_sum, integrates = self._e, self._error_sum, self._integrates
+        summing = [i for i in arms if integrates[i]]
+        if len(summing) == e.shape[0]:
+            error_sum += e
+        elif summing:
+            error_sum[summing] += e[summing]
+        np.multiply(self._gains, self._errors, out=self._products)  # (K, 3, n)
+        kp_e, kd_e_dot, ki_sum = self._terms
+        a_cmd = np.add(kp_e, kd_e_dot, out=self._a_cmd)
+        a_cmd += ki_sum
+        a_cmd += self._a_ref
+        rnea, rows = pin.rnea, self._arms
         for i in arms:
-            model, data = pins[i]
-            q, v = state[i]
-            out[i] = rnea(model, data, q, v, rows[i])
+            model, data, q, v, a_cmd_i, out = rows[i]
+            out[:] = rnea(model, data, q, v, a_cmd_i)

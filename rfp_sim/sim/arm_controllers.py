@@ -27,17 +27,22 @@ class PerArm:
                 f"each arm needs its own {type(controllers[0]).__name__} object (it keeps its "
                 "state per object); pass K controllers, or one that offers batched()")
         self.controllers = tuple(controllers)
+        self._rows: list[tuple] = []
+
+    def bind(self, state: np.ndarray, reference: np.ndarray, out: np.ndarray) -> None:
+        """Per arm, views of its rows (see :class:`ArmControllers`)."""
+        self._rows = [(c.command, state[i, 0], state[i, 1], reference[i, 0], reference[i, 1],
+                       reference[i, 2], out[i]) for i, c in enumerate(self.controllers)]
 
     def reset(self, arm: int) -> None:
         """Nothing to take: each controller was reset by the loop."""
 
-    def command(self, arms: Sequence[int], state: np.ndarray, reference: np.ndarray,
-                out: np.ndarray) -> None:
+    def command(self, arms: Sequence[int]) -> None:
         """Each arm's ``command`` on its rows (see :class:`ArmControllers`)."""
-        controllers = self.controllers
+        rows = self._rows
         for i in arms:
-            (q, v), (q_ref, v_ref, a_ref) = state[i], reference[i]
-            out[i] = controllers[i].command(q, v, q_ref, v_ref, a_ref)
+            command, q, v, q_ref, v_ref, a_ref, out = rows[i]
+            out[:] = command(q, v, q_ref, v_ref, a_ref)
 
 
 def arm_controllers(controllers: Sequence[Controller]) -> ArmControllers:

@@ -7,33 +7,38 @@ push, step 2, hooks, divergence and thrown-off detection). One arm is the case K
 :class:`~rfp_sim.sim.loop.ClosedLoop` is a view of a one-arm :class:`BatchLoop`.
 
 What is vectorised over the arms. Each physics step keeps one ``mj_step1`` and one
-``mj_step2`` per arm (and the RNEA of each arm's controller, the hooks, and with margins
-``mj_jacSite`` and ``mj_mulM``); everything between those calls works on (K, ·) arrays:
+``mj_step2`` per arm (and the RNEA of each arm's controller, the hooks, with margins
+``mj_jacSite`` and ``mj_mulM``, and for a pushed arm ``mju_mulMatTVec``, which writes the push
+:math:`J_{site}(q_k)^T f_k` — the generalised force ``mj_applyFT`` computes for a force at the
+site point — into ``qfrc_applied``); everything between those calls works on (K, ·) arrays:
 
-- each arm's ``mj_step1`` writes its time, q and v with one ``mj_getState`` into row i of a
-  (K, 1 + 2n) buffer, its EE position, M(q) a_ref and h(q, v) into a (K, 3 + 2n) buffer and
-  its EE Jacobian into (K, 3, nv), through views made once (MjData arrays are persistent);
-  one assignment per buffer then stores the K rows in the (K, rows, ·) logs;
+- each arm's MuJoCo calls write its current row straight into row i of one (K, W) buffer
+  (:class:`_Layout`: [t, q, v] with one ``mj_getState``, EE position, M(q) a_ref, h(q, v), J,
+  and τ_cmd from its controller), through views made once (MjData arrays are persistent);
+  one assignment per step then stores the K rows in the (K, rows, W) log, and one loads
+  the K rows [q_ref, v_ctrl, a_ref, f_ext] the next step reads;
 - the controllers' arithmetic on (K, n) (:class:`~rfp_sim.sim.controller.ArmControllers`),
-  the extra torques, the saturation :math:`\min(\max(\tau, \tau_{min}), \tau_{max})`;
-- the push :math:`J_{site}(q_k)^T f_k` for all arms from the stored Jacobians (the generalised
-  force ``mj_applyFT`` computes for a force at the site point), copied into each pushed arm's
-  ``qfrc_applied``;
-- the speed bound check over a block of rows of all arms at once, and at :meth:`logs` the
-  margins of all arms' rows in one :func:`~rfp_sim.plan.margins.state_margins` call.
+  the extra torques, the saturation :math:`\min(\max(\tau, \tau_{min}), \tau_{max})` (one
+  arm with direct actuators clips straight into ``ctrl``);
+- the speed bound check over a block of rows of all arms at one row at once, and at
+  :meth:`logs` the margins of all arms' rows in one :func:`~rfp_sim.plan.margins.state_margins`
+  call.
 
 Elementwise operations round each entry the same whatever the number of rows, so an arm gives
 the same numbers stepped alone or among others. Arms end on their own (their plan's end, a
 divergence, thrown off its path) and keep their logs; the others go on. :meth:`step` may move
 a subset of the arms (``arms``), and :meth:`reset_arm` restarts one, so arms can be at
-different steps (a vector environment's autoreset); rows are then stored by fancy indexing.
+different steps (a vector environment's autoreset); rows are then stored by fancy indexing,
+and each control step and check falls on the arms whose row is due.
 All arms need the same number of joints n, with nq = nv = n.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -50,7 +55,7 @@ from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.energy import energy_balance
-from rfp_sim.sim.hooks import StepHooks
+from rfp_sim.sim.hooks import StepHook, StepHooks
 from rfp_sim.sim.initial_state import checked_q0, checked_v0
 from rfp_sim.sim.log import SimLog
 
@@ -84,37 +89,68 @@ def _sim_model(robot: Robot, dt_s: float) -> mujoco.MjModel:
     return model
 
 
-class _Rows:
-    """Where the running arms' current rows are: ``sel`` picks them in the (K, ·) buffers and
-    ``at`` in the (K, rows, ·) logs (basic slicing when every arm runs at one step ``k``)."""
+class _Layout(NamedTuple):
+    """Columns of one row of the output log for n joints: ``[t, q, v]`` (what
+    ``mj_getState`` writes), the EE position, M(q) a_ref, h(q, v), J (3 × n, row-major as
+    ``mj_jacSite`` writes it) and τ_cmd."""
 
-    def __init__(self, arms: list[int], ks: np.ndarray, every_arm: bool,
-                 lasts: np.ndarray) -> None:
-        self.arms = arms
-        self.ks = np.array(ks)  # (R,) row of each running arm
-        self.aligned = bool(np.all(self.ks == self.ks[0]))
-        self.k = int(self.ks[0])
-        self.sel: slice | np.ndarray = slice(None) if self.aligned and every_arm else \
-            np.asarray(arms)
-        self.lasts = {int(lasts[i]) for i in arms}  # last step of each arm
-        self._place()
+    n: int
 
-    def _place(self) -> None:
-        self.at: tuple = (self.sel, self.k if self.aligned else self.ks)
-        self.next_at: tuple = (self.sel, self.k + 1 if self.aligned else self.ks + 1)
+    @property
+    def ee(self) -> slice:
+        return slice(1 + 2 * self.n, 4 + 2 * self.n)
 
-    def advance(self) -> None:
-        """Every running arm moved one row on."""
-        self.k += 1
-        if self.aligned:
-            self.at, self.next_at = self.next_at, (self.sel, self.k + 1)
-        else:
-            self.ks += 1
-            self._place()
+    @property
+    def m_a(self) -> slice:
+        return slice(4 + 2 * self.n, 4 + 3 * self.n)
 
-    def row_list(self) -> list[int]:
-        """Each running arm's row."""
-        return [self.k] * len(self.arms) if self.aligned else (self.ks).tolist()
+    @property
+    def bias(self) -> slice:
+        return slice(4 + 3 * self.n, 4 + 4 * self.n)
+
+    @property
+    def jac(self) -> slice:
+        return slice(4 + 4 * self.n, 4 + 7 * self.n)
+
+    @property
+    def tau(self) -> slice:
+        return slice(4 + 7 * self.n, 4 + 8 * self.n)
+
+    @property
+    def width(self) -> int:
+        return 4 + 8 * self.n
+
+
+class _ArmCalls(NamedTuple):
+    """What one arm's MuJoCo calls of a physics step take, bound once (live MjData views and
+    views of the arm's row in the (K, ·) buffers)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    site: int
+    site_pos: np.ndarray  # (3,) data.site_xpos[site]
+    bias: np.ndarray  # (nv,) data.qfrc_bias
+    qfrc: np.ndarray  # (nv,) data.qfrc_applied
+    state: np.ndarray  # (1 + 2n,) [t, q, v] of the current row
+    ee: np.ndarray  # (3,) [m]
+    m_a: np.ndarray  # (n,) [N·m] M(q) a_ref
+    h: np.ndarray  # (n,) [N·m]
+    jac: np.ndarray  # (3, nv) J of the current row (margins)
+    push_jac: np.ndarray  # (3, nv) the J the push uses: ``jac``, or scratch without margins
+    a_ref: np.ndarray  # (n,) [rad/s²] of the current row
+    force: np.ndarray  # (3,) [N] f_ext of the current row
+    before: tuple[StepHook, ...]
+    after: tuple[StepHook, ...]
+
+
+def _reshaped(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` reshaped as a view of its memory (raises where that would need a copy)."""
+    return np.reshape(a, shape, copy=False)
+
+
+def _to_actuators(ctrl: np.ndarray, act: np.ndarray, tau: np.ndarray, gear: np.ndarray) -> None:
+    """``ctrl`` of the joints' actuators ``act`` for joint torques ``tau`` [N·m]."""
+    ctrl[act] = tau / gear
 
 
 class BatchLoop:
@@ -141,8 +177,10 @@ class BatchLoop:
                        for a in arms]
         self.datas = [mujoco.MjData(m) for m in self.models]
         self.steps_planned = np.array([cfg.num_steps(a.trajectory.duration) for a in arms])
+        self._planned = self.steps_planned.tolist()
         self._allocate()
         self._controllers = arm_controllers([a.controller for a in arms])
+        self._controllers.bind(self._qv_now, self._ref_now, self._tau_now)
         self.scripted: list[Disturbance | None] = [
             a.disturbance if isinstance(a.disturbance, Disturbance) else None for a in arms]
         self._monitors: list[DivergenceMonitor | None] = [None] * self.num_arms
@@ -151,19 +189,22 @@ class BatchLoop:
 
     # ------------------------------------------------------------------ set-up
     def _allocate(self) -> None:
-        """The (K, rows, ·) logs with their per-arm views, the reference of every row (the
-        same in every run of an arm), and the (K, ·) buffers with views of each row."""
+        """The logs with their per-arm views, the reference of every row (the same in every
+        run of an arm), and the (K, ·) buffers of the current rows with per-arm views.
+
+        ``_out`` (K, rows, W) holds what a step records, one row per physics step in
+        :class:`_Layout`'s columns; ``_inp`` (K, rows, 3n + 3) what it reads, [q_ref,
+        v_ctrl, a_ref, f_ext]. ``_now`` (K, W) and ``_inp_now`` (K, 3n + 3) are the current
+        rows: MuJoCo and the controllers write into ``_now`` through views, and one
+        assignment stores it into ``_out`` (one more loads ``_inp_now``).
+        """
         cfg, arms, n, big = self.config, self.arms, self.n, self.num_arms
         rows = int(self.steps_planned.max()) + 1
         dt = cfg.dt_s
-        self._state_log = np.zeros((big, rows, 1 + 2 * n))  # [t, q, v] per row
-        self._kin_log = np.zeros((big, rows, 3 + 2 * n))  # [ee, M a_ref, h] per row
-        self._jac_log = np.zeros((big, rows, 3, n))
-        self._tau_log = np.zeros((big, rows, n))
-        self._ref_log = np.zeros((big, rows, 3, n))  # [q_ref, v_ctrl, a_ref] per row
+        self._layout = lay = _Layout(n)
+        self._out = np.zeros((big, rows, lay.width))
+        self._inp = np.zeros((big, rows, 3 * n + 3))
         self._v_ref = np.zeros((big, rows, n))
-        self._f_ext = np.zeros((big, rows, 3))
-        self._pushes = np.zeros((big, rows), dtype=bool)
         self._t = np.zeros((big, rows))
         sampled: dict[int, tuple[np.ndarray, ...]] = {}
         for i, arm in enumerate(arms):
@@ -178,7 +219,7 @@ class BatchLoop:
                 sampled[key] = (t, q_ref, v_ref, v_ctrl, a_ref)
             t, q_ref, v_ref, v_ctrl, a_ref = sampled[key]
             self._t[i, :steps + 1] = t
-            self._ref_log[i, :steps + 1] = np.stack([q_ref, v_ctrl, a_ref], axis=1)
+            self._inp[i, :steps + 1, :3 * n] = np.concatenate([q_ref, v_ctrl, a_ref], axis=1)
             self._v_ref[i, :steps + 1] = v_ref
         lo = np.stack([np.asarray(a.controller.saturation.tau_min, dtype=float) for a in arms])
         hi = np.stack([np.asarray(a.controller.saturation.tau_max, dtype=float) for a in arms])
@@ -188,46 +229,68 @@ class BatchLoop:
         self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
                                           cfg.runaway_speed_rad_s)
         self.runs = [self._views(i) for i in range(big)]
-        # (K, ·) buffers of the arms' current rows, and per-arm views made once
-        self._state_now = np.zeros((big, 1 + 2 * n))
-        self._qv_now = self._state_now[:, 1:].reshape(big, 2, n)  # a view: [q, v] per arm
-        assert np.shares_memory(self._qv_now, self._state_now)
-        self._kin_now = np.zeros((big, 3 + 2 * n))
-        self._jac_now = np.zeros((big, 3, n))
-        self._ref_now = np.zeros((big, 3, n))
-        self._tau_now = np.zeros((big, n))  # τ_cmd held between control steps
-        self._clipped = np.zeros((big, n))
-        self._push_now = np.zeros((big, n))  # J^T f [N·m]
+        self._push_rows: list[list[bool]] = [[False] * rows for _ in range(big)]
+        self._pushed_last = [False] * big  # qfrc_applied holds the last step's push
+        self._now = now = np.zeros((big, lay.width))
+        self._inp_now = inp_now = np.zeros((big, 3 * n + 3))
+        self._qv_now = _reshaped(now[:, 1:1 + 2 * n], (big, 2, n))  # [q, v] per arm
+        self._ref_now = _reshaped(inp_now[:, :3 * n], (big, 3, n))  # [q_ref, v_ctrl, a_ref]
+        self._tau_now = now[:, lay.tau]  # (K, n) τ_cmd, held between control steps [N·m]
         self._extra_torque: np.ndarray | None = None
-        self._per_arm = [self._arm_views(i) for i in range(big)]
+        self._calls = [self._arm_calls(i) for i in range(big)]
+        self._clipped, self._to_ctrl = self._ctrl_targets()
 
     def _views(self, i: int) -> RunBuffers:
         """Arm i's rows of the logs as a :class:`RunBuffers`."""
-        n, rows = self.n, int(self.steps_planned[i]) + 1
-        state, kin, ref = self._state_log[i, :rows], self._kin_log[i, :rows], \
-            self._ref_log[i, :rows]
+        n, rows, lay = self.n, int(self.steps_planned[i]) + 1, self._layout
+        out, inp = self._out[i, :rows], self._inp[i, :rows]
         return RunBuffers(
-            t=self._t[i, :rows], q_ref=ref[:, 0], v_ref=self._v_ref[i, :rows], v_ctrl=ref[:, 1],
-            a_ref=ref[:, 2], f_ext=self._f_ext[i, :rows], clock=state[:, 0],
-            q=state[:, 1:1 + n], v=state[:, 1 + n:], tau_cmd=self._tau_log[i, :rows],
-            jac=self._jac_log[i, :rows], m_a=kin[:, 3:3 + n], bias=kin[:, 3 + n:],
-            ee=kin[:, :3], tau_lo=self._tau_lo[i], tau_hi=self._tau_hi[i],
+            t=self._t[i, :rows], q_ref=inp[:, :n], v_ref=self._v_ref[i, :rows],
+            v_ctrl=inp[:, n:2 * n], a_ref=inp[:, 2 * n:3 * n], f_ext=inp[:, 3 * n:],
+            clock=out[:, 0], q=out[:, 1:1 + n], v=out[:, 1 + n:1 + 2 * n],
+            tau_cmd=out[:, lay.tau], jac=_reshaped(out[:, lay.jac], (rows, 3, n)),
+            m_a=out[:, lay.m_a], bias=out[:, lay.bias], ee=out[:, lay.ee],
+            tau_lo=self._tau_lo[i], tau_hi=self._tau_hi[i],
             site=self.arms[i].robot.mj_site_id, with_margins=self.config.compute_margins)
 
-    def _arm_views(self, i: int) -> tuple:
-        """What the per-arm calls of one physics step take, bound once."""
-        model, data, robot, n = self.models[i], self.datas[i], self.arms[i].robot, self.n
-        site = robot.mj_site_id
-        act = robot.actuator_ids
-        gear = model.actuator_gear[act, 0].copy()
-        direct = bool(np.array_equal(act, np.arange(n)) and np.all(gear == 1.0))
+    def _arm_calls(self, i: int) -> _ArmCalls:
+        """Arm i's :class:`_ArmCalls`."""
+        model, data, n, lay = self.models[i], self.datas[i], self.n, self._layout
+        site = self.arms[i].robot.mj_site_id
         hooks = self.arms[i].hooks or StepHooks()
-        kin = self._kin_now[i]
-        return (model, data, site, data.site_xpos[site], data.qfrc_bias, data.qfrc_applied,
-                data.ctrl, None if direct else (act, gear), tuple(hooks.before_step),
-                tuple(hooks.after_step), self._state_now[i], kin[:3], kin[3:3 + n],
-                kin[3 + n:], self._jac_now[i], self._ref_now[i, 2], self._clipped[i],
-                self._push_now[i])
+        now, inp_now = self._now[i], self._inp_now[i]
+        jac = _reshaped(now[lay.jac], (3, n))
+        return _ArmCalls(
+            model=model, data=data, site=site, site_pos=data.site_xpos[site],
+            bias=data.qfrc_bias, qfrc=data.qfrc_applied, state=now[:1 + 2 * n], ee=now[lay.ee],
+            m_a=now[lay.m_a], h=now[lay.bias], jac=jac,
+            push_jac=jac if self.config.compute_margins else np.zeros((3, n)),
+            a_ref=inp_now[2 * n:3 * n], force=inp_now[3 * n:], before=tuple(hooks.before_step),
+            after=tuple(hooks.after_step))
+
+    def _ctrl_targets(self) -> tuple[np.ndarray, list[Callable[[], None] | None]]:
+        """Where the clipped τ goes: a (K, n) buffer and per arm what copies its row into its
+        ``ctrl`` (None where the buffer's row *is* ``ctrl``: one arm whose n actuators are
+        joints 0..n-1 with gear 1 clips straight into MuJoCo's ``ctrl``)."""
+        n = self.n
+        direct = []
+        for i, robot in enumerate(a.robot for a in self.arms):
+            act = robot.actuator_ids
+            gear = self.models[i].actuator_gear[act, 0].copy()
+            direct.append(None if self.models[i].nu == n and np.array_equal(act, np.arange(n))
+                          and np.all(gear == 1.0) else (act, gear))
+        if self.num_arms == 1 and direct[0] is None:
+            return _reshaped(self.datas[0].ctrl, (1, n)), [None]
+        clipped = np.zeros((self.num_arms, n))
+        targets: list[Callable[[], None] | None] = []
+        for i, mapped in enumerate(direct):
+            ctrl, row = self.datas[i].ctrl, clipped[i]
+            if mapped is None:
+                targets.append(functools.partial(np.copyto, ctrl, row))
+            else:
+                act, gear = mapped
+                targets.append(functools.partial(_to_actuators, ctrl, act, row, gear))
+        return clipped, targets
 
     # ------------------------------------------------------------------ state
     def run(self, arm: int) -> RunBuffers:
@@ -238,8 +301,8 @@ class BatchLoop:
 
     def done(self) -> np.ndarray:
         """(K,) bool: the arm reached its planned steps, diverged or was thrown off."""
-        return np.array([r.stopped or r.k >= int(p) for r, p in
-                         zip(self.runs, self.steps_planned, strict=True)])
+        return np.array([r.stopped or r.k >= p for r, p in
+                         zip(self.runs, self._planned, strict=True)])
 
     # ------------------------------------------------------------------ runs
     def reset(self, seeds: Sequence[int | None] | None = None) -> None:
@@ -260,7 +323,7 @@ class BatchLoop:
         if spec.disturbance is not None and not isinstance(spec.disturbance, Disturbance):
             self.scripted[i] = spec.disturbance(np.random.default_rng(seed))
         run, scripted = self.runs[i], self.scripted[i]
-        steps = int(self.steps_planned[i])
+        steps = self._planned[i]
         f_ext = np.zeros((steps + 1, 3)) if scripted is None else \
             np.asarray(scripted.force_world(run.t - spec.trajectory.t[0]), dtype=float)
         if f_ext.shape != (steps + 1, 3) or not np.all(np.isfinite(f_ext)):
@@ -273,13 +336,12 @@ class BatchLoop:
         self._controllers.reset(i)
         self._monitors[i] = DivergenceMonitor(data, self.speed_bound_rad_s[i])
         run.f_ext[:] = f_ext
-        self._pushes[i, :steps + 1] = np.any(f_ext != 0.0, axis=1)
-        self._tau_now[i] = 0.0
-        self._tau_log[i] = 0.0
+        self._push_rows[i][:steps + 1] = np.any(f_ext != 0.0, axis=1).tolist()
+        self._pushed_last[i] = False  # mj_resetData cleared qfrc_applied
+        self._now[i] = 0.0
         run.restart()
         self._started[i] = True
-        self._observe(_Rows([i], np.zeros(1, dtype=int), self.num_arms == 1,
-                            self.steps_planned - 1))
+        self._segment([i], [0], 0, observe_first=True)
         run.observed = 0
 
     def step(self, steps: int = 1, extra_force: np.ndarray | None = None,
@@ -293,162 +355,150 @@ class BatchLoop:
         steps; ``extra_torque`` (K, n) [N·m] is added to each arm's command before saturation
         at each control step among them (and is part of the logged τ_cmd).
         """
-        runs, big = self.runs, self.num_arms
+        runs, big, planned = self.runs, self.num_arms, self._planned
         if not all(self._started):
             raise SimulationError("reset() must be called before stepping")
-        k0 = np.array([r.k for r in runs])
-        k1 = np.minimum(k0 + max(int(steps), 0), self.steps_planned)
+        steps = max(int(steps), 0)
+        k0 = [r.k for r in runs]
+        k1 = [min(k + steps, p) for k, p in zip(k0, planned, strict=True)]
         moving = [i for i in range(big) if (arms is None or arms[i]) and not runs[i].stopped
                   and k1[i] > k0[i]]
         if extra_force is not None:
             force = np.broadcast_to(np.asarray(extra_force, dtype=float), (big, 3))
             for i in moving:
-                rows = slice(int(k0[i]), int(k1[i]))
-                runs[i].f_ext[rows] += force[i]
-                self._pushes[i, rows] = np.any(runs[i].f_ext[rows] != 0.0, axis=1)
+                rows = slice(k0[i], k1[i])
+                f_ext = runs[i].f_ext
+                f_ext[rows] += force[i]
+                self._push_rows[i][rows] = np.any(f_ext[rows] != 0.0, axis=1).tolist()
+                self._inp_now[i, 3 * self.n:] = f_ext[k0[i]]
         self._extra_torque = None if extra_torque is None else \
             np.broadcast_to(np.asarray(extra_torque, dtype=float), (big, self.n))
-        if moving:
-            with np.errstate(invalid="ignore", over="ignore"):  # rows of ended arms: unused
+        if len(moving) == big:
+            self._advance(moving, k0, k1)
+        elif moving:
+            with np.errstate(invalid="ignore", over="ignore"):  # rows of other arms: unused
                 self._advance(moving, k0, k1)
-        return np.array([r.k for r in runs]) - k0
+        return np.array([r.k - k for r, k in zip(runs, k0, strict=True)])
 
-    def _advance(self, moving: list[int], k0: np.ndarray, k1: np.ndarray) -> None:
-        """Physics steps of the ``moving`` arms from k0 to k1 (K,) (or to their end): control,
-        push and step 2 of each arm's row, the checks, then step 1 of the next row."""
-        runs, lasts = self.runs, self.steps_planned - 1
+    def _advance(self, moving: list[int], k0: list[int], k1: list[int]) -> None:
+        """Physics steps of the ``moving`` arms from k0 to k1 (per arm), in segments of the
+        steps all of them still have to go; an arm that ends leaves the next segment."""
+        runs = self.runs
+        rows = {i: k0[i] for i in moving}
         running = moving
-        left = {i: int(k1[i] - k0[i]) for i in moving}  # steps each arm has to go
-        rows = _Rows(running, k0[running], len(running) == self.num_arms, lasts)
-        j, change = 0, min(left.values())
         while running:
-            self._control(rows)
-            self._integrate(rows)
-            stopped = self._check(rows)
-            j += 1
-            if stopped:
-                running = [i for i in running if i not in stopped]
-                if running:
-                    rows = _Rows(running, k0[running] + j - 1, False, lasts)
-            if running:
-                self._observe(rows, advance=True)
-                rows.advance()
-            if j == change and running:
-                for i in running:
-                    if left[i] == j:
-                        runs[i].k = runs[i].observed = int(k1[i])
-                running = [i for i in running if left[i] > j]
-                if running:
-                    rows = _Rows(running, k0[running] + j, False, lasts)
-                    change = min(left[i] for i in running)
+            count = min(k1[i] - rows[i] for i in running)
+            done, stopped = self._segment(running, [rows[i] for i in running], count)
+            running = [i for i in running if i not in stopped]
+            for i in running:
+                rows[i] += done
+                runs[i].k = runs[i].observed = rows[i]
+            if stopped and running:  # the others' next rows: step 1 was left for after
+                self._segment(running, [rows[i] for i in running], 0, observe_first=True)
+            running = [i for i in running if rows[i] < k1[i]]
 
-    # ------------------------------------------------------------------ one physics step
-    def _observe(self, rows: _Rows, *, advance: bool = False) -> None:
-        """Step 1 of the state at each running arm's row (+1 with ``advance``): kinematics,
-        [t, q, v], EE position, and with margins J, M a_ref and h."""
-        at = rows.next_at if advance else rows.at
-        sel = rows.sel
-        self._ref_now[sel] = self._ref_log[at]  # [q_ref, v_ctrl, a_ref] of the new rows
-        margins, per_arm = self.config.compute_margins, self._per_arm
-        step1, get_state, jac_site, mul_m = mujoco.mj_step1, mujoco.mj_getState, \
-            mujoco.mj_jacSite, mujoco.mj_mulM
-        for i in rows.arms:
-            (model, data, site, site_pos, bias, _, _, _, _, _, state, ee, m_a, h, jac, a_ref,
-             _, _) = per_arm[i]
-            step1(model, data)
-            get_state(model, data, state, _STATE_SPEC)
-            ee[:] = site_pos
-            if margins:
-                jac_site(model, data, jac, None, site)
-                mul_m(model, data, m_a, a_ref)
-                h[:] = bias
-        self._state_log[at] = self._state_now[sel]
-        self._kin_log[at] = self._kin_now[sel]
-        if margins:
-            self._jac_log[at] = self._jac_now[sel]
+    # ------------------------------------------------------------------ physics steps
+    def _segment(self, arms: list[int], ks: list[int], count: int,
+                 observe_first: bool = False) -> tuple[int, set[int]]:
+        """``count`` physics steps of ``arms`` from their rows ``ks`` (step 1 of those rows
+        first with ``observe_first``, else it has run); returns the steps done and the arms
+        that ended (the segment stops after the step where one did).
 
-    def _control(self, rows: _Rows) -> None:
-        """τ_cmd of the arms at a control step (+ the extra torque), clipped; the held τ_cmd
-        of every running arm is logged."""
-        every = self.config.control_every
-        if rows.aligned:
-            due = rows.arms if rows.k % every == 0 else []
-        else:
-            due = [i for i, k in zip(rows.arms, rows.ks.tolist(), strict=True) if k % every == 0]
-        tau = self._tau_now
-        if due:
-            self._controllers.command(due, self._qv_now, self._ref_now, tau)
-            extra = self._extra_torque
-            if extra is not None:
-                if len(due) == self.num_arms:
-                    tau += extra
-                else:
-                    tau[due] += extra[due]
-            clipped = self._clipped
-            np.minimum(np.maximum(tau, self._tau_lo, out=clipped), self._tau_hi, out=clipped)
-            per_arm = self._per_arm
-            for i in due:
-                view = per_arm[i]
-                ctrl, mapped, clipped_i = view[6], view[7], view[16]
-                if mapped is None:  # actuators are joints 0..n-1 with gear 1
-                    ctrl[:] = clipped_i
-                else:
-                    ctrl[mapped[0]] = clipped_i / mapped[1]
-        self._tau_log[rows.at] = tau[rows.sel]
+        Each step: τ_cmd of the arms at a control step (+ the extra torque), clipped into
+        ``ctrl``; the row stored; the push J^T f at each pushed arm's EE point into
+        ``qfrc_applied`` (``mju_mulMatTVec``: what ``mj_applyFT`` computes for a force at the
+        site point); hooks and ``mj_step2``; the checks; then step 1 of the next row (kinematics,
+        [t, q, v], EE position, and with margins J, M a_ref and h) into ``_now``.
+        """
+        big, cfg = self.num_arms, self.config
+        every, check_every, margins = cfg.control_every, cfg.check_every, cfg.compute_margins
+        one_row = len(set(ks)) == 1
+        sel: slice | list[int] = slice(None) if one_row and len(arms) == big else arms
+        base: int | np.ndarray = ks[0] if one_row else np.asarray(ks)  # row = base + j
+        calls = [(self._calls[i], k, self._push_rows[i], i) for i, k in zip(arms, ks,
+                                                                            strict=True)]
+        due_at = [[i for i, k in zip(arms, ks, strict=True) if (k + p) % every == 0]
+                  for p in range(min(every, count))]  # control steps by phase j % every
+        check_at = [[(i, k) for i, k in zip(arms, ks, strict=True)
+                     if (k + p + 1) % check_every == 0] for p in range(min(check_every, count))]
+        last_at: dict[int, list[tuple[int, int]]] = {}  # j: arms whose last step is k + j
+        for i, k in zip(arms, ks, strict=True):
+            if 0 <= self._planned[i] - 1 - k < count:
+                last_at.setdefault(self._planned[i] - 1 - k, []).append((i, k))
+        out, inp, now, inp_now = self._out, self._inp, self._now, self._inp_now
+        tau, clipped = self._tau_now, self._clipped
+        lo, hi, to_ctrl, extra = self._tau_lo, self._tau_hi, self._to_ctrl, self._extra_torque
+        command, pushed_last = self._controllers.command, self._pushed_last
+        maximum, minimum, mul_jt = np.maximum, np.minimum, mujoco.mju_mulMatTVec
+        step1, step2, get_state, jac_site, mul_m = mujoco.mj_step1, mujoco.mj_step2, \
+            mujoco.mj_getState, mujoco.mj_jacSite, mujoco.mj_mulM
+        for j in range(count + 1):
+            if j or observe_first:  # step 1 of row base + j
+                inp_now[sel] = inp[sel, base + j]
+                for c, _, _, _ in calls:
+                    step1(c.model, c.data)
+                    get_state(c.model, c.data, c.state, _STATE_SPEC)
+                    c.ee[:] = c.site_pos
+                    if margins:
+                        jac_site(c.model, c.data, c.jac, None, c.site)
+                        mul_m(c.model, c.data, c.m_a, c.a_ref)
+                        c.h[:] = c.bias
+            if j == count:
+                break
+            due = due_at[j % every]
+            if due:
+                command(due)
+                if extra is not None:
+                    if len(due) == big:
+                        tau += extra
+                    else:
+                        tau[due] += extra[due]
+                minimum(maximum(tau, lo, out=clipped), hi, out=clipped)
+                for i in due:
+                    copy = to_ctrl[i]
+                    if copy is not None:
+                        copy()
+            out[sel, base + j] = now[sel]
+            for c, k, push_rows, i in calls:
+                data = c.data
+                if push_rows[k + j]:
+                    if not margins:  # J of the current kinematics
+                        jac_site(c.model, data, c.push_jac, None, c.site)
+                    mul_jt(c.qfrc, c.push_jac, c.force)
+                    pushed_last[i] = True
+                elif pushed_last[i]:
+                    c.qfrc.fill(0.0)
+                    pushed_last[i] = False
+                for hook in c.before:
+                    hook(k + j, data)
+                step2(c.model, data)
+                for hook in c.after:
+                    hook(k + j, data)
+            checks = check_at[j % check_every]
+            if j in last_at:
+                checks = sorted(set(checks) | set(last_at[j]))
+            if checks:
+                stopped = self._check([(i, k + j) for i, k in checks])
+                if stopped:
+                    return j + 1, stopped
+        out[sel, base + count] = now[sel]
+        return count, set()
 
-    def _integrate(self, rows: _Rows) -> None:
-        """The push J^T f at each arm's EE point into ``qfrc_applied``, the hooks and
-        ``mj_step2``."""
-        pushes = self._pushes[rows.at].tolist()
-        push: np.ndarray | None
-        if any(pushes):
-            jac, push = self._jac_now, self._push_now  # push: (K, nv) or None
-            if not self.config.compute_margins:  # J of the pushed arms' current kinematics
-                for i, pushed in zip(rows.arms, pushes, strict=True):
-                    if pushed:
-                        view = self._per_arm[i]
-                        mujoco.mj_jacSite(view[0], view[1], view[14], None, view[2])
-            f = self._f_ext[rows.at]  # (R, 3) [N]
-            if isinstance(rows.sel, np.ndarray):  # some arms: J^T f of theirs only
-                jac, push = jac[rows.sel], None
-            push = np.einsum("kc,kcj->kj", f, jac, out=push)  # (R, nv) [N·m] J^T f per arm
-            if push is not self._push_now:
-                self._push_now[rows.sel] = push
-        runs, per_arm, step2 = self.runs, self._per_arm, mujoco.mj_step2
-        for i, k, pushed in zip(rows.arms, rows.row_list(), pushes, strict=True):
-            view = per_arm[i]
-            model, data, qfrc, before, after = view[0], view[1], view[5], view[8], view[9]
-            run = runs[i]
-            if pushed:
-                qfrc[:] = view[17]
-                run.pushed_last = True
-            elif run.pushed_last:
-                qfrc.fill(0.0)
-                run.pushed_last = False
-            for hook in before:
-                hook(k, data)
-            step2(model, data)
-            for hook in after:
-                hook(k, data)
-
-    def _check(self, rows: _Rows) -> set[int]:
-        """MuJoCo's instability counters and the speed bound, every ``check_every`` steps of
-        each arm and at its last step; the arms that ended here."""
-        every, last = self.config.check_every, self.steps_planned - 1
-        if rows.aligned and (rows.k + 1) % every != 0 and rows.k not in rows.lasts:
-            return set()
-        due = [(i, k) for i, k in zip(rows.arms, rows.row_list(), strict=True)
-               if (k + 1) % every == 0 or k == last[i]]
-        if not due:
-            return set()
+    def _check(self, due: list[tuple[int, int]]) -> set[int]:
+        """MuJoCo's instability counters and the speed bound of the arms ``due`` after their
+        row k ((arm, k) pairs: every ``check_every`` steps of each arm and at its last step);
+        the arms that ended here. Arms at one row are first tested at once."""
+        every, n = self.config.check_every, self.n
         monitors = self._monitors
-        if rows.aligned and len(due) == len(rows.arms):  # one test of all arms' block
-            k = rows.k
-            start = k + 1 - ((k % every) + 1)
-            block = self._state_log[rows.sel, start:k + 1, 1 + self.n:]  # (R, B, n) v
-            bound = self.speed_bound_rad_s[rows.sel, None, :]
-            if (np.abs(block) <= bound).all() and \
-                    not any(monitors[i].unstable() for i in rows.arms):  # type: ignore[union-attr]
+        if len(due) > 1 and len({k for _, k in due}) == 1:  # one test of all arms' block
+            k = due[0][1]
+            start = k - k % every
+            idx: slice | list[int] = [i for i, _ in due]
+            if len(due) == self.num_arms:
+                idx = slice(None)
+            block = self._out[idx, start:k + 1, 1 + n:1 + 2 * n]  # (R, B, n) v
+            if (np.abs(block) <= self.speed_bound_rad_s[idx, None, :]).all() and \
+                    not any(monitors[i].unstable() for i, _ in due):  # type: ignore[union-attr]
                 return set()
         return {i for i, k in due if self._check_arm(i, k)}
 
@@ -457,7 +507,7 @@ class BatchLoop:
         every, dt, run = self.config.check_every, self.config.dt_s, self.runs[i]
         monitor = self._monitors[i]
         assert monitor is not None
-        start = k + 1 - ((k % every) + 1)
+        start = k - k % every
         if monitor.unstable():  # MuJoCo reset the data: its clock jumped back
             jumped = np.flatnonzero(
                 np.abs(run.clock[start:k + 1] - dt * np.arange(start, k + 1)) > 0.5 * dt)

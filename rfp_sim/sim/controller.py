@@ -62,17 +62,25 @@ class Controller(Protocol):
 
 
 class ArmControllers(Protocol):
-    """The control laws of K arms evaluated together; rows are arms, n joints each."""
+    """The control laws of K arms evaluated together; rows are arms, n joints each.
+
+    The loop :meth:`bind` s its (K, ·) buffers once; each control step then names the arms
+    whose law to evaluate.
+    """
+
+    def bind(self, state: np.ndarray, reference: np.ndarray, out: np.ndarray) -> None:
+        """Read ``state`` (K, 2, n) = [q [rad], v [rad/s]] and ``reference`` (K, 3, n) =
+        [q_ref, v_ref, a_ref] and write τ_cmd [N·m] into ``out`` (K, n) at every
+        :meth:`command` from now on (the loop's buffers, overwritten in place)."""
+        ...
 
     def reset(self, arm: int) -> None:
         """Arm ``arm`` starts a run: its controller was just reset (with the control period);
         take its gains and clear its internal state."""
         ...
 
-    def command(self, arms: Sequence[int], state: np.ndarray, reference: np.ndarray,
-                out: np.ndarray) -> None:
-        """Unsaturated τ_cmd [N·m] of ``arms`` into their rows of ``out`` (K, n), from
-        ``state`` (K, 2, n) = [q [rad], v [rad/s]] and ``reference`` (K, 3, n) = [q_ref,
-        v_ref, a_ref]; other rows are left alone (their entries may be stale or non-finite
-        and must not be used)."""
+    def command(self, arms: Sequence[int]) -> None:
+        """Unsaturated τ_cmd of ``arms`` into their rows of the bound ``out`` from their rows
+        of ``state`` and ``reference``; other rows are left alone (their entries may be stale
+        or non-finite and must not be used)."""
         ...

@@ -126,13 +126,15 @@ class ComputedTorqueArms:
         self.controllers = tuple(controllers)
         k = len(controllers)
         self._integrates = [c.gains.ki is not None for c in controllers]
+        #: the arms that add e to Σe: all, or some (those flagged in ``_integrates``)
+        self._sum_all = all(self._integrates)
+        self._sum_some = any(self._integrates) and not self._sum_all
         self._gains = np.zeros((k, 3, n))  # [K_p [1/s²], K_d [1/s], K_i Δt [1/s²]] per arm
         self._errors = np.zeros((k, 3, n))  # [e [rad], ė [rad/s], Σe [rad]] per arm
         self._products = np.zeros((k, 3, n))  # [K_p e, K_d ė, K_i Δt Σe]
         self._a_cmd = np.zeros((k, n))  # [rad/s²]
         self._e_e_dot, self._e, self._error_sum = self._errors[:, :2], self._errors[:, 0], \
             self._errors[:, 2]  # views
-        self._terms = self._products[:, 0], self._products[:, 1], self._products[:, 2]
         self._pin = [(c._pin_model, c._pin_model.createData()) for c in controllers]
         self.bind(np.zeros((k, 2, n)), np.zeros((k, 3, n)), np.zeros((k, n)))
         for i in range(k):
@@ -141,9 +143,12 @@ class ComputedTorqueArms:
     def bind(self, state: np.ndarray, reference: np.ndarray, out: np.ndarray) -> None:
         """Evaluate from ``state`` (K, 2, n) = [q, v] and ``reference`` (K, 3, n) = [q_ref,
         v_ref, a_ref] into ``out`` (K, n) [N·m] from now on (views made here, once)."""
-        self._state, self._ref_q_v, self._a_ref = state, reference[:, :2], reference[:, 2]
-        self._arms = [(model, data, state[i, 0], state[i, 1], self._a_cmd[i], out[i])
-                      for i, (model, data) in enumerate(self._pin)]
+        rows = [(model, data, state[i, 0], state[i, 1], self._a_cmd[i], out[i])
+                for i, (model, data) in enumerate(self._pin)]
+        products = self._products
+        self._bound = (reference[:, :2], state, self._e_e_dot, self._e, self._error_sum,
+                       self._gains, self._errors, products, products[:, 0], products[:, 1],
+                       products[:, 2], self._a_cmd, reference[:, 2], rows)
 
     def reset(self, arm: int) -> None:
         """Take arm ``arm``'s gains at its controller's current period; clear its Σe."""
@@ -155,19 +160,20 @@ class ComputedTorqueArms:
     def command(self, arms: Sequence[int]) -> None:
         """τ_cmd [N·m] of ``arms`` into their rows of the bound ``out``; the other rows of
         ``out`` and their Σe are left as they are."""
-        np.subtract(self._ref_q_v, self._state, out=self._e_e_dot)  # (K, 2, n) [e, ė]
-        e, error_sum, integrates = self._e, self._error_sum, self._integrates
-        summing = [i for i in arms if integrates[i]]
-        if len(summing) == e.shape[0]:
-            error_sum += e
-        elif summing:
-            error_sum[summing] += e[summing]
-        np.multiply(self._gains, self._errors, out=self._products)  # (K, 3, n)
-        kp_e, kd_e_dot, ki_sum = self._terms
-        a_cmd = np.add(kp_e, kd_e_dot, out=self._a_cmd)
+        (ref_q_v, state, e_e_dot, e, error_sum, gains, errors, products, kp_e, kd_e_dot,
+         ki_sum, a_cmd, a_ref, rows) = self._bound
+        np.subtract(ref_q_v, state, out=e_e_dot)  # (K, 2, n) [e, ė]
+        if self._sum_all or self._sum_some:  # Σe += e of the arms with an integral term
+            adding = arms if self._sum_all else [i for i in arms if self._integrates[i]]
+            if len(adding) == len(rows):
+                error_sum += e
+            elif adding:
+                error_sum[adding] += e[adding]
+        np.multiply(gains, errors, out=products)  # (K, 3, n)
+        np.add(kp_e, kd_e_dot, out=a_cmd)
         a_cmd += ki_sum
-        a_cmd += self._a_ref
-        rnea, rows = pin.rnea, self._arms
+        a_cmd += a_ref
+        rnea = pin.rnea
         for i in arms:
             model, data, q, v, a_cmd_i, out = rows[i]
             out[:] = rnea(model, data, q, v, a_cmd_i)

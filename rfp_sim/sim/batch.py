@@ -121,26 +121,49 @@ class _Layout(NamedTuple):
         return 4 + 8 * self.n
 
 
-class _ArmCalls(NamedTuple):
-    """What one arm's MuJoCo calls of a physics step take, bound once (live MjData views and
-    views of the arm's row in the (K, ·) buffers)."""
+class _Observe(NamedTuple):
+    """What one arm's step 1 takes, bound once: live MjData views and views of the arm's row
+    in the (K, ·) buffers."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
-    site: int
-    site_pos: np.ndarray  # (3,) data.site_xpos[site]
-    bias: np.ndarray  # (nv,) data.qfrc_bias
-    qfrc: np.ndarray  # (nv,) data.qfrc_applied
     state: np.ndarray  # (1 + 2n,) [t, q, v] of the current row
     ee: np.ndarray  # (3,) [m]
-    m_a: np.ndarray  # (n,) [N·m] M(q) a_ref
-    h: np.ndarray  # (n,) [N·m]
+    site_pos: np.ndarray  # (3,) data.site_xpos[site]
     jac: np.ndarray  # (3, nv) J of the current row (margins)
-    push_jac: np.ndarray  # (3, nv) the J the push uses: ``jac``, or scratch without margins
+    site: int
+    m_a: np.ndarray  # (n,) [N·m] M(q) a_ref
     a_ref: np.ndarray  # (n,) [rad/s²] of the current row
+    h: np.ndarray  # (n,) [N·m]
+    bias: np.ndarray  # (nv,) data.qfrc_bias
+
+
+class _Integrate(NamedTuple):
+    """What one arm's push, hooks and step 2 take, bound once."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    qfrc: np.ndarray  # (nv,) data.qfrc_applied
+    push_jac: np.ndarray  # (3, nv) the J the push uses: the row's, or scratch without margins
     force: np.ndarray  # (3,) [N] f_ext of the current row
+    site: int
     before: tuple[StepHook, ...]
     after: tuple[StepHook, ...]
+    push_rows: list[bool]  # per row: a non-zero force
+    arm: int  # its index in the batch
+
+
+class _SegmentPlan(NamedTuple):
+    """What a segment of steps of some arms calls, and when (:meth:`BatchLoop._plan`)."""
+
+    observing: tuple[_Observe, ...]
+    integrating: tuple[_Integrate, ...]
+    due_at: list[tuple[list[int], list[Callable[[], None]]]]  # by phase: arms, ctrl copies
+    check_at: list[list[int]]  # by phase: arms
+
+
+#: Segment plans a batch keeps (distinct arm sets and phases seen; cleared when full).
+_PLANS_KEPT = 256
 
 
 def _reshaped(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -231,14 +254,19 @@ class BatchLoop:
         self.runs = [self._views(i) for i in range(big)]
         self._push_rows: list[list[bool]] = [[False] * rows for _ in range(big)]
         self._pushed_last = [False] * big  # qfrc_applied holds the last step's push
+        self._row_offset = [0] * big  # in a segment: arm's row - the first arm's row
+        self._plans: dict[tuple, _SegmentPlan] = {}
         self._now = now = np.zeros((big, lay.width))
         self._inp_now = inp_now = np.zeros((big, 3 * n + 3))
         self._qv_now = _reshaped(now[:, 1:1 + 2 * n], (big, 2, n))  # [q, v] per arm
         self._ref_now = _reshaped(inp_now[:, :3 * n], (big, 3, n))  # [q_ref, v_ctrl, a_ref]
         self._tau_now = now[:, lay.tau]  # (K, n) τ_cmd, held between control steps [N·m]
         self._extra_torque: np.ndarray | None = None
-        self._calls = [self._arm_calls(i) for i in range(big)]
         self._clipped, self._to_ctrl = self._ctrl_targets()
+        self._copies = [c for c in self._to_ctrl if c is not None]
+        calls = [self._arm_calls(i) for i in range(big)]
+        self._observe_calls = tuple(c[0] for c in calls)
+        self._integrate_calls = tuple(c[1] for c in calls)
 
     def _views(self, i: int) -> RunBuffers:
         """Arm i's rows of the logs as a :class:`RunBuffers`."""
@@ -253,20 +281,23 @@ class BatchLoop:
             tau_lo=self._tau_lo[i], tau_hi=self._tau_hi[i],
             site=self.arms[i].robot.mj_site_id, with_margins=self.config.compute_margins)
 
-    def _arm_calls(self, i: int) -> _ArmCalls:
-        """Arm i's :class:`_ArmCalls`."""
+    def _arm_calls(self, i: int) -> tuple[_Observe, _Integrate]:
+        """Arm i's :class:`_Observe` and :class:`_Integrate`."""
         model, data, n, lay = self.models[i], self.datas[i], self.n, self._layout
         site = self.arms[i].robot.mj_site_id
         hooks = self.arms[i].hooks or StepHooks()
         now, inp_now = self._now[i], self._inp_now[i]
         jac = _reshaped(now[lay.jac], (3, n))
-        return _ArmCalls(
-            model=model, data=data, site=site, site_pos=data.site_xpos[site],
-            bias=data.qfrc_bias, qfrc=data.qfrc_applied, state=now[:1 + 2 * n], ee=now[lay.ee],
-            m_a=now[lay.m_a], h=now[lay.bias], jac=jac,
+        observe = _Observe(
+            model=model, data=data, state=now[:1 + 2 * n], ee=now[lay.ee],
+            site_pos=data.site_xpos[site], jac=jac, site=site, m_a=now[lay.m_a],
+            a_ref=inp_now[2 * n:3 * n], h=now[lay.bias], bias=data.qfrc_bias)
+        integrate = _Integrate(
+            model=model, data=data, qfrc=data.qfrc_applied,
             push_jac=jac if self.config.compute_margins else np.zeros((3, n)),
-            a_ref=inp_now[2 * n:3 * n], force=inp_now[3 * n:], before=tuple(hooks.before_step),
-            after=tuple(hooks.after_step))
+            force=inp_now[3 * n:], site=site, before=tuple(hooks.before_step),
+            after=tuple(hooks.after_step), push_rows=self._push_rows[i], arm=i)
+        return observe, integrate
 
     def _ctrl_targets(self) -> tuple[np.ndarray, list[Callable[[], None] | None]]:
         """Where the clipped τ goes: a (K, n) buffer and per arm what copies its row into its
@@ -360,42 +391,52 @@ class BatchLoop:
             raise SimulationError("reset() must be called before stepping")
         steps = max(int(steps), 0)
         k0 = [r.k for r in runs]
-        k1 = [min(k + steps, p) for k, p in zip(k0, planned, strict=True)]
-        moving = [i for i in range(big) if (arms is None or arms[i]) and not runs[i].stopped
-                  and k1[i] > k0[i]]
+        moving, rows, ends = [], [], []
+        for i, (run, k, planned_i) in enumerate(zip(runs, k0, planned, strict=True)):
+            if (arms is None or arms[i]) and not run.stopped and k < planned_i and steps:
+                moving.append(i)
+                rows.append(k)
+                ends.append(min(k + steps, planned_i))
         if extra_force is not None:
             force = np.broadcast_to(np.asarray(extra_force, dtype=float), (big, 3))
-            for i in moving:
-                rows = slice(k0[i], k1[i])
+            for i, k, end in zip(moving, rows, ends, strict=True):
                 f_ext = runs[i].f_ext
-                f_ext[rows] += force[i]
-                self._push_rows[i][rows] = np.any(f_ext[rows] != 0.0, axis=1).tolist()
-                self._inp_now[i, 3 * self.n:] = f_ext[k0[i]]
+                f_ext[k:end] += force[i]
+                self._push_rows[i][k:end] = np.any(f_ext[k:end] != 0.0, axis=1).tolist()
+                self._inp_now[i, 3 * self.n:] = f_ext[k]
         self._extra_torque = None if extra_torque is None else \
             np.broadcast_to(np.asarray(extra_torque, dtype=float), (big, self.n))
         if len(moving) == big:
-            self._advance(moving, k0, k1)
+            self._advance(moving, rows, ends)
         elif moving:
             with np.errstate(invalid="ignore", over="ignore"):  # rows of other arms: unused
-                self._advance(moving, k0, k1)
+                self._advance(moving, rows, ends)
         return np.array([r.k - k for r, k in zip(runs, k0, strict=True)])
 
-    def _advance(self, moving: list[int], k0: list[int], k1: list[int]) -> None:
-        """Physics steps of the ``moving`` arms from k0 to k1 (per arm), in segments of the
+    def _advance(self, arms: list[int], rows: list[int], ends: list[int]) -> None:
+        """Physics steps of ``arms`` from their ``rows`` to their ``ends``, in segments of the
         steps all of them still have to go; an arm that ends leaves the next segment."""
         runs = self.runs
-        rows = {i: k0[i] for i in moving}
-        running = moving
-        while running:
-            count = min(k1[i] - rows[i] for i in running)
-            done, stopped = self._segment(running, [rows[i] for i in running], count)
-            running = [i for i in running if i not in stopped]
-            for i in running:
-                rows[i] += done
-                runs[i].k = runs[i].observed = rows[i]
-            if stopped and running:  # the others' next rows: step 1 was left for after
-                self._segment(running, [rows[i] for i in running], 0, observe_first=True)
-            running = [i for i in running if rows[i] < k1[i]]
+        while arms:
+            left = [e - r for e, r in zip(ends, rows, strict=True)]
+            count = min(left)
+            done, stopped = self._segment(arms, rows, count)
+            if not stopped and done == max(left):  # every arm is at its end
+                for i, end in zip(arms, ends, strict=True):
+                    runs[i].k = runs[i].observed = end
+                return
+            rows = [r + done for r in rows]
+            if stopped:
+                kept = [j for j, i in enumerate(arms) if i not in stopped]
+                arms, rows, ends = [arms[j] for j in kept], [rows[j] for j in kept], \
+                    [ends[j] for j in kept]
+                if arms:  # the others' next rows: step 1 was left for after the check
+                    self._segment(arms, rows, 0, observe_first=True)
+            for i, r in zip(arms, rows, strict=True):
+                runs[i].k = runs[i].observed = r
+            kept = [j for j, (r, e) in enumerate(zip(rows, ends, strict=True)) if r < e]
+            arms, rows, ends = [arms[j] for j in kept], [rows[j] for j in kept], \
+                [ends[j] for j in kept]
 
     # ------------------------------------------------------------------ physics steps
     def _segment(self, arms: list[int], ks: list[int], count: int,
@@ -412,22 +453,21 @@ class BatchLoop:
         """
         big, cfg = self.num_arms, self.config
         every, check_every, margins = cfg.control_every, cfg.check_every, cfg.compute_margins
-        one_row = len(set(ks)) == 1
-        sel: slice | list[int] = slice(None) if one_row and len(arms) == big else arms
-        base: int | np.ndarray = ks[0] if one_row else np.asarray(ks)  # row = base + j
-        calls = [(self._calls[i], k, self._push_rows[i], i) for i, k in zip(arms, ks,
-                                                                            strict=True)]
-        due_at = [[i for i, k in zip(arms, ks, strict=True) if (k + p) % every == 0]
-                  for p in range(min(every, count))]  # control steps by phase j % every
-        check_at = [[(i, k) for i, k in zip(arms, ks, strict=True)
-                     if (k + p + 1) % check_every == 0] for p in range(min(check_every, count))]
-        last_at: dict[int, list[tuple[int, int]]] = {}  # j: arms whose last step is k + j
+        k_first, offset = ks[0], self._row_offset  # arm i's row: k_first + j + offset[i]
+        one_row = True
         for i, k in zip(arms, ks, strict=True):
-            if 0 <= self._planned[i] - 1 - k < count:
-                last_at.setdefault(self._planned[i] - 1 - k, []).append((i, k))
+            offset[i] = k - k_first
+            one_row = one_row and k == k_first
+        sel: slice | list[int] = slice(None) if one_row and len(arms) == big else arms
+        base: int | np.ndarray = k_first if one_row else np.asarray(ks)  # row = base + j
+        observing, integrating, due_at, check_at = self._plan(arms, ks, count, one_row)
+        last_at: dict[int, list[int]] = {}  # j: arms whose last step is their row + j
+        for i, k in zip(arms, ks, strict=True):
+            if self._planned[i] - 1 - k < count:
+                last_at.setdefault(self._planned[i] - 1 - k, []).append(i)
         out, inp, now, inp_now = self._out, self._inp, self._now, self._inp_now
         tau, clipped = self._tau_now, self._clipped
-        lo, hi, to_ctrl, extra = self._tau_lo, self._tau_hi, self._to_ctrl, self._extra_torque
+        lo, hi, extra, full = self._tau_lo, self._tau_hi, self._extra_torque, sel == slice(None)
         command, pushed_last = self._controllers.command, self._pushed_last
         maximum, minimum, mul_jt = np.maximum, np.minimum, mujoco.mju_mulMatTVec
         step1, step2, get_state, jac_site, mul_m = mujoco.mj_step1, mujoco.mj_step2, \
@@ -435,17 +475,17 @@ class BatchLoop:
         for j in range(count + 1):
             if j or observe_first:  # step 1 of row base + j
                 inp_now[sel] = inp[sel, base + j]
-                for c, _, _, _ in calls:
-                    step1(c.model, c.data)
-                    get_state(c.model, c.data, c.state, _STATE_SPEC)
-                    c.ee[:] = c.site_pos
+                for model, data, state, ee, site_pos, jac, site, m_a, a_ref, h, bias in observing:
+                    step1(model, data)
+                    get_state(model, data, state, _STATE_SPEC)
+                    ee[:] = site_pos
                     if margins:
-                        jac_site(c.model, c.data, c.jac, None, c.site)
-                        mul_m(c.model, c.data, c.m_a, c.a_ref)
-                        c.h[:] = c.bias
+                        jac_site(model, data, jac, None, site)
+                        mul_m(model, data, m_a, a_ref)
+                        h[:] = bias
             if j == count:
                 break
-            due = due_at[j % every]
+            due, copies = due_at[j % every]
             if due:
                 command(due)
                 if extra is not None:
@@ -454,35 +494,64 @@ class BatchLoop:
                     else:
                         tau[due] += extra[due]
                 minimum(maximum(tau, lo, out=clipped), hi, out=clipped)
-                for i in due:
-                    copy = to_ctrl[i]
-                    if copy is not None:
-                        copy()
-            out[sel, base + j] = now[sel]
-            for c, k, push_rows, i in calls:
-                data = c.data
-                if push_rows[k + j]:
+                for copy in copies:
+                    copy()
+            out[sel, base + j] = now if full else now[sel]
+            kj = k_first + j
+            for model, data, qfrc, push_jac, force, site, before, after, push_rows, i \
+                    in integrating:
+                k = kj + offset[i]
+                if push_rows[k]:
                     if not margins:  # J of the current kinematics
-                        jac_site(c.model, data, c.push_jac, None, c.site)
-                    mul_jt(c.qfrc, c.push_jac, c.force)
+                        jac_site(model, data, push_jac, None, site)
+                    mul_jt(qfrc, push_jac, force)
                     pushed_last[i] = True
                 elif pushed_last[i]:
-                    c.qfrc.fill(0.0)
+                    qfrc.fill(0.0)
                     pushed_last[i] = False
-                for hook in c.before:
-                    hook(k + j, data)
-                step2(c.model, data)
-                for hook in c.after:
-                    hook(k + j, data)
+                for hook in before:
+                    hook(k, data)
+                step2(model, data)
+                for hook in after:
+                    hook(k, data)
             checks = check_at[j % check_every]
             if j in last_at:
                 checks = sorted(set(checks) | set(last_at[j]))
             if checks:
-                stopped = self._check([(i, k + j) for i, k in checks])
+                stopped = self._check([(i, kj + offset[i]) for i in checks])
                 if stopped:
                     return j + 1, stopped
-        out[sel, base + count] = now[sel]
+        out[sel, base + count] = now if full else now[sel]
         return count, set()
+
+    def _plan(self, arms: list[int], ks: list[int], count: int, one_row: bool
+              ) -> _SegmentPlan:
+        """The per-arm calls of ``arms`` and, by phase, which of them are due for control
+        and for a check in a segment of ``count`` steps from rows ``ks`` (``one_row``: all
+        equal): the same for every segment of these arms at these phases, so kept (a bounded
+        cache)."""
+        every, check_every = self.config.control_every, self.config.check_every
+        phases = (ks[0] % every, ks[0] % check_every) if one_row else \
+            (tuple(k % every for k in ks), tuple(k % check_every for k in ks))
+        key = (tuple(arms), phases, min(every, count), min(check_every, count))
+        plan = self._plans.get(key)
+        if plan is not None:
+            return plan
+        if len(arms) == self.num_arms:
+            observing, integrating = self._observe_calls, self._integrate_calls
+        else:
+            observing = tuple(self._observe_calls[i] for i in arms)
+            integrating = tuple(self._integrate_calls[i] for i in arms)
+        due_at = []  # by phase j % every: the arms at a control step, what copies into ctrl
+        for p in range(min(every, count)):
+            due = [i for i, k in zip(arms, ks, strict=True) if (k + p) % every == 0]
+            due_at.append((due, [c for c in (self._to_ctrl[i] for i in due) if c is not None]))
+        check_at = [[i for i, k in zip(arms, ks, strict=True) if (k + p + 1) % check_every == 0]
+                    for p in range(min(check_every, count))]  # by phase j % check_every
+        if len(self._plans) >= _PLANS_KEPT:
+            self._plans.clear()
+        plan = self._plans[key] = _SegmentPlan(observing, integrating, due_at, check_at)
+        return plan
 
     def _check(self, due: list[tuple[int, int]]) -> set[int]:
         """MuJoCo's instability counters and the speed bound of the arms ``due`` after their

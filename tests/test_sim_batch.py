@@ -104,14 +104,23 @@ def test_simulate_is_the_one_arm_batch(lwr):
     _assert_same(batch.logs()[0], simulate(lwr, plan, _ct(lwr), push), "one arm")
 
 
-def test_arms_out_of_phase_with_extra_forces_and_torques(lwr):
+@pytest.mark.parametrize("control_period_s", [None, 0.004])
+def test_arms_out_of_phase_with_extra_forces_and_torques(lwr, control_period_s):
     """Arms stepped in blocks with their own extra force/torque, one restarted mid-run and
-    one held back: each matches a ClosedLoop given the same blocks."""
+    one held back (so with a control period of 4 steps their control steps fall on different
+    physics steps), one without an integral term: each matches a ClosedLoop given the same
+    blocks."""
     plan = min_jerk(lwr)
     rng = np.random.default_rng(3)
     k = 3
-    batch = BatchLoop([Arm(lwr, plan, _ct(lwr), Impulse(60.0 * i, 100.0)) for i in range(k)])
-    alone = [ClosedLoop(lwr, plan, _ct(lwr), disturbance=Impulse(60.0 * i, 100.0))
+    config = SimConfig(control_period_s=control_period_s)
+
+    def controller(i):
+        return _ct(lwr) if i != 1 else ComputedTorque(lwr, design_gains(50.0, 1.0, lwr.nq))
+
+    batch = BatchLoop([Arm(lwr, plan, controller(i), Impulse(60.0 * i, 100.0))
+                       for i in range(k)], config)
+    alone = [ClosedLoop(lwr, plan, controller(i), config, disturbance=Impulse(60.0 * i, 100.0))
              for i in range(k)]
     batch.reset()
     for loop in alone:
@@ -123,9 +132,10 @@ def test_arms_out_of_phase_with_extra_forces_and_torques(lwr):
         if block == 17:  # arm 2 restarts, the others go on
             batch.reset_arm(2)
             alone[2].reset()
-        ran = batch.step(10, force, torque, arms=moving)
+        steps = 10 if block % 2 else 7  # blocks of 7 and 10 steps: phases move apart
+        ran = batch.step(steps, force, torque, arms=moving)
         for i, loop in enumerate(alone):
-            expected = loop.step(force[i], torque[i], steps=10) if moving[i] else 0
+            expected = loop.step(force[i], torque[i], steps=steps) if moving[i] else 0
             assert ran[i] == expected
     for i, loop in enumerate(alone):
         _assert_same(batch.log(i), loop.log(), f"arm {i}")

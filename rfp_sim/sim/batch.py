@@ -251,6 +251,7 @@ class BatchLoop:
         #: (K, n) [rad/s]: a joint faster than this ends its arm's run
         self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
                                           cfg.runaway_speed_rad_s)
+        self._speed_bound_rows = self.speed_bound_rad_s[:, None, :]  # (K, 1, n)
         self.runs = [self._views(i) for i in range(big)]
         self._push_rows: list[list[bool]] = [[False] * rows for _ in range(big)]
         self._pushed_last = [False] * big  # qfrc_applied holds the last step's push
@@ -472,12 +473,13 @@ class BatchLoop:
         maximum, minimum, mul_jt = np.maximum, np.minimum, mujoco.mju_mulMatTVec
         step1, step2, get_state, jac_site, mul_m = mujoco.mj_step1, mujoco.mj_step2, \
             mujoco.mj_getState, mujoco.mj_jacSite, mujoco.mj_mulM
+        spec = _STATE_SPEC
         for j in range(count + 1):
             if j or observe_first:  # step 1 of row base + j
                 inp_now[sel] = inp[sel, base + j]
                 for model, data, state, ee, site_pos, jac, site, m_a, a_ref, h, bias in observing:
                     step1(model, data)
-                    get_state(model, data, state, _STATE_SPEC)
+                    get_state(model, data, state, spec)
                     ee[:] = site_pos
                     if margins:
                         jac_site(model, data, jac, None, site)
@@ -494,8 +496,9 @@ class BatchLoop:
                     else:
                         tau[due] += extra[due]
                 minimum(maximum(tau, lo, out=clipped), hi, out=clipped)
-                for copy in copies:
-                    copy()
+                if copies:
+                    for copy in copies:
+                        copy()
             out[sel, base + j] = now if full else now[sel]
             kj = k_first + j
             for model, data, qfrc, push_jac, force, site, before, after, push_rows, i \
@@ -509,16 +512,18 @@ class BatchLoop:
                 elif pushed_last[i]:
                     qfrc.fill(0.0)
                     pushed_last[i] = False
-                for hook in before:
-                    hook(k, data)
+                if before:
+                    for hook in before:
+                        hook(k, data)
                 step2(model, data)
-                for hook in after:
-                    hook(k, data)
+                if after:
+                    for hook in after:
+                        hook(k, data)
             checks = check_at[j % check_every]
             if j in last_at:
                 checks = sorted(set(checks) | set(last_at[j]))
             if checks:
-                stopped = self._check([(i, kj + offset[i]) for i in checks])
+                stopped = self._check(checks, [kj + offset[i] for i in checks])
                 if stopped:
                     return j + 1, stopped
         out[sel, base + count] = now if full else now[sel]
@@ -553,23 +558,21 @@ class BatchLoop:
         plan = self._plans[key] = _SegmentPlan(observing, integrating, due_at, check_at)
         return plan
 
-    def _check(self, due: list[tuple[int, int]]) -> set[int]:
-        """MuJoCo's instability counters and the speed bound of the arms ``due`` after their
-        row k ((arm, k) pairs: every ``check_every`` steps of each arm and at its last step);
-        the arms that ended here. Arms at one row are first tested at once."""
-        every, n = self.config.check_every, self.n
-        monitors = self._monitors
-        if len(due) > 1 and len({k for _, k in due}) == 1:  # one test of all arms' block
-            k = due[0][1]
-            start = k - k % every
-            idx: slice | list[int] = [i for i, _ in due]
-            if len(due) == self.num_arms:
-                idx = slice(None)
-            block = self._out[idx, start:k + 1, 1 + n:1 + 2 * n]  # (R, B, n) v
-            if (np.abs(block) <= self.speed_bound_rad_s[idx, None, :]).all() and \
-                    not any(monitors[i].unstable() for i, _ in due):  # type: ignore[union-attr]
+    def _check(self, arms: list[int], rows: list[int]) -> set[int]:
+        """MuJoCo's instability counters and the speed bound of ``arms`` after their ``rows``
+        (every ``check_every`` steps of each arm and at its last step); the arms that ended
+        here. Arms at one row are first tested at once, on the block of rows since the last
+        check."""
+        k = rows[0]
+        if all(r == k for r in rows):
+            n, monitors = self.n, self._monitors
+            start = k - k % self.config.check_every
+            idx: slice | list[int] = slice(None) if len(arms) == self.num_arms else arms
+            block = self._out[idx, start:k + 1, 1 + n:1 + 2 * n]  # (R, B, n) v [rad/s]
+            if (np.abs(block) <= self._speed_bound_rows[idx]).all() and \
+                    not any(monitors[i].unstable() for i in arms):  # type: ignore[union-attr]
                 return set()
-        return {i for i, k in due if self._check_arm(i, k)}
+        return {i for i, k in zip(arms, rows, strict=True) if self._check_arm(i, k)}
 
     def _check_arm(self, i: int, k: int) -> bool:
         """One arm's check after step k (see :meth:`_check`); True if its run ended."""

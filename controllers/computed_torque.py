@@ -148,7 +148,8 @@ class ComputedTorqueArms:
         products = self._products
         self._bound = (reference[:, :2], state, self._e_e_dot, self._e, self._error_sum,
                        self._gains, self._errors, products, products[:, 0], products[:, 1],
-                       products[:, 2], self._a_cmd, reference[:, 2], rows)
+                       products[:, 2], self._a_cmd, reference[:, 2], rows, self._sum_all,
+                       self._sum_some)
 
     def reset(self, arm: int) -> None:
         """Take arm ``arm``'s gains at its controller's current period; clear its Σe."""
@@ -161,13 +162,16 @@ class ComputedTorqueArms:
         """τ_cmd [N·m] of ``arms`` into their rows of the bound ``out``; the other rows of
         ``out`` and their Σe are left as they are."""
         (ref_q_v, state, e_e_dot, e, error_sum, gains, errors, products, kp_e, kd_e_dot,
-         ki_sum, a_cmd, a_ref, rows) = self._bound
+         ki_sum, a_cmd, a_ref, rows, sum_all, sum_some) = self._bound
         np.subtract(ref_q_v, state, out=e_e_dot)  # (K, 2, n) [e, ė]
-        if self._sum_all or self._sum_some:  # Σe += e of the arms with an integral term
-            adding = arms if self._sum_all else [i for i in arms if self._integrates[i]]
-            if len(adding) == len(rows):
+        if sum_all:  # Σe += e of the arms with an integral term
+            if len(arms) == len(rows):
                 error_sum += e
-            elif adding:
+            else:
+                error_sum[arms] += e[arms]
+        elif sum_some:
+            adding = [i for i in arms if self._integrates[i]]
+            if adding:
                 error_sum[adding] += e[adding]
         np.multiply(gains, errors, out=products)  # (K, 3, n)
         np.add(kp_e, kd_e_dot, out=a_cmd)

@@ -36,6 +36,7 @@ All arms need the same number of joints n, with nq = nv = n.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -158,8 +159,10 @@ class _SegmentPlan(NamedTuple):
 
     observing: tuple[_Observe, ...]
     integrating: tuple[_Integrate, ...]
-    due_at: list[tuple[list[int], list[Callable[[], None]]]]  # by phase: arms, ctrl copies
-    check_at: list[list[int]]  # by phase: arms
+    #: by phase j % period: the arms at a control step, what copies their τ into ctrl, and
+    #: the arms due for a check after the step
+    phases: list[tuple[list[int], list[Callable[[], None]], list[int]]]
+    period: int  # steps after which the phases repeat
 
 
 #: Segment plans a batch keeps (distinct arm sets and phases seen; cleared when full).
@@ -452,8 +455,7 @@ class BatchLoop:
         site point); hooks and ``mj_step2``; the checks; then step 1 of the next row (kinematics,
         [t, q, v], EE position, and with margins J, M a_ref and h) into ``_now``.
         """
-        big, cfg = self.num_arms, self.config
-        every, check_every, margins = cfg.control_every, cfg.check_every, cfg.compute_margins
+        big, margins = self.num_arms, self.config.compute_margins
         k_first, offset = ks[0], self._row_offset  # arm i's row: k_first + j + offset[i]
         one_row = True
         for i, k in zip(arms, ks, strict=True):
@@ -461,7 +463,7 @@ class BatchLoop:
             one_row = one_row and k == k_first
         sel: slice | list[int] = slice(None) if one_row and len(arms) == big else arms
         base: int | np.ndarray = k_first if one_row else np.asarray(ks)  # row = base + j
-        observing, integrating, due_at, check_at = self._plan(arms, ks, count, one_row)
+        observing, integrating, phases, period = self._plan(arms, ks, count, one_row)
         last_at: dict[int, list[int]] = {}  # j: arms whose last step is their row + j
         for i, k in zip(arms, ks, strict=True):
             if self._planned[i] - 1 - k < count:
@@ -487,7 +489,7 @@ class BatchLoop:
                         h[:] = bias
             if j == count:
                 break
-            due, copies = due_at[j % every]
+            due, copies, checks = phases[j % period]
             if due:
                 command(due)
                 if extra is not None:
@@ -519,11 +521,10 @@ class BatchLoop:
                 if after:
                     for hook in after:
                         hook(k, data)
-            checks = check_at[j % check_every]
             if j in last_at:
                 checks = sorted(set(checks) | set(last_at[j]))
             if checks:
-                stopped = self._check(checks, [kj + offset[i] for i in checks])
+                stopped = self._check(checks, [kj + offset[i] for i in checks], one_row)
                 if stopped:
                     return j + 1, stopped
         out[sel, base + count] = now if full else now[sel]
@@ -538,7 +539,8 @@ class BatchLoop:
         every, check_every = self.config.control_every, self.config.check_every
         phases = (ks[0] % every, ks[0] % check_every) if one_row else \
             (tuple(k % every for k in ks), tuple(k % check_every for k in ks))
-        key = (tuple(arms), phases, min(every, count), min(check_every, count))
+        period = math.lcm(every, check_every)
+        key = (tuple(arms), phases, min(period, count))
         plan = self._plans.get(key)
         if plan is not None:
             return plan
@@ -547,31 +549,34 @@ class BatchLoop:
         else:
             observing = tuple(self._observe_calls[i] for i in arms)
             integrating = tuple(self._integrate_calls[i] for i in arms)
-        due_at = []  # by phase j % every: the arms at a control step, what copies into ctrl
-        for p in range(min(every, count)):
+        table = []
+        for p in range(min(period, count)):
             due = [i for i, k in zip(arms, ks, strict=True) if (k + p) % every == 0]
-            due_at.append((due, [c for c in (self._to_ctrl[i] for i in due) if c is not None]))
-        check_at = [[i for i, k in zip(arms, ks, strict=True) if (k + p + 1) % check_every == 0]
-                    for p in range(min(check_every, count))]  # by phase j % check_every
+            copies = [c for c in (self._to_ctrl[i] for i in due) if c is not None]
+            checks = [i for i, k in zip(arms, ks, strict=True) if (k + p + 1) % check_every == 0]
+            table.append((due, copies, checks))
         if len(self._plans) >= _PLANS_KEPT:
             self._plans.clear()
-        plan = self._plans[key] = _SegmentPlan(observing, integrating, due_at, check_at)
+        plan = self._plans[key] = _SegmentPlan(observing, integrating, table, period)
         return plan
 
-    def _check(self, arms: list[int], rows: list[int]) -> set[int]:
+    def _check(self, arms: list[int], rows: list[int], one_row: bool) -> set[int]:
         """MuJoCo's instability counters and the speed bound of ``arms`` after their ``rows``
         (every ``check_every`` steps of each arm and at its last step); the arms that ended
         here. Arms at one row are first tested at once, on the block of rows since the last
-        check."""
+        check (``one_row``: all ``rows`` are known to be equal)."""
         k = rows[0]
-        if all(r == k for r in rows):
+        if one_row or all(r == k for r in rows):
             n, monitors = self.n, self._monitors
             start = k - k % self.config.check_every
             idx: slice | list[int] = slice(None) if len(arms) == self.num_arms else arms
             block = self._out[idx, start:k + 1, 1 + n:1 + 2 * n]  # (R, B, n) v [rad/s]
-            if (np.abs(block) <= self._speed_bound_rows[idx]).all() and \
-                    not any(monitors[i].unstable() for i in arms):  # type: ignore[union-attr]
-                return set()
+            if np.count_nonzero(np.abs(block) <= self._speed_bound_rows[idx]) == block.size:
+                for i in arms:
+                    if monitors[i].unstable():  # type: ignore[union-attr]
+                        break
+                else:
+                    return set()
         return {i for i, k in zip(arms, rows, strict=True) if self._check_arm(i, k)}
 
     def _check_arm(self, i: int, k: int) -> bool:

@@ -171,3 +171,18 @@ def test_arms_need_the_same_joints(lwr, planar):
     with pytest.raises(SimulationError, match="nq = nv = 7"):
         BatchLoop([Arm(lwr, min_jerk(lwr), _ct(lwr)),
                    Arm(planar, hold(planar, np.zeros(3)), _ct(planar))])
+
+
+def test_closed_loop_view_of_one_arm_of_a_batch(lwr):
+    """ClosedLoop.arm_of(batch, i) steps arm i alone (the others stay) as a ClosedLoop."""
+    plan = min_jerk(lwr)
+    batch = BatchLoop([Arm(lwr, plan, _ct(lwr), Impulse(30.0 * i, 120.0)) for i in range(2)])
+    view = ClosedLoop.arm_of(batch, 1)
+    alone = ClosedLoop(lwr, plan, _ct(lwr), disturbance=Impulse(30.0, 120.0))
+    batch.reset()
+    alone.reset()
+    force, torque = np.array([5.0, -3.0, 2.0]), np.full(lwr.nq, 0.5)
+    for _ in range(20):
+        assert view.step(force, torque, steps=10) == alone.step(force, torque, steps=10)
+    assert batch.run(0).k == 0  # the other arm did not move
+    _assert_same(view.log(), alone.log(), "arm 1")

@@ -72,7 +72,8 @@ class ClosedLoop:
     a ``draw(rng) -> Disturbance`` that :meth:`reset` calls with a generator seeded by its
     ``seed`` (random pushes drawn per episode); :attr:`scripted` is the episode's disturbance.
     :meth:`reset` must be called before :meth:`step`. A view of a one-arm
-    :class:`~rfp_sim.sim.batch.BatchLoop` (:attr:`batch`).
+    :class:`~rfp_sim.sim.batch.BatchLoop` (:attr:`batch`), or with :meth:`arm_of` of one
+    arm of a larger one.
     """
 
     def __init__(self, robot: Robot, trajectory: Trajectory, controller: Controller,
@@ -82,20 +83,35 @@ class ClosedLoop:
         self.robot, self.trajectory, self.controller = robot, trajectory, controller
         self.disturbance = disturbance
         self.hooks = hooks or StepHooks()
-        self.batch = BatchLoop([Arm(robot, trajectory, controller, disturbance, self.hooks)],
-                               config)
+        self._bind(BatchLoop([Arm(robot, trajectory, controller, disturbance, self.hooks)],
+                             config), 0)
+
+    @classmethod
+    def arm_of(cls, batch: BatchLoop, arm: int) -> ClosedLoop:
+        """Arm ``arm`` of ``batch`` as a ClosedLoop (its :meth:`step` moves that arm only;
+        ``batch.step`` moves them all)."""
+        spec = batch.arms[arm]
+        loop = cls.__new__(cls)
+        loop.robot, loop.trajectory, loop.controller = spec.robot, spec.trajectory, \
+            spec.controller
+        loop.disturbance, loop.hooks = spec.disturbance, spec.hooks or StepHooks()
+        loop._bind(batch, arm)
+        return loop
+
+    def _bind(self, batch: BatchLoop, arm: int) -> None:
+        self.batch, self.arm = batch, arm
         self.config = self.batch.config
-        self.model: mujoco.MjModel = self.batch.models[0]
-        self.data: mujoco.MjData = self.batch.datas[0]
-        self.steps_planned = int(self.batch.steps_planned[0])
+        self.model: mujoco.MjModel = self.batch.models[arm]
+        self.data: mujoco.MjData = self.batch.datas[arm]
+        self.steps_planned = int(self.batch.steps_planned[arm])
         #: (n,) [rad/s]: a joint faster than this ends the run (diverged or thrown off)
-        self.speed_bound_rad_s: np.ndarray = self.batch.speed_bound_rad_s[0]
+        self.speed_bound_rad_s: np.ndarray = self.batch.speed_bound_rad_s[arm]
 
     # ------------------------------------------------------------------ state
     @property
     def scripted(self) -> Disturbance | None:
         """The episode's scripted disturbance (drawn at :meth:`reset` for a ``draw``)."""
-        return self.batch.scripted[0]
+        return self.batch.scripted[self.arm]
 
     @property
     def k(self) -> int:
@@ -123,7 +139,7 @@ class ClosedLoop:
 
     def current(self) -> RunBuffers:
         """The run's buffers; row ``k`` is the current state (valid unless diverged)."""
-        return self.batch.run(0)
+        return self.batch.run(self.arm)
 
     # ------------------------------------------------------------------ run
     def reset(self, seed: int | None = None, q0: np.ndarray | None = None,
@@ -133,7 +149,7 @@ class ClosedLoop:
         ``seed`` seeds the generator a disturbance ``draw`` gets (None: fresh entropy); the
         loop itself is deterministic, so a fixed disturbance ignores it.
         """
-        self.batch.reset_arm(0, seed, q0, v0)
+        self.batch.reset_arm(self.arm, seed, q0, v0)
 
     def step(self, extra_force: np.ndarray | None = None, extra_torque: np.ndarray | None = None,
              steps: int = 1) -> int:
@@ -144,10 +160,22 @@ class ClosedLoop:
         ``extra_torque`` (n,) [N·m] is added to the controller's command before saturation at
         each control step among them (and is part of the logged τ_cmd).
         """
-        force = None if extra_force is None else np.asarray(extra_force, dtype=float)[None]
-        torque = None if extra_torque is None else np.asarray(extra_torque, dtype=float)[None]
-        return int(self.batch.step(steps, force, torque)[0])
+        batch, arm = self.batch, self.arm
+        if batch.num_arms == 1:
+            force = None if extra_force is None else np.asarray(extra_force, dtype=float)[None]
+            torque = None if extra_torque is None else \
+                np.asarray(extra_torque, dtype=float)[None]
+            return int(batch.step(steps, force, torque)[0])
+        big = batch.num_arms
+        force = torque = None
+        if extra_force is not None:
+            force = np.zeros((big, 3))
+            force[arm] = extra_force
+        if extra_torque is not None:
+            torque = np.zeros((big, batch.n))
+            torque[arm] = extra_torque
+        return int(batch.step(steps, force, torque, arms=np.arange(big) == arm)[arm])
 
     def log(self) -> SimLog:
         """The :class:`SimLog` of the steps completed so far."""
-        return self.batch.log(0)
+        return self.batch.log(self.arm)

@@ -26,6 +26,8 @@ from typing import Any
 
 ENV_ID = "rfp_sim/Disturbance-v0"
 ENTRY_POINT = "rfp_sim.env:DisturbanceEnv"
+#: ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``: the batched core.
+VECTOR_ENTRY_POINT = "rfp_sim.env.vector_env:DisturbanceVectorEnv"
 #: Environment steps of a default episode: the default plan's duration over action_period_s.
 MAX_EPISODE_STEPS = 100
 
@@ -34,6 +36,7 @@ def register(gymnasium: ModuleType) -> None:
     """Register the environment with an imported ``gymnasium`` (idempotent)."""
     if ENV_ID not in gymnasium.envs.registry:
         gymnasium.register(id=ENV_ID, entry_point=ENTRY_POINT,
+                           vector_entry_point=VECTOR_ENTRY_POINT,
                            max_episode_steps=MAX_EPISODE_STEPS)
 
 

@@ -23,7 +23,9 @@ scripted disturbance. Observations: :mod:`rfp_sim.env.observation`.
   recording ``episode_<n>.rrd`` of each finished episode (the folder is checked when the
   environment is made; a failed write is an :class:`~rfp_sim.process.files.OutputError`).
 - Vectorised: ``gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs, vectorization_mode=
-  "sync" | "async", ...)``. Gymnasium's default autoreset is ``NEXT_STEP``: after a sub-env
+  "sync" | "async" | "vector_entry_point", ...)``; ``"vector_entry_point"`` is
+  :class:`~rfp_sim.env.vector_env.DisturbanceVectorEnv`, the sub-envs' loops as the arms of
+  one batched loop. Gymnasium's default autoreset is ``NEXT_STEP``: after a sub-env
   terminates or truncates, the *next* ``step`` resets it (that call's action is ignored and
   its reward is 0) and returns the first observation of the new episode.
 """
@@ -97,6 +99,16 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             parts.loop.config.control_every
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / settings.action_period_s}
 
+    def reconfigure(self, options: dict[str, Any]) -> None:
+        """Take ``options`` (:class:`~rfp_sim.env.settings.EpisodeSettings` fields) for the
+        next episodes, as ``reset(options=...)`` does, without resetting."""
+        self._configure(self.settings.replace(**options))
+
+    @property
+    def steps_per_action(self) -> int:
+        """Physics steps one :meth:`step` runs (``action_period_s`` / ``dt_s``)."""
+        return self._steps_per_action
+
     @property
     def horizon_steps(self) -> int:
         """Steps from the start to the plan's end, where an episode is truncated."""
@@ -124,19 +136,33 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
 
     def step(self, action: np.ndarray
              ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        a, force, torque = self.action_loads(action)
+        k0 = self.parts.loop.k
+        self.parts.loop.step(force, torque, steps=self._steps_per_action)
+        return self.step_outcome(a, k0)
+
+    def action_loads(self, action: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """The checked ``action`` and what it applies over the next action period: the extra
+        EE force (3,) [N, world] and joint torque (n,) [N·m] (None where the mode has none).
+        With :meth:`step_outcome`, a step whose physics runs elsewhere (a vector
+        environment steps all its sub-environments' arms at once)."""
         if self._ended or self._monitor is None:
             raise RfpSimError("the episode has ended; call reset() before step()")
         a = self._actions.checked(action)
+        return a, self._actions.force_world(a), self._actions.torque(a)
+
+    def step_outcome(self, a: np.ndarray, k0: int
+                     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """:meth:`step`'s result once the loop ran the action ``a`` from row ``k0``."""
         parts = self.parts
         loop, run = parts.loop, parts.loop.current()
-        k0 = run.k
-        loop.step(self._actions.force_world(a), self._actions.torque(a),
-                  steps=self._steps_per_action)
         k1, diverged, stopped = run.k, run.diverged, run.stopped
         diff = parts.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
         err = np.sqrt(np.add.reduce(diff * diff, axis=1))  # (B,) [m]
         tau = run.tau_cmd[k0:k1]  # (B, n)
         sat = (tau < run.tau_lo) | (tau > run.tau_hi)  # (B, n)
+        assert self._monitor is not None  # action_loads checked it
         failure = self._monitor.update(err, np.logical_or.reduce(sat, axis=1))
         if failure is None and stopped:
             failure = stopped_failure(k1, run.reason, run.thrown_off)

@@ -8,6 +8,10 @@ point, force arrow, admissible-set mesh and edges — at ``--record-hz``, defaul
 is the best of ``--repeat`` runs after warm-ups (one-time costs such as Rerun's first
 ``send_columns`` in a process are excluded); ``cost_vs_a`` is time / time(a).
 
+``vector_env`` compares environment steps per CPU second of the native vector environment
+(``vectorization_mode="vector_entry_point"``) with gymnasium's SyncVectorEnv over ``--arms``
+single environments.
+
 ``batched`` compares, in CPU time (``time.process_time``, best of ``--repeat`` interleaved
 rounds, with wall time beside it and the load average before and after), per arm-step with
 margins and a push on every step (the paper's impulse, a different direction and peak per
@@ -25,6 +29,7 @@ import json
 import os
 import platform
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -117,6 +122,49 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
     }
 
 
+def _vector_env(traj: Trajectory, envs: int, rounds: int, steps: int = 100
+                ) -> dict[str, object]:
+    """Environment steps per CPU second of ``gymnasium.make_vec`` with the native vector
+    environment and with SyncVectorEnv over ``envs`` single environments (same settings:
+    this plan, random pushes, force actions; ``steps`` steps of random actions after a
+    seeded reset, autoresets included)."""
+    import gymnasium
+
+    import rfp_sim  # noqa: F401  (registers the environment)
+
+    settings = {"trajectory": traj, "action_period_s": 0.01, "disturbance": "random"}
+    made = {mode: gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs=envs,
+                                     vectorization_mode=mode, **settings)
+            for mode in ("vector_entry_point", "sync")}
+    actions = np.random.default_rng(0).uniform(-1.0, 1.0, (steps, envs, 3)).astype(np.float32)
+
+    def rollout(env: gymnasium.vector.VectorEnv) -> Callable[[], None]:
+        def run() -> None:
+            env.reset(seed=0)
+            for a in actions:
+                env.step(a * env.single_action_space.high)
+        return run
+
+    fns = {"native": rollout(made["vector_entry_point"]), "sync": rollout(made["sync"])}
+    for fn in fns.values():
+        fn()  # warm-up
+    load_before = os.getloadavg()
+    best = interleaved_cpu(fns, rounds)
+    rate = {name: envs * steps / row["cpu_s"] for name, row in best.items()}
+    speedup = rate["native"] / rate["sync"]
+    for env in made.values():
+        env.close()
+    return {
+        "num_envs": envs, "steps": steps, "rounds": rounds, "load_average_before": load_before,
+        "load_average_after": os.getloadavg(), "cpu_s": best,
+        "env_steps_per_cpu_s": rate, "native_vs_sync": speedup,
+        "targets": {"native_vs_sync_min": {"target": 5.0, "value": speedup,
+                                           "met": speedup >= 5.0}},
+        "notes": "CPU time, best of `rounds` interleaved rounds; an env step is one sub-env "
+                 "step (10 physics steps)",
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -195,12 +243,17 @@ def main() -> None:
         "c_cost_vs_a": result["layers"]["c_margins"]["cost_vs_a"] <= 4.0,
     }
     result["batched"] = _batched(robot, traj, args.arms, max(args.repeat, 3))
+    result["vector_env"] = _vector_env(traj, args.arms, max(args.repeat, 3))
     if args.json:
         print(json.dumps(result, indent=2))
         return
     for name, row in result["layers"].items():
         print(f"{name:<26} {row['real_time_factor']:8.1f}x real time  "
               f"{row['us_per_step']:7.2f} us/step  {row['cost_vs_a']:5.2f}x (a)")
+    vector = result["vector_env"]
+    print(f"vector env, {vector['num_envs']} envs: native "  # type: ignore[index]
+          f"{vector['env_steps_per_cpu_s']['native']:.0f} env steps per CPU s, sync "  # type: ignore[index]
+          f"{vector['env_steps_per_cpu_s']['sync']:.0f} ({vector['native_vs_sync']:.2f}x)")  # type: ignore[index]
     for name, row in result["batched"]["per_arm_step"].items():  # type: ignore[index]
         print(f"{name:<26} {row['cpu_us_per_arm_step']:7.2f} us CPU per arm-step  "
               f"{row['cost_vs_bare_mj_step']:5.2f}x bare mj_step")

@@ -12,6 +12,9 @@ is the best of ``--repeat`` runs after warm-ups (one-time costs such as Rerun's 
 (``vectorization_mode="vector_entry_point"``) with gymnasium's SyncVectorEnv over ``--arms``
 single environments.
 
+``--compare-with CHECKOUT`` adds ``k1_vs_other``: the one-arm loop's CPU cost per step here
+and in another checkout (:mod:`one_arm_loop` in alternating processes), e.g. main's.
+
 ``batched`` compares, in CPU time (``time.process_time``, best of ``--repeat`` interleaved
 rounds, with wall time beside it and the load average before and after), per arm-step with
 margins and a push on every step (the paper's impulse, a different direction and peak per
@@ -19,7 +22,7 @@ arm): bare ``mj_step``; the one-arm :class:`~rfp_sim.sim.ClosedLoop`; a
 :class:`~rfp_sim.sim.batch.BatchLoop` of ``--arms`` arms, stepping only and with its logs
 (margins of every row); and each target with ``met``.
 
-    python benchmarks/simulation.py --json
+    python benchmarks/simulation.py --json [--compare-with /path/to/main]
 """
 
 from __future__ import annotations
@@ -28,12 +31,15 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
+from one_arm_loop import min_jerk_plan
 from timing import best_of, interleaved_cpu
 
 from controllers import ComputedTorque, design_gains
@@ -46,18 +52,6 @@ from rfp_sim.sim import ClosedLoop, SimConfig, simulate
 from rfp_sim.sim.batch import Arm, BatchLoop
 
 STEPS, DT = 1000, 1e-3
-
-
-def _trajectory(robot: Robot) -> Trajectory:
-    """A min-jerk motion of all joints by 0.3 rad over 1 s, torques from inverse dynamics."""
-    t = np.linspace(0.0, 1.0, 11)
-    q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.6, 0.0])[: robot.nq]
-    s = t[:, None]
-    q = q0 + 0.3 * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    v = 0.3 * (30 * s**2 - 60 * s**3 + 30 * s**4) * np.ones(robot.nq)
-    a = 0.3 * (60 * s - 180 * s**2 + 120 * s**3) * np.ones(robot.nq)
-    tau = np.stack([robot.inverse_dynamics(q[k], v[k], a[k]) for k in range(10)])
-    return Trajectory(t, q, v, tau, {"robot": robot.name, "joint_names": list(robot.joint_names)})
 
 
 def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str, object]:
@@ -165,6 +159,37 @@ def _vector_env(traj: Trajectory, envs: int, rounds: int, steps: int = 100
     }
 
 
+def _one_arm_vs(other: Path, processes: int, rounds: int) -> dict[str, object]:
+    """The one-arm loop of this checkout against ``other``'s (a checkout's root):
+    :mod:`one_arm_loop` in ``processes`` fresh interpreters per checkout, alternating, each
+    the best of ``rounds``; per case the best over the processes and this / other."""
+    this = Path(__file__).resolve().parents[1]
+    worker = Path(__file__).resolve().parent / "one_arm_loop.py"
+    best: dict[str, dict[str, float]] = {"this": {}, "other": {}}
+    loads = []
+    with tempfile.TemporaryDirectory() as cwd:  # no checkout on the path but PYTHONPATH's
+        for _ in range(processes):
+            for label, root in (("this", this), ("other", other)):
+                env = {**os.environ, "PYTHONPATH": str(root)}
+                out = subprocess.run([sys.executable, str(worker), str(rounds)], env=env,
+                                     cwd=cwd, check=True, capture_output=True, text=True)
+                row = json.loads(out.stdout)
+                loads.append(row["load_average"])
+                for case, us in row["us_per_step"].items():
+                    best[label][case] = min(best[label].get(case, np.inf), us)
+    ratio = {case: best["this"][case] / best["other"][case] for case in best["this"]}
+    return {
+        "other": str(other), "processes": processes, "rounds": rounds,
+        "load_average_1min": [min(loads), max(loads)],
+        "cpu_us_per_step": best, "this_vs_other": ratio,
+        "targets": {f"{case}_this_vs_other_max": {"target": 1.0, "value": r, "met": r <= 1.0}
+                    for case, r in ratio.items()},
+        "notes": "separate processes per checkout, alternating; CPU time, best of all; on a "
+                 "shared machine ratios within a few per cent of 1 are within the "
+                 "measurement's resolution",
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -173,11 +198,16 @@ def main() -> None:
     parser.add_argument("--arms", type=int, default=16, help="arms of the batch (default 16)")
     parser.add_argument("--record-hz", type=float, default=RecordingOptions().record_hz,
                         help="rate of the recording's 3-D frames [Hz] (default 100)")
+    parser.add_argument("--compare-with", type=Path, metavar="CHECKOUT",
+                        help="another checkout's root: time its one-arm loop beside this one's "
+                             "(one_arm_loop.py in alternating processes)")
     args = parser.parse_args()
+    if args.compare_with is not None and not (args.compare_with / "rfp_sim").is_dir():
+        parser.error(f"--compare-with: {args.compare_with} is not a checkout (no rfp_sim/)")
     options = RecordingOptions(record_hz=args.record_hz)
 
     robot = Robot.load(args.robot)
-    traj = _trajectory(robot)
+    traj = min_jerk_plan(robot)
     controller = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
     model = robot.mj_model
 
@@ -244,12 +274,17 @@ def main() -> None:
     }
     result["batched"] = _batched(robot, traj, args.arms, max(args.repeat, 3))
     result["vector_env"] = _vector_env(traj, args.arms, max(args.repeat, 3))
+    if args.compare_with is not None:
+        result["k1_vs_other"] = _one_arm_vs(args.compare_with, 3, max(args.repeat, 5))
     if args.json:
         print(json.dumps(result, indent=2))
         return
     for name, row in result["layers"].items():
         print(f"{name:<26} {row['real_time_factor']:8.1f}x real time  "
               f"{row['us_per_step']:7.2f} us/step  {row['cost_vs_a']:5.2f}x (a)")
+    if "k1_vs_other" in result:
+        for case, r in result["k1_vs_other"]["this_vs_other"].items():  # type: ignore[index]
+            print(f"one-arm loop {case:<14} {r:5.3f}x the other checkout's")
     vector = result["vector_env"]
     print(f"vector env, {vector['num_envs']} envs: native "  # type: ignore[index]
           f"{vector['env_steps_per_cpu_s']['native']:.0f} env steps per CPU s, sync "  # type: ignore[index]

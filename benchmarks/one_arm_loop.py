@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot

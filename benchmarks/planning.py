@@ -6,7 +6,7 @@
 gradient evaluations and each run's convergence status (``convergence``, ``all_converged``);
 ``--sqp-lbfgs`` adds SQP with L-BFGS. Then g_D and g_E in the paper-faithful mode
 (finite-difference gradients of the V-rep → qhull → LP pipeline, IPOPT with L-BFGS and the
-acceptable-level stop of :mod:`planners.solve.single`, ``--paper-max-iter`` iterations; both in
+acceptable-level stop of :mod:`rfp_sim.planners.solve.single`, ``--paper-max-iter`` iterations; both in
 ``paper_faithful_settings``) and the ratio of its solve time to the exact-derivative g_E's
 (IPOPT), both measured in this run (``gE_time_ratio_both_converged`` says whether both
 converged).
@@ -41,7 +41,7 @@ from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from planners import OBJECTIVES, plan  # noqa: E402
+from rfp_sim.planners import OBJECTIVES, plan  # noqa: E402
 from rfp_sim.errors import PlanningFailed  # noqa: E402
 from rfp_sim.model.compose import DEFAULT_ROBOT  # noqa: E402
 from rfp_sim.model.robot import Robot  # noqa: E402
@@ -108,8 +108,8 @@ def paper_faithful_rows(intervals: int, cap: int) -> list[dict]:
 
 def paper_faithful_settings(cap: int) -> dict:
     """How the paper-faithful rows were solved and when they count as converged."""
-    from planners.objectives.paper_baseline import FD_STEP
-    from planners.solve.single import PAPER_STOP
+    from rfp_sim.planners.objectives.paper_baseline import FD_STEP
+    from rfp_sim.planners.solve.single import PAPER_STOP
 
     return {"solver": "ipopt", "hessian": "limited-memory, history 10",
             "objective_gradient": f"forward differences, step {FD_STEP:g}, one node per call",
@@ -125,7 +125,7 @@ GF_DIRECTIONS: tuple[tuple[str, object], ...] = (
 
 def _gf_row(task: tuple) -> dict:
     """One g_F plan of the grid and its expected / reversed cone volumes."""
-    from planners.objectives.ball_rows import active_columns
+    from rfp_sim.planners.objectives.ball_rows import active_columns
     from rfp_sim.plan.margins import node_torques
     from rfp_sim.polytope import Cone, cone_volume
 
@@ -147,7 +147,7 @@ def _gf_row(task: tuple) -> dict:
            "iterations": meta.get("iterations"), "attempts": meta.get("attempts"),
            "build_s": meta.get("build_time_s"), "objective_value": meta.get("objective_value")}
     if traj is not None:
-        from planners.cone_spec import ConeSpec
+        from rfp_sim.planners.cone_spec import ConeSpec
 
         axis = ConeSpec(**({"direction_deg": direction} if isinstance(direction, float)
                            else {"vectors": direction})).axes(1)[0]

@@ -42,7 +42,7 @@ import numpy as np
 from one_arm_loop import min_jerk_plan
 from timing import best_of, interleaved_cpu
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot

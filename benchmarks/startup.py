@@ -4,7 +4,7 @@ Each command runs in a fresh interpreter; the commands are interleaved round by 
 both see the same machine load, and the best wall time of ``--repeats`` rounds is reported with
 the ratio to NumPy's import. ``rfp-sim --help`` builds every sub-command's parser, so its ratio
 says whether a heavy layer (MuJoCo, SciPy, CasADi, python-control) is imported at start-up.
-``python -m scenarios.impulse --help`` is measured too (the scenarios' own entry point).
+``python -m rfp_sim.scenarios.impulse --help`` is measured too (the scenarios' own entry point).
 
 Run ``python benchmarks/startup.py --json`` for one JSON object on stdout.
 """
@@ -21,7 +21,7 @@ COMMANDS = {
     "import numpy": [sys.executable, "-c", "import numpy"],
     "rfp-sim --help": [sys.executable, "-m", "rfp_sim.cli", "--help"],
     "rfp-sim robots": [sys.executable, "-m", "rfp_sim.cli", "robots"],
-    "python -m scenarios.impulse --help": [sys.executable, "-m", "scenarios.impulse", "--help"],
+    "python -m rfp_sim.scenarios.impulse --help": [sys.executable, "-m", "rfp_sim.scenarios.impulse", "--help"],
 }
 #: The command that the others are divided by.
 REFERENCE = "import numpy"

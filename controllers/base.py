@@ -1,7 +1,7 @@
 r"""A base for joint-torque controllers that implements :class:`rfp_sim.sim.controller.Controller`.
 
 A :class:`TorqueController` maps the measured state and the reference to an unsaturated command
-τ_cmd [N·m]; its :class:`~controllers.saturation.TorqueSaturation` clips it to the limits,
+τ_cmd [N·m]; its :class:`~rfp_sim.controllers.saturation.TorqueSaturation` clips it to the limits,
 
 .. math:: \tau_{applied} = \mathrm{clip}(\tau_{cmd}, \tau_{min}, \tau_{max})
 
@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.saturation import TorqueSaturation
+from rfp_sim.controllers.saturation import TorqueSaturation
 from rfp_sim.sim.controller import ControlOutput
 
 if TYPE_CHECKING:

@@ -6,7 +6,7 @@ r"""Computed-torque (inverse-dynamics) control with PD feedback on the accelerat
 evaluated by Pinocchio's RNEA on the *controller's* model :math:`\hat M, \hat h`, which may
 differ from the simulated one (e.g. a payload the controller does not know about). With a
 perfect model the error obeys :math:`\ddot e + K_d \dot e + K_p e = 0`; gains from
-:func:`controllers.gains.design_gains`. With ``gains.ki`` the acceleration also gets
+:func:`rfp_sim.controllers.gains.design_gains`. With ``gains.ki`` the acceleration also gets
 :math:`K_i \int e\,dt`, integrated by the rectangle rule over the control period (no
 anti-windup: under saturation the integral keeps growing, which is what a test of "can the
 robot hold this force" wants to see).
@@ -28,9 +28,9 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from controllers.base import TorqueController
-from controllers.gains import PDGains
-from controllers.saturation import TorqueSaturation
+from rfp_sim.controllers.base import TorqueController
+from rfp_sim.controllers.gains import PDGains
+from rfp_sim.controllers.saturation import TorqueSaturation
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 

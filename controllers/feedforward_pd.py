@@ -3,7 +3,7 @@ r"""Feedforward inverse dynamics along the reference plus a joint PD on torques.
 .. math:: \tau_{cmd} = \hat M(q_{ref})\, a_{ref} + \hat h(q_{ref}, v_{ref})
           + K_p (q_{ref} - q) + K_d (v_{ref} - v)
 
-Unlike :class:`~controllers.computed_torque.ComputedTorque` the feedback is not shaped by
+Unlike :class:`~rfp_sim.controllers.computed_torque.ComputedTorque` the feedback is not shaped by
 M(q), so the gains are torques per error: K_p [N·m/rad], K_d [N·m·s/rad] — e.g.
 ``design_gains(ω, ζ, n).scaled(np.diag(model.mass_matrix(q0)))``.
 """
@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers.base import TorqueController
-from controllers.gains import PDGains
-from controllers.saturation import TorqueSaturation
+from rfp_sim.controllers.base import TorqueController
+from rfp_sim.controllers.gains import PDGains
+from rfp_sim.controllers.saturation import TorqueSaturation
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 

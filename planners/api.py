@@ -3,7 +3,7 @@ the closed-loop scenarios.
 
 .. code-block:: python
 
-    from planners import plan
+    from rfp_sim.planners import plan
     traj = plan("kuka_lwr4", "gE", payload_kg=2.0)      # -> rfp_sim.plan.trajectory.Trajectory
     traj.save("ge.npz")
 
@@ -17,8 +17,8 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
-from planners.cone_spec import unit_rows
-from planners.problem import (
+from rfp_sim.planners.cone_spec import unit_rows
+from rfp_sim.planners.problem import (
     DEFAULT_END_ST_M,
     DEFAULT_START_ST_M,
     RANGE_HEADROOM_RAD,
@@ -28,7 +28,7 @@ from planners.problem import (
     ProblemError,
     Task,
 )
-from planners.solve import solve
+from rfp_sim.planners.solve import solve
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
@@ -66,7 +66,7 @@ def planning_problem(
     must then be None or equal) or a model name (loaded with ``payload_kg``, default 0).
     Start/end are whiteboard coordinates (s, t) [m]; the cone parameters apply to g_F: a push
     from ``cone_direction_deg``, or ``cone_vectors`` — one 3-D force vector, or one per node
-    (N + 1 of them) for a time-varying cone (:mod:`planners.cone_spec`).
+    (N + 1 of them) for a time-varying cone (:mod:`rfp_sim.planners.cone_spec`).
     """
     if not isinstance(robot, Robot):
         robot = Robot.load(robot, payload=payload_kg or 0.0)

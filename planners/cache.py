@@ -1,7 +1,7 @@
 """A best-effort on-disk cache of plans, keyed on the planning problem.
 
-:func:`cached_plan` builds the :class:`~planners.problem.PlanningProblem` that
-:func:`planners.plan` would solve and hashes all of its fields (``dataclasses.asdict``, so a
+:func:`cached_plan` builds the :class:`~rfp_sim.planners.problem.PlanningProblem` that
+:func:`rfp_sim.planners.plan` would solve and hashes all of its fields (``dataclasses.asdict``, so a
 field added to the problem is part of the key without touching this module), together with
 the composed model (its MJCF text, payload and scene parts included), the package version and
 a digest of the source of the code that computes a plan (:func:`planning_code_digest`: the
@@ -33,11 +33,11 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import planners
+import rfp_sim.planners
 import rfp_sim
-from planners.api import planning_problem
-from planners.problem import PlanningProblem
-from planners.solve import solve
+from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.solve import solve
 from rfp_sim import __version__
 from rfp_sim.errors import PlanningFailed, RfpSimError, RfpSimWarning
 from rfp_sim.model.robot import Robot
@@ -129,7 +129,7 @@ def _remembered_failure(path: Path, robot: Robot, problem: PlanningProblem,
 
 def cached_plan(robot: Robot, objective: str, *, use_cache: bool = True,
                 remember_failure: bool = False, **plan_kwargs: Any) -> Trajectory:
-    """:func:`planners.plan` ``(robot, objective, **plan_kwargs)``, reusing a cached plan.
+    """:func:`rfp_sim.planners.plan` ``(robot, objective, **plan_kwargs)``, reusing a cached plan.
 
     With ``use_cache=False`` it plans and neither reads nor writes the cache. A
     ``warm_start`` changes where the solver starts, not the problem, so a call with one

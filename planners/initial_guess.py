@@ -38,7 +38,7 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.problem import PlanningProblem
+from rfp_sim.planners.problem import PlanningProblem
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.node_times import uniform_node_times

@@ -1,7 +1,7 @@
 r"""What to plan: the task on the whiteboard, the bounds, the objective and the solver.
 
-This module only *describes* a problem (rockit style): :mod:`planners.transcription` turns a
-:class:`PlanningProblem` into an NLP and :mod:`planners.solve.single` solves it. Everything here is
+This module only *describes* a problem (rockit style): :mod:`rfp_sim.planners.transcription` turns a
+:class:`PlanningProblem` into an NLP and :mod:`rfp_sim.planners.solve.single` solves it. Everything here is
 a
 frozen dataclass of plain numbers and names, so a problem can be stored in a trajectory's
 ``meta`` and compared.
@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from planners.cone_spec import ConeSpec
+from rfp_sim.planners.cone_spec import ConeSpec
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.scene import Whiteboard
@@ -105,7 +105,7 @@ class PlanningProblem:
     T [s]. ``velocity_scale`` and ``torque_scale`` shrink the model's |v| and τ limits (1 = the
     MJCF limits). ``polytope`` selects ``exact`` or ``pinv`` for g_D–g_F; ``baseline="paper"``
     selects the paper's finite-difference derivative setup
-    (:mod:`planners.objectives.paper_baseline`, always
+    (:mod:`rfp_sim.planners.objectives.paper_baseline`, always
     L-BFGS); ``hessian="limited-memory"`` asks for L-BFGS with the fast objectives too.
     ``integrator`` selects the kinematic defect (``trapezoidal``, the default, whose plan is a
     motion the simulator can track with exactly the planned torques at the nodes; ``euler``,
@@ -115,7 +115,7 @@ class PlanningProblem:
     g_F counts both sides only with ``one_sided=True``.
     ``smoothing`` ε ∈ [0, 1) asks for the smoothest motion (least :math:`\sum_k h \lVert a_k
     \rVert^2`) among the plans that keep at least 1 − ε of the objective's improvement over
-    the g_A plan of the same problem (:mod:`planners.solve.tie_break`; 0, the paper's problem, by
+    the g_A plan of the same problem (:mod:`rfp_sim.planners.solve.tie_break`; 0, the paper's problem, by
     default). The ball objectives are flat in the motion of joints whose columns hardly bound
     the ball (the LWR's wrist), so the optimiser may leave them zig-zagging from node to node.
     ``torque_headroom`` r ∈ [0, 1) bounds every planned torque (τ_k, g(q_M) and the one-sided

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from planners.cache import cached_plan
+from rfp_sim.planners.cache import cached_plan
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
 from rfp_sim.plan.trajectory import Trajectory

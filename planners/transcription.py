@@ -1,4 +1,4 @@
-r"""Direct transcription of a :class:`~planners.problem.PlanningProblem` into a CasADi NLP.
+r"""Direct transcription of a :class:`~rfp_sim.planners.problem.PlanningProblem` into a CasADi NLP.
 
 Variables (M = N + 1 mesh points, h = T / N): :math:`q_k, v_k` for k = 1..M and
 :math:`\tau_k` for k = 1..M−1, all SX. Constraints:
@@ -35,7 +35,7 @@ Variables (M = N + 1 mesh points, h = T / N): :math:`q_k, v_k` for k = 1..M and
 **One-sided torques.** With ``trapezoidal`` the acceleration, and so the torque of the
 motion, jumps at every node: just after node k it is τ_k, just before it
 :math:`M(q_k) a_{k-1} + h(q_k, v_k)` (g(q_1) at the first node, the rest before the start).
-When :attr:`~planners.problem.PlanningProblem.one_sided_margins` holds, these are
+When :attr:`~rfp_sim.planners.problem.PlanningProblem.one_sided_margins` holds, these are
 ``before_tau``; they and the torque at the middle of each interval are kept within the
 torque limits like τ_k, and g_E / g_F use both sides
 (:mod:`rfp_sim.plan.margins` reports both).
@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import casadi as cs
 import numpy as np
 
-from planners.problem import PlanningProblem
+from rfp_sim.planners.problem import PlanningProblem
 from rfp_sim.model.robot import Robot
 
 
@@ -80,7 +80,7 @@ class Block:
 class CallRows:
     r"""Rows ``start : start + size`` of g that are :math:`W \operatorname{vec}(fn(args)) + c(x)`
     with every argument and c affine in x: their Hessian is fn's, built once for all nodes
-    (:mod:`planners.derivatives.stage_hessian`). ``weights`` W is (size, outputs), or None for I."""
+    (:mod:`rfp_sim.planners.derivatives.stage_hessian`). ``weights`` W is (size, outputs), or None for I."""
 
     start: int
     size: int

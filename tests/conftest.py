@@ -52,9 +52,9 @@ def planar(robot_of) -> Robot:
 
 @pytest.fixture(scope="session")
 def plans() -> Callable[..., Trajectory]:
-    """``plans(robot, objective, **keywords)``: :func:`planners.plan`, solved once per session
+    """``plans(robot, objective, **keywords)``: :func:`rfp_sim.planners.plan`, solved once per session
     for each (robot, payload, objective, keywords)."""
-    from planners import plan
+    from rfp_sim.planners import plan
 
     solved: dict[tuple, Trajectory] = {}
 

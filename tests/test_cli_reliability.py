@@ -2,7 +2,7 @@
 
 For each case: exit code 2 (130/143 for signals), one line on stderr naming the problem, no
 ``Traceback``, no output or temporary file left behind, the inputs byte-for-byte unchanged.
-Two cases of each class run ``rfp-sim`` / ``python -m scenarios.*`` in a subprocess; the
+Two cases of each class run ``rfp-sim`` / ``python -m rfp_sim.scenarios.*`` in a subprocess; the
 others call the same entry points in this process (the start-up costs seconds per process).
 """
 
@@ -78,8 +78,8 @@ def _files(folder: Path) -> list[str]:
      ["--peak-range", "MIN must not exceed MAX"]),
     (["rfp-sim", "scenario", "directional", "--traj", "PLAN", "--duration", "1e9"],
      ["--duration", "at most 600"]),
-    (["python-m", "scenarios.impulse", "--traj", "PLAN", "--peak", "nan"], ["--peak", "finite"]),
-    (["python-m", "scenarios.directional", "--traj", "PLAN", "--magnitude", "-5"],
+    (["python-m", "rfp_sim.scenarios.impulse", "--traj", "PLAN", "--peak", "nan"], ["--peak", "finite"]),
+    (["python-m", "rfp_sim.scenarios.directional", "--traj", "PLAN", "--magnitude", "-5"],
      ["--magnitude", ">= 0"]),
     (["rfp-sim", "plan", "--objective", "gF", "--direction-vector", "1", "0", "0",
       "--direction-vector-end", "0", "0", "nan", "--out", "p.npz"],
@@ -212,7 +212,7 @@ PROGRESS = "plan gA:"
     ([*PLAN_ARGV, "--verbose"], signal.SIGINT, "progress"),
     ([*PLAN_ARGV, "--verbose"], signal.SIGTERM, "progress"),
     ([*PLAN_ARGV, "--verbose", "--solver", "sqp"], signal.SIGINT, "progress"),
-    (["python-m", "scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
+    (["python-m", "rfp_sim.scenarios.random", "--traj", "PLAN", "--duration", "600", "--metrics",
       "out/m.json"], signal.SIGINT, 6.0),
     # mid-report (planning, without the cache): no partial report is left in the folder
     (["rfp-sim", "reproduce", "--out", "out", "--quick", "--no-cache", "--quiet"],

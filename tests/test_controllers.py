@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers import ComputedTorque, FeedforwardPD, PDGains, TorqueSaturation, design_gains
+from rfp_sim.controllers import ComputedTorque, FeedforwardPD, PDGains, TorqueSaturation, design_gains
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Reference

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.cli.demo_verdict import headline, separating_range, simulated_onset
 from rfp_sim.disturbance.profiles import Impulse, resolve_direction
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING

@@ -73,7 +73,7 @@ def test_every_entry_point_refuses_a_value_outside_the_table(kind, name, value):
     if kind in SCENARIOS:
         argv = _cli_args(kind, name, str(value))
         if argv is not None:
-            parser = build_parser(importlib.import_module(f"scenarios.{kind}"))
+            parser = build_parser(importlib.import_module(f"rfp_sim.scenarios.{kind}"))
             with pytest.raises(UsageError) as cli_error:
                 parser.parse_args(["--traj", "plan.npz", *argv])
             assert message in str(cli_error.value) or "MIN must not exceed MAX" in str(
@@ -82,7 +82,7 @@ def test_every_entry_point_refuses_a_value_outside_the_table(kind, name, value):
 
 @pytest.mark.parametrize("kind", SCENARIOS)
 def test_scenario_defaults_are_the_specs(kind):
-    parser = build_parser(importlib.import_module(f"scenarios.{kind}"))
+    parser = build_parser(importlib.import_module(f"rfp_sim.scenarios.{kind}"))
     args = parser.parse_args(["--traj", "plan.npz"])
     assert disturbance_params(args, kind) == DisturbanceSpec(kind).params
 
@@ -113,7 +113,7 @@ def test_study_cap_default_agrees_with_the_parser():
 def test_random_scenario_draws_the_pushes_and_noise_it_names(seed):
     """The table-built scenario draws the same force as the profiles' own draws with the
     options' numbers, in the same order from the same generator."""
-    parser = build_parser(importlib.import_module("scenarios.random"))
+    parser = build_parser(importlib.import_module("rfp_sim.scenarios.random"))
     args = parser.parse_args(["--traj", "plan.npz", "--pushes", "4", "--peak-range", "30", "90",
                               "--push-duration", "0.1", "0.2", "--noise-std", "3",
                               "--horizontal"])

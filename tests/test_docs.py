@@ -2,7 +2,7 @@
 
 Each ``rfp-sim …`` line of a ``bash`` block is parsed by the real command-line parser (no
 command runs, so the check is cheap and does not depend on plans or files); each
-``python -m scenarios.<name>`` line by that scenario's parser; each ``python PATH`` names a
+``python -m rfp_sim.scenarios.<name>`` line by that scenario's parser; each ``python PATH`` names a
 script that exists and accepts the flags shown; each ``python`` block compiles and every name
 it imports exists. Comments (``# …``) and shell continuations are handled as a shell would.
 """
@@ -55,7 +55,7 @@ def _ids(items: list[tuple[str, list[str]]]) -> list[str]:
 
 RFP_SIM = [(p, a) for p, a in COMMANDS if a[0] == "rfp-sim"]
 SCENARIO = [(p, a) for p, a in COMMANDS if a[:2] == ["python", "-m"] and
-            a[2].startswith("scenarios.")]
+            a[2].startswith("rfp_sim.scenarios.")]
 SCRIPTS = [(p, a) for p, a in COMMANDS if a[0] in ("python", "python3") and len(a) > 1 and
            a[1].endswith(".py")]
 

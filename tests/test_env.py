@@ -15,7 +15,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import rfp_sim  # noqa: F401  (registers rfp_sim/Disturbance-v0)
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Constant
 from rfp_sim.env import DisturbanceEnv
 from rfp_sim.errors import RfpSimError

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners import plan
-from planners.cone_spec import ConeError, ConeSpec, swept_vectors
-from planners.objectives.ball_rows import active_columns
+from rfp_sim.planners import plan
+from rfp_sim.planners.cone_spec import ConeError, ConeSpec, swept_vectors
+from rfp_sim.planners.objectives.ball_rows import active_columns
 from rfp_sim.cli import main
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques

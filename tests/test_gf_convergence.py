@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from planners import plan
-from planners.api import planning_problem
-from planners.initial_guess import warm_start_guess
-from planners.objectives.ball_rows import active_columns
-from planners.transcription import torque_limits, transcribe
+from rfp_sim.planners import plan
+from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.initial_guess import warm_start_guess
+from rfp_sim.planners.objectives.ball_rows import active_columns
+from rfp_sim.planners.transcription import torque_limits, transcribe
 from rfp_sim.polytope import HPolytope
 from rfp_sim.polytope.symbolic_rows import residual_rows
 
@@ -98,7 +98,7 @@ def test_gf_first_start_stops_at_its_cap_then_starts_from_the_ga_plan(monkeypatc
     """A first start stopped at GF_FIRST_START_MAX_ITER is followed by the second start from
     the g_A plan, whose iterations are counted on top; the plan records the problem's own
     max_iter."""
-    import planners.solve.single as solve_module
+    import rfp_sim.planners.solve.single as solve_module
 
     monkeypatch.setattr(solve_module, "GF_FIRST_START_MAX_ITER", 3)
     options = {"intervals": 4, "one_sided": False}
@@ -113,7 +113,7 @@ def test_gf_first_start_stops_at_its_cap_then_starts_from_the_ga_plan(monkeypatc
 def test_gf_restarts_from_the_ge_plan_when_the_ga_start_fails(monkeypatch, lwr):
     """If the start from the g_A plan fails as well, the solve restarts from the g_E plan;
     every failed attempt's iterations are counted and the plan is the g_E-started one."""
-    import planners.solve.single as solve_module
+    import rfp_sim.planners.solve.single as solve_module
     from rfp_sim.errors import PlanningFailed
 
     real = solve_module._solve_once
@@ -139,7 +139,7 @@ def test_pinv_gf_starts_off_the_zonotope_kink(lwr):
     """The board-path guess of the default seed has J_1 ∥ J_3 at its first node (a kink of the
     pinv volume); the pinv g_F guess has no two parallel active columns at any node and still
     puts the EE on p_I and p_F."""
-    from planners.initial_guess import board_path_guess
+    from rfp_sim.planners.initial_guess import board_path_guess
 
     def smallest_sine(q: np.ndarray) -> float:
         J = lwr.ee_jacobian(q)[:, list(active_columns(lwr))]

@@ -48,7 +48,7 @@ def test_a_block_without_signals_changes_nothing():
 def test_a_sigint_during_inverse_kinematics_waits_for_the_solver(lwr):
     """IPOPT polls Python's signals and would swallow an interrupt it caught (the run then went
     on): inside the IK solve the signal is held, the solve finishes, then it is raised."""
-    from planners.initial_guess import IkSolver
+    from rfp_sim.planners.initial_guess import IkSolver
 
     ik = IkSolver(lwr)
     real, finished = ik.solver, []

@@ -18,7 +18,7 @@ VARIANT = "kuka_lwr4_isir"
 
 
 def _table() -> dict:
-    return tomllib.loads(resources.files("mjcf").joinpath(f"{VARIANT}.toml").read_text())
+    return tomllib.loads(resources.files("rfp_sim.mjcf").joinpath(f"{VARIANT}.toml").read_text())
 
 
 def test_variant_is_listed_and_resolves_to_its_base():

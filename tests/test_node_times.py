@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.plan.node_times import snap_to_nodes, snap_uniform, uniform_node_times
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import ClosedLoop, SimConfig

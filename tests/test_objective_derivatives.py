@@ -8,10 +8,10 @@ import casadi as cs
 import numpy as np
 import pytest
 
-from planners.objectives.ball_rows import active_columns
-from planners.objectives.node_volume import NodeRows
-from planners.objectives.paper_baseline import pipeline_radius
-from planners.objectives.volume import VolumeCallback
+from rfp_sim.planners.objectives.ball_rows import active_columns
+from rfp_sim.planners.objectives.node_volume import NodeRows
+from rfp_sim.planners.objectives.paper_baseline import pipeline_radius
+from rfp_sim.planners.objectives.volume import VolumeCallback
 from rfp_sim.polytope import largest_ball, largest_ball_lp
 from rfp_sim.polytope.cone import Cone
 from rfp_sim.polytope.symbolic_rows import pinv_rows, residual_rows, squared_norms
@@ -87,7 +87,7 @@ def test_one_volume_callback_for_many_nodes(lwr, method):
     point), the numeric H-rep's volume: the value is their sum, the gradient their central
     differences, and the Hessian block diagonal with each block the single-node callback's
     (itself checked against differences of the gradient with fresh qhull calls above)."""
-    from planners.objectives.paper_baseline import pipeline_volume
+    from rfp_sim.planners.objectives.paper_baseline import pipeline_volume
     from rfp_sim.polytope import HPolytope, residual_halfspaces
 
     lim = lwr.limits
@@ -145,10 +145,10 @@ def test_one_volume_callback_for_many_nodes(lwr, method):
 @pytest.mark.parametrize(("objective", "integrator"), [("gA", "trapezoidal"), ("gE", "euler")])
 def test_stage_hessian_equals_casadis_hessian_of_the_whole_graph(lwr, objective, integrator):
     """The constraints' Hessian assembled call by call = cs.hessian of λᵀg at random points."""
-    from planners.api import planning_problem
-    from planners.derivatives.stage_hessian import constraint_hessian
-    from planners.objectives.build import build_objective
-    from planners.transcription import transcribe
+    from rfp_sim.planners.api import planning_problem
+    from rfp_sim.planners.derivatives.stage_hessian import constraint_hessian
+    from rfp_sim.planners.objectives.build import build_objective
+    from rfp_sim.planners.transcription import transcribe
 
     _, problem = planning_problem(lwr, objective, intervals=3, integrator=integrator)
     nlp, var = transcribe(problem, lwr)
@@ -173,13 +173,13 @@ def test_stage_jacobian_equals_casadis_jacobian_of_the_whole_graph(lwr, objectiv
                                                                    one_sided):
     """The constraint Jacobian assembled call by call = cs.jacobian of g at random points, and
     its sparsity holds every nonzero of the whole-graph Jacobian."""
-    from planners.api import planning_problem
-    from planners.derivatives.stage_jacobian import (
+    from rfp_sim.planners.api import planning_problem
+    from rfp_sim.planners.derivatives.stage_jacobian import (
         constraint_jacobian,
         objective_constraint_jacobian,
     )
-    from planners.objectives.build import build_objective
-    from planners.transcription import transcribe
+    from rfp_sim.planners.objectives.build import build_objective
+    from rfp_sim.planners.transcription import transcribe
 
     _, problem = planning_problem(lwr, objective, intervals=3, integrator=integrator,
                                   one_sided=one_sided)
@@ -209,9 +209,9 @@ def test_pinv_volume_where_two_jacobian_columns_are_parallel(lwr):
     that pair's pinv rows have a ≈ 0 and b = ±1e-16. Such a row is void, not a violated one
     (it once made the node's set count as empty, volume 0): the callback's volume at the two
     first nodes of that guess equals the V-rep pipeline's."""
-    from planners.api import planning_problem
-    from planners.initial_guess import board_path_guess
-    from planners.objectives.paper_baseline import pipeline_volume
+    from rfp_sim.planners.api import planning_problem
+    from rfp_sim.planners.initial_guess import board_path_guess
+    from rfp_sim.planners.objectives.paper_baseline import pipeline_volume
 
     _, problem = planning_problem(lwr, "gE", intervals=3)  # the default seed (not pinv g_F's)
     guess = board_path_guess(lwr, problem)
@@ -237,10 +237,10 @@ def test_one_sided_gf_counts_both_sides_of_every_node(lwr):
     with the numeric H-rep volumes at the node torque (τ_k, g(q_M) at the end) and at the
     torque just before the node (g(q_1), then ID(q_k, v_k, a_{k−1})) from the robot's own
     dynamics."""
-    from planners.api import planning_problem
-    from planners.initial_guess import board_path_guess
-    from planners.objectives.build import build_objective
-    from planners.transcription import transcribe
+    from rfp_sim.planners.api import planning_problem
+    from rfp_sim.planners.initial_guess import board_path_guess
+    from rfp_sim.planners.objectives.build import build_objective
+    from rfp_sim.planners.transcription import transcribe
     from rfp_sim.polytope import HPolytope, residual_halfspaces
 
     _, problem = planning_problem(lwr, "gF", intervals=3, one_sided=True,
@@ -275,10 +275,10 @@ def test_paper_baseline_plans_gf_in_the_cone_of_its_vectors(lwr):
     its angle. Reference: the V-rep hull ∩ an independently built downward cone at each node
     of the board-path guess; the front cone gives a different sum, so the test tells the two
     apart."""
-    from planners.api import planning_problem
-    from planners.initial_guess import board_path_guess
-    from planners.objectives.paper_baseline import build_paper_objective, pipeline_volume
-    from planners.transcription import torque_limits, transcribe
+    from rfp_sim.planners.api import planning_problem
+    from rfp_sim.planners.initial_guess import board_path_guess
+    from rfp_sim.planners.objectives.paper_baseline import build_paper_objective, pipeline_volume
+    from rfp_sim.planners.transcription import torque_limits, transcribe
 
     _, problem = planning_problem(lwr, "gF", intervals=3, polytope="pinv", baseline="paper",
                                   cone_vectors=(0.0, 0.0, -1.0))

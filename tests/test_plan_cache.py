@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
-import planners.cache as cache
+import rfp_sim.planners.cache as cache
 from rfp_sim.errors import RfpSimWarning
 from rfp_sim.plan.meta import PlanMeta
 
@@ -146,8 +146,8 @@ def test_a_remembered_failure_is_replayed_without_solving(monkeypatch, tmp_path,
 def test_the_key_follows_the_planning_code(lwr, tmp_path, monkeypatch):
     """The key holds a digest of the planning code's sources: editing a .py file changes the
     digest (other files do not), and a changed digest changes the key."""
-    import planners.cache as cache
-    from planners.api import planning_problem
+    import rfp_sim.planners.cache as cache
+    from rfp_sim.planners.api import planning_problem
 
     package = tmp_path / "pkg"
     (package / "sub").mkdir(parents=True)
@@ -171,7 +171,7 @@ def test_the_key_covers_every_module_a_plan_imports_and_not_the_applications(tmp
     import subprocess
     import sys
 
-    import planners.cache as cache
+    import rfp_sim.planners.cache as cache
 
     script = ("import importlib, pkgutil, sys, planners\n"
               "for m in pkgutil.walk_packages(planners.__path__, 'planners.'):\n"

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from planners.api import planning_problem
-from planners.objectives.build import build_objective
-from planners.transcription import transcribe
+from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.objectives.build import build_objective
+from rfp_sim.planners.transcription import transcribe
 
 
 def _row_names(lwr, objective: str, **options) -> tuple[dict, set[str]]:

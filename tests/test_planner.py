@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from helpers.oracles import lp_radius
 
-from controllers import default_controller
-from planners.problem import RANGE_HEADROOM_RAD, TORQUE_HEADROOM
+from rfp_sim.controllers import default_controller
+from rfp_sim.planners.problem import RANGE_HEADROOM_RAD, TORQUE_HEADROOM
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.trajectory import Trajectory

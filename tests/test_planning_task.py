@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners.initial_guess import IkSolver
-from planners.problem import ProblemError, Task
+from rfp_sim.planners.initial_guess import IkSolver
+from rfp_sim.planners.problem import ProblemError, Task
 
 
 def test_endpoint_outside_the_rectangle_is_refused():

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import Q_START, hold
 
-from controllers import ComputedTorque, FeedforwardPD, default_controller, design_gains
+from rfp_sim.controllers import ComputedTorque, FeedforwardPD, default_controller, design_gains
 from rfp_sim.cli import main
 from rfp_sim.errors import PredictionError, RfpSimError
 from rfp_sim.model.robot import Robot

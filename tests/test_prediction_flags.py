@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import Q_START, hold
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.directions import force_direction_from_angle
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING

@@ -17,7 +17,7 @@ from rerun.chunk import RrdReader
 from scipy.spatial import ConvexHull
 from test_polytope_directional import lp_exit
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse, Step
 from rfp_sim.errors import RfpSimError
 from rfp_sim.plan.margins import node_torques

@@ -24,7 +24,7 @@ from helpers.oracles import (
     pinv_radius,
 )
 
-import planners.cache as plan_cache
+import rfp_sim.planners.cache as plan_cache
 import rfp_sim.reproduce.perturbed_starts as perturbed
 from rfp_sim.cli import main
 from rfp_sim.errors import RfpSimError

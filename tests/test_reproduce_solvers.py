@@ -11,12 +11,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import planners.solve.progress as progress
+import rfp_sim.planners.solve.progress as progress
 import rfp_sim.reproduce.solve_timing as solve_timing
 import rfp_sim.reproduce.solver_runs as solver_runs
 import rfp_sim.reproduce.solvers as solvers
-from planners import plan
-from planners.cache import cached_plan
+from rfp_sim.planners import plan
+from rfp_sim.planners.cache import cached_plan
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.reproduce import plans
 from rfp_sim.reproduce.pipelines import PAPER
@@ -85,7 +85,7 @@ def test_table1_is_the_median_and_range_of_the_stored_samples(result, lwr):
     rows = _rows(_table(res, "table1_solve_time"))
     _, ours = _pipelines(SMALL)
     for solver in ("ipopt", "sqp"):
-        from planners.api import planning_problem
+        from rfp_sim.planners.api import planning_problem
 
         _, problem = planning_problem(lwr, "gA", intervals=3, **ours.plan_kwargs("gA", solver))
         stored = json.loads(solve_timing.timing_path(lwr, problem).read_text())["samples"]
@@ -126,7 +126,7 @@ def test_verdicts_follow_from_the_table_by_their_rules(result):
 
 def test_a_rerun_solves_nothing_and_reports_the_same(result, monkeypatch):
     """Plans, failures and timing samples are all stored: the re-run solves nothing."""
-    import planners.cache as plan_cache
+    import rfp_sim.planners.cache as plan_cache
 
     res, ctx, _ = result
     solves: list[str] = []

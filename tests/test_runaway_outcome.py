@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import hold, min_jerk
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Step
 from rfp_sim.experiment.outputs import EXIT_DIVERGED, Run, write_outputs
 from rfp_sim.sim import ClosedLoop, SimConfig, SimLog, simulate

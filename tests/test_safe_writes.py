@@ -39,7 +39,7 @@ def run(lwr):
     """A short closed-loop run to record."""
     from helpers.trajectories import min_jerk
 
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.sim import simulate
 
     traj = min_jerk(lwr, duration_s=0.3)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
-import planners.cache
+import rfp_sim.planners.cache
 from rfp_sim.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
@@ -26,7 +26,7 @@ def traj_file(tmp_path_factory, lwr) -> Path:
 
 def test_python_m_impulse_writes_metrics(traj_file, tmp_path):
     metrics = tmp_path / "m.json"
-    proc = subprocess.run([sys.executable, "-m", "scenarios.impulse", "--traj", str(traj_file),
+    proc = subprocess.run([sys.executable, "-m", "rfp_sim.scenarios.impulse", "--traj", str(traj_file),
                            "--metrics", str(metrics)], capture_output=True, text=True, cwd=REPO,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -83,7 +83,7 @@ def test_bad_trajectory_input(traj_file, tmp_path, case, capsys):
 def test_divergence_keeps_marked_partial_results(lwr, tmp_path, capsys):
     """A 1e14 N step (beyond what --magnitude accepts): MuJoCo rejects the state, a numerical
     failure: exit 3, partial results written and marked."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.disturbance.profiles import Step
     from rfp_sim.experiment.outputs import Run, write_outputs
     from rfp_sim.sim import simulate

@@ -9,7 +9,7 @@ import pytest
 from helpers.oracles import lp_radius
 from helpers.trajectories import min_jerk
 
-from controllers import ComputedTorque, TorqueSaturation, design_gains
+from rfp_sim.controllers import ComputedTorque, TorqueSaturation, design_gains
 from rfp_sim.disturbance.profiles import Impulse, Noise, RandomPushes, Step
 from rfp_sim.errors import SimulationError
 from rfp_sim.model.robot import Robot

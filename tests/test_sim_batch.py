@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import Q_END, Q_START, min_jerk
 
-from controllers import ComputedTorque, FeedforwardPD, design_gains
+from rfp_sim.controllers import ComputedTorque, FeedforwardPD, design_gains
 from rfp_sim.disturbance.profiles import Constant, Impulse, Step
 from rfp_sim.errors import SimulationError
 from rfp_sim.sim import ClosedLoop, SimConfig, SimLog, simulate

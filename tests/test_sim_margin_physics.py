@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import Q_START, hold
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Step
 from rfp_sim.polytope import largest_ball
 from rfp_sim.sim import simulate

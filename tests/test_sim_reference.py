@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import hold, min_jerk
 
-from controllers import ComputedTorque, FeedforwardPD, design_gains
+from rfp_sim.controllers import ComputedTorque, FeedforwardPD, design_gains
 from rfp_sim.disturbance.profiles import Constant, Disturbance, Impulse, Step
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory

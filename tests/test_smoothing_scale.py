@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from helpers.objective_values import objective_value
 
-from planners import plan
-from planners.problem import PlanningProblem, ProblemError
+from rfp_sim.planners import plan
+from rfp_sim.planners.problem import PlanningProblem, ProblemError
 from rfp_sim.plan.tracked import PLAN_SMOOTHING
 
 #: (objective, N): g_F at a coarser grid (its volumes are the slow part of the suite).

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from helpers.oracles import lp_radius
 
-from planners import plan
-from planners.objectives.ball_rows import active_columns
+from rfp_sim.planners import plan
+from rfp_sim.planners.objectives.ball_rows import active_columns
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope.cone import Cone

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import min_jerk
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.cli import main
 from rfp_sim.disturbance.profiles import Impulse, resolve_direction
 from rfp_sim.model.robot import Robot

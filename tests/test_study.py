@@ -18,7 +18,7 @@ import pytest
 from helpers.trajectories import min_jerk
 from scipy.stats import binomtest
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.cli import main as cli_main
 from rfp_sim.disturbance.specs import DisturbanceSpec
 from rfp_sim.plan.trajectory import Trajectory

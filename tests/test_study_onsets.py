@@ -17,7 +17,7 @@ import pytest
 from helpers.trajectories import Q_START, hold
 from PIL import Image
 
-from controllers import default_controller
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.directions import force_direction_from_angle
 from rfp_sim.prediction import ImpulsePush, OnsetPredictor, saturation_onset
 from rfp_sim.study import run_study

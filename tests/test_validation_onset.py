@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from helpers.trajectories import Q_START, bang_bang, hold
 
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.polytope import directional_margin, largest_ball

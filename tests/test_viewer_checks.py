@@ -20,7 +20,7 @@ import pytest
 from helpers.trajectories import min_jerk
 
 import rfp_sim.recording.layout as layout
-from controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.recording import RunRecord, write_recording
 from rfp_sim.sim import simulate

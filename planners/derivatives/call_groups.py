@@ -2,14 +2,14 @@ r"""The transcription's rows grouped by node function, for derivatives taken onc
 
 Most rows of the transcription are a node function of a few affine arguments — inverse
 dynamics of :math:`(q_k, v_k, a_k)`, forward kinematics of :math:`q_k` — recorded by
-:meth:`~planners.transcription.Transcription.add_call` as :class:`~planners.transcription.CallRows`:
+:meth:`~rfp_sim.planners.transcription.Transcription.add_call` as :class:`~rfp_sim.planners.transcription.CallRows`:
 
 .. math::
 
     g_R(x) = W \operatorname{vec} f(z(x)) + c(x), \qquad z(x) = T x + z_0
 
 with T and ∂c/∂x constant. :func:`group_calls` finds those calls, grouped by f, so that
-:mod:`planners.derivatives.stage_jacobian` and :mod:`planners.derivatives.stage_hessian`
+:mod:`rfp_sim.planners.derivatives.stage_jacobian` and :mod:`rfp_sim.planners.derivatives.stage_hessian`
 differentiate f once (not once
 per node) and map the result over its calls; the other rows are the ``rest``.
 """
@@ -21,7 +21,7 @@ from typing import NamedTuple
 import casadi as cs
 import numpy as np
 
-from planners.transcription import CallRows, Transcription
+from rfp_sim.planners.transcription import CallRows, Transcription
 
 
 class Call(NamedTuple):
@@ -51,8 +51,8 @@ def affine_map(z: cs.SX, x: cs.SX) -> cs.DM | None:
 
 def group_calls(nlp: Transcription) -> CallGroups:
     """The calls whose arguments and affine part are affine in x, by node function (built
-    once per solver and shared by :mod:`planners.derivatives.stage_jacobian` and
-    :mod:`planners.derivatives.stage_hessian`: the affinity checks differentiate every call)."""
+    once per solver and shared by :mod:`rfp_sim.planners.derivatives.stage_jacobian` and
+    :mod:`rfp_sim.planners.derivatives.stage_hessian`: the affinity checks differentiate every call)."""
     x_sx = nlp.x
     covered = np.zeros(nlp.g.shape[0], dtype=bool)
     groups: dict[int, list[Call]] = {}

@@ -56,7 +56,7 @@ from typing import Any
 import casadi as cs
 import numpy as np
 
-from planners.derivatives.lagrangian_hessian import objective_hessian
+from rfp_sim.planners.derivatives.lagrangian_hessian import objective_hessian
 
 #: A CasADi SX or MX expression (the stubs type the two apart; g_F's cost is MX).
 Symbolic = Any
@@ -67,7 +67,7 @@ DELTA_MIN, DELTA_MAX, DELTA_GROWTH = 1e-8, 1e10, 4.0
 #: c of the floor δ ≥ c‖∇ₓL‖∞ (scaled problem): steps along flat directions ≲ 1/c; a larger c
 #: damps more and converges more slowly.
 PROXIMAL = 0.1
-#: Smallest δ of the second attempt (:mod:`planners.solve.single`): every step damped, none huge.
+#: Smallest δ of the second attempt (:mod:`rfp_sim.planners.solve.single`): every step damped, none huge.
 RETRY_DELTA_MIN = 1e-2
 #: A row is active when its multiplier exceeds this; a variable when this close to a bound.
 ACTIVE_TOL = 1e-9
@@ -92,7 +92,7 @@ class ConvexifiedHessian(cs.Callback):
     """``hess_lag`` for sqpmethod: (x, p, lam_f, lam_g) → H (nx, nx), sparse, PD.
 
     ``hess_g`` (x, lam_g) → ∇²(λᵀg) is the constraints' Hessian
-    (:func:`planners.derivatives.stage_hessian.constraint_hessian`); the objective's is taken on f.
+    (:func:`rfp_sim.planners.derivatives.stage_hessian.constraint_hessian`); the objective's is taken on f.
 
     ``delta_history`` records δ at each call (for diagnostics).
     """

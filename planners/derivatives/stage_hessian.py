@@ -1,7 +1,7 @@
 r"""The constraints' Hessian :math:`\nabla^2_{xx} (\lambda^\top g)`, assembled call by call.
 
 For the rows :math:`g_R(x) = W \operatorname{vec} f(z(x)) + c(x)`, :math:`z(x) = T x + z_0`,
-of :mod:`planners.derivatives.call_groups` the Hessian contribution is
+of :mod:`rfp_sim.planners.derivatives.call_groups` the Hessian contribution is
 
 .. math::
 
@@ -18,14 +18,14 @@ from __future__ import annotations
 
 import casadi as cs
 
-from planners.derivatives.call_groups import (
+from rfp_sim.planners.derivatives.call_groups import (
     Call,
     CallGroups,
     call_multipliers,
     group_calls,
     stacked_inputs,
 )
-from planners.transcription import Transcription
+from rfp_sim.planners.transcription import Transcription
 
 
 def _node_hessian(fn: cs.Function) -> cs.Function:
@@ -37,7 +37,7 @@ def _node_hessian(fn: cs.Function) -> cs.Function:
 
 def constraint_hessian(nlp: Transcription, calls: CallGroups | None = None) -> cs.Function:
     """``hess_g`` (x, lam_g) → ∇²_xx (λᵀ g(x)) (nx, nx), full symmetric; ``calls`` are
-    :func:`~planners.derivatives.call_groups.group_calls` of ``nlp`` (found here if not given).
+    :func:`~rfp_sim.planners.derivatives.call_groups.group_calls` of ``nlp`` (found here if not given).
 
     The calls of one node function are evaluated together (``map``); the result is an MX
     function of SX pieces.

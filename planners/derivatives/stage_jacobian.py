@@ -1,7 +1,7 @@
 r"""``jac_g`` for the NLP solvers: the constraint Jacobian assembled call by call.
 
 For the rows :math:`g_R(x) = W \operatorname{vec} f(T x + z_0) + c(x)` of
-:mod:`planners.derivatives.call_groups`,
+:mod:`rfp_sim.planners.derivatives.call_groups`,
 
 .. math::
 
@@ -20,9 +20,9 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.derivatives.call_groups import Call, CallGroups, group_calls, stacked_inputs
-from planners.derivatives.lagrangian_hessian import Symbolic
-from planners.transcription import Transcription
+from rfp_sim.planners.derivatives.call_groups import Call, CallGroups, group_calls, stacked_inputs
+from rfp_sim.planners.derivatives.lagrangian_hessian import Symbolic
+from rfp_sim.planners.transcription import Transcription
 
 
 def _node_jacobian(fn: cs.Function) -> cs.Function:
@@ -53,7 +53,7 @@ def _group_jacobian(group: tuple[Call, ...], x_sx: cs.SX, x: cs.MX, ng: int) -> 
 
 def constraint_jacobian(nlp: Transcription, calls: CallGroups | None = None) -> cs.Function:
     """``jac_g`` (x, p) → (g, ∂g/∂x) for the NLP (nlp.x, ·, nlp.g), an MX function; ``calls``
-    are :func:`~planners.derivatives.call_groups.group_calls` of ``nlp`` (found here if not
+    are :func:`~rfp_sim.planners.derivatives.call_groups.group_calls` of ``nlp`` (found here if not
     given)."""
     x_sx, g = nlp.x, nlp.g
     nx, ng = x_sx.shape[0], g.shape[0]

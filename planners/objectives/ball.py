@@ -13,7 +13,7 @@ At an optimum every :math:`s_k` equals :math:`\min_r b_{k,r} / \lVert a_{k,r} \r
 the ε = :data:`NORM_EPS` smoothing, relative ε²/2‖a‖² < 1e-10 on binding rows), the radius [N] of
 :mod:`rfp_sim.polytope.ball`: smooth, exact, no min() inside the objective. g_D uses the force
 polytope P(q_k) (τ = 0), g_E the residual force polytope P'(q_k, τ̄_k) — with one-sided
-margins (:attr:`~planners.problem.PlanningProblem.one_sided_margins`) s_k is bounded by the
+margins (:attr:`~rfp_sim.planners.problem.PlanningProblem.one_sided_margins`) s_k is bounded by the
 rows of both sides of node k, so it is the smaller of the motion's margins there. s_k ≥ 0
 loses nothing: a feasible plan keeps τ̄_k within its limits, so every radius is ≥ 0.
 
@@ -26,9 +26,9 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.objectives.ball_rows import active_columns
-from planners.objectives.term import ObjectiveTerm
-from planners.transcription import TrajectoryVariables, Transcription, torque_limits
+from rfp_sim.planners.objectives.ball_rows import active_columns
+from rfp_sim.planners.objectives.term import ObjectiveTerm
+from rfp_sim.planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.plan.margins import stack_node_torques
 from rfp_sim.polytope import largest_ball
 from rfp_sim.polytope.symbolic_rows import residual_rows, squared_norms

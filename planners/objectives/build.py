@@ -1,6 +1,6 @@
 r"""The objectives g_A … g_F of the paper (eqs. 14–19), as minimised CasADi costs.
 
-Each builder adds what it needs to the :class:`~planners.transcription.Transcription` (extra
+Each builder adds what it needs to the :class:`~rfp_sim.planners.transcription.Transcription` (extra
 variables, epigraph rows) and returns an :class:`ObjectiveTerm`: the ``cost`` that the solver
 *minimises* and the paper's ``value`` (a maximised quantity is reported with its own sign).
 Node torques :math:`\bar\tau_k` are τ_k for k < M and the holding torque g(q_M) at k = M
@@ -29,7 +29,7 @@ in the sign of τ and concave (for symmetric limits it equals
 
 g_C uses Chiacchio's scaled manipulability in its m×m form (the paper's n×n
 :math:`\det(J'_e J'^\top_e)` is singular for n > m); τ_lim = max(|τ_min|, |τ_max|).
-g_D/g_E are in :mod:`planners.objectives.ball`, g_F in :mod:`planners.objectives.volume`.
+g_D/g_E are in :mod:`rfp_sim.planners.objectives.ball`, g_F in :mod:`rfp_sim.planners.objectives.volume`.
 """
 
 from __future__ import annotations
@@ -37,10 +37,10 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from planners.objectives.ball import g_d, g_e
-from planners.objectives.term import ObjectiveTerm
-from planners.objectives.volume import g_f
-from planners.transcription import TrajectoryVariables, Transcription, torque_limits
+from rfp_sim.planners.objectives.ball import g_d, g_e
+from rfp_sim.planners.objectives.term import ObjectiveTerm
+from rfp_sim.planners.objectives.volume import g_f
+from rfp_sim.planners.transcription import TrajectoryVariables, Transcription, torque_limits
 
 
 def _max(value: cs.SX) -> ObjectiveTerm:

@@ -26,8 +26,8 @@ from collections.abc import Sequence
 import casadi as cs
 import numpy as np
 
-from planners.objectives.term import ObjectiveTerm
-from planners.transcription import TrajectoryVariables, Transcription, torque_limits
+from rfp_sim.planners.objectives.term import ObjectiveTerm
+from rfp_sim.planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.errors import PolytopeError
 from rfp_sim.model.robot import Robot
 from rfp_sim.polytope import HPolytope, largest_ball_lp

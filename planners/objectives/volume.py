@@ -6,7 +6,7 @@ symbolic rows of :mod:`rfp_sim.polytope.symbolic_rows` (:math:`A = [J^\top; -J^\
 :math:`b = [\tau - \tau_{min}; \tau_{max} - \tau]` for ``exact``, the pinv zonotope rows
 otherwise) are evaluated, the cone rows (constant, b = 0) stacked below, and the gradient
 chained through the rows' Jacobian in reverse mode.
-:class:`~planners.objectives.node_volume.NodeVolumes` gives, from one qhull call per node and point
+:class:`~rfp_sim.planners.objectives.node_volume.NodeVolumes` gives, from one qhull call per node and point
 and
 batched linear algebra over the nodes, V, its exact gradient
 
@@ -25,7 +25,7 @@ The plan's ``n_evals`` count the callback's evaluations (``volume_f``, ``volume_
 one per node and point: a qhull call, or the Chebyshev LP and qhull where the apex is not
 interior).
 
-**Cone.** :class:`~planners.cone_spec.ConeSpec`: one direction (an angle or a 3-D force vector)
+**Cone.** :class:`~rfp_sim.planners.cone_spec.ConeSpec`: one direction (an angle or a 3-D force vector)
 or one per node, C(t_k). **One-sided.** With ``one_sided=True`` (explicitly: it doubles the
 qhull work, so it is not g_F's default) each node counts the mean of the volumes at the
 motion's torques just before and just after it.
@@ -38,10 +38,10 @@ from collections.abc import Mapping, Sequence
 import casadi as cs
 import numpy as np
 
-from planners.objectives.ball_rows import active_columns
-from planners.objectives.node_volume import NodeMaps, NodeRows, NodeVolumes
-from planners.objectives.term import ObjectiveTerm
-from planners.transcription import TrajectoryVariables, Transcription, torque_limits
+from rfp_sim.planners.objectives.ball_rows import active_columns
+from rfp_sim.planners.objectives.node_volume import NodeMaps, NodeRows, NodeVolumes
+from rfp_sim.planners.objectives.term import ObjectiveTerm
+from rfp_sim.planners.transcription import TrajectoryVariables, Transcription, torque_limits
 from rfp_sim.polytope.cone import Cone
 from rfp_sim.polytope.symbolic_rows import residual_rows
 

@@ -2,15 +2,15 @@
 smoothing tie-break.
 
 :func:`solve` is the one entry point: a problem with ``smoothing > 0`` is solved by
-:func:`~planners.solve.tie_break.smoothed_solve` (the objective first, then the smoothest plan
-that keeps its gain), any other by :func:`~planners.solve.single.solve_single`.
+:func:`~rfp_sim.planners.solve.tie_break.smoothed_solve` (the objective first, then the smoothest plan
+that keeps its gain), any other by :func:`~rfp_sim.planners.solve.single.solve_single`.
 """
 
 from __future__ import annotations
 
-from planners.problem import PlanningProblem
-from planners.solve.single import solve_single
-from planners.solve.tie_break import smoothed_solve
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.solve.single import solve_single
+from rfp_sim.planners.solve.tie_break import smoothed_solve
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 

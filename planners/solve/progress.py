@@ -4,7 +4,7 @@
 (IPOPT and ``sqpmethod``): it returns 1, which ends the solve with a user-requested stop, once
 :func:`rfp_sim.process.interrupts.signal_pending` says a SIGINT or SIGTERM arrived, so that the
 solve
-returns and the held signal is handled in Python (see :func:`planners.solve.solve`).
+returns and the held signal is handled in Python (see :func:`rfp_sim.planners.solve.solve`).
 
 :class:`IterationRecorder` also keeps, per iteration, the objective and the infeasibility
 (the history of the paper's Fig. 6), and :class:`ProgressPrinter` prints each as one line

@@ -3,9 +3,9 @@ r"""Solve a transcribed problem with IPOPT or ``sqpmethod`` + daqp; package a Tr
 Solvers (paper §7.1):
 
 * ``ipopt`` — interior point (MUMPS) with the exact Hessian of the Lagrangian,
-  :func:`~planners.derivatives.lagrangian_hessian.lagrangian_hessian` (each node function of
+  :func:`~rfp_sim.planners.derivatives.lagrangian_hessian.lagrangian_hessian` (each node function of
   the constraints differentiated once; for g_F the volume's own block comes from differences
-  of its exact gradient, :mod:`planners.objectives.volume`). The paper-faithful baseline and
+  of its exact gradient, :mod:`rfp_sim.planners.objectives.volume`). The paper-faithful baseline and
   ``hessian="limited-memory"`` use L-BFGS with a history of 10, as in the paper; since L-BFGS
   rarely meets the dual tolerance, they also stop at an acceptable level
   (:data:`LIMITED_MEMORY_STOP`: small relative objective change over feasible iterates with a
@@ -15,12 +15,12 @@ Solvers (paper §7.1):
   objective no longer changes — stagnation, not a KKT test.
 * ``sqp`` — CasADi ``sqpmethod`` (line search on an ℓ1 merit function) with the active-set QP
   solver ``daqp``. The Hessian is the exact Lagrangian Hessian made positive definite by
-  :class:`~planners.derivatives.sqp_hessian.ConvexifiedHessian`: an augmented Lagrangian on the
-  active set plus δ I, δ at least :data:`~planners.derivatives.sqp_hessian.PROXIMAL` · ‖∇ₓL‖∞.
+  :class:`~rfp_sim.planners.derivatives.sqp_hessian.ConvexifiedHessian`: an augmented Lagrangian on the
+  active set plus δ I, δ at least :data:`~rfp_sim.planners.derivatives.sqp_hessian.PROXIMAL` · ‖∇ₓL‖∞.
   The floor on δ vanishes at a KKT point and keeps steps along directions where the model is
   flat short (they would leave the region where it is valid). A failed first attempt is
   repeated once from the initial guess with δ ≥
-  :data:`~planners.derivatives.sqp_hessian.RETRY_DELTA_MIN` (every step damped), and the
+  :data:`~rfp_sim.planners.derivatives.sqp_hessian.RETRY_DELTA_MIN` (every step damped), and the
   metadata's ``iterations`` and evaluation counts sum both attempts (``attempts`` = 2). daqp's
   primal tolerance is 1e-12, since its default lets the SQP stall at violations of its own
   size. ``hessian="limited-memory"`` (and the baseline) use CasADi's damped BFGS, reset every
@@ -34,11 +34,11 @@ never sees a raising Python handler.
 The objective is multiplied by :math:`\sigma = M / |f(x_0)|` (its value at the initial guess),
 so each node contributes O(1) whatever the objective's unit (N² m² for g_A, N⁻³ for g_C);
 ``objective_value`` in the metadata is the paper's unscaled value f. Problems with
-``smoothing`` > 0 go through :func:`planners.solve.tie_break.smoothed_solve`, which calls this
-solve first (:func:`planners.solve.solve` dispatches).
+``smoothing`` > 0 go through :func:`rfp_sim.planners.solve.tie_break.smoothed_solve`, which calls this
+solve first (:func:`rfp_sim.planners.solve.solve` dispatches).
 
 **Initial guess.** A warm start if given, otherwise the board-path guess of
-:mod:`planners.initial_guess`. g_F's volume is nonsmooth where facets meet, and no single
+:mod:`rfp_sim.planners.initial_guess`. g_F's volume is nonsmooth where facets meet, and no single
 start converges for every cone: a g_F solve (not the baseline) from the board-path guess that
 fails is repeated from the g_A plan of the same problem (IPOPT, no smoothing) and then from its
 g_E plan (:data:`GF_RESTART_FROM`). With IPOPT the first start is capped at
@@ -60,17 +60,17 @@ from typing import NamedTuple
 import casadi as cs
 import numpy as np
 
-from planners.derivatives.call_groups import group_calls
-from planners.derivatives.lagrangian_hessian import lagrangian_hessian
-from planners.derivatives.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
-from planners.derivatives.stage_hessian import constraint_hessian
-from planners.derivatives.stage_jacobian import constraint_jacobian, objective_constraint_jacobian
-from planners.initial_guess import board_path_guess, warm_start_guess
-from planners.objectives.build import build_objective
-from planners.objectives.term import ObjectiveTerm
-from planners.problem import PlanningProblem
-from planners.solve.progress import IterationRecorder, IterationWatch, ProgressPrinter
-from planners.transcription import Transcription, transcribe
+from rfp_sim.planners.derivatives.call_groups import group_calls
+from rfp_sim.planners.derivatives.lagrangian_hessian import lagrangian_hessian
+from rfp_sim.planners.derivatives.sqp_hessian import RETRY_DELTA_MIN, ConvexifiedHessian
+from rfp_sim.planners.derivatives.stage_hessian import constraint_hessian
+from rfp_sim.planners.derivatives.stage_jacobian import constraint_jacobian, objective_constraint_jacobian
+from rfp_sim.planners.initial_guess import board_path_guess, warm_start_guess
+from rfp_sim.planners.objectives.build import build_objective
+from rfp_sim.planners.objectives.term import ObjectiveTerm
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.solve.progress import IterationRecorder, IterationWatch, ProgressPrinter
+from rfp_sim.planners.transcription import Transcription, transcribe
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.meta import PlanMeta
@@ -171,7 +171,7 @@ def solve_single(problem: PlanningProblem, robot: Robot, *,
     (g_F without a warm start first tries a second start, module docstring).
 
     ``progress`` prints a line per iteration; ``history`` records the objective and the
-    infeasibility at each iterate into ``meta.history`` (:class:`~planners.solve.progress.
+    infeasibility at each iterate into ``meta.history`` (:class:`~rfp_sim.planners.solve.progress.
     IterationRecorder`; one row per call: the initial point and every iteration of each
     attempt, so ``iterations + attempts`` rows; after a repeated g_F solve, whose counts
     include the failed start, only the last start's rows). Neither changes the solve.
@@ -221,7 +221,7 @@ def _start(problem: PlanningProblem, robot: Robot, warm_start: Trajectory | None
     the initial guess (a warm start, or the board path) and scale the cost at it."""
     nlp, var = transcribe(problem, robot)
     if problem.baseline == "paper":
-        from planners.objectives.paper_baseline import build_paper_objective
+        from rfp_sim.planners.objectives.paper_baseline import build_paper_objective
 
         term = build_paper_objective(nlp, var)
     else:

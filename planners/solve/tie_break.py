@@ -27,7 +27,7 @@ the unsmoothed plan is returned with a warning (its ``meta.smoothing`` is 0).
 
 The third solve starts at x* (IPOPT options :data:`WARM_START`) and uses IPOPT's exact
 Hessian (the objective's part from
-:func:`~planners.derivatives.lagrangian_hessian.lagrangian_hessian`,
+:func:`~rfp_sim.planners.derivatives.lagrangian_hessian.lagrangian_hessian`,
 weighted by the multiplier of the retention row), or L-BFGS where the problem asks for it,
 whatever the problem's solver. The
 plan's ``iterations``, ``attempts``, ``solve_time_s`` and ``build_time_s`` count all three
@@ -43,19 +43,19 @@ from dataclasses import asdict, replace
 import casadi as cs
 import numpy as np
 
-from planners.derivatives.lagrangian_hessian import Symbolic
-from planners.objectives.build import build_objective
-from planners.objectives.term import ObjectiveTerm
-from planners.problem import PlanningProblem
-from planners.solve.progress import IterationWatch, ProgressPrinter
-from planners.solve.single import (
+from rfp_sim.planners.derivatives.lagrangian_hessian import Symbolic
+from rfp_sim.planners.objectives.build import build_objective
+from rfp_sim.planners.objectives.term import ObjectiveTerm
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.solve.progress import IterationWatch, ProgressPrinter
+from rfp_sim.planners.solve.single import (
     FEASIBILITY_TOL,
     cost_nlp,
     solve_single,
     solver_options,
     to_trajectory,
 )
-from planners.transcription import TrajectoryVariables, Transcription, transcribe
+from rfp_sim.planners.transcription import TrajectoryVariables, Transcription, transcribe
 from rfp_sim.errors import RfpSimWarning
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
@@ -102,7 +102,7 @@ def smoothed_solve(problem: PlanningProblem, robot: Robot, *,
     start = time.perf_counter()
     nlp, var = transcribe(replace(sharp_problem, solver="ipopt"), robot)
     if problem.baseline == "paper":
-        from planners.objectives.paper_baseline import build_paper_objective
+        from rfp_sim.planners.objectives.paper_baseline import build_paper_objective
 
         term = build_paper_objective(nlp, var)
     else:

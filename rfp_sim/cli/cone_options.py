@@ -76,7 +76,7 @@ def read_direction_file(path: str | Path, num_points: int, *,
 def cone_vectors(args: argparse.Namespace) -> np.ndarray | None:
     """The g_F force directions of ``--direction-vector[-end]`` / ``--direction-file``: one
     (3,) vector, (N + 1, 3) of them, or None (the cone axis is ``--direction``)."""
-    from planners.cone_spec import swept_vectors
+    from rfp_sim.planners.cone_spec import swept_vectors
 
     num_points = args.intervals + 1
     if args.direction_file is not None:

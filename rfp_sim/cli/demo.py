@@ -1,6 +1,6 @@
 """``rfp-sim demo``: plan g_A and g_E on the default arm, push both with the paper's impulse.
 
-Plans (or reuses the plans in the plan cache, :mod:`planners.cache`) torque minimisation g_A
+Plans (or reuses the plans in the plan cache, :mod:`rfp_sim.planners.cache`) torque minimisation g_A
 and the residual-force-polytope ball g_E (N = 10, T = 1 s) on ``kuka_lwr4``, tracks each in
 MuJoCo under the 350 N impulse of §7.3, writes ``demo.rrd`` (both runs side by side) and prints
 the two runs' summaries next to each other with each run's verdict, then the headline
@@ -59,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from planners.tracking import tracking_plan
+    from rfp_sim.planners.tracking import tracking_plan
     from rfp_sim.cli.demo_verdict import headline, simulated_onset
     from rfp_sim.disturbance.profiles import Impulse, resolve_direction
     from rfp_sim.experiment.outputs import Run, write_outputs
@@ -117,7 +117,7 @@ def _direction(args: argparse.Namespace, robot: Robot,
 def _push(robot: Robot, traj: Trajectory, direction: float | tuple[float, ...],
           peak_n: float) -> SimLog:
     """Track ``traj`` with the default controller under the impulse along ``direction``."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.disturbance.profiles import Impulse
     from rfp_sim.sim import SimConfig, simulate
 
@@ -130,7 +130,7 @@ def _margins(robot: Robot, plans: dict[str, Trajectory],
     """Each plan's static prediction of its onset under the impulse along ``u``: the exact
     directional margin over the push at the reference [N] (:mod:`rfp_sim.prediction`), with
     its validity flag."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.disturbance.profiles import Impulse
     from rfp_sim.prediction import ImpulsePush, predict_onset
 

@@ -60,7 +60,7 @@ def simulated_onset(robot: Robot, traj: Trajectory, u: np.ndarray,
                     center_s: float, width_s2: float) -> Onset:
     """Bisection in MuJoCo of the impulse peak along unit ``u`` (3,) at which ``traj``
     saturates under the default controller (module docstring)."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.prediction import ImpulsePush, saturation_onset
     from rfp_sim.sim import SimConfig
 

@@ -79,7 +79,7 @@ def _push(args: argparse.Namespace) -> tuple[PushProfile, dict[str, Any]]:
 def _onset(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
     from rfp_sim.disturbance.profiles import resolve_direction
     from rfp_sim.plan.plant import robot_for_plan
     from rfp_sim.plan.trajectory import Trajectory

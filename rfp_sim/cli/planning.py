@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from planners.problem import (
+from rfp_sim.planners.problem import (
     DEFAULT_END_ST_M,
     DEFAULT_START_ST_M,
     HESSIANS,
@@ -146,7 +146,7 @@ def _board(args: argparse.Namespace) -> Whiteboard | bool:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from planners import plan
+    from rfp_sim.planners import plan
     from rfp_sim.model.robot import Robot
 
     check_outputs({"--out": args.out}, {"--warm-start": args.warm_start, "--robot": args.robot,

@@ -1,4 +1,4 @@
-"""``rfp-sim scenario <name>``: the closed-loop scenarios of the :mod:`scenarios` package."""
+"""``rfp-sim scenario <name>``: the closed-loop scenarios of the :mod:`rfp_sim.scenarios` package."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scenario", help="track a plan in MuJoCo under a disturbance")
     names = p.add_subparsers(dest="scenario", metavar="NAME", required=True)
     for name in SCENARIOS:
-        module = importlib.import_module(f"scenarios.{name}")
+        module = importlib.import_module(f"rfp_sim.scenarios.{name}")
         sp = names.add_parser(name, help=module.HELP, description=module.HELP)
         build_parser(module, sp)
         sp.set_defaults(func=lambda args, m=module: _run(args, m))

@@ -5,7 +5,7 @@ disturbance and the failure bounds; the environment's constructor and ``reset(op
 take its fields as keywords (:meth:`EpisodeSettings.replace` rejects unknown ones with the list
 of valid names). The trajectory is a ``.npz`` file, a :class:`~rfp_sim.plan.trajectory.Trajectory`,
 or, when ``trajectory`` is None, the plan of ``objective`` on the robot (made once and cached on
-disk, :func:`planners.tracking.tracking_plan`). The robot is ``robot`` when given, else the model
+disk, :func:`rfp_sim.planners.tracking.tracking_plan`). The robot is ``robot`` when given, else the model
 the trajectory names (its ``meta.model_source``), else :data:`~rfp_sim.model.compose.DEFAULT_ROBOT`:
 :attr:`EpisodeSettings.robot_name`.
 """

@@ -37,7 +37,7 @@ def load_trajectory(settings: EpisodeSettings, robot: Robot) -> Trajectory:
             raise RfpSimError(f"trajectory file {os.fspath(traj)!r} does not exist; give a .npz "
                               "written by `rfp-sim plan`, or an objective to plan")
         return Trajectory.load(traj, robot=robot)
-    from planners.tracking import tracking_plan
+    from rfp_sim.planners.tracking import tracking_plan
 
     return tracking_plan(robot, settings.objective, use_cache=settings.use_cache)
 
@@ -68,7 +68,7 @@ def _draw(spec: DisturbanceSpec, duration_s: float,
 
 def build(settings: EpisodeSettings) -> EpisodeParts:
     """Plant, plan, controller and loop of ``settings`` (see the module docstring)."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
 
     robot = cached_robot(settings.robot_name, float(settings.payload_kg))
     traj = load_trajectory(settings, robot)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 import warnings
 
-from controllers import ComputedTorque, default_controller
-from planners.tracking import tracking_plan
+from rfp_sim.controllers import ComputedTorque, default_controller
+from rfp_sim.planners.tracking import tracking_plan
 from rfp_sim.errors import ModelError, RfpSimWarning, TrajectoryError
 from rfp_sim.model.compose import DEFAULT_ROBOT, resolve_model_path
 from rfp_sim.model.robot import Robot

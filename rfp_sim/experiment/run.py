@@ -1,5 +1,5 @@
 """One scenario from parsed options to exit code; the entry point of
-``python -m scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``.
+``python -m rfp_sim.scenarios.<name>``, which behaves as ``rfp-sim scenario <name>``.
 
 The simulator, controllers and planners are imported by :func:`run`, after the options are
 parsed, so ``--help`` and a bad option answer at once.
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace, scenario: ModuleType) -> int:
 
 def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` and run the scenario: one line for any error or signal. Callable
-    in-process (it installs no signal handler); ``python -m scenarios.<name>`` is
+    in-process (it installs no signal handler); ``python -m rfp_sim.scenarios.<name>`` is
     :func:`command_line`."""
     from rfp_sim.options.scenario import build_parser
 
@@ -53,7 +53,7 @@ def main(scenario: ModuleType, argv: Sequence[str] | None = None) -> int:
 
 
 def command_line(scenario: ModuleType) -> int:
-    """``python -m scenarios.<name>``: :func:`~rfp_sim.process.command_line.start_command_line`
+    """``python -m rfp_sim.scenarios.<name>``: :func:`~rfp_sim.process.command_line.start_command_line`
     before NumPy loads, then :func:`main` on ``sys.argv``."""
     start_command_line(scenario.NAME)
     return main(scenario)

@@ -54,7 +54,7 @@ def resolve_model_path(robot: str | os.PathLike[str]) -> Path:
     if variant is not None:
         text = variant.base
     if text in bundled_robots():
-        return Path(str(resources.files("mjcf").joinpath(f"{text}.xml")))
+        return Path(str(resources.files("rfp_sim.mjcf").joinpath(f"{text}.xml")))
     looks_like_path = text.endswith(".xml") or os.sep in text or "/" in text
     path = Path(text).expanduser()
     if path.is_file():

@@ -71,7 +71,7 @@ class ModelVariant:
 
 def package_names(suffix: str) -> list[str]:
     """Stems of the files ending in ``suffix`` in the ``mjcf`` package, sorted."""
-    files = resources.files("mjcf")
+    files = resources.files("rfp_sim.mjcf")
     return sorted(p.name[: -len(suffix)] for p in files.iterdir() if p.name.endswith(suffix))
 
 
@@ -109,7 +109,7 @@ def _inertial(table: object, where: str) -> Inertial:
 
 def load_variant(name: str) -> ModelVariant:
     """The bundled variant ``name`` (raises :class:`ModelFileError` if its file is malformed)."""
-    return read_variant(Path(str(resources.files("mjcf").joinpath(f"{name}{SUFFIX}"))))
+    return read_variant(Path(str(resources.files("rfp_sim.mjcf").joinpath(f"{name}{SUFFIX}"))))
 
 
 def read_variant(path: Path) -> ModelVariant:

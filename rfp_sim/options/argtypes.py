@@ -2,7 +2,7 @@
 
 Each function is an argparse ``type=`` (or, for pairs, an ``action=``): a bad value becomes
 ``argparse.ArgumentTypeError``, which argparse prints as ``argument --name: <message>`` with the
-option named. ``rfp-sim`` and ``python -m scenarios.*`` use only these.
+option named. ``rfp-sim`` and ``python -m rfp_sim.scenarios.*`` use only these.
 
 .. code-block:: python
 

@@ -84,8 +84,8 @@ def direction_arg(args: argparse.Namespace) -> float | list[float]:
 
 def build_parser(scenario: ModuleType, parser: argparse.ArgumentParser | None = None
                  ) -> argparse.ArgumentParser:
-    """The parser of ``python -m scenarios.<name>`` (or ``parser``, filled in)."""
-    p = parser or argtypes.Parser(prog=f"python -m scenarios.{scenario.NAME}",
+    """The parser of ``python -m rfp_sim.scenarios.<name>`` (or ``parser``, filled in)."""
+    p = parser or argtypes.Parser(prog=f"python -m rfp_sim.scenarios.{scenario.NAME}",
                                   description=scenario.HELP)
     add_common_options(p)
     scenario.add_options(p)

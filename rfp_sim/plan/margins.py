@@ -10,7 +10,7 @@ the closed forms of :mod:`rfp_sim.polytope`).
 rest pose, :math:`\bar\tau_M = g(q_M) = h(q_M, 0)` (v_M = 0), which is also what a tracking
 controller applies once the plan has ended. :func:`node_torques` builds
 :math:`\bar\tau = [\tau_1, .., \tau_{M-1}, g(q_M)]`; the planner's symbolic node torques
-(:mod:`planners.transcription`) follow the same rule.
+(:mod:`rfp_sim.planners.transcription`) follow the same rule.
 
 * :func:`plan_margins` — per node of a planned trajectory (the evaluation of the paper's §7.2),
   with the robot's physical torque limits (not a planning ``torque_scale``). Used by

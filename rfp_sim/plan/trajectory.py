@@ -60,7 +60,7 @@ if TYPE_CHECKING:
 
 #: Transcriptions (kinematic defects) whose motion :meth:`Trajectory.sample` reproduces: the
 #: paper's explicit Euler, or the update that is exact for a constant acceleration on each
-#: interval (see :mod:`planners.transcription`). The planner accepts exactly these.
+#: interval (see :mod:`rfp_sim.planners.transcription`). The planner accepts exactly these.
 INTEGRATORS = ("euler", "trapezoidal")
 
 

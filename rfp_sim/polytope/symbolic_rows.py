@@ -6,7 +6,7 @@ CasADi so that the planners can differentiate them: the g_D/g_E epigraph and g_F
 
 Every row has the form :math:`a \cdot f \le b` with an (unnormalised) normal a and offset b;
 the origin-centred ball of radius s fits iff :math:`s \lVert a \rVert \le b` for all rows
-(:mod:`rfp_sim.polytope.ball`). The planners impose it (:mod:`planners.objectives.ball`) as
+(:mod:`rfp_sim.polytope.ball`). The planners impose it (:mod:`rfp_sim.planners.objectives.ball`) as
 
 .. math:: s \sqrt{\lVert a \rVert^2 + \epsilon^2} - b \le 0, \qquad s \ge 0,
 
@@ -45,7 +45,7 @@ Only m = 3 is supported (the whiteboard task).
 
 ``columns`` selects the joints that enter: structurally zero columns of J (the EE on a joint's
 axis, like the LWR's joint 7) constrain nothing and are dropped by the caller
-(:func:`planners.objectives.ball_rows.active_columns`).
+(:func:`rfp_sim.planners.objectives.ball_rows.active_columns`).
 """
 
 from __future__ import annotations

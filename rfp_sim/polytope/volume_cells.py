@@ -21,7 +21,7 @@ incidence is locally constant wherever V is twice differentiable (simple vertice
 the exact Hessian up to the O(h²) difference error. Where rows coincide (a degenerate set, like
 the pinv zonotope of three coplanar Jacobian columns) perturbing one row breaks the degeneracy
 and this Hessian in (A, b) is not the one along a family that keeps it: the planner's g_F
-differentiates in its own variables instead (:mod:`planners.objectives.node_volume`).
+differentiates in its own variables instead (:mod:`rfp_sim.planners.objectives.node_volume`).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ whose error obeys :math:`\ddot e = -(K_p e + K_d \dot e + K_i \int e) - M^{-1} J
 force f on the EE. A controller declares that it is such a law by having
 ``acceleration_gains`` — (K_p [1/s²], K_d [1/s], K_i [1/s³] or None), each (n,) — and the
 ``model`` its inverse dynamics is evaluated on (:class:`AccelerationFeedback`;
-:class:`controllers.ComputedTorque` has both). The response also needs that model to be the
+:class:`rfp_sim.controllers.ComputedTorque` has both). The response also needs that model to be the
 plant: with a model error (an unknown payload) the loop does not follow the reference even
 without a push, and the linearisation about the reference does not hold.
 """

@@ -1,6 +1,6 @@
 """What a command line does first: one-line signal handling, one OpenBLAS thread.
 
-The entry points (``rfp-sim``, ``python -m rfp_sim``, ``python -m scenarios.<name>``) call
+The entry points (``rfp-sim``, ``python -m rfp_sim``, ``python -m rfp_sim.scenarios.<name>``) call
 :func:`start_command_line` before they import NumPy, CasADi or MuJoCo: OpenBLAS reads its
 thread count when it loads, and a Ctrl-C while those modules import should end in one line too.
 Importing any module of the library changes neither.

@@ -83,7 +83,7 @@ def separates(a: DemoPushRun, e: DemoPushRun) -> tuple[bool, bool]:
 
 def demo_rows(ctx: Context, robot_name: str, intervals: int) -> tuple[np.ndarray, list[tuple]]:
     """The rule's direction and the rows (plan, run) of g_A and g_E on one robot."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
 
     robot = cached_robot(robot_name, 0.0)
     plans = {o: report_plan(robot, o, intervals, use_cache=ctx.use_cache) for o in ("gA", "gE")}

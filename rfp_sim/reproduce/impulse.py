@@ -53,7 +53,7 @@ def less_torque(peak: dict, direction: str) -> bool:
 
 
 def section(ctx: Context) -> SectionResult:
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
 
     cfg = settings(ctx.quick)
     robot = cached_robot(ctx.robot, 0.0)

@@ -7,7 +7,7 @@ Two ways per objective:
   (g_D, g_E: one epigraph row per polytope row and node, where the radius lives; g_F: the
   qhull volume callback over its nodes), evaluated at the x of the plan;
 * **pipeline** (g_D–g_F) — the paper's computational-geometry route at the plan's nodes
-  (:mod:`planners.objectives.paper_baseline`): V-representation, qhull hull, then an LP for the
+  (:mod:`rfp_sim.planners.objectives.paper_baseline`): V-representation, qhull hull, then an LP for the
   ball or the
   volume of hull ∩ cone, summed over the nodes.
 
@@ -24,11 +24,11 @@ from typing import NamedTuple
 import casadi as cs
 import numpy as np
 
-from planners.initial_guess import warm_start_guess
-from planners.objectives.build import build_objective
-from planners.objectives.paper_baseline import pipeline_radius, pipeline_volume
-from planners.problem import PlanningProblem
-from planners.transcription import transcribe
+from rfp_sim.planners.initial_guess import warm_start_guess
+from rfp_sim.planners.objectives.build import build_objective
+from rfp_sim.planners.objectives.paper_baseline import pipeline_radius, pipeline_volume
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.transcription import transcribe
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.trajectory import Trajectory

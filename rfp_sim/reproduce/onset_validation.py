@@ -87,7 +87,7 @@ def push_profile(name: str) -> PushProfile:
 
 def controller_for(robot: Robot, name: str) -> Any:
     """The computed-torque controller of :data:`CONTROLLERS` named ``name`` on ``robot``."""
-    from controllers import default_controller
+    from rfp_sim.controllers import default_controller
 
     return default_controller(robot, bandwidth_rad_s=CONTROLLERS[name], damping=1.0,
                               integral=True)

@@ -1,13 +1,13 @@
 """Plans from perturbed initial guesses: how much a result depends on where the solver starts.
 
-The planner starts from the board-path guess (:func:`planners.initial_guess.board_path_guess`):
+The planner starts from the board-path guess (:func:`rfp_sim.planners.initial_guess.board_path_guess`):
 inverse kinematics at every node of the straight EE path, chained from a documented seed
 configuration. Start ``k`` (1, 2, …) replaces that seed by the seed plus a Gaussian offset
 of :data:`SEED_STD_RAD` per joint (``numpy.random.default_rng(k)``), then chains the IK along
 the same path, so the guess is again on the board and satisfies the task, but on another
 branch of the arm's redundancy; its velocities are the forward differences of the node
 configurations (v_M = 0) and its torques the inverse dynamics of that motion. The problem is
-then solved from it as a warm start (:func:`planners.solve.solve`).
+then solved from it as a warm start (:func:`rfp_sim.planners.solve.solve`).
 
 The paper pipeline's finite-difference derivatives take minutes a solve; its perturbed
 starts are solved with exact derivatives (:attr:`Pipeline.finite_differences` off), which
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.api import planning_problem
-from planners.cache import cache_dir, cache_key
-from planners.initial_guess import IkSolver, seed_for, timing
-from planners.solve import solve
+from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.cache import cache_dir, cache_key
+from rfp_sim.planners.initial_guess import IkSolver, seed_for, timing
+from rfp_sim.planners.solve import solve
 from rfp_sim.errors import PlanningFailed, RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.meta import PlanMeta

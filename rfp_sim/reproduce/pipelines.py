@@ -9,13 +9,13 @@ the paper's numbers.
   evaluation (§7.2), no smoothing term, the torque bounds of eq. (13) with no headroom and the
   full joint range (eq. 11), g_B as written (eq. 15), and for g_D–g_F the finite-difference
   objective gradients with an L-BFGS Hessian of 10 pairs (§7.1,
-  :mod:`planners.objectives.paper_baseline`), each solve allowed :data:`PAPER_MAX_ITER`
+  :mod:`rfp_sim.planners.objectives.paper_baseline`), each solve allowed :data:`PAPER_MAX_ITER`
   iterations. g_A–g_C get CasADi's exact derivatives: their finite differences are those of
   a smooth closed form, and our L-BFGS takes 140–890 iterations on them where the paper's
   interior point needed ~20 gradient evaluations (Table 2), so it would time our L-BFGS,
   not theirs (the deviations section measures that choice).
 * :data:`OURS` — the defaults of the plans the scenarios and the demo track
-  (:func:`planners.tracking.tracking_plan`): trapezoidal transcription with one-sided
+  (:func:`rfp_sim.planners.tracking.tracking_plan`): trapezoidal transcription with one-sided
   margins, the exact admissible set, the smoothing tie-break, torque and joint-range
   headroom for the tracking controller, the symmetric g_B, exact derivatives.
 
@@ -30,8 +30,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planners.cache import cached_plan
-from planners.problem import RANGE_HEADROOM_RAD, TORQUE_HEADROOM
+from rfp_sim.planners.cache import cached_plan
+from rfp_sim.planners.problem import RANGE_HEADROOM_RAD, TORQUE_HEADROOM
 from rfp_sim.errors import PlanningFailed, RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.tracked import PLAN_INTEGRATOR, PLAN_SMOOTHING
@@ -68,7 +68,7 @@ class Pipeline:
         return self.g_b if name in ("gB", "gB_sym") else name
 
     def plan_kwargs(self, objective: str, solver: str) -> dict:
-        """Keywords of :func:`planners.cache.cached_plan` for ``objective`` with ``solver``."""
+        """Keywords of :func:`rfp_sim.planners.cache.cached_plan` for ``objective`` with ``solver``."""
         kwargs: dict = {"solver": solver, "integrator": self.integrator,
                         "polytope": self.polytope, "smoothing": self.smoothing,
                         "torque_headroom": self.torque_headroom,

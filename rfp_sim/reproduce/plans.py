@@ -8,7 +8,7 @@ timing repeats. ``--quick`` is a CI-sized run whose every verdict line says so (
 Every plan goes through :func:`rfp_sim.reproduce.pipelines.pipeline_plan` (the plan cache,
 with the solver's history), so the sections share them and a re-run solves nothing.
 :func:`report_plan` is a plan of *our* pipeline — the tracked plans the scenarios and the demo
-use (:func:`planners.tracking.tracking_plan` makes the same ones).
+use (:func:`rfp_sim.planners.tracking.tracking_plan` makes the same ones).
 """
 
 from __future__ import annotations

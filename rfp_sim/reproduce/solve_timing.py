@@ -9,7 +9,7 @@ the machine's load spreads over all problems instead of biasing one, and prints 
 the range.
 
 Samples are stored beside the plan cache (``$XDG_CACHE_HOME/rfp-sim/timings``), one JSON file
-per problem under the plan's own cache key (:func:`planners.cache.cache_key`), so a re-run of
+per problem under the plan's own cache key (:func:`rfp_sim.planners.cache.cache_key`), so a re-run of
 the report reuses them and prints when and under which load they were taken; the first
 sample is the solve that made the cached plan (:func:`timed_plan`). A problem whose first
 sample took more than ``budget_cpu_s`` of CPU time is not repeated (the report says so): the
@@ -29,10 +29,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from planners.api import planning_problem
-from planners.cache import cache_dir, cache_key, cache_path, failed_path
-from planners.problem import PlanningProblem
-from planners.solve import solve
+from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.cache import cache_dir, cache_key, cache_path, failed_path
+from rfp_sim.planners.problem import PlanningProblem
+from rfp_sim.planners.solve import solve
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.process.files import OutputError, write_json_atomic

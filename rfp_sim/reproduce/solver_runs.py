@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import NamedTuple
 
-from planners.api import planning_problem
+from rfp_sim.planners.api import planning_problem
 from rfp_sim.errors import PlanningFailed
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.meta import HistoryMeta, PlanMeta

@@ -17,7 +17,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 
-from planners.solve.single import FEASIBILITY_TOL
+from rfp_sim.planners.solve.single import FEASIBILITY_TOL
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.convergence_figure import convergence_figure
 from rfp_sim.reproduce.paper_tables import (

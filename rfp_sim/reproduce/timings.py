@@ -4,7 +4,7 @@ polytope operation), the paper's beside both pipelines', with the claims drawn f
 Both tables run on each pipeline's interior-point plans (the plan cache serves them); a plan
 that failed is left out and named. Table 3 times each objective the way its pipeline
 evaluates it: the paper pipeline's g_D–g_F by the paper's route (V-representation, qhull, LP
-or volume, :mod:`planners.objectives.paper_baseline`, pinv), its g_A–g_C and all of ours by
+or volume, :mod:`rfp_sim.planners.objectives.paper_baseline`, pinv), its g_A–g_C and all of ours by
 the CasADi function the solver calls. Table 4 times the operations with each pipeline's
 polytope (paper pinv, ours exact) at its plans' nodes. Every time is the median and range of
 repeated calls, wall clock and CPU (``time.process_time``), on this machine under the load
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-from planners.api import planning_problem
+from rfp_sim.planners.api import planning_problem
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques

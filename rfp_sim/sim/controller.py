@@ -1,6 +1,6 @@
 r"""What the closed loop needs from a controller: a joint-torque law and its torque limits.
 
-The simulator depends on this protocol only; :mod:`controllers` implements it. Each control
+The simulator depends on this protocol only; :mod:`rfp_sim.controllers` implements it. Each control
 step the loop calls :meth:`Controller.command` for the unsaturated τ_cmd [N·m] and applies
 
 .. math:: \tau_{applied} = \min(\max(\tau_{cmd}, \tau_{min}), \tau_{max})
@@ -11,7 +11,7 @@ yields.
 
 K arms stepped in lock-step (:mod:`rfp_sim.sim.batch`) evaluate their laws at once through
 :class:`ArmControllers`: a controller class that offers ``batched(controllers)`` returns one
-(for example :class:`controllers.ComputedTorque`, whose arithmetic runs on (K, n) arrays);
+(for example :class:`rfp_sim.controllers.ComputedTorque`, whose arithmetic runs on (K, n) arrays);
 any other controller is called arm by arm (:mod:`rfp_sim.sim.arm_controllers`).
 """
 

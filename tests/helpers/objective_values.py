@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.objectives.ball_rows import active_columns
+from rfp_sim.planners.objectives.ball_rows import active_columns
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.trajectory import Trajectory

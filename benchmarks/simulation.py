@@ -8,20 +8,39 @@ point, force arrow, admissible-set mesh and edges — at ``--record-hz``, defaul
 is the best of ``--repeat`` runs after warm-ups (one-time costs such as Rerun's first
 ``send_columns`` in a process are excluded); ``cost_vs_a`` is time / time(a).
 
-    python benchmarks/simulation.py --json
+``vector_env`` compares environment steps per CPU second of the native vector environment
+(``vectorization_mode="vector_entry_point"``) with gymnasium's SyncVectorEnv over ``--arms``
+single environments.
+
+``--compare-with CHECKOUT`` adds ``k1_vs_other``: the one-arm loop's CPU cost per step here
+and in another checkout (:mod:`one_arm_loop` in alternating processes), e.g. main's.
+
+``batched`` compares, in CPU time (``time.process_time``, best of ``--repeat`` interleaved
+rounds, with wall time beside it and the load average before and after), per arm-step with
+margins and a push on every step (the paper's impulse, a different direction and peak per
+arm): bare ``mj_step``; the one-arm :class:`~rfp_sim.sim.ClosedLoop`; a
+:class:`~rfp_sim.sim.batch.BatchLoop` of ``--arms`` arms, stepping only and with its logs
+(margins of every row); and each target with ``met``.
+
+    python benchmarks/simulation.py --json [--compare-with /path/to/main]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import subprocess
+import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from timing import best_of
+from one_arm_loop import min_jerk_plan
+from timing import best_of, interleaved_cpu
 
 from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
@@ -29,21 +48,146 @@ from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.recording import RecordingOptions, RunRecord, write_recording
-from rfp_sim.sim import SimConfig, simulate
+from rfp_sim.sim import ClosedLoop, SimConfig, simulate
+from rfp_sim.sim.batch import Arm, BatchLoop
 
 STEPS, DT = 1000, 1e-3
 
 
-def _trajectory(robot: Robot) -> Trajectory:
-    """A min-jerk motion of all joints by 0.3 rad over 1 s, torques from inverse dynamics."""
-    t = np.linspace(0.0, 1.0, 11)
-    q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.6, 0.0])[: robot.nq]
-    s = t[:, None]
-    q = q0 + 0.3 * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    v = 0.3 * (30 * s**2 - 60 * s**3 + 30 * s**4) * np.ones(robot.nq)
-    a = 0.3 * (60 * s - 180 * s**2 + 120 * s**3) * np.ones(robot.nq)
-    tau = np.stack([robot.inverse_dynamics(q[k], v[k], a[k]) for k in range(10)])
-    return Trajectory(t, q, v, tau, {"robot": robot.name, "joint_names": list(robot.joint_names)})
+def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str, object]:
+    """Per arm-step CPU cost of the one-arm loop and of a batch of ``arms`` (module doc)."""
+    model = robot.mj_model
+
+    def controller() -> ComputedTorque:
+        return ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
+
+    def bare() -> None:
+        data = mujoco.MjData(model)
+        data.qpos[:] = traj.q[0]
+        for _ in range(STEPS):
+            mujoco.mj_step(model, data)
+
+    pushes = [Impulse(360.0 * i / arms, 100.0 + 100.0 * i / arms) for i in range(arms)]
+    one = ClosedLoop(robot, traj, controller(), disturbance=pushes[0])
+    batch = BatchLoop([Arm(robot, traj, controller(), push) for push in pushes])
+
+    def one_step() -> None:
+        one.reset()
+        one.step(steps=STEPS)
+
+    def one_log() -> None:
+        one_step()
+        one.log()
+
+    def batch_step() -> None:
+        batch.reset()
+        batch.step(STEPS)
+
+    def batch_log() -> None:
+        batch_step()
+        batch.logs()
+
+    fns = {"bare_mj_step": bare, "k1_step": one_step, "k1_with_log": one_log,
+           f"k{arms}_step": batch_step, f"k{arms}_with_logs": batch_log}
+    arm_steps = {"bare_mj_step": STEPS, "k1_step": STEPS, "k1_with_log": STEPS,
+                 f"k{arms}_step": STEPS * arms, f"k{arms}_with_logs": STEPS * arms}
+    batch_log()
+    one_log()  # warm-up
+    load_before = os.getloadavg()
+    best = interleaved_cpu(fns, rounds)
+    base = best["bare_mj_step"]["cpu_s"] / STEPS
+    rows = {name: {**row, "cpu_us_per_arm_step": 1e6 * row["cpu_s"] / arm_steps[name],
+                   "cost_vs_bare_mj_step": row["cpu_s"] / arm_steps[name] / base}
+            for name, row in best.items()}
+    step_cost = rows[f"k{arms}_step"]["cost_vs_bare_mj_step"]
+    log_cost = rows[f"k{arms}_with_logs"]["cost_vs_bare_mj_step"]
+    return {
+        "arms": arms, "rounds": rounds, "load_average_before": load_before,
+        "load_average_after": os.getloadavg(), "per_arm_step": rows,
+        "targets": {
+            f"k{arms}_step_cost_vs_bare_max": {"target": 2.0, "value": step_cost,
+                                               "met": step_cost <= 2.0},
+            f"k{arms}_with_logs_cost_vs_bare_max": {"target": 2.0, "value": log_cost,
+                                                    "met": log_cost <= 2.0},
+        },
+        "notes": "CPU time, best of `rounds` interleaved rounds; margins on, the paper's "
+                 "impulse (non-zero at every step) on every arm; *_with_logs adds the SimLogs "
+                 "with the margins of every row; the K = 1 rows are the one-arm ClosedLoop",
+    }
+
+
+def _vector_env(traj: Trajectory, envs: int, rounds: int, steps: int = 100
+                ) -> dict[str, object]:
+    """Environment steps per CPU second of ``gymnasium.make_vec`` with the native vector
+    environment and with SyncVectorEnv over ``envs`` single environments (same settings:
+    this plan, random pushes, force actions; ``steps`` steps of random actions after a
+    seeded reset, autoresets included)."""
+    import gymnasium
+
+    import rfp_sim  # noqa: F401  (registers the environment)
+
+    settings = {"trajectory": traj, "action_period_s": 0.01, "disturbance": "random"}
+    made = {mode: gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs=envs,
+                                     vectorization_mode=mode, **settings)
+            for mode in ("vector_entry_point", "sync")}
+    actions = np.random.default_rng(0).uniform(-1.0, 1.0, (steps, envs, 3)).astype(np.float32)
+
+    def rollout(env: gymnasium.vector.VectorEnv) -> Callable[[], None]:
+        def run() -> None:
+            env.reset(seed=0)
+            for a in actions:
+                env.step(a * env.single_action_space.high)
+        return run
+
+    fns = {"native": rollout(made["vector_entry_point"]), "sync": rollout(made["sync"])}
+    for fn in fns.values():
+        fn()  # warm-up
+    load_before = os.getloadavg()
+    best = interleaved_cpu(fns, rounds)
+    rate = {name: envs * steps / row["cpu_s"] for name, row in best.items()}
+    speedup = rate["native"] / rate["sync"]
+    for env in made.values():
+        env.close()
+    return {
+        "num_envs": envs, "steps": steps, "rounds": rounds, "load_average_before": load_before,
+        "load_average_after": os.getloadavg(), "cpu_s": best,
+        "env_steps_per_cpu_s": rate, "native_vs_sync": speedup,
+        "targets": {"native_vs_sync_min": {"target": 5.0, "value": speedup,
+                                           "met": speedup >= 5.0}},
+        "notes": "CPU time, best of `rounds` interleaved rounds; an env step is one sub-env "
+                 "step (10 physics steps)",
+    }
+
+
+def _one_arm_vs(other: Path, processes: int, rounds: int) -> dict[str, object]:
+    """The one-arm loop of this checkout against ``other``'s (a checkout's root):
+    :mod:`one_arm_loop` in ``processes`` fresh interpreters per checkout, alternating, each
+    the best of ``rounds``; per case the best over the processes and this / other."""
+    this = Path(__file__).resolve().parents[1]
+    worker = Path(__file__).resolve().parent / "one_arm_loop.py"
+    best: dict[str, dict[str, float]] = {"this": {}, "other": {}}
+    loads = []
+    with tempfile.TemporaryDirectory() as cwd:  # no checkout on the path but PYTHONPATH's
+        for _ in range(processes):
+            for label, root in (("this", this), ("other", other)):
+                env = {**os.environ, "PYTHONPATH": str(root)}
+                out = subprocess.run([sys.executable, str(worker), str(rounds)], env=env,
+                                     cwd=cwd, check=True, capture_output=True, text=True)
+                row = json.loads(out.stdout)
+                loads.append(row["load_average"])
+                for case, us in row["us_per_step"].items():
+                    best[label][case] = min(best[label].get(case, np.inf), us)
+    ratio = {case: best["this"][case] / best["other"][case] for case in best["this"]}
+    return {
+        "other": str(other), "processes": processes, "rounds": rounds,
+        "load_average_1min": [min(loads), max(loads)],
+        "cpu_us_per_step": best, "this_vs_other": ratio,
+        "targets": {f"{case}_this_vs_other_max": {"target": 1.0, "value": r, "met": r <= 1.0}
+                    for case, r in ratio.items()},
+        "notes": "separate processes per checkout, alternating; CPU time, best of all; on a "
+                 "shared machine ratios within a few per cent of 1 are within the "
+                 "measurement's resolution",
+    }
 
 
 def main() -> None:
@@ -51,13 +195,19 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--robot", default=DEFAULT_ROBOT)
+    parser.add_argument("--arms", type=int, default=16, help="arms of the batch (default 16)")
     parser.add_argument("--record-hz", type=float, default=RecordingOptions().record_hz,
                         help="rate of the recording's 3-D frames [Hz] (default 100)")
+    parser.add_argument("--compare-with", type=Path, metavar="CHECKOUT",
+                        help="another checkout's root: time its one-arm loop beside this one's "
+                             "(one_arm_loop.py in alternating processes)")
     args = parser.parse_args()
+    if args.compare_with is not None and not (args.compare_with / "rfp_sim").is_dir():
+        parser.error(f"--compare-with: {args.compare_with} is not a checkout (no rfp_sim/)")
     options = RecordingOptions(record_hz=args.record_hz)
 
     robot = Robot.load(args.robot)
-    traj = _trajectory(robot)
+    traj = min_jerk_plan(robot)
     controller = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
     model = robot.mj_model
 
@@ -122,12 +272,26 @@ def main() -> None:
         >= 50.0,
         "c_cost_vs_a": result["layers"]["c_margins"]["cost_vs_a"] <= 4.0,
     }
+    result["batched"] = _batched(robot, traj, args.arms, max(args.repeat, 3))
+    result["vector_env"] = _vector_env(traj, args.arms, max(args.repeat, 3))
+    if args.compare_with is not None:
+        result["k1_vs_other"] = _one_arm_vs(args.compare_with, 3, max(args.repeat, 5))
     if args.json:
         print(json.dumps(result, indent=2))
         return
     for name, row in result["layers"].items():
         print(f"{name:<26} {row['real_time_factor']:8.1f}x real time  "
               f"{row['us_per_step']:7.2f} us/step  {row['cost_vs_a']:5.2f}x (a)")
+    if "k1_vs_other" in result:
+        for case, r in result["k1_vs_other"]["this_vs_other"].items():  # type: ignore[index]
+            print(f"one-arm loop {case:<14} {r:5.3f}x the other checkout's")
+    vector = result["vector_env"]
+    print(f"vector env, {vector['num_envs']} envs: native "  # type: ignore[index]
+          f"{vector['env_steps_per_cpu_s']['native']:.0f} env steps per CPU s, sync "  # type: ignore[index]
+          f"{vector['env_steps_per_cpu_s']['sync']:.0f} ({vector['native_vs_sync']:.2f}x)")  # type: ignore[index]
+    for name, row in result["batched"]["per_arm_step"].items():  # type: ignore[index]
+        print(f"{name:<26} {row['cpu_us_per_arm_step']:7.2f} us CPU per arm-step  "
+              f"{row['cost_vs_bare_mj_step']:5.2f}x bare mj_step")
 
 
 if __name__ == "__main__":

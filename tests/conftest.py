@@ -6,12 +6,18 @@ another test module returns the same :class:`Trajectory` instead of solving agai
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable
 
 import pytest
 
 from rfp_sim.model.robot import Robot, cached_robot
 from rfp_sim.plan.trajectory import Trajectory
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    # A shell starts a background job with SIGINT ignored, and Python then leaves it so: give
+    # the suite (and the processes it starts) the interactive default the signal tests assume.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 PAYLOAD_KG = 2.0  # the paper's payload
 

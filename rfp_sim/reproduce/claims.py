@@ -29,7 +29,10 @@ class Claim(NamedTuple):
     brief: str = ""  # the rule in a few words (the summary table's "why" column)
 
 
-_COUNT = "holds in ≥ 80 % of {cases} (4 of 5), fails in ≤ 20 % (1 of 5), partly otherwise"
+_COUNT = ("holds in at least ⌈0.8 n⌉ of the n {cases}, fails in at most ⌊0.2 n⌋, partly "
+          "otherwise")
+#: A claim the paper states for every case it shows.
+_EVERY = "holds in every one of the {cases}, fails in at most half, partly otherwise"
 
 #: key -> claim, in the order of the paper; the report's own findings last.
 CLAIM_SPECS: dict[str, Claim] = {
@@ -111,12 +114,12 @@ CLAIM_SPECS: dict[str, Claim] = {
         "the specialized trajectory expected, the torques required exceeded the actuation "
         "limits of the robot.",
         "Per planned direction: g_F's peak static |τ|/τ_lim under the opposite push exceeds "
-        "1; " + _COUNT.format(cases="the directions") + "."),
+        "1; " + _EVERY.format(cases="directions") + "."),
     "ge_within_limits": Claim(
         "g_E stays within the limits under the impulse", "§7.3, Fig. 10",
         "On the left, we can see that the limits were not exceeded.",
         "Per (direction, sense) push: g_E's peak static |τ|/τ_lim is at most 1; "
-        + _COUNT.format(cases="the pushes") + "."),
+        + _EVERY.format(cases="pushes") + "."),
     "ge_for_unknown": Claim(
         "g_E, not g_F, for unexpected directions", "§8",
         "if a disturbance originating from a completely unexpected direction is not out of "
@@ -169,6 +172,14 @@ CLAIM_SPECS: dict[str, Claim] = {
         "before torque saturation occurs (§2)",
         "Quasi-static regime: the exact set's largest error against the bisected onset in "
         "the closed loop is ≤ 2 % (holds), ≤ 10 % (partly), more (fails)."),
+    "prediction_flags": Claim(
+        "every optimistic prediction carries a flag", "beyond the paper",
+        "a prediction that promises more than the closed loop resists is flagged, with the "
+        "reason (a joint at its range limit, a large deflection, the deflected plant's torque, "
+        "the zonotope promising more than the exact set)",
+        "Over every method, plan, controller and push of the validation: every prediction more "
+        "than 2 % above the bisected onset carries a flag; holds if none is unflagged, fails "
+        "otherwise."),
     "demo_push": Claim(
         "the demo's push: g_A cannot resist it, g_E can", "beyond the paper",
         "rfp-sim demo pushes g_A and g_E with the paper's impulse along the direction of "
@@ -203,8 +214,8 @@ _BRIEF = {
     "ge_beats_gd": "mean > 0 for every start; both payloads / neither",
     "ge_gd_size": "|here − paper| ≤ paper's ±; both payloads / neither",
     "gf_less_torque": "both halves per direction; ≥ 80 % / ≤ 20 %",
-    "gf_opposite_exceeds": "peak > 1 opposite per direction; ≥ 80 % / ≤ 20 %",
-    "ge_within_limits": "peak ≤ 1 per push; ≥ 80 % / ≤ 20 %",
+    "gf_opposite_exceeds": "peak > 1 opposite in every direction; fails if ≤ ½",
+    "ge_within_limits": "peak ≤ 1 for every push; fails if ≤ ½",
     "ge_for_unknown": "AUC g_E > g_F per direction; ≥ 80 % / ≤ 20 %",
     "polytope_objectives_cost": "ratio ≥ 10× and disjoint ranges; fails < 2× or overlap",
     "operations_explain_cost": "operations ≥ 50 % of the evaluation; fails < 20 %",
@@ -212,6 +223,7 @@ _BRIEF = {
     "residual_no_slower": "within 3× of g_D; ≥ 80 % / ≤ 20 % of 4",
     "generalizes": "§7.2 findings on iiwa14; ≥ 80 % / ≤ 20 %",
     "exact_margin": "max error ≤ 2 % holds, ≤ 10 % partly",
+    "prediction_flags": "no prediction > 2 % optimistic without a flag",
     "demo_push": "prediction and closed loop separate; both / neither",
     "lateral_push": "within joint 1's limit at every node / at none",
     "inertials": "no finding flips and gains move < 10 %",

@@ -37,7 +37,7 @@ from rfp_sim.reproduce.figures import limit_line, save, style_legend, subplots
 from rfp_sim.reproduce.margins_motion import margins_of, own_auc
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import ConeDirection, plan_of, settings
-from rfp_sim.reproduce.rules import count_rule
+from rfp_sim.reproduce.rules import all_rule, count_rule
 from rfp_sim.reproduce.section import Context, SectionResult, Table, Verdict
 from rfp_sim.sim import SimConfig, simulate, summarize
 
@@ -170,13 +170,13 @@ def _verdicts(pipeline: Pipeline, rows: list[tuple], auc_rows: list[tuple]) -> l
                 f"static peak |τ|/τ_lim — {detail}; both halves in {len(both)} of {n}",
                 key="gf_less_torque", pipeline=pipeline.name,
                 here=f"{len(both)}/{n} directions", paper="holds in its Fig. 10"),
-        Verdict(CLAIMS["gf_opposite_exceeds"], count_rule(len(over), n),
+        Verdict(CLAIMS["gf_opposite_exceeds"], all_rule(len(over), n),
                 f"g_F over the limits under the opposite push in {len(over)} of {n} "
                 "directions (" + ", ".join(f"{d} {peak[d, 'opposite', 'gF']:.2f}"
                                            for d in directions) + ")",
                 key="gf_opposite_exceeds", pipeline=pipeline.name,
                 here=f"{len(over)}/{n} directions", paper="exceeds in its Fig. 10"),
-        Verdict(CLAIMS["ge_within_limits"], count_rule(len(ge_inside), len(ge_cases)),
+        Verdict(CLAIMS["ge_within_limits"], all_rule(len(ge_inside), len(ge_cases)),
                 f"g_E within the limits in {len(ge_inside)} of {len(ge_cases)} pushes ("
                 + ", ".join(f"{d} {s} {peak[d, s, 'gE']:.2f}" for d, s in ge_cases) + ")",
                 key="ge_within_limits", pipeline=pipeline.name,

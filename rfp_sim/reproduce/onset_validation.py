@@ -342,9 +342,8 @@ def _flags_verdict(cases: Sequence[Case]) -> Verdict:
                          f"optimistic, {k.optimistic_unflagged} of them unflagged "
                          f"({k.flagged_within} flagged although within 2 %)"
                          for m, k in per.items())
-    return Verdict("every prediction more than 2 % optimistic against the measured onset "
-                   "carries a flag and its reason (beyond the paper)",
-                   outcome_of(unflagged == 0, False), evidence, key="prediction_flags")
+    return Verdict(CLAIMS["prediction_flags"], outcome_of(unflagged == 0, False), evidence,
+                   key="prediction_flags", here=f"{unflagged} unflagged")
 
 
 def _exact_margin_verdict(cases: Sequence[Case]) -> Verdict:

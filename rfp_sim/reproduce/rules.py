@@ -5,7 +5,7 @@ Every claim of the report names one of these rules and its thresholds in one sen
 the rule. The thresholds are the rules' parameters, never fitted to a run:
 
 * :func:`count_rule` — a claim made about every case, tested case by case: holds in at least
-  80 % of the cases (4 of 5), fails in at most 20 % (1 of 5), partly otherwise;
+  80 % of the cases (⌈0.8 n⌉ of n), fails in at most 20 % (⌊0.2 n⌋), partly otherwise;
 * :func:`all_rule` — a claim about all cases that one exception breaks: holds in all, fails in
   at most half, partly otherwise;
 * :func:`majority_rule` — a claim about "the majority": holds in more than half, fails in at

@@ -113,6 +113,8 @@ def main() -> None:
     args = parser.parse_args()
     load_before = os.getloadavg()
     env = _env_overhead(args.repeat)
+    _study_rate(LocalBackend(1), 4, 0)  # warm-up: first-use costs in this process (imports,
+    # the loop's build) would otherwise count against the one-worker case only
     one = _study_rate(LocalBackend(1), args.episodes, 1)
     two = _study_rate(LocalBackend(2), args.episodes, 1)
     dask = _study_rate(DaskBackend(local_workers=2), args.episodes, 1)

@@ -164,7 +164,7 @@ def test_inertials_outcome(flips, shift, outcome):
 
 
 def _demo(margin: float, saturated: float) -> DemoPushRun:
-    return DemoPushRun(margin, 0.5, 0.5, saturated, False)
+    return DemoPushRun(margin, 0.5, 0.5, saturated, "ran to its end")
 
 
 def test_demo_separates_on_each_finding():

@@ -17,7 +17,7 @@ from helpers.trajectories import hold, min_jerk
 from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Step
 from rfp_sim.experiment.outputs import EXIT_DIVERGED, Run, write_outputs
-from rfp_sim.sim import ClosedLoop, SimConfig, SimLog, simulate
+from rfp_sim.sim import ClosedLoop, SimConfig, SimLog, simulate, summarize
 from rfp_sim.sim.failure import FailureCriteria, FailureMonitor, above
 
 
@@ -70,6 +70,8 @@ def test_a_push_that_throws_the_arm_is_an_outcome(lwr, thrown):
     assert created <= 1e-6 * scale  # the motors and the push supplied every joule
     failure = FailureMonitor(FailureCriteria(), log.dt_s).check(log)
     assert failure is not None and not failure.reason.startswith("diverged")
+    assert summarize(log).ending() == (f"thrown off its path at step {log.steps_completed} "
+                                       f"of {log.steps_planned}")  # the report's "run" cell
 
 
 def test_energy_from_the_integrator_is_a_divergence(robot_of):
@@ -82,6 +84,7 @@ def test_energy_from_the_integrator_is_a_divergence(robot_of):
     loop.step(steps=loop.steps_planned)
     log = loop.log()
     assert log.diverged and not log.thrown_off
+    assert summarize(log).ending().startswith(f"diverged at step {log.steps_completed} ")
     assert "energy" in log.divergence_reason and "runaway" in log.divergence_reason
     created, scale = _created_energy(planar, log)
     assert created > 0.1 * scale  # far beyond the 1 % the rule allows

@@ -45,8 +45,8 @@ class DemoPushRun(NamedTuple):
     margin_over_push_n: float  # [N] min over the push of s*(t)/p(t), exact set
     static_peak: float  # eq. 2 peak |τ|/τ_lim at the nodes
     closed_loop_peak: float  # peak |τ_cmd|/τ_lim in the closed loop
-    saturated_pct: float  # % of steps with a saturated joint
-    diverged: bool
+    saturated_pct: float  # % of the steps run with a saturated joint
+    ended: str  # how the run ended (RunSummary.ending)
 
 
 def margin_over_push(robot: Any, traj: Any, u: np.ndarray, center_s: float = CENTER_S,
@@ -73,7 +73,7 @@ def demo_push_run(robot: Any, traj: Any, controller: Any, u: np.ndarray) -> Demo
     return DemoPushRun(margin_over_push(robot, traj, u),
                        float(static_torques(traj, robot, push).peak_ratio.max()),
                        max(summary.peak_tau_cmd_ratio or [np.nan]), summary.saturated_pct,
-                       summary.diverged)
+                       summary.ending())
 
 
 def separates(a: DemoPushRun, e: DemoPushRun) -> tuple[bool, bool]:
@@ -104,12 +104,13 @@ def section(ctx: Context) -> SectionResult:
     table = Table("demo_push", f"rfp-sim demo's push: {PEAK_N:g} N impulse along "
                   f"{tuple(round(float(x), 3) for x in u)} (rfp_sim.plan.demo_push)",
                   ("plan", "exact margin over the push [N]", "static peak",
-                   "closed-loop peak τ_cmd", "% steps saturated", "diverged"),
+                   "closed-loop peak τ_cmd", "% steps saturated", "run"),
                   tuple((name, *run) for name, run in rows),
                   ("{}", "{:.1f}", "{:.3f}", "{:.3f}", "{:.1f}", "{}"),
                   note="Our pipeline's plans, interior point, no payload. The push is "
                        "admissible (predicted) when the margin over the push is at least the "
-                       f"{PEAK_N:g} N peak.")
+                       f"{PEAK_N:g} N peak. % steps saturated counts the steps the run made "
+                       "(a run thrown off its path stops early).")
     verdict = Verdict(
         CLAIMS["demo_push"], pair_rule(predicted, closed),
         f"push along ({', '.join(f'{x:.3f}' for x in u)}) by the rule; exact margin over the "

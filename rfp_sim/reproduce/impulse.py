@@ -98,7 +98,7 @@ def section(ctx: Context) -> SectionResult:
                   "and opposite, peak |τ|/τ_lim",
                   ("pipeline", "g_F planned for", "push", "plan", "static peak", "joint",
                    "static nodes over", "closed-loop peak τ_cmd", "% steps saturated",
-                   "diverged"), tuple(rows),
+                   "run"), tuple(rows),
                   ("{}", "{}", "{}", "{}", "{:.3f}", "{:d}", "{:d}", "{:.3f}", "{:.1f}", "{}"),
                   note="Paper (Fig. 10): plots only — g_E within the limits both ways; g_F "
                        "below g_E along its direction and beyond the limits opposite. Static: "
@@ -143,7 +143,7 @@ def _one(robot: Any, traj: Any, controller: Any, push: Impulse) -> tuple[tuple, 
     cmd = torque_ratio(log.tau_cmd, lim.tau_min, lim.tau_max)
     cells = (float(np.abs(static.ratio).max()), int(static.peak_ratio.argmax()) + 1,
              int(static.exceeds.any(1).sum()), max(summary.peak_tau_cmd_ratio or [np.nan]),
-             summary.saturated_pct, summary.diverged)
+             summary.saturated_pct, summary.ending())
     return cells, {"t_nodes_s": static.t, "static_ratio": static.ratio,
                    "nominal_ratio": torque_ratio(node_torques(traj, robot), lim.tau_min,
                                                  lim.tau_max),

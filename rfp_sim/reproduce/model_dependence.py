@@ -92,7 +92,7 @@ def section(ctx: Context) -> SectionResult:
                    "(2 kg), Ferrolho et al. 2021, §7.2.2."),
         Table("model_demo_push", "rfp-sim demo's push per robot model (no payload)",
               ("robot", "plan", "exact margin over the push [N]", "% steps saturated",
-               "closed-loop peak τ_cmd", "diverged"), tuple(demo_rows),
+               "closed-loop peak τ_cmd", "run"), tuple(demo_rows),
               ("{}", "{}", "{:.1f}", "{:.1f}", "{:.3f}", "{}"),
               note="The 350 N impulse along the direction the demo's rule picks on each "
                    "arm's own plans; the push is admissible when the margin over the push "
@@ -143,7 +143,7 @@ def _margin_rows(name: str, payload: float, plans: dict) -> list[tuple]:
 def _demo_rows(ctx: Context, name: str, intervals: int) -> list[tuple]:
     _, rows = demo_rows(ctx, name, intervals)
     return [(name, objective, run.margin_over_push_n, run.saturated_pct, run.closed_loop_peak,
-             run.diverged) for objective, run in rows]
+             run.ended) for objective, run in rows]
 
 
 def _onset_rows(ctx: Context, name: str, traj: Trajectory) -> list[tuple]:

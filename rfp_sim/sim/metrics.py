@@ -44,6 +44,16 @@ class RunSummary:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def ending(self) -> str:
+        """How the run ended, in words: to its end, thrown off its path (an outcome) or
+        diverged (a numerical failure), with the step it stopped at."""
+        at = f"at step {self.steps_completed} of {self.steps_planned}"
+        if self.diverged:
+            return f"diverged {at}"
+        if self.thrown_off:
+            return f"thrown off its path {at}"
+        return "ran to its end"
+
 
 def _stat(values: np.ndarray, fn) -> float | None:
     return float(fn(values)) if values.size else None

@@ -189,8 +189,8 @@ CLAIM_SPECS: dict[str, Claim] = {
         "if both, fails if neither, partly if one."),
     "lateral_push": Claim(
         "a 350 N push from the side is admissible", "beyond the paper",
-        "the paper's 350 N impulse from the left (90°) is within the limits at some node of "
-        "some plan on our whiteboard",
+        "the paper's 350 N impulse from the left (90°) stays within joint 1's limit at every "
+        "node of every plan on our whiteboard",
         "Per node of every plan: the push alone needs |J_1ᵀ f| within joint 1's limit; holds "
         "at every node, fails at none, partly otherwise."),
     "inertials": Claim(

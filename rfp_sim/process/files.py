@@ -132,6 +132,14 @@ def check_outputs(outputs: Mapping[str, PathLike | None],
         _probe(path)
 
 
+def _make_and_remove_file(folder: Path) -> None:
+    """Create and delete a temporary file in ``folder``: the OSError says why files cannot be
+    made there."""
+    fd, tmp = tempfile.mkstemp(prefix=".rfp-sim-probe.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    os.unlink(tmp)
+
+
 def _probe(target: Path) -> None:
     """Make and remove a temporary file in the nearest existing folder of ``target``."""
     _check_target(target)
@@ -139,9 +147,7 @@ def _probe(target: Path) -> None:
     if not folder.is_dir():
         raise OutputError(f"cannot write {target}: {folder} is not a directory")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".rfp-sim-probe.", suffix=".tmp", dir=folder)
-        os.close(fd)
-        os.unlink(tmp)
+        _make_and_remove_file(folder)
         name_max = os.pathconf(folder, "PC_NAME_MAX")
     except OSError as e:
         raise OutputError(f"cannot write {target}: {_reason(e)}") from e
@@ -217,9 +223,7 @@ def check_output_folder(option: str, folder: PathLike) -> Path:
     if not nearest.is_dir():
         raise OutputError(f"{option} {path}: {nearest} is not a directory")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".rfp-sim-probe.", suffix=".tmp", dir=nearest)
-        os.close(fd)
-        os.unlink(tmp)
+        _make_and_remove_file(nearest)
     except OSError as e:
         where = "" if nearest == path else f" (in {nearest})"
         raise OutputError(f"{option} {path}: cannot create files{where}: {_reason(e)}") from e

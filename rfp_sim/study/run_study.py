@@ -194,23 +194,29 @@ def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,
 
 def summary_record(spec: StudySpec, table: pa.Table) -> dict[str, Any]:
     """The summary JSON of the rows in ``table`` (``complete`` once every episode is in)."""
-    summary = per_trajectory(table, seeded_settings(spec)) if table.num_rows else {}
+    return _summary(spec, table)[0]
+
+
+def _summary(spec: StudySpec, table: pa.Table) -> tuple[dict[str, Any], RatesAlong | None]:
+    """:func:`summary_record` and the failure rates along the swept axis it holds."""
+    seeded = seeded_settings(spec) if table.num_rows else {}
     total = spec.task_count
-    return {"episodes_total": total, "episodes_finished": table.num_rows,
-            "complete": table.num_rows == total, "study": spec.describe(),
-            "per_trajectory": summary}
+    record: dict[str, Any] = {
+        "episodes_total": total, "episodes_finished": table.num_rows,
+        "complete": table.num_rows == total, "study": spec.describe(),
+        "per_trajectory": per_trajectory(table, seeded) if table.num_rows else {}}
+    along = _rates_along(spec, table, seeded) if table.num_rows else None
+    if along is not None:
+        record["failure_rate_along"] = {"axis": along.axis, "unit": along.unit,
+                                        "per_trajectory": along.per_trajectory}
+    return record, along
 
 
 def write_outputs(spec: StudySpec, store: StudyStore, table: pa.Table) -> pa.Table:
     """Parquet, CSV, summary JSON and plots of the rows in ``table``."""
     store.write_tables(table)
-    seeded = seeded_settings(spec) if table.num_rows else {}
-    record = summary_record(spec, table)
+    record, along = _summary(spec, table)
     summary = record["per_trajectory"]
-    along = _rates_along(spec, table, seeded) if table.num_rows else None
-    if along is not None:
-        record["failure_rate_along"] = {"axis": along.axis, "unit": along.unit,
-                                        "per_trajectory": along.per_trajectory}
     if summary:
         failure_rate_plot(summary, store.folder / "failure_rate.png", along)
     onsets = sweep_onsets(spec, table)

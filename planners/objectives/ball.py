@@ -81,7 +81,7 @@ def _ball_term(nlp: Transcription, var: TrajectoryVariables, residual: bool) -> 
     def initial(guess: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         q = guess["q"].T  # (M, n)
         node_tau = stack_node_torques(guess["tau"].T, q[-1], robot)
-        jac = np.stack([robot.ee_jacobian(qk) for qk in q])  # (M, m, n)
+        jac = robot.ee_jacobians(q)  # (M, m, n)
         r = largest_ball(jac, node_tau if residual else None, tau_min, tau_max,
                          problem.polytope).radius_n
         if residual and var.before_tau is not None:  # the smaller of both sides

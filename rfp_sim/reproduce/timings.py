@@ -199,8 +199,8 @@ def section(ctx: Context) -> SectionResult:
                 row = time_objective(problem, robot, traj, cfg.objective_repeats)
                 mine.append(row._replace(objective=objective))
                 tau = node_torques(traj, robot)  # (M, n)
-                cases += [NodeCase(f"{pipeline.name} {objective} {kg:g} kg k={k}",
-                                   robot.ee_jacobian(q), tau[k]) for k, q in enumerate(traj.q)]
+                cases += [NodeCase(f"{pipeline.name} {objective} {kg:g} kg k={k}", J, tau[k])
+                          for k, J in enumerate(robot.ee_jacobians(traj.q))]
         objective_rows += [(pipeline, r) for r in mine]
         loads.append(os.getloadavg()[0])
         if cases and limits is not None:

@@ -15,9 +15,9 @@ Cases (1000 steps of a 1 s min-jerk plan with the computed-torque controller):
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
-import sys
 import time
 from collections.abc import Callable
 
@@ -64,8 +64,18 @@ def cases(robot: Robot, traj: Trajectory) -> dict[str, Callable[[], None]]:
             "calls_of_10": run(loop(True, True), 10)}
 
 
+def _rounds(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def main() -> None:
-    rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 7
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("rounds", nargs="?", type=_rounds, default=7,
+                        help="interleaved rounds, best of them (default 7)")
+    rounds = parser.parse_args().rounds
     robot = Robot.load(DEFAULT_ROBOT)
     fns = cases(robot, min_jerk_plan(robot))
     for fn in fns.values():

@@ -25,7 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from simulation import _trajectory
+from one_arm_loop import min_jerk_plan
 
 from rfp_sim.controllers import ComputedTorque, design_gains
 from rfp_sim.disturbance.profiles import Impulse
@@ -56,13 +56,15 @@ def _timed(fn: Callable[[], object]) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=5, help="interleaved rounds (>= 1)")
     parser.add_argument("--robot", default=DEFAULT_ROBOT)
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error(f"--repeat must be >= 1, got {args.repeat}")
     load_before = os.getloadavg()
     robot = Robot.load(args.robot)
     controller = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
-    one = _trajectory(robot)
+    one = min_jerk_plan(robot)
     runs = {"1s": one, "10s": _slowed(robot, one, 10.0)}
     push = Impulse(0.0)
     logs = {name: simulate(robot, traj, controller, push) for name, traj in runs.items()}

@@ -15,7 +15,7 @@ from rfp_sim.plan.margins import node_torques
 from rfp_sim.reproduce import plans
 from rfp_sim.reproduce.polytope_timing import CONE, OPERATIONS
 from rfp_sim.reproduce.section import Context
-from rfp_sim.reproduce.timings import section
+from rfp_sim.reproduce.timings import OPERATIONS_OF, section
 
 SMALL = replace(plans.QUICK, intervals=3, objectives=("gA", "gF"), payloads_kg=(0.0,),
                 objective_repeats=2, operation_repeats=1)
@@ -105,3 +105,48 @@ def test_tables_count_every_sample_and_the_timed_objectives_are_the_plans(result
         assert gf["value"] == pytest.approx(gf["pipeline_value"], rel=rel)
         assert gf["value"] == pytest.approx(plans.plan_of(lwr, "gF", pipeline, 3)
                                             .meta.objective_value, rel=1e-6)
+
+
+def _origin_radius(A: np.ndarray, b: np.ndarray) -> float:
+    """Radius [N] of the largest ball about the origin in A f <= b: min_i b_i / ||A_i||."""
+    return float(np.min(b / np.linalg.norm(A, axis=1)))
+
+
+def test_the_operations_of_an_objective_compute_its_route(lwr):
+    """Run in a row, the Table 4 operations :data:`OPERATIONS_OF` names for g_D–g_F give the
+    value the paper's route evaluates at a node, and that value is the one an independent hull
+    gives (the ball is the margin's, about the origin): the §7.4 share times the route's own
+    work, and no more (g_F's route takes the volume of the stacked P' ∩ C once, so the
+    intersection's separate vertex enumeration is not part of it)."""
+    from rfp_sim.planners.objectives.paper_baseline import pipeline_radius, pipeline_volume
+    from rfp_sim.polytope import (
+        HPolytope,
+        cone_intersection,
+        largest_ball_lp,
+        residual_force_polytope,
+    )
+
+    q = np.array([0.3, 0.8, -0.2, -1.2, 0.4, 0.9, 0.1])
+    J = lwr.ee_jacobians(q[None])[0]
+    lo, hi = lwr.limits.tau_min, lwr.limits.tau_max
+    tau = 0.3 * hi
+    assert OPERATIONS_OF == {"gD": ("force polytope", "largest inscribed ball, LP"),
+                             "gE": ("residual force polytope", "largest inscribed ball, LP"),
+                             "gF": ("residual force polytope", "volume of P' ∩ C")}
+    corners = np.array(list(itertools.product(*zip(lo, hi, strict=True))))  # (2ⁿ, n)
+    # 1e-7 relative: LP optima and qhull facets of the same sets, at the solvers' tolerances
+    for torque in (np.zeros(7), tau):  # g_D (no torque), g_E
+        hull = ConvexHull((torque - corners) @ np.linalg.pinv(J))
+        radius = _origin_radius(hull.equations[:, :3], -hull.equations[:, 3])
+        given = None if not torque.any() else torque
+        assert largest_ball_lp(J, given, lo, hi, "pinv").radius_n == pytest.approx(radius,
+                                                                                   rel=1e-7)
+        assert pipeline_radius(J, given, lo, hi, "pinv") == pytest.approx(radius, rel=1e-7)
+    hull = ConvexHull((tau - corners) @ np.linalg.pinv(J))
+    cone_A, cone_b = CONE.halfspaces()
+    A = np.vstack([hull.equations[:, :3], cone_A])
+    b = np.concatenate([-hull.equations[:, 3], cone_b])
+    volume = ConvexHull(_brute_vertices(A, b)).volume
+    both = cone_intersection(residual_force_polytope(J, tau, lo, hi, "pinv"), CONE)
+    assert HPolytope(both.A, both.b).volume() == pytest.approx(volume, rel=1e-7)
+    assert pipeline_volume(J, tau, lo, hi, "pinv", CONE) == pytest.approx(volume, rel=1e-7)

@@ -138,9 +138,10 @@ CLAIM_SPECS: dict[str, Claim] = {
         "the polytope operations are why g_D–g_F are slow (Table 4)", "§7.4, Table 4",
         "These methods are considerably expensive and are the reason why objectives g_D – g_F "
         "take so much time to evaluate.",
-        "Per polytope objective: the Table 4 operations one evaluation performs (median CPU "
-        "time × nodes) make up ≥ 50 % of its median CPU evaluation time by the paper's route "
-        "(holds for all three), < 20 % (fails for all three), partly otherwise."),
+        "Per polytope objective: the Table 4 operations one evaluation performs, timed at the "
+        "nodes of the plan its evaluation is timed at (median CPU time per node × nodes), make "
+        "up ≥ 50 % of its median CPU evaluation time by the paper's route (holds for all "
+        "three), < 20 % (fails for all three), partly otherwise."),
     "polytope_slower": Claim(
         "polytope objectives take ≥ 3 orders of magnitude longer to converge", "§8, Table 1",
         "all the objectives defined as functions of polytopes took at least 3 "

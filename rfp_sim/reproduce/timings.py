@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques
@@ -40,11 +42,14 @@ _PAPER_OPERATION = {"force polytope": "force polytope",
                     "largest inscribed ball, LP": "largest inscribed ball",
                     "intersection with a cone": "polytope intersection",
                     "volume of P' ∩ C": "polytope volume"}
-#: The operations one evaluation of a polytope objective performs per node (paper's route).
+#: The operations one evaluation of a polytope objective performs per node by the paper's route
+#: (:mod:`rfp_sim.planners.objectives.paper_baseline`). g_F's route takes the volume of the
+#: stacked H-representation of P' ∩ C, which enumerates that intersection's vertices itself:
+#: the separately timed "intersection with a cone" (which enumerates them too) is not added, or
+#: the vertex enumeration would count twice.
 OPERATIONS_OF = {"gD": ("force polytope", "largest inscribed ball, LP"),
                  "gE": ("residual force polytope", "largest inscribed ball, LP"),
-                 "gF": ("residual force polytope", "intersection with a cone",
-                        "volume of P' ∩ C")}
+                 "gF": ("residual force polytope", "volume of P' ∩ C")}
 #: claim polytope_objectives_cost: holds from this ratio with disjoint ranges, fails below
 #: FAIL_RATIO or when the ranges overlap.
 HOLD_RATIO, FAIL_RATIO = 10.0, 2.0
@@ -146,22 +151,29 @@ def _cost_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming]) -> Verdict:
 
 
 def _share_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming],
-                   ops: list[OperationTiming], nodes: int) -> Verdict:
-    median = {r.operation: r.cpu_median_us for r in ops}
+                   own_nodes: dict[str, list[NodeCase]], limits: tuple[np.ndarray, np.ndarray],
+                   repeats: int) -> Verdict:
+    """operations_explain_cost: each polytope objective's operations timed again at the nodes
+    of its own plan (the plan its evaluation was timed at), their per-node CPU medians summed
+    over those nodes, over its median CPU evaluation time by the paper's route."""
     shares, parts = [], []
     for r in rows:
-        if r.objective not in OPERATIONS_OF or r.paper_route is None:
+        used, cases = OPERATIONS_OF.get(r.objective), own_nodes.get(r.objective)
+        if used is None or not cases or r.paper_route is None:
             continue
-        used = OPERATIONS_OF[r.objective]
-        if not all(o in median for o in used):
+        ops = time_operations(cases, *limits, repeats, methods=(pipeline.polytope,),
+                              operations=used)
+        if any(o.samples == 0 for o in ops):
             continue
-        share = nodes * sum(median[o] for o in used) * 1e-3 / r.paper_route.cpu_median_ms
+        share = len(cases) * sum(o.cpu_median_us for o in ops) * 1e-3 \
+            / r.paper_route.cpu_median_ms
         shares.append(share)
         parts.append(f"{r.objective} {100 * share:.0f} %")
     return Verdict(CLAIMS["operations_explain_cost"], share_outcome(shares),
                    "share of the paper's route's evaluation time taken by the Table 4 "
-                   f"operations it performs ({nodes} nodes, CPU medians): " + ", ".join(parts),
-                   key="operations_explain_cost", pipeline=pipeline.name,
+                   "operations it performs, timed at the nodes of the same plan (CPU medians "
+                   "× nodes; operations timed one by one, each building its input afresh): "
+                   + ", ".join(parts), key="operations_explain_cost", pipeline=pipeline.name,
                    here=", ".join(parts), paper="the operations are the reason")
 
 
@@ -178,6 +190,7 @@ def section(ctx: Context) -> SectionResult:
     verdicts = []
     for pipeline in pipelines:
         cases: list[NodeCase] = []
+        own_nodes: dict[str, list[NodeCase]] = {}  # objective → the nodes of its plan
         limits = None
         mine: list[ObjectiveTiming] = []
         for kg in cfg.payloads_kg[:1]:  # the paper's Table 3 has one row per objective
@@ -199,8 +212,10 @@ def section(ctx: Context) -> SectionResult:
                 row = time_objective(problem, robot, traj, cfg.objective_repeats)
                 mine.append(row._replace(objective=objective))
                 tau = node_torques(traj, robot)  # (M, n)
-                cases += [NodeCase(f"{pipeline.name} {objective} {kg:g} kg k={k}", J, tau[k])
-                          for k, J in enumerate(robot.ee_jacobians(traj.q))]
+                own_nodes[objective] = [
+                    NodeCase(f"{pipeline.name} {objective} {kg:g} kg k={k}", J, tau[k])
+                    for k, J in enumerate(robot.ee_jacobians(traj.q))]
+                cases += own_nodes[objective]
         objective_rows += [(pipeline, r) for r in mine]
         loads.append(os.getloadavg()[0])
         if cases and limits is not None:
@@ -213,7 +228,8 @@ def section(ctx: Context) -> SectionResult:
             data["nodes"] += node_results(cases, *limits)
             verdicts.append(_cost_verdict(pipeline, mine))
             if pipeline.name == "paper":  # the paper's route is the paper pipeline's
-                verdicts.append(_share_verdict(pipeline, mine, ops, cfg.intervals + 1))
+                verdicts.append(_share_verdict(pipeline, mine, own_nodes, limits,
+                                               cfg.operation_repeats))
         loads.append(os.getloadavg()[0])
     tables = [_objective_table(objective_rows)]
     if op_rows:

@@ -218,6 +218,14 @@ def test_fig7_claims_follow_from_the_saved_plans(report, recomputed):
         # 1e-6: closed-form radii against HiGHS and qhull on the same node states
         assert row["node mean [N]"] == pytest.approx(nodes.mean(), rel=1e-6)
         assert row["first node [N]"] == pytest.approx(nodes[0], rel=1e-6)
+    ranges = _rows(_section(data, "margins_along_motion"), "joint_range_between_nodes")
+    for (name, kg, o), (traj, _) in recomputed.items():
+        lim = cached_robot("kuka_lwr4", kg).limits
+        row = next(r for r in ranges if (r["pipeline"], r["payload [kg]"], r["objective"])
+                   == (name, kg, o))
+        at_nodes = np.maximum(traj.q - lim.q_max, lim.q_min - traj.q).max()
+        assert row["at the nodes [rad]"] == pytest.approx(at_nodes, abs=1e-12)  # same floats
+        assert row["along the motion [rad]"] >= at_nodes - 1e-12  # the nodes are on it
     wins = 0
     for kg in TINY.payloads_kg:
         auc = {o: float(np.sum(0.5 * np.diff(recomputed["paper", kg, o][0].t)

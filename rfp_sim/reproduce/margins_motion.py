@@ -28,6 +28,7 @@ from rfp_sim.model.robot import cached_robot
 from rfp_sim.plan.margins import motion_margins, plan_margins
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.figures import save, style_legend, subplots
+from rfp_sim.reproduce.joint_range import RangeExcursion, range_excursion
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import PAYLOAD_KG, plan_label, plan_of, settings
 from rfp_sim.reproduce.rules import count_rule
@@ -73,11 +74,13 @@ def best_of(values: dict[str, float]) -> str:
     return max(values, key=values.__getitem__)
 
 
-def collect(ctx: Context) -> tuple[dict[tuple[str, float, str, str], Margins], list[str]]:
-    """(pipeline, payload, objective, method) -> margins of the interior-point plans, and the
-    plans that failed (left out, each with the reason)."""
+def collect(ctx: Context) -> tuple[dict[tuple[str, float, str, str], Margins],
+                                   dict[tuple[str, float, str], RangeExcursion], list[str]]:
+    """(pipeline, payload, objective, method) -> margins of the interior-point plans;
+    (pipeline, payload, objective) -> their joint-range excursion; and the plans that failed
+    (left out, each with the reason)."""
     cfg = settings(ctx.quick)
-    out, failed = {}, []
+    out, ranges, failed = {}, {}, []
     for pipeline in cfg.pipelines():
         for kg in cfg.payloads_kg:
             robot = cached_robot(ctx.robot, kg)
@@ -91,13 +94,14 @@ def collect(ctx: Context) -> tuple[dict[tuple[str, float, str, str], Margins], l
                     continue
                 for method in METHODS:
                     out[pipeline.name, kg, objective, method] = margins_of(traj, robot, method)
-    return out, failed
+                ranges[pipeline.name, kg, objective] = range_excursion(traj, robot)
+    return out, ranges, failed
 
 
 def section(ctx: Context) -> SectionResult:
     cfg = settings(ctx.quick)
     pipelines = cfg.pipelines()
-    found, failed = collect(ctx)
+    found, ranges, failed = collect(ctx)
     rows = tuple((p, kg, plan_label(o, cfg.gf_direction), method,
                   method == next(x for x in pipelines if x.name == p).polytope,
                   float(m.node_n[0]), float(m.node_n.min()), float(m.node_n.mean()),
@@ -115,6 +119,18 @@ def section(ctx: Context) -> SectionResult:
                        "the holding torque g(q_M)); node AUC by the trapezoid through them; "
                        "motion min and AUC over the continuous motion of the plan (both "
                        "sides of every node, the rest poses at both ends).")
+    range_table = Table(
+        "joint_range_between_nodes", "Joint range along the motion: the largest excursion "
+        "beyond a limit [rad] (negative: inside, by that much)",
+        ("pipeline", "payload [kg]", "objective", "at the nodes [rad]",
+         "along the motion [rad]", "joint", "at t [s]"),
+        tuple((p, kg, plan_label(o, cfg.gf_direction), r.node_rad, r.motion_rad, r.joint,
+               r.t_s) for (p, kg, o), r in ranges.items()),
+        ("{}", "{:g}", "{}", "{:.3f}", "{:.3f}", "{}", "{:.3f}"),
+        note="Both pipelines constrain the range at the nodes only (the paper's eq. 13; ours "
+             "with its headroom); the motion between nodes is sampled every 1 ms. Where it "
+             "passes a limit, the simulated arm meets MuJoCo's joint limit there "
+             "(`rfp_sim.reproduce.joint_range`).")
     verdicts = []
     for pipeline in pipelines:
         verdicts += [most_robust(found, pipeline, cfg.payloads_kg),
@@ -129,7 +145,7 @@ def section(ctx: Context) -> SectionResult:
     figure = _fig7(ctx, found, pipelines, cfg.payloads_kg, cfg.objectives)
     return SectionResult(
         key="margins_along_motion", title="§7.2.1 Margins along the motion (Fig. 7, footnote 5)",
-        text=text, tables=(table,), figures=(figure,),
+        text=text, tables=(table, range_table), figures=(figure,),
         data={"nodes": {f"{p}/{kg:g}/{o}/{m}": {"t_s": v.t_s.tolist(),
                                                  "margin_n": v.node_n.tolist()}
                         for (p, kg, o, m), v in found.items()}},

@@ -161,3 +161,28 @@ def test_the_recording_callback_still_stops_on_a_signal(lwr, monkeypatch):
     stats = caught.value.stats
     assert stats["status"] == "User_Requested_Stop"
     assert len(stats["history"]["objective"]) == 3
+
+
+def _run(objective: str, kg: float, cpu: list[float]) -> solver_runs.Run:
+    """An interior-point run whose solves took ``cpu`` [s] (one or more samples)."""
+    t = solve_timing.Spread(len(cpu), float(np.median(cpu)), min(cpu), max(cpu),
+                            float(np.median(cpu)), min(cpu), max(cpu), 1.0, 1.0)
+    return solver_runs.Run("paper", kg, "ipopt", objective, "Solve_Succeeded", True, 10, 1,
+                           None, None, None, None, None, None, None, None, t)
+
+
+def test_same_speed_names_ratios_within_timing_noise_and_counts_them_against():
+    """gE/gD = 3.06 rests on solves timed once; the repeated g_A solves vary 1.2×, so either
+    time may be off by 1.2× and the ratio by 1.44× — more than 3.06 / 3: it is named as within
+    noise, and counts as not within 3× (3.06 is not). gF/gD = 0.8 is 3.75× from the line: not
+    noise. The count is the rule's on these hand-computed cases."""
+    runs = [_run("gA", 0.0, [1.0, 1.1, 1.2]), _run("gD", 0.0, [240.0]),
+            _run("gE", 0.0, [734.4]), _run("gF", 0.0, [192.0])]
+    assert solvers.timing_spread(runs) == pytest.approx(1.2)
+    verdict = solvers._same_speed(runs, "paper")
+    assert verdict.outcome == count_rule(1, 2)
+    assert "within timing noise" in verdict.evidence and "gE/gD 0 kg" in verdict.evidence
+    assert "gF/gD 0 kg" not in verdict.evidence.split("within timing noise")[1]
+    repeated = [_run("gA", 0.0, [1.0, 1.1, 1.2]), _run("gD", 0.0, [240.0, 250.0]),
+                _run("gE", 0.0, [734.4, 740.0]), _run("gF", 0.0, [192.0, 200.0])]
+    assert "noise" not in solvers._same_speed(repeated, "paper").evidence  # all repeated

@@ -157,7 +157,9 @@ CLAIM_SPECS: dict[str, Claim] = {
         "traditional force polytope.",
         "Per (objective ∈ {g_E, g_F}, payload), interior point: its median CPU time is within "
         "a factor 3 of g_D's (the paper's own ratios span 0.34–2.55); "
-        + _COUNT.format(cases="the four") + "."),
+        + _COUNT.format(cases="the four") + ". A ratio resting on a solve timed once, closer "
+        "to the 3× line than the square of the largest spread (max/min) of this run's "
+        "repeated solves, is named as within timing noise and counts as not within."),
     "generalizes": Claim(
         "the relative differences generalise to another arm", "§8.1",
         "While the absolute values shown in our results will vary across different "

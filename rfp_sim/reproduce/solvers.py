@@ -198,9 +198,31 @@ def _orders(runs: Sequence[Run], pipeline: str) -> Verdict:
                     f"the paper's own numbers give {own})", "; ".join(parts), paper)
 
 
+def timing_spread(runs: Sequence[Run]) -> float | None:
+    """The largest CPU max/min of the repeated (≥ 2 samples) converged solves among ``runs``:
+    how far one solve's time moves between repeats on this machine during this run (None
+    without repeats)."""
+    spreads = [r.timing.cpu_max_s / r.timing.cpu_min_s for r in runs
+               if r.success and r.timing is not None and r.timing.samples >= 2
+               and r.timing.cpu_min_s > 0]
+    return max(spreads) if spreads else None
+
+
+def _single(runs: Sequence[Run], kg: float, objective: str) -> bool:
+    """The interior-point solve of ``objective`` at ``kg`` was timed once."""
+    run = next((r for r in runs if r.payload_kg == kg and r.solver == "ipopt"
+                and r.objective == objective and r.success), None)
+    return run is not None and run.timing is not None and run.timing.samples < 2
+
+
 def _same_speed(runs: Sequence[Run], pipeline: str) -> Verdict:
-    inside, parts = 0, []
+    """residual_no_slower. A ratio resting on a once-timed solve whose factor to the 3× line
+    is smaller than the square of the run's repeat spread (:func:`timing_spread`: each of the
+    two times may be off by that factor) is named as within timing noise; it counts as not
+    within (the claim needs the evidence)."""
+    inside, parts, noisy = 0, [], []
     n = 0
+    spread = timing_spread(runs)
     for kg in dict.fromkeys(r.payload_kg for r in runs):
         g_d = _ip_median(runs, kg, "gD")
         for objective in ("gE", "gF"):
@@ -210,15 +232,24 @@ def _same_speed(runs: Sequence[Run], pipeline: str) -> Verdict:
             n += 1
             ok = within_factor(other, g_d, SAME_SPEED_FACTOR)
             inside += ok
-            parts.append(f"{objective}/gD {kg:g} kg {other / g_d:.2f}")
+            ratio = other / g_d
+            parts.append(f"{objective}/gD {kg:g} kg {ratio:.2f}")
+            once = _single(runs, kg, objective) or _single(runs, kg, "gD")
+            to_line = max(ratio, 1.0 / ratio) / SAME_SPEED_FACTOR
+            if once and spread is not None and max(to_line, 1.0 / to_line) < spread ** 2:
+                noisy.append(f"{objective}/gD {kg:g} kg")
     table = {(kg, o): TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for kg in (0.0, 2.0)
              for o in ("gD", "gE", "gF")}
     paper = ", ".join(f"{table[kg, o] / table[kg, 'gD']:.2f}" for kg in (0.0, 2.0)
                       for o in ("gE", "gF"))
+    noise = ("" if not noisy else
+             f"; within timing noise of the {SAME_SPEED_FACTOR:g}× line (a solve timed once, "
+             f"repeats in this run vary up to {spread:.2f}×): {', '.join(noisy)}")
     return _verdict("residual_no_slower", pipeline, count_rule(inside, n),
                     f"{inside} of {n} within a factor {SAME_SPEED_FACTOR:g} of g_D — "
-                    + "; ".join(parts) + f" (paper: {paper})", f"{inside}/{n} within 3×",
-                    f"ratios {paper}")
+                    + "; ".join(parts) + noise + f" (paper: {paper})",
+                    f"{inside}/{n} within 3×" + (f" ({len(noisy)} within noise)" if noisy
+                                                  else ""), f"ratios {paper}")
 
 
 def _long_table(runs: Sequence[Run], key: str, title: str,

@@ -33,6 +33,7 @@ from rfp_sim.controllers.gains import PDGains
 from rfp_sim.controllers.saturation import TorqueSaturation
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
+from rfp_sim.sim.controller import PlantInverseDynamics
 
 
 def feedback_acceleration(gains: tuple[np.ndarray, np.ndarray, np.ndarray | None],
@@ -136,6 +137,9 @@ class ComputedTorqueArms:
         self._e_e_dot, self._e, self._error_sum = self._errors[:, :2], self._errors[:, 0], \
             self._errors[:, 2]  # views
         self._pin = [(c._pin_model, c._pin_model.createData()) for c in controllers]
+        self._plant: PlantInverseDynamics | None = None
+        self._from_plant = [False] * k  # per arm: RNEA by the plant's dynamics
+        self._buffers: tuple[np.ndarray, np.ndarray, np.ndarray]
         self.bind(np.zeros((k, 2, n)), np.zeros((k, 3, n)), np.zeros((k, n)))
         for i in range(k):
             self.reset(i)
@@ -143,13 +147,33 @@ class ComputedTorqueArms:
     def bind(self, state: np.ndarray, reference: np.ndarray, out: np.ndarray) -> None:
         """Evaluate from ``state`` (K, 2, n) = [q, v] and ``reference`` (K, 3, n) = [q_ref,
         v_ref, a_ref] into ``out`` (K, n) [N·m] from now on (views made here, once)."""
-        rows = [(model, data, state[i, 0], state[i, 1], self._a_cmd[i], out[i])
+        self._buffers = state, reference, out
+        self._bind_rows()
+
+    def _bind_rows(self) -> None:
+        state, reference, out = self._buffers
+        plant = self._plant
+        rows = [(model, data, state[i, 0], state[i, 1], self._a_cmd[i], out[i],
+                 plant if self._from_plant[i] else None)
                 for i, (model, data) in enumerate(self._pin)]
         products = self._products
         self._bound = (reference[:, :2], state, self._e_e_dot, self._e, self._error_sum,
                        self._gains, self._errors, products, products[:, 0], products[:, 1],
                        products[:, 2], self._a_cmd, reference[:, 2], rows, self._sum_all,
                        self._sum_some)
+
+    def use_plant_dynamics(self, dynamics: PlantInverseDynamics, plants: Sequence[Robot],
+                           rigid: Sequence[bool]) -> None:
+        """Evaluate RNEA(q, v, a_cmd) of arm i as ``dynamics(i, a_cmd, out)`` where
+        controller i's model is arm i's plant ``plants[i]`` itself and ``rigid[i]`` (the
+        loop's MuJoCo plant is that robot's rigid-body model, checked by the loop:
+        :mod:`rfp_sim.sim.plant_dynamics`): the same law, one MuJoCo call instead of
+        Pinocchio's pass over the bodies. A controller with a model of its own (an unknown
+        payload) keeps Pinocchio."""
+        self._plant = dynamics
+        self._from_plant = [bool(r) and c.model is p for c, p, r in
+                            zip(self.controllers, plants, rigid, strict=True)]
+        self._bind_rows()
 
     def reset(self, arm: int) -> None:
         """Take arm ``arm``'s gains at its controller's current period; clear its Σe."""
@@ -179,5 +203,8 @@ class ComputedTorqueArms:
         a_cmd += a_ref
         rnea = pin.rnea
         for i in arms:
-            model, data, q, v, a_cmd_i, out = rows[i]
-            out[:] = rnea(model, data, q, v, a_cmd_i)
+            model, data, q, v, a_cmd_i, out, plant = rows[i]
+            if plant is None:
+                out[:] = rnea(model, data, q, v, a_cmd_i)
+            else:
+                plant(i, a_cmd_i, out)

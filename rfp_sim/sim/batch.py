@@ -17,9 +17,11 @@ site point — into ``qfrc_applied``); everything between those calls works on (
   and τ_cmd from its controller), through views made once (MjData arrays are persistent);
   one assignment per step then stores the K rows in the (K, rows, W) log, and one loads
   the K rows [q_ref, v_ctrl, a_ref, f_ext] the next step reads;
-- the controllers' arithmetic on (K, n) (:class:`~rfp_sim.sim.controller.ArmControllers`),
-  the extra torques, the saturation :math:`\min(\max(\tau, \tau_{min}), \tau_{max})` (one
-  arm with direct actuators clips straight into ``ctrl``);
+- the controllers' arithmetic on (K, n) (:class:`~rfp_sim.sim.controller.ArmControllers`;
+  a controller whose model is the plant may take the inverse dynamics from the plant's own
+  step 1, :mod:`rfp_sim.sim.plant_dynamics`), the extra torques, the saturation
+  :math:`\min(\max(\tau, \tau_{min}), \tau_{max})` (one arm with direct actuators clips
+  straight into ``ctrl``);
 - the speed bound check over a block of rows of all arms at one row at once, and at
   :meth:`logs` the margins of all arms' rows in one :func:`~rfp_sim.plan.margins.state_margins`
   call.
@@ -59,6 +61,7 @@ from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHook, StepHooks
 from rfp_sim.sim.initial_state import checked_q0, checked_v0
 from rfp_sim.sim.log import SimLog
+from rfp_sim.sim.plant_dynamics import PlantDynamics, rigid_body_plant
 
 #: Draws one episode's scripted disturbance from a seeded generator.
 DisturbanceDraw = Callable[[np.random.Generator], Disturbance | None]
@@ -207,6 +210,12 @@ class BatchLoop:
         self._allocate()
         self._controllers = arm_controllers([a.controller for a in arms])
         self._controllers.bind(self._qv_now, self._ref_now, self._tau_now)
+        offer = getattr(self._controllers, "use_plant_dynamics", None)
+        if offer is not None:
+            rigid: dict[int, bool] = {}
+            offer(PlantDynamics(self.models, self.datas), [a.robot for a in arms],
+                  [rigid.setdefault(id(m), rigid_body_plant(a.robot, m))
+                   for a, m in zip(arms, self.models, strict=True)])
         self.scripted: list[Disturbance | None] = [
             a.disturbance if isinstance(a.disturbance, Disturbance) else None for a in arms]
         self._monitors: list[DivergenceMonitor | None] = [None] * self.num_arms

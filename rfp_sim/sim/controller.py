@@ -12,7 +12,9 @@ yields.
 K arms stepped in lock-step (:mod:`rfp_sim.sim.batch`) evaluate their laws at once through
 :class:`ArmControllers`: a controller class that offers ``batched(controllers)`` returns one
 (for example :class:`rfp_sim.controllers.ComputedTorque`, whose arithmetic runs on (K, n) arrays);
-any other controller is called arm by arm (:mod:`rfp_sim.sim.arm_controllers`).
+any other controller is called arm by arm (:mod:`rfp_sim.sim.arm_controllers`). An
+:class:`ArmControllers` that also has ``use_plant_dynamics`` is offered the plant's own inverse
+dynamics (:class:`PlantInverseDynamics`) for the arms where it is the rigid-body law.
 """
 
 from __future__ import annotations
@@ -58,6 +60,24 @@ class Controller(Protocol):
     def reset(self, control_period_s: float = 1e-3) -> None:
         """Forget internal state (integrators, filters) before a run; ``command`` will then be
         called every ``control_period_s`` [s]."""
+        ...
+
+
+class PlantInverseDynamics(Protocol):
+    r"""The plant's inverse dynamics at an arm's current row, as MuJoCo's step 1 left it:
+
+    .. math:: \tau = M(q)\,a + h(q, v)
+
+    (``mj_mulM`` and ``qfrc_bias``) [N·m]. The loop offers it, through
+    ``use_plant_dynamics(dynamics, plants, rigid)``, to the controllers of K arms that have
+    that method: ``plants[i]`` is arm i's robot and ``rigid[i]`` says whether its MuJoCo model
+    is that robot's rigid-body model (no armature, and its τ matched the robot's RNEA at a
+    test state), so that a controller whose model *is* ``plants[i]`` may evaluate
+    RNEA(q, v, a) as this one call instead."""
+
+    def __call__(self, arm: int, a: np.ndarray, out: np.ndarray) -> None:
+        """τ (n,) [N·m] of arm ``arm`` for joint accelerations ``a`` (n,) [rad/s²] into
+        ``out``."""
         ...
 
 

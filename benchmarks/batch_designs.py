@@ -1,4 +1,4 @@
-"""Design prototype: K closed loops on MuJoCo's threaded ``mujoco.batch.Batch`` instead of one
+r"""Design prototype: K closed loops on MuJoCo's threaded ``mujoco.batch.Batch`` instead of one
 ``mj_step1``/``mj_step2`` pair per arm (the throughput issue's "MuJoCo's threaded batch APIs").
 
 The prototype runs the same physics step as :class:`~rfp_sim.sim.batch.BatchLoop` — the same
@@ -10,7 +10,7 @@ row and the position/velocity stages of the next, so one call does what the loop
 ``mj_step2`` + ``mj_step1`` do. What the loop reads from MuJoCo it takes from bound (K, ·)
 fields instead of per-arm calls:
 
-- J of the site, column j :math:`a_j \\times (p_{site} - p_j)` from ``xaxis``, ``xanchor`` and
+- J of the site, column j :math:`a_j \times (p_{site} - p_j)` from ``xaxis``, ``xanchor`` and
   ``site_xpos`` (hinge joints, one dof each);
 - M(q) a_ref from the sparse ``M`` scattered to (K, n, n) by the model's ``M_rowadr``,
   ``M_colind``; h from ``qfrc_bias``.

@@ -135,7 +135,7 @@ class _Future:
     def __init__(self, error: BaseException) -> None:
         self.error = error
 
-    def result(self) -> dict:
+    def result(self) -> list[dict]:
         raise self.error
 
 
@@ -165,13 +165,21 @@ def _lost() -> BaseException:
 def test_cluster_failures_of_an_episode_are_one_error(error, kind, words):
     backend = DaskBackend(scheduler="tcp://127.0.0.1:8786")
     with pytest.raises(kind) as err:
-        backend._row(_Future(error()), "ge/3/1")
+        backend._rows(_Future(error()), ["ge/3/1"])
     assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_batch_that_kills_its_workers_names_its_episodes():
+    backend = DaskBackend(scheduler="tcp://127.0.0.1:8786")
+    with pytest.raises(RfpSimError) as err:
+        backend._rows(_Future(_killed_worker()), ["ge/3/0", "ge/3/1", "ge/3/2"])
+    assert "episodes ge/3/0 to ge/3/2 (3) were tried on 4 Dask workers and each died while " \
+           "running them" in str(err.value)
 
 
 def test_a_lost_scheduler_exits_75_with_one_line(capsys):
     def command() -> int:
-        DaskBackend(scheduler="tcp://127.0.0.1:8786")._row(_Future(_lost()), "ge/0/0")
+        DaskBackend(scheduler="tcp://127.0.0.1:8786")._rows(_Future(_lost()), ["ge/0/0"])
         return 0
 
     assert guarded("rfp-sim study", command) == ResumableError.exit_code == 75

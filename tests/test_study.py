@@ -85,9 +85,11 @@ def test_two_local_workers_and_a_dask_cluster_give_the_same_table(reference, pla
 
 
 def _cli(plan_files: list[str], out: Path) -> list[str]:
+    """The study of ``reference`` on the command line, in batches of 2 episodes (the rows do
+    not depend on it), so that there are several batches to stop between."""
     return [sys.executable, "-m", "rfp_sim.cli", "study", "--traj", *plan_files, "--disturbance",
             "random", "--set", "peak_max=400", "noise_std=0", "--episodes", "4", "--seed", "5",
-            "--out", str(out), "--quiet"]
+            "--out", str(out), "--quiet", "--batch", "2"]
 
 
 def _finished(path: Path) -> int:

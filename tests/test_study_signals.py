@@ -18,9 +18,11 @@ EPISODES = 6
 
 
 def _argv(out: Path) -> list[str]:
+    """In batches of 2 episodes: 3 batches for the pool's 2 workers, so the pool is still
+    running after the first rows."""
     return [sys.executable, "-m", "rfp_sim.cli", "study", "--traj", str(PLAN), "--disturbance",
             "random", "--set", "peak_max=400", "noise_std=0", "--episodes", str(EPISODES),
-            "--out", str(out), "--quiet", "--workers", "2"]
+            "--out", str(out), "--quiet", "--workers", "2", "--batch", "2"]
 
 
 def _rows(out: Path) -> int:

@@ -22,6 +22,11 @@ MAX_SWEEP_VALUES = 100_000
 #: Default of ``--max-tasks`` (:data:`rfp_sim.study.spec.MAX_TASKS`, repeated here so the parser
 #: is built without importing the study machinery; a test checks they agree).
 MAX_TASKS = 100_000
+#: Default of ``--batch`` (:data:`rfp_sim.study.episode_batch.BATCH_SIZE`, repeated here for the
+#: same reason; a test checks they agree).
+BATCH_SIZE = 16
+#: Largest ``--batch``: each episode of a batch holds its whole run's log in memory.
+MAX_BATCH = 1024
 #: Largest ``--max-tasks``: a billion tasks would need hundreds of gigabytes before starting.
 MAX_TASKS_CAP = 1_000_000_000
 EXIT_INTERRUPTED = 130
@@ -125,6 +130,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="run on the Dask scheduler at ADDR (tcp://HOST:8786) or of a "
                        "scheduler file (dask scheduler --scheduler-file FILE); see "
                        "docs/studies.md")
+    p.add_argument("--batch", type=argtypes.count(MAX_BATCH), default=BATCH_SIZE, metavar="B",
+                   help="episodes of one plan and setting stepped together on the batched "
+                   f"core, per worker task (default {BATCH_SIZE}); the rows do not depend on "
+                   "it")
     p.add_argument("--dask-timeout", type=argtypes.positive, default=None, metavar="S",
                    help="seconds to wait for the Dask scheduler to answer (default "
                    "5; more for a slow or distant cluster)")
@@ -152,7 +161,7 @@ def _run(args: argparse.Namespace) -> int:
         raise_error("--dask-timeout: only with --dask-scheduler")
     dask = {} if args.dask_timeout is None else {"dask_timeout_s": args.dask_timeout}
     backend = backend_for(args.workers, args.dask_local, args.dask_scheduler, quiet=args.quiet,
-                          **dask)
+                          batch_size=args.batch, **dask)
     backend.check()  # an unreachable scheduler fails in seconds, before any plan is made
     spec = make_spec(trajectories=args.traj, objectives=args.objective,
                      disturbance=args.disturbance, params=fixed, sweep=sweep,

@@ -25,6 +25,7 @@ from rfp_sim.model.robot import Robot, cached_robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim import ClosedLoop, SimConfig
 from rfp_sim.sim.buffers import planned_ee
+from rfp_sim.sim.controller import Controller
 from rfp_sim.sim.failure import FailureCriteria
 from rfp_sim.sim.loop import DisturbanceDraw
 
@@ -69,16 +70,21 @@ def _draw(spec: DisturbanceSpec, duration_s: float,
     return spec.draw(rng, duration_s)
 
 
-def build(settings: EpisodeSettings) -> EpisodeParts:
-    """Plant, plan, controller and loop of ``settings`` (see the module docstring)."""
+def episode_controller(settings: EpisodeSettings, robot: Robot) -> Controller:
+    """A new controller of ``settings`` for the plant ``robot`` (its model leaves the payload
+    out with ``unknown_payload``); a new object each call, since a controller keeps state."""
     from rfp_sim.controllers import default_controller
 
+    model = cached_robot(settings.robot_name, 0.0) if settings.unknown_payload else None
+    return default_controller(robot, bandwidth_rad_s=settings.bandwidth_rad_s,
+                              damping=settings.damping, integral=settings.integral, model=model)
+
+
+def build(settings: EpisodeSettings) -> EpisodeParts:
+    """Plant, plan, controller and loop of ``settings`` (see the module docstring)."""
     robot = cached_robot(settings.robot_name, float(settings.payload_kg))
     traj = load_trajectory(settings, robot)
-    model = cached_robot(settings.robot_name, 0.0) if settings.unknown_payload else None
-    controller = default_controller(robot, bandwidth_rad_s=settings.bandwidth_rad_s,
-                                    damping=settings.damping, integral=settings.integral,
-                                    model=model)
+    controller = episode_controller(settings, robot)
     config = SimConfig(dt_s=settings.dt_s, control_period_s=settings.control_period_s)
     scripted = settings.spec()
     if isinstance(scripted, DisturbanceSpec):

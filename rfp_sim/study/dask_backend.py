@@ -8,8 +8,9 @@ Every failure of the cluster ends in one line, never in Dask's traceback:
   clusters) before the study's folder is made, so nothing is left behind;
 - a scheduler lost mid-study: :class:`~rfp_sim.errors.ResumableError` (the rows that finished
   are on disk; the same command resumes);
-- an episode whose workers keep dying (``distributed.scheduler.allowed-failures`` of them, an
-  out-of-memory worker for instance): :class:`~rfp_sim.errors.RfpSimError` naming it;
+- a batch of episodes whose workers keep dying (``distributed.scheduler.allowed-failures`` of
+  them, an out-of-memory worker for instance): :class:`~rfp_sim.errors.RfpSimError` naming its
+  episodes;
 - a worker without ``rfp_sim``, or with another version of it: named before any episode runs.
 
 Dask's own log lines: none with ``quiet``; else a user's cluster's warnings and errors and a
@@ -30,7 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 from rfp_sim.errors import ResumableError, RfpSimError, RfpSimWarning
 from rfp_sim.study.dask_address import DEFAULT_CONNECT_TIMEOUT_S, scheduler_address
-from rfp_sim.study.episode import EpisodeTask, run_episode
+from rfp_sim.study.episode import EpisodeTask
+from rfp_sim.study.episode_batch import BATCH_SIZE, batches, check_batch_size, describe, run_batch
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -65,13 +67,15 @@ def dask_log_level(level: int) -> Iterator[None]:
 @dataclass(frozen=True)
 class DaskBackend:
     """A new local Dask cluster of ``local_workers``, or the scheduler at ``scheduler`` (an
-    address or a scheduler file, :func:`~rfp_sim.study.dask_address.scheduler_address`)."""
+    address or a scheduler file, :func:`~rfp_sim.study.dask_address.scheduler_address`); one
+    Dask task per batch of at most ``batch_size`` episodes."""
 
     local_workers: int | None = None
     scheduler: str | None = None
     processes: bool = True  # LocalCluster workers as processes (False: threads, for tests)
     connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S  # [s] to reach the scheduler
     quiet: bool = True  # no Dask log lines (else as the module docstring says)
+    batch_size: int = BATCH_SIZE
 
     def __post_init__(self) -> None:
         if (self.local_workers is None) == (self.scheduler is None):
@@ -82,6 +86,7 @@ class DaskBackend:
                 and math.isfinite(self.connect_timeout_s) and self.connect_timeout_s > 0):
             raise RfpSimError(f"--dask-timeout must be a positive number of seconds, got "
                               f"{self.connect_timeout_s!r}")
+        check_batch_size(self.batch_size)
         if self.scheduler is not None:
             scheduler_address(self.scheduler)  # a malformed address fails here, before any work
 
@@ -143,18 +148,20 @@ class DaskBackend:
 
         with dask_log_level(self._log_level()), self._client() as client:
             self._check_workers(client)
-            futures = client.map(run_episode, list(tasks), pure=False)
-            episode = {f.key: t.key for f, t in zip(futures, tasks, strict=True)}
+            work = batches(tasks, self.batch_size)
+            futures = client.map(run_batch, work, pure=False)
+            keys = {f.key: b.keys for f, b in zip(futures, work, strict=True)}
             try:
                 for future in as_completed(futures, loop=client.loop):
-                    yield self._row(future, episode[future.key])
+                    yield from self._rows(future, keys[future.key])
             finally:
                 if client.status == "running":
                     client.cancel(futures)
 
-    def _row(self, future: Any, episode: str) -> dict[str, Any]:
-        """The row of the finished future of ``episode`` (its key); a lost scheduler or a
-        task that killed its workers becomes one line (the study keeps the rows it has)."""
+    def _rows(self, future: Any, episodes: Sequence[str]) -> list[dict[str, Any]]:
+        """The rows of the finished future of the batch of ``episodes`` (their keys); a lost
+        scheduler or a batch that killed its workers becomes one line (the study keeps the
+        rows it has)."""
         from distributed import KilledWorker
         from distributed.client import FutureCancelledError
 
@@ -166,9 +173,10 @@ class DaskBackend:
                 "episodes are kept: run the same command again to resume") from None
         except KilledWorker as err:
             raise RfpSimError(
-                f"episode {episode} was tried on {err.allowed_failures + 1} Dask workers and "
-                "each died while running it (out of memory?); the finished episodes are kept. "
-                "See the workers' logs") from None
+                f"{describe(episodes)} {'was' if len(episodes) == 1 else 'were'} tried on "
+                f"{err.allowed_failures + 1} Dask workers and each died while running "
+                f"{'it' if len(episodes) == 1 else 'them'} (out of memory?); the finished "
+                "episodes are kept. See the workers' logs") from None
         except ModuleNotFoundError as err:
             raise RfpSimError(_missing_on_worker(err)) from None
 

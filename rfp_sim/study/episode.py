@@ -27,7 +27,7 @@ from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import EpisodeParts, build
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import SimLog, summarize
-from rfp_sim.sim.failure import FailureKind, FailureMonitor
+from rfp_sim.sim.failure import Failure, FailureKind, FailureMonitor
 from rfp_sim.study.onsets import onset_columns
 
 
@@ -49,14 +49,24 @@ class EpisodeTask:
 
 #: The column of an error record (module docstring): the only other column is ``key``.
 ERROR = "error"
+#: What an episode that cannot run raises (module docstring): it gets an error record.
+EPISODE_ERRORS = (RfpSimError, FloatingPointError, np.linalg.LinAlgError)
 
-_parts: dict[tuple[str, str, int], EpisodeParts] = {}  # per worker process: built loops
+#: A task's slot: its study, plan and setting, which fix everything of its loop but the seed.
+Slot = tuple[str, str, int]
+
+_parts: dict[Slot, EpisodeParts] = {}  # per worker process: built loops
+
+
+def slot_of(task: EpisodeTask) -> Slot:
+    """The slot of ``task``: tasks of one slot differ only in their replicate and seed."""
+    return (task.study, task.trajectory, task.setting)
 
 
 def _parts_for(task: EpisodeTask) -> EpisodeParts:
     """The loop of this task's trajectory and setting (whose disturbance it draws from the
     episode's seed at reset), built once per worker process."""
-    slot = (task.study, task.trajectory, task.setting)
+    slot = slot_of(task)
     if slot not in _parts:
         if len(_parts) > 32:
             _parts.clear()
@@ -85,7 +95,6 @@ def row_identity(task: EpisodeTask) -> dict[str, Any]:
 
 def run_episode(task: EpisodeTask) -> dict[str, Any]:
     """The row of ``task``, or its error record (see the module docstring)."""
-    row = row_identity(task)
     try:
         parts = _parts_for(task)
         loop = parts.loop
@@ -93,12 +102,24 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         loop.step(steps=loop.steps_planned)
         log = loop.log()
         failure = FailureMonitor(parts.criteria, log.dt_s).check(log)
-    except (RfpSimError, FloatingPointError, np.linalg.LinAlgError) as err:
-        return {"key": task.key, ERROR: f"episode {task.key} (seed {task.seed}) could not "
-                                        f"run: {type(err).__name__}: {err}"}
+    except EPISODE_ERRORS as err:
+        return error_record(task, err)
+    return episode_row(task, parts, log, failure)
+
+
+def error_record(task: EpisodeTask, err: BaseException) -> dict[str, Any]:
+    """The error record of ``task``, which could not run because of ``err``."""
+    return {"key": task.key, ERROR: f"episode {task.key} (seed {task.seed}) could not "
+                                    f"run: {type(err).__name__}: {err}"}
+
+
+def episode_row(task: EpisodeTask, parts: EpisodeParts, log: SimLog,
+                failure: Failure | None) -> dict[str, Any]:
+    """The row of ``task`` from its run's ``log`` and how it failed (``parts``: its slot's,
+    for the onset columns)."""
     onsets = onset_columns(_onset_key(task), parts, task.disturbance,
                            measure=task.measure_onset)
-    return {**row, **metrics(log), "failed": failure is not None,
+    return {**row_identity(task), **metrics(log), "failed": failure is not None,
             "failure_kind": (failure.kind if failure else FailureKind.NONE).value,
             "failure_reason": failure.reason if failure else "",
             "failure_time_s": failure.step * log.dt_s if failure else float("nan"), **onsets}

@@ -34,6 +34,7 @@ from rfp_sim.process.interrupts import interrupt_handled
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
 from rfp_sim.study.dask_address import DEFAULT_CONNECT_TIMEOUT_S
 from rfp_sim.study.episode import ERROR, row_identity
+from rfp_sim.study.episode_batch import BATCH_SIZE
 from rfp_sim.study.plots import RatesAlong, failure_rate_plot, sweep_polar_plot
 from rfp_sim.study.rows import to_table
 from rfp_sim.study.spec import (
@@ -114,26 +115,30 @@ def _numbers(name: str, values: Sequence[object]) -> list[float]:
 
 def run_study(*, out: str | os.PathLike[str], workers: int = 1, dask_local: int | None = None,
               dask_scheduler: str | None = None, quiet: bool = True,
-              **spec_args: Any) -> pa.Table:
-    """Run (or resume) the study of ``spec_args`` (:func:`make_spec`) into ``out``."""
+              batch_size: int = BATCH_SIZE, **spec_args: Any) -> pa.Table:
+    """Run (or resume) the study of ``spec_args`` (:func:`make_spec`) into ``out``, in batches
+    of at most ``batch_size`` episodes (:mod:`rfp_sim.study.episode_batch`; the rows do not
+    depend on it)."""
     study_folder(out)  # before any plan is made
-    backend = backend_for(workers, dask_local, dask_scheduler, quiet=quiet)
+    backend = backend_for(workers, dask_local, dask_scheduler, quiet=quiet,
+                          batch_size=batch_size)
     backend.check()  # an unreachable scheduler fails before any plan is made
     spec = make_spec(**spec_args)
     return execute(spec, out, backend, quiet=quiet)
 
 
 def backend_for(workers: int, dask_local: int | None, dask_scheduler: str | None, *,
-                dask_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S, quiet: bool = True
-                ) -> Backend:
+                dask_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S, quiet: bool = True,
+                batch_size: int = BATCH_SIZE) -> Backend:
     """Local processes, or Dask (``dask_timeout_s`` [s] to reach a scheduler; ``quiet``: no
-    Dask log lines)."""
+    Dask log lines), running batches of at most ``batch_size`` episodes."""
     if dask_local is not None and dask_scheduler is not None:
         raise RfpSimError("give --dask-local or --dask-scheduler, not both")
     if dask_local is not None or dask_scheduler is not None:
         return DaskBackend(local_workers=dask_local, scheduler=dask_scheduler,
-                           connect_timeout_s=dask_timeout_s, quiet=quiet)
-    return LocalBackend(workers)
+                           connect_timeout_s=dask_timeout_s, quiet=quiet,
+                           batch_size=batch_size)
+    return LocalBackend(workers, batch_size)
 
 
 def execute(spec: StudySpec, out: str | os.PathLike[str], backend: Backend, *,

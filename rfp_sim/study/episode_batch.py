@@ -11,7 +11,10 @@ built once per process, slot and K, and reused across batches. Each arm's run eq
 episode run alone (:mod:`rfp_sim.sim.batch`: to about 1e-12 of scale, elementwise arithmetic
 on (K, ·) arrays), and its row is built by the same code as
 :func:`~rfp_sim.study.episode.run_episode`'s, so a batch gives each task the row
-``run_episode`` gives it.
+``run_episode`` gives it. Each arm's log is taken on its own
+(:meth:`~rfp_sim.sim.batch.BatchLoop.log`: the margins of one run's rows per call, as
+``run_episode`` computes them): the margins are vectorised over the rows already, so one call
+over all K runs' rows costs no less per row and holds K times the temporaries.
 
 Errors are ``run_episode``'s: if any part of the batched run raises one of
 :data:`~rfp_sim.study.episode.EPISODE_ERRORS` (one arm's disturbance that cannot be drawn, a
@@ -127,7 +130,7 @@ def run_batch(batch: EpisodeBatch) -> list[dict[str, Any]]:
         loop = _loop_for(batch, parts)
         loop.reset([t.seed for t in tasks])
         loop.step(int(loop.steps_planned.max()))
-        logs = loop.logs()
+        logs = [loop.log(i) for i in range(len(tasks))]  # margins per arm (module docstring)
         failures = [FailureMonitor(parts.criteria, log.dt_s).check(log) for log in logs]
     except EPISODE_ERRORS:
         _loops.pop((slot_of(tasks[0]), len(tasks)), None)

@@ -1,12 +1,16 @@
 """Throughput of studies and the cost of the environment, measured side by side in one run.
 
 (1) episodes per second and CPU seconds per episode of one study (a g_E plan under random
-pushes, recording off; 64 episodes by default) with 1 and 2 local worker processes and on a
-2-worker Dask ``LocalCluster`` (wall time including the pool or cluster start, and for Dask
-also from its first to its last row), and the speed-up 1 → 2 workers; (2) the environment's
-``step`` against the bare :meth:`rfp_sim.sim.ClosedLoop.step` over the same action period and
-force, per step. The machine's load average is recorded beside the numbers: other processes on
-a shared machine skew the worker speed-up most.
+pushes, recording off; 64 episodes by default, in batches of ``--batch``) with 1 and 2 local
+worker processes and on a 2-worker Dask ``LocalCluster`` (wall time including the pool or
+cluster start, and for Dask also from its first to its last row), and the speed-up 1 → 2
+workers; (2) episodes per CPU second of the same study in this process for batch sizes 1 (each
+episode alone on its one-arm loop: the study before batches), 8, 16 and 32, in interleaved
+rounds (best and median of ``--repeat``), and the batched throughput over the unbatched one;
+(3) the environment's ``step`` against the bare :meth:`rfp_sim.sim.ClosedLoop.step` over the
+same action period and force, per step. The machine's load average and the peak memory (max
+RSS of this process and of its finished children) are recorded beside the numbers: other
+processes on a shared machine skew the worker speed-up most.
 
     python benchmarks/study.py --json
 """
@@ -30,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from rfp_sim.env import DisturbanceEnv
 from rfp_sim.study import make_spec
 from rfp_sim.study.backends import Backend, DaskBackend, LocalBackend
+from rfp_sim.study.episode_batch import BATCH_SIZE
 
 PLAN = Path(__file__).parents[1] / "tests" / "data" / "sim_reference_ge.npz"
 
@@ -57,6 +62,37 @@ def _study_rate(backend: Backend, episodes: int, seed: int) -> dict[str, float]:
     if len(stamps) > 2:
         out["episodes_per_s_after_first"] = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     return out
+
+
+def _batch_sizes(sizes: list[int], episodes: int, repeat: int) -> dict[str, dict[str, float]]:
+    """Episodes per CPU second (``process_time``, this process) of the study in batches of
+    each size, the sizes interleaved in each of ``repeat`` rounds (alternating order) after
+    one round that builds every size's loops."""
+    spec = make_spec(trajectories=[PLAN], disturbance="random", episodes=episodes, seed=1)
+    tasks = spec.tasks()
+
+    def cpu_s(size: int) -> float:
+        start = time.process_time()
+        for _ in LocalBackend(1, size).results(tasks):
+            pass
+        return time.process_time() - start
+
+    for size in sizes:
+        cpu_s(size)
+    times: dict[int, list[float]] = {size: [] for size in sizes}
+    for r in range(repeat):
+        for size in sizes if r % 2 == 0 else sizes[::-1]:
+            times[size].append(cpu_s(size))
+    return {str(size): {"episodes_per_cpu_s_best": len(tasks) / min(t),
+                        "episodes_per_cpu_s_median": len(tasks) / float(np.median(t))}
+            for size, t in times.items()}
+
+
+def _max_rss_mb() -> dict[str, float]:
+    """Peak resident memory [MB] of this process and of its largest finished child."""
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return {"self": own / 1024, "largest_child": children / 1024}  # ru_maxrss is in KiB
 
 
 def _env_overhead(repeat: int) -> dict[str, float]:
@@ -110,25 +146,40 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--episodes", type=int, default=64)
     parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--batch", type=int, default=BATCH_SIZE,
+                        help=f"episodes per batch of the studies (default {BATCH_SIZE})")
     args = parser.parse_args()
+    if args.repeat < 1 or args.episodes < 1 or args.batch < 1:
+        parser.error("--repeat, --episodes and --batch must be >= 1")
     load_before = os.getloadavg()
     env = _env_overhead(args.repeat)
-    _study_rate(LocalBackend(1), 4, 0)  # warm-up: first-use costs in this process (imports,
-    # the loop's build) would otherwise count against the one-worker case only
-    one = _study_rate(LocalBackend(1), args.episodes, 1)
-    two = _study_rate(LocalBackend(2), args.episodes, 1)
-    dask = _study_rate(DaskBackend(local_workers=2), args.episodes, 1)
+    _study_rate(LocalBackend(1, args.batch), 4, 0)  # warm-up: first-use costs in this process
+    # (imports, the loop's build) would otherwise count against the one-worker case only
+    one = _study_rate(LocalBackend(1, args.batch), args.episodes, 1)
+    two = _study_rate(LocalBackend(2, args.batch), args.episodes, 1)
+    dask = _study_rate(DaskBackend(local_workers=2, batch_size=args.batch), args.episodes, 1)
+    sizes = sorted({1, 8, 16, 32, args.batch})
+    rates = _batch_sizes(sizes, args.episodes, args.repeat)
+    per_core = rates[str(args.batch)]["episodes_per_cpu_s_median"] / \
+        rates["1"]["episodes_per_cpu_s_median"]
     result = {
         "python": platform.python_version(), "cpus": os.cpu_count(),
         "load_average_1_5_15_min": {"start": list(load_before), "end": list(os.getloadavg())},
+        "batch_size": args.batch,
         "study": {"local_1_worker": one, "local_2_workers": two, "dask_localcluster_2": dask,
                   "speedup_1_to_2_workers": two["episodes_per_s"] / one["episodes_per_s"]},
+        "study_cpu_by_batch_size": {"episodes": args.episodes, "rounds": args.repeat,
+                                    "by_batch_size": rates},
+        "throughput_per_core_batched_over_unbatched": per_core,
         "env_step": env,
-        "targets": {"speedup_1_to_2_workers_min": 1.8, "env_over_bare_max": 1.5},
+        "max_rss_mb": _max_rss_mb(),
+        "targets": {"speedup_1_to_2_workers_min": 1.8, "env_over_bare_max": 1.5,
+                    "throughput_per_core_batched_over_unbatched_min": 3.0},
     }
     result["targets_met"] = {
         "speedup": result["study"]["speedup_1_to_2_workers"] >= 1.8,
         "env_over_bare": env["env_over_bare"] <= 1.5,
+        "throughput_per_core": per_core >= 3.0,
     }
     if args.json:
         print(json.dumps(result, indent=2))
@@ -136,6 +187,8 @@ def main() -> None:
     print(f"study: {one['episodes_per_s']:.2f} ep/s (1 worker), {two['episodes_per_s']:.2f} "
           f"(2), {dask['episodes_per_s']:.2f} (Dask 2); speed-up "
           f"{result['study']['speedup_1_to_2_workers']:.2f}x")
+    print(f"batches of {args.batch}: {per_core:.2f}x the episodes per CPU second of episodes "
+          "run alone (1 worker, medians)")
     print(f"env step {env['env_us_per_step']:.0f} us vs bare {env['bare_us_per_step']:.0f} us "
           f"({env['env_over_bare']:.2f}x)")
 

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -143,3 +144,24 @@ def test_a_pool_whose_idle_worker_was_killed_still_stops():
     done = subprocess.run([sys.executable, "-c", _KILLED_IDLE], capture_output=True, text=True,
                           timeout=60, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert done.returncode == 0 and done.stdout.strip() == "stopped", done.stderr
+
+
+def _started(item: tuple[str, int]) -> int:
+    """Leave a file named after the item in its folder, then return the item's number."""
+    folder, i = item
+    with open(os.path.join(folder, str(i)), "w"):
+        pass
+    return i
+
+
+def test_a_worker_gets_its_next_task_before_its_value_is_handed_over(tmp_path):
+    """While the caller still holds the first value, the one worker is already on the second
+    item (its file appears); waited for up to 60 s, so a loaded machine is no failure."""
+    with worker_pool(1) as pool:
+        values = pool.imap_unordered(_started, [(str(tmp_path), i) for i in range(3)])
+        assert next(values) == 0
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "1").exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert (tmp_path / "1").exists()
+        assert list(values) == [1, 2]

@@ -140,12 +140,16 @@ class WorkerPool:
 
     def _results(self, func: Callable[[Any], T], items: Iterable[Any]
                  ) -> Iterator[tuple[int, T]]:
-        """(index, value) of each item as it finishes; one task per worker at a time."""
+        """(index, value) of each item as it finishes; one task per worker at a time. A worker
+        that finishes gets its next task before its value is handed over, so it works while
+        the caller handles the value."""
         tasks = enumerate(items)
         busy: dict[Connection, BaseProcess] = {}
         idle = list(zip(self._conns, self.workers, strict=True))
         exhausted = False
-        while True:
+
+        def dispatch() -> None:
+            nonlocal exhausted
             while idle and not exhausted:
                 task = next(tasks, None)
                 if task is None:
@@ -154,6 +158,9 @@ class WorkerPool:
                 conn, worker = idle.pop()
                 conn.send((func, *task))
                 busy[conn] = worker
+
+        while True:
+            dispatch()
             if not busy:
                 return
             by_sentinel = {w.sentinel: w for w in busy.values()}
@@ -167,6 +174,7 @@ class WorkerPool:
                 idle.append((conn, worker))
                 if not ok:
                     raise value
+                dispatch()
                 yield index, value
             for worker in (by_sentinel[r] for r in ready if r in by_sentinel):
                 if worker in busy.values():

@@ -22,6 +22,7 @@ noise.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -179,6 +180,19 @@ class RandomPushes(Disturbance):
         return mag @ self.directions  # (K, 3)
 
 
+def _butterworth(cutoff_hz: float, sample_rate_hz: float) -> np.ndarray:
+    """Second-order low-pass Butterworth sections, a fresh copy of the design made once per
+    cutoff and rate (a study draws many episodes with the same filter)."""
+    return _butterworth_design(cutoff_hz, sample_rate_hz).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _butterworth_design(cutoff_hz: float, sample_rate_hz: float) -> np.ndarray:
+    from scipy.signal import butter
+
+    return np.asarray(butter(2, cutoff_hz, fs=sample_rate_hz, output="sos"))
+
+
 @dataclass(frozen=True, eq=False)
 class Noise(Disturbance):
     """Band-limited noise sampled at times ``sample_t`` (S,) [s] with values (S, 3) [N]."""
@@ -191,13 +205,13 @@ class Noise(Disturbance):
     def draw(cls, rng: np.random.Generator, *, std_n: float, cutoff_hz: float, duration_s: float,
              sample_rate_hz: float = 1000.0) -> Noise:
         """Filtered white noise over [0, duration_s], std ``std_n`` [N] per axis."""
-        from scipy.signal import butter, sosfilt
+        from scipy.signal import sosfilt
 
         if not (0 < cutoff_hz < sample_rate_hz / 2):
             raise RfpSimError(f"noise cutoff must be in (0, {sample_rate_hz / 2}) Hz, "
                               f"got {cutoff_hz}")
         count = int(np.ceil(duration_s * sample_rate_hz)) + 1
-        sos = butter(2, cutoff_hz, fs=sample_rate_hz, output="sos")
+        sos = _butterworth(float(cutoff_hz), float(sample_rate_hz))
         warm_up = 2000  # samples run through the filter first, then discarded
         white = rng.normal(size=(count + warm_up, 3))
         colored = sosfilt(sos, white, axis=0)[warm_up:]

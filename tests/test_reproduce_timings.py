@@ -116,8 +116,9 @@ def test_the_operations_of_an_objective_compute_its_route(lwr):
     """Run in a row, the Table 4 operations :data:`OPERATIONS_OF` names for g_D–g_F give the
     value the paper's route evaluates at a node, and that value is the one an independent hull
     gives (the ball is the margin's, about the origin): the §7.4 share times the route's own
-    work, and no more (g_F's route takes the volume of the stacked P' ∩ C once, so the
-    intersection's separate vertex enumeration is not part of it)."""
+    work, and no more (the pinv LP ball builds its polytope itself; g_F's route takes the volume
+    of the stacked P' ∩ C once, so the intersection's separate vertex enumeration is not part
+    of it)."""
     from rfp_sim.planners.objectives.paper_baseline import pipeline_radius, pipeline_volume
     from rfp_sim.polytope import (
         HPolytope,
@@ -130,8 +131,8 @@ def test_the_operations_of_an_objective_compute_its_route(lwr):
     J = lwr.ee_jacobians(q[None])[0]
     lo, hi = lwr.limits.tau_min, lwr.limits.tau_max
     tau = 0.3 * hi
-    assert OPERATIONS_OF == {"gD": ("force polytope", "largest inscribed ball, LP"),
-                             "gE": ("residual force polytope", "largest inscribed ball, LP"),
+    assert OPERATIONS_OF == {"gD": ("largest inscribed ball, LP",),
+                             "gE": ("largest inscribed ball, LP",),
                              "gF": ("residual force polytope", "volume of P' ∩ C")}
     corners = np.array(list(itertools.product(*zip(lo, hi, strict=True))))  # (2ⁿ, n)
     # 1e-7 relative: LP optima and qhull facets of the same sets, at the solvers' tolerances

@@ -159,7 +159,8 @@ CLAIM_SPECS: dict[str, Claim] = {
         "a factor 3 of g_D's (the paper's own ratios span 0.34–2.55); "
         + _COUNT.format(cases="the four") + ". A ratio resting on a solve timed once, closer "
         "to the 3× line than the square of the largest spread (max/min) of this run's "
-        "repeated solves, is named as within timing noise and counts as not within."),
+        "repeated solves, is undecided (within timing noise): the claim holds only if it holds "
+        "with every undecided ratio outside, fails only if it fails with every one within."),
     "generalizes": Claim(
         "the relative differences generalise to another arm", "§8.1",
         "While the absolute values shown in our results will vary across different "

@@ -42,13 +42,14 @@ _PAPER_OPERATION = {"force polytope": "force polytope",
                     "largest inscribed ball, LP": "largest inscribed ball",
                     "intersection with a cone": "polytope intersection",
                     "volume of P' ∩ C": "polytope volume"}
-#: The operations one evaluation of a polytope objective performs per node by the paper's route
-#: (:mod:`rfp_sim.planners.objectives.paper_baseline`). g_F's route takes the volume of the
-#: stacked H-representation of P' ∩ C, which enumerates that intersection's vertices itself:
-#: the separately timed "intersection with a cone" (which enumerates them too) is not added, or
-#: the vertex enumeration would count twice.
-OPERATIONS_OF = {"gD": ("force polytope", "largest inscribed ball, LP"),
-                 "gE": ("residual force polytope", "largest inscribed ball, LP"),
+#: The timed operations that together do what one evaluation of a polytope objective does per
+#: node by the paper's route (:mod:`rfp_sim.planners.objectives.paper_baseline`), each piece of
+#: work counted once. The pinv LP ball builds its polytope itself (mapped box vertices, qhull,
+#: HiGHS): it *is* g_D's and g_E's route, so the separately timed (force or residual) polytope is
+#: not added. g_F's route builds P' and takes the volume of the stacked P' ∩ C, whose vertex
+#: enumeration the volume does itself: the separately timed intersection is not added.
+OPERATIONS_OF = {"gD": ("largest inscribed ball, LP",),
+                 "gE": ("largest inscribed ball, LP",),
                  "gF": ("residual force polytope", "volume of P' ∩ C")}
 #: claim polytope_objectives_cost: holds from this ratio with disjoint ranges, fails below
 #: FAIL_RATIO or when the ranges overlap.

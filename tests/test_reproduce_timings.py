@@ -13,9 +13,10 @@ from scipy.spatial import ConvexHull
 
 from rfp_sim.plan.margins import node_torques
 from rfp_sim.reproduce import plans
+from rfp_sim.reproduce.operation_share import OPERATIONS_OF, _node_calls
 from rfp_sim.reproduce.polytope_timing import CONE, OPERATIONS
 from rfp_sim.reproduce.section import Context
-from rfp_sim.reproduce.timings import OPERATIONS_OF, section
+from rfp_sim.reproduce.timings import section
 
 SMALL = replace(plans.QUICK, intervals=3, objectives=("gA", "gF"), payloads_kg=(0.0,),
                 objective_repeats=2, operation_repeats=1)
@@ -151,3 +152,35 @@ def test_the_operations_of_an_objective_compute_its_route(lwr):
     both = cone_intersection(residual_force_polytope(J, tau, lo, hi, "pinv"), CONE)
     assert HPolytope(both.A, both.b).volume() == pytest.approx(volume, rel=1e-7)
     assert pipeline_volume(J, tau, lo, hi, "pinv", CONE) == pytest.approx(volume, rel=1e-7)
+
+
+def test_the_share_times_the_routes_operations_on_the_routes_inputs(lwr, monkeypatch):
+    """The calls the §7.4 share times at each node of a motion give the values the paper's
+    route of g_E and g_F sums there (radius; volume with the node's own cone), so the share
+    compares the route with its own work: 1e-9 relative (the same computations, qhull and
+    HiGHS)."""
+    from helpers.trajectories import min_jerk
+
+    from rfp_sim.plan.margins import node_torques
+    from rfp_sim.planners.api import planning_problem
+    from rfp_sim.planners.objectives.paper_baseline import pipeline_radius, pipeline_volume
+    from rfp_sim.polytope import Ball
+
+    for objective in ("gE", "gF"):
+        _, problem = planning_problem(lwr, objective, intervals=3, polytope="pinv")
+        traj = min_jerk(lwr)
+        nodes = _node_calls(problem, lwr, traj)
+        tau = node_torques(traj, lwr)
+        jac = lwr.ee_jacobians(traj.q)
+        lo, hi = lwr.limits.tau_min, lwr.limits.tau_max
+        cones = problem.cone.cones(len(traj.q))
+        for k, calls in enumerate(nodes):
+            if objective == "gE":
+                (ball,) = (c() for c in calls)
+                assert isinstance(ball, Ball)
+                assert ball.radius_n == pytest.approx(
+                    pipeline_radius(jac[k], tau[k], lo, hi, "pinv"), rel=1e-9)
+            else:
+                _, volume = (c() for c in calls)
+                assert volume == pytest.approx(
+                    pipeline_volume(jac[k], tau[k], lo, hi, "pinv", cones[k]), rel=1e-9)

@@ -94,7 +94,7 @@ def _casadi(problem: PlanningProblem, robot: Robot, traj: Trajectory
     return fn, x, what, sign * float(fn(x)[0] if len(parts) > 1 else fn(x))
 
 
-def _pipeline(problem: PlanningProblem, robot: Robot, traj: Trajectory
+def paper_route(problem: PlanningProblem, robot: Robot, traj: Trajectory
               ) -> Callable[[int], float] | None:
     objective = problem.objective
     if objective not in ("gD", "gE", "gF"):
@@ -121,7 +121,7 @@ def time_objective(problem: PlanningProblem, robot: Robot, traj: Trajectory,
     fn, x, what, value = _casadi(problem, robot, traj)
     shifted = x * (1.0 + 1e-9)
     casadi_times = call_times(lambda i: fn(x if i % 2 == 0 else shifted), repeats)
-    pipeline = _pipeline(problem, robot, traj)
+    pipeline = paper_route(problem, robot, traj)
     p_times = p_value = None
     if pipeline is not None:
         p_value = float(pipeline(0))

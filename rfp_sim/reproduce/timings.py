@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
-
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import node_torques
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.planners.api import planning_problem
+from rfp_sim.planners.problem import PlanningProblem
 from rfp_sim.reproduce.claims import CLAIMS
 from rfp_sim.reproduce.objective_timing import CallTimes, ObjectiveTiming, time_objective
+from rfp_sim.reproduce.operation_share import OPERATIONS_OF, operation_share
 from rfp_sim.reproduce.paper_tables import TABLE3_OBJECTIVE_MS, TABLE4_OPERATION_US
 from rfp_sim.reproduce.pipelines import Pipeline
 from rfp_sim.reproduce.plans import plan_of, settings
@@ -42,15 +43,6 @@ _PAPER_OPERATION = {"force polytope": "force polytope",
                     "largest inscribed ball, LP": "largest inscribed ball",
                     "intersection with a cone": "polytope intersection",
                     "volume of P' ∩ C": "polytope volume"}
-#: The timed operations that together do what one evaluation of a polytope objective does per
-#: node by the paper's route (:mod:`rfp_sim.planners.objectives.paper_baseline`), each piece of
-#: work counted once. The pinv LP ball builds its polytope itself (mapped box vertices, qhull,
-#: HiGHS): it *is* g_D's and g_E's route, so the separately timed (force or residual) polytope is
-#: not added. g_F's route builds P' and takes the volume of the stacked P' ∩ C, whose vertex
-#: enumeration the volume does itself: the separately timed intersection is not added.
-OPERATIONS_OF = {"gD": ("largest inscribed ball, LP",),
-                 "gE": ("largest inscribed ball, LP",),
-                 "gF": ("residual force polytope", "volume of P' ∩ C")}
 #: claim polytope_objectives_cost: holds from this ratio with disjoint ranges, fails below
 #: FAIL_RATIO or when the ranges overlap.
 HOLD_RATIO, FAIL_RATIO = 10.0, 2.0
@@ -151,31 +143,26 @@ def _cost_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming]) -> Verdict:
                    pipeline=pipeline.name, here=f"{ratio:.3g}×", paper=f"{paper:.0f}×")
 
 
-def _share_verdict(pipeline: Pipeline, rows: list[ObjectiveTiming],
-                   own_nodes: dict[str, list[NodeCase]], limits: tuple[np.ndarray, np.ndarray],
-                   repeats: int) -> Verdict:
-    """operations_explain_cost: each polytope objective's operations timed again at the nodes
-    of its own plan (the plan its evaluation was timed at), their per-node CPU medians summed
-    over those nodes, over its median CPU evaluation time by the paper's route."""
+def _share_verdict(pipeline: Pipeline,
+                   own_plans: dict[str, tuple[PlanningProblem, Robot, Trajectory]],
+                   rounds: int) -> Verdict:
+    """operations_explain_cost: each polytope objective's share at its own plan
+    (:func:`~.operation_share.operation_share`)."""
     shares, parts = [], []
-    for r in rows:
-        used, cases = OPERATIONS_OF.get(r.objective), own_nodes.get(r.objective)
-        if used is None or not cases or r.paper_route is None:
+    for objective in OPERATIONS_OF:
+        if objective not in own_plans:
             continue
-        ops = time_operations(cases, *limits, repeats, methods=(pipeline.polytope,),
-                              operations=used)
-        if any(o.samples == 0 for o in ops):
-            continue
-        share = len(cases) * sum(o.cpu_median_us for o in ops) * 1e-3 \
-            / r.paper_route.cpu_median_ms
+        share = operation_share(*own_plans[objective], rounds)
         shares.append(share)
-        parts.append(f"{r.objective} {100 * share:.0f} %")
+        parts.append(f"{objective} {100 * share:.0f} %")
     return Verdict(CLAIMS["operations_explain_cost"], share_outcome(shares),
                    "share of the paper's route's evaluation time taken by the Table 4 "
-                   "operations it performs, timed at the nodes of the same plan (CPU medians "
-                   "× nodes; operations timed one by one, each building its input afresh): "
-                   + ", ".join(parts), key="operations_explain_cost", pipeline=pipeline.name,
-                   here=", ".join(parts), paper="the operations are the reason")
+                   "operations it is made of, each timed one call at a time at every node of "
+                   f"the same plan, interleaved with the evaluation (CPU, median of {rounds} "
+                   "rounds; the operations are the route's own work, so about 100 % up to "
+                   "timing noise): " + ", ".join(parts), key="operations_explain_cost",
+                   pipeline=pipeline.name, here=", ".join(parts),
+                   paper="the operations are the reason")
 
 
 def section(ctx: Context) -> SectionResult:
@@ -191,7 +178,7 @@ def section(ctx: Context) -> SectionResult:
     verdicts = []
     for pipeline in pipelines:
         cases: list[NodeCase] = []
-        own_nodes: dict[str, list[NodeCase]] = {}  # objective → the nodes of its plan
+        own_plans: dict[str, tuple[PlanningProblem, Robot, Trajectory]] = {}
         limits = None
         mine: list[ObjectiveTiming] = []
         for kg in cfg.payloads_kg[:1]:  # the paper's Table 3 has one row per objective
@@ -213,10 +200,10 @@ def section(ctx: Context) -> SectionResult:
                 row = time_objective(problem, robot, traj, cfg.objective_repeats)
                 mine.append(row._replace(objective=objective))
                 tau = node_torques(traj, robot)  # (M, n)
-                own_nodes[objective] = [
-                    NodeCase(f"{pipeline.name} {objective} {kg:g} kg k={k}", J, tau[k])
-                    for k, J in enumerate(robot.ee_jacobians(traj.q))]
-                cases += own_nodes[objective]
+                cases += [NodeCase(f"{pipeline.name} {objective} {kg:g} kg k={k}", J, tau[k])
+                          for k, J in enumerate(robot.ee_jacobians(traj.q))]
+                if objective in OPERATIONS_OF:
+                    own_plans[objective] = (problem, robot, traj)
         objective_rows += [(pipeline, r) for r in mine]
         loads.append(os.getloadavg()[0])
         if cases and limits is not None:
@@ -229,8 +216,7 @@ def section(ctx: Context) -> SectionResult:
             data["nodes"] += node_results(cases, *limits)
             verdicts.append(_cost_verdict(pipeline, mine))
             if pipeline.name == "paper":  # the paper's route is the paper pipeline's
-                verdicts.append(_share_verdict(pipeline, mine, own_nodes, limits,
-                                               cfg.operation_repeats))
+                verdicts.append(_share_verdict(pipeline, own_plans, cfg.objective_repeats))
         loads.append(os.getloadavg()[0])
     tables = [_objective_table(objective_rows)]
     if op_rows:

@@ -171,30 +171,18 @@ def _run(objective: str, kg: float, cpu: list[float]) -> solver_runs.Run:
                            None, None, None, None, None, None, None, None, t)
 
 
-def test_same_speed_leaves_ratios_within_timing_noise_undecided():
-    """gE/gD = 3.06 rests on solves timed once; the repeated g_A solves vary 1.2×, so either
-    time may be off by 1.2× and the ratio by 1.44× — more than 3.06 / 3: it is undecided.
-    gF/gD = 0.8 is 3.75× from the line: decided, within. With one of two cases within and one
-    undecided the claim neither holds whatever the undecided case is (1 of 2 < ⌈1.6⌉) nor
-    fails whatever it is (1 + 1 > ⌊0.4⌋): partly."""
+def test_same_speed_counts_once_timed_ratios_and_names_them():
+    """gE/gD = 3.06 and gF/gD = 0.8 rest on solves timed once: counted as measured (1 of 2
+    within 3×, by the count rule), named as timed once, with the repeated g_A solves' spread
+    (1.2 / 1.0) beside them; with every solve repeated nothing is named."""
     runs = [_run("gA", 0.0, [1.0, 1.1, 1.2]), _run("gD", 0.0, [240.0]),
             _run("gE", 0.0, [734.4]), _run("gF", 0.0, [192.0])]
     assert solvers.timing_spread(runs) == pytest.approx(1.2)
     verdict = solvers._same_speed(runs, "paper")
-    assert verdict.outcome == "partly"
-    noted = verdict.evidence.split("within timing noise")[1]
-    assert "gE/gD 0 kg" in noted and "gF/gD 0 kg" not in noted
+    assert verdict.outcome == count_rule(1, 2)
+    named = verdict.evidence.split("from solves timed once:")[1]
+    assert "gE/gD 0 kg" in named and "gF/gD 0 kg" in named and "1.20×" in named
     repeated = [_run("gA", 0.0, [1.0, 1.1, 1.2]), _run("gD", 0.0, [240.0, 250.0]),
                 _run("gE", 0.0, [734.4, 740.0]), _run("gF", 0.0, [192.0, 200.0])]
-    decided = solvers._same_speed(repeated, "paper")  # all repeated: 1 of 2 within, decided
-    assert "noise" not in decided.evidence and decided.outcome == count_rule(1, 2)
-
-
-@pytest.mark.parametrize(("within", "undecided", "n", "expected"), [
-    (4, 0, 4, "holds"), (3, 1, 4, "partly"), (0, 4, 4, "partly"), (0, 0, 4, "fails"),
-    (1, 0, 5, "fails"), (0, 1, 5, "fails"), (1, 1, 5, "partly"), (4, 1, 5, "holds")])
-def test_undecided_rule_holds_or_fails_only_whatever_the_undecided_cases_are(
-        within, undecided, n, expected):
-    """By hand from the count rule (holds ≥ ⌈0.8 n⌉, fails ≤ ⌊0.2 n⌋): every undecided case
-    against for holds, every one in favour for fails."""
-    assert solvers.undecided_rule(within, undecided, n) == expected
+    decided = solvers._same_speed(repeated, "paper")
+    assert "timed once" not in decided.evidence and decided.outcome == count_rule(1, 2)

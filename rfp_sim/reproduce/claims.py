@@ -41,7 +41,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "In Figure 6, we can see that the interior-point method required very few iterations "
         "to converge when compared with the active-set method.",
         "Per (objective, payload) pair where both solvers converged: interior point took "
-        "fewer iterations; " + _COUNT.format(cases="the pairs") + "."),
+        "fewer iterations; " + _COUNT.format(cases="pairs") + "."),
     "ip_faster": Claim(
         "interior point converges faster than active set", "§7.1, Table 1",
         "As shown in Table 1, the total amount of time taken to find a locally optimal "
@@ -49,7 +49,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "method.",
         "Per (objective, payload) pair where interior point converged: its slowest CPU time "
         "is below active set's fastest (or active set did not converge); "
-        + _COUNT.format(cases="the pairs") + "."),
+        + _COUNT.format(cases="pairs") + "."),
     "sqp_more_evaluations": Claim(
         "active set needs more evaluations (Table 2)", "§7.1, Table 2",
         "In Table 2, we can see that the active-set method required significant more function "
@@ -69,7 +69,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "method due to excessive pivoting.",
         "Per (objective, payload) pair where both ran: active set's infeasibility rose by "
         "more than a factor 2 from one iterate to the next more often than interior point's; "
-        + _COUNT.format(cases="the pairs") + "."),
+        + _COUNT.format(cases="pairs") + "."),
     "ge_most_robust": Claim(
         "g_E is the most robust objective (area under the curve)", "§7.2.1, Fig. 7, fn. 5",
         "The trajectory computed with the residual force polytope resulted in greater "
@@ -77,7 +77,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "the robustness overall during the trajectory (area under the curve) and, for that, "
         "the objective function g_E [...] performed best.",
         "Per (payload, solver) case: g_E has the largest area under the margin curve among "
-        "g_A–g_E, margins by the pipeline's polytope; " + _COUNT.format(cases="the cases")
+        "g_A–g_E, margins by the pipeline's polytope; " + _COUNT.format(cases="cases")
         + "."),
     "gc_best_first_node": Claim(
         "g_C has the most robust first node with the payload (fn. 5)", "§7.2.1, footnote 5",
@@ -107,7 +107,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "taken into account during optimization does not match the actual disturbance",
         "Per planned direction: g_F's peak static |τ|/τ_lim is below g_E's under the push "
         "along it AND above g_E's under the opposite push; "
-        + _COUNT.format(cases="the directions") + "."),
+        + _COUNT.format(cases="directions") + "."),
     "gf_opposite_exceeds": Claim(
         "g_F exceeds the limits under the opposite push", "§7.3, Fig. 10",
         "On the bottom right, when we applied the impulse in the opposite direction to what "
@@ -126,7 +126,7 @@ CLAIM_SPECS: dict[str, Claim] = {
         "question, the objective considering any given direction (g_E) should be preferred "
         "over the optimization of a specific direction (g_F).",
         "Per planned direction of g_F (no payload): g_E's area under the margin curve (any "
-        "direction) exceeds g_F's; " + _COUNT.format(cases="the directions") + "."),
+        "direction) exceeds g_F's; " + _COUNT.format(cases="directions") + "."),
     "polytope_objectives_cost": Claim(
         "polytope objectives are much slower to evaluate (Table 3)", "§7.4, Table 3",
         "It is clear that the objectives defined as functions of polytopes take significantly "
@@ -157,17 +157,16 @@ CLAIM_SPECS: dict[str, Claim] = {
         "traditional force polytope.",
         "Per (objective ∈ {g_E, g_F}, payload), interior point: its median CPU time is within "
         "a factor 3 of g_D's (the paper's own ratios span 0.34–2.55); "
-        + _COUNT.format(cases="the four") + ". A ratio resting on a solve timed once, closer "
-        "to the 3× line than the square of the largest spread (max/min) of this run's "
-        "repeated solves, is undecided (within timing noise): the claim holds only if it holds "
-        "with every undecided ratio outside, fails only if it fails with every one within."),
+        + _COUNT.format(cases="cases (n = 4)") + ". A ratio that rests on a solve timed once (the "
+        "finite-difference baseline) counts as measured and is named so, beside the largest "
+        "spread of this run's repeated solves."),
     "generalizes": Claim(
         "the relative differences generalise to another arm", "§8.1",
         "While the absolute values shown in our results will vary across different "
         "manipulators, we speculate that the relative differences observed should generalize "
         "to manipulators of different sizes and with more or less joints.",
         "On kuka_iiwa14 (our pipeline, exact margins): per payload g_E has the largest area "
-        "under the curve and beats g_D on average; " + _COUNT.format(cases="the findings")
+        "under the curve and beats g_D on average; " + _COUNT.format(cases="findings")
         + "."),
     # the report's own findings
     "exact_margin": Claim(
@@ -238,7 +237,7 @@ MODEL_CLAIM = Claim(
     "the report's key findings hold on this arm", "beyond the paper",
     "on each bundled 7-DoF arm: g_E has the largest area and beats g_D at every payload "
     "(exact margins), the demo's push separates g_A and g_E, the exact set predicts the onset",
-    "Each finding yes or no on the arm; " + _COUNT.format(cases="the findings") + ".",
+    "Each finding yes or no on the arm; " + _COUNT.format(cases="findings") + ".",
     "per finding; ≥ 80 % / ≤ 20 %")
 
 #: key -> the claim as a verdict line prints it.

@@ -216,13 +216,13 @@ def _single(runs: Sequence[Run], kg: float, objective: str) -> bool:
 
 
 def _same_speed(runs: Sequence[Run], pipeline: str) -> Verdict:
-    """residual_no_slower. A ratio resting on a once-timed solve whose factor to the 3× line
-    is smaller than the square of the run's repeat spread (:func:`timing_spread`: each of the
-    two times may be off by that factor) is undecided: the verdict is the one that holds
-    whichever side of the line the undecided ratios are on (:func:`undecided_rule`)."""
-    inside, parts, noisy = 0, [], []
+    """residual_no_slower. Ratios that rest on a once-timed solve (the finite-difference
+    baseline, run once per problem) are counted as measured and named, with the largest spread
+    of this run's repeated solves beside them (:func:`timing_spread`) — a spread measured on
+    shorter solves, so a bound on how much a time can move here, not a measured error of the
+    once-timed ones."""
+    inside, parts, once = 0, [], []
     n = 0
-    spread = timing_spread(runs)
     for kg in dict.fromkeys(r.payload_kg for r in runs):
         g_d = _ip_median(runs, kg, "gD")
         for objective in ("gE", "gF"):
@@ -230,35 +230,24 @@ def _same_speed(runs: Sequence[Run], pipeline: str) -> Verdict:
             if g_d is None or other is None:
                 continue
             n += 1
-            ratio = other / g_d
-            parts.append(f"{objective}/gD {kg:g} kg {ratio:.2f}")
-            once = _single(runs, kg, objective) or _single(runs, kg, "gD")
-            to_line = max(ratio, 1.0 / ratio) / SAME_SPEED_FACTOR
-            if once and spread is not None and max(to_line, 1.0 / to_line) < spread ** 2:
-                noisy.append(f"{objective}/gD {kg:g} kg")
-            else:
-                inside += within_factor(other, g_d, SAME_SPEED_FACTOR)
+            inside += within_factor(other, g_d, SAME_SPEED_FACTOR)
+            parts.append(f"{objective}/gD {kg:g} kg {other / g_d:.2f}")
+            if _single(runs, kg, objective) or _single(runs, kg, "gD"):
+                once.append(f"{objective}/gD {kg:g} kg")
     table = {(kg, o): TABLE1_SOLVE_S[(kg, "ipopt", o)].mean for kg in (0.0, 2.0)
              for o in ("gD", "gE", "gF")}
     paper = ", ".join(f"{table[kg, o] / table[kg, 'gD']:.2f}" for kg in (0.0, 2.0)
                       for o in ("gE", "gF"))
-    noise = ("" if not noisy else
-             f"; undecided, within timing noise of the {SAME_SPEED_FACTOR:g}× line (a solve "
-             f"timed once, repeats in this run vary up to {spread:.2f}×): {', '.join(noisy)}")
-    return _verdict("residual_no_slower", pipeline, undecided_rule(inside, len(noisy), n),
+    spread = timing_spread(runs)
+    single = "" if not once else (
+        f"; from solves timed once: {', '.join(once)}"
+        + (f" (this run's repeated solves vary up to {spread:.2f}× between repeats)"
+           if spread is not None else ""))
+    return _verdict("residual_no_slower", pipeline, count_rule(inside, n),
                     f"{inside} of {n} within a factor {SAME_SPEED_FACTOR:g} of g_D — "
-                    + "; ".join(parts) + noise + f" (paper: {paper})",
-                    f"{inside}/{n} within 3×" + (f", {len(noisy)} undecided" if noisy else ""),
+                    + "; ".join(parts) + single + f" (paper: {paper})",
+                    f"{inside}/{n} within 3×" + (f" ({len(once)} timed once)" if once else ""),
                     f"ratios {paper}")
-
-
-def undecided_rule(within: int, undecided: int, n: int) -> Outcome:
-    """:func:`~.rules.count_rule` over n cases of which ``within`` are decided in favour and
-    ``undecided`` are not decided: holds only if it holds with every undecided case against,
-    fails only if it fails with every undecided case in favour, partly otherwise."""
-    if count_rule(within, n) == "holds":
-        return "holds"
-    return "fails" if count_rule(within + undecided, n) == "fails" else "partly"
 
 
 def _long_table(runs: Sequence[Run], key: str, title: str,

@@ -8,7 +8,10 @@ time with its input built outside the timer (as Table 4 times them); the share i
 median over rounds of Σ(operation times) / evaluation time. Rounds interleave the two, so a
 change of the machine's load falls on both alike. The operations are the route's own work,
 so the share is near 1 by construction up to timing noise: what it checks is that Table 4's
-per-operation costs account for Table 3's evaluation time, as the paper says they do.
+per-operation costs account for Table 3's evaluation time, as the paper says they do. (g_F's
+route builds P' as the qhull hull of its mapped vertices; Table 4's "residual force polytope"
+builds the same set by hyperplane shifting, so g_F's share is of equivalent work, not the
+identical calls.)
 """
 
 from __future__ import annotations

@@ -212,10 +212,12 @@ class BatchLoop:
         self._controllers.bind(self._qv_now, self._ref_now, self._tau_now)
         offer = getattr(self._controllers, "use_plant_dynamics", None)
         if offer is not None:
-            rigid: dict[int, bool] = {}
+            rigid: dict[int, bool] = {}  # per distinct model (arms of one robot share one)
+            for a, m in zip(arms, self.models, strict=True):
+                if id(m) not in rigid:
+                    rigid[id(m)] = rigid_body_plant(a.robot, m)
             offer(PlantDynamics(self.models, self.datas), [a.robot for a in arms],
-                  [rigid.setdefault(id(m), rigid_body_plant(a.robot, m))
-                   for a, m in zip(arms, self.models, strict=True)])
+                  [rigid[id(m)] for m in self.models])
         self.scripted: list[Disturbance | None] = [
             a.disturbance if isinstance(a.disturbance, Disturbance) else None for a in arms]
         self._monitors: list[DivergenceMonitor | None] = [None] * self.num_arms

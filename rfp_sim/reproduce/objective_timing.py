@@ -31,6 +31,7 @@ from rfp_sim.planners.objectives.build import build_objective
 from rfp_sim.planners.objectives.paper_baseline import pipeline_radius, pipeline_volume
 from rfp_sim.planners.problem import PlanningProblem
 from rfp_sim.planners.transcription import transcribe
+from rfp_sim.polytope import Cone
 
 
 class CallTimes(NamedTuple):
@@ -94,16 +95,32 @@ def _casadi(problem: PlanningProblem, robot: Robot, traj: Trajectory
     return fn, x, what, sign * float(fn(x)[0] if len(parts) > 1 else fn(x))
 
 
+class RouteInputs(NamedTuple):
+    """What the paper's route reads at each node of a plan."""
+
+    jac: np.ndarray  # (M, m, n) EE Jacobians
+    tau: np.ndarray  # (M, n) node torques [N m]
+    tau_min: np.ndarray  # (n,) [N m], the problem's torque scale applied
+    tau_max: np.ndarray  # (n,) [N m]
+    cones: list[Cone]  # C(t_k), from the cone's angle or its vectors (g_F)
+
+
+def route_inputs(problem: PlanningProblem, robot: Robot, traj: Trajectory) -> RouteInputs:
+    """The route's per-node inputs at the plan ``traj``."""
+    return RouteInputs(robot.ee_jacobians(traj.q), node_torques(traj, robot),
+                       robot.limits.tau_min * problem.torque_scale,
+                       robot.limits.tau_max * problem.torque_scale,
+                       problem.cone.cones(len(traj.q)))
+
+
 def paper_route(problem: PlanningProblem, robot: Robot, traj: Trajectory
-              ) -> Callable[[int], float] | None:
+                ) -> Callable[[int], float] | None:
+    """One evaluation of g_D–g_F by the paper's route, summed over the plan's nodes (None for
+    another objective)."""
     objective = problem.objective
     if objective not in ("gD", "gE", "gF"):
         return None
-    jac = robot.ee_jacobians(traj.q)  # (M, m, n)
-    tau = node_torques(traj, robot)  # (M, n)
-    lo = robot.limits.tau_min * problem.torque_scale
-    hi = robot.limits.tau_max * problem.torque_scale
-    cones = problem.cone.cones(len(traj.q))  # C(t_k), from the cone's angle or its vectors
+    jac, tau, lo, hi, cones = route_inputs(problem, robot, traj)
 
     def run(i: int) -> float:
         if objective == "gF":

@@ -24,11 +24,10 @@ import numpy as np
 
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
-from rfp_sim.plan.margins import node_torques
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.planners.problem import PlanningProblem
 from rfp_sim.polytope import HPolytope, cone_intersection, largest_ball_lp, residual_force_polytope
-from rfp_sim.reproduce.objective_timing import paper_route
+from rfp_sim.reproduce.objective_timing import paper_route, route_inputs
 
 #: The Table 4 operations each objective's route is made of (rfp_sim.reproduce.polytope_timing's
 #: names); the pinv LP ball builds its polytope itself, so it is g_D's and g_E's whole route.
@@ -39,11 +38,8 @@ OPERATIONS_OF = {"gD": ("largest inscribed ball, LP",),
 
 def _node_calls(problem: PlanningProblem, robot: Robot, traj: Trajectory
                 ) -> list[list[Callable[[], object]]]:
-    """Per node, the route's operations as calls on inputs prepared here."""
-    jac = robot.ee_jacobians(traj.q)  # (M, m, n)
-    tau = node_torques(traj, robot)  # (M, n)
-    lo = robot.limits.tau_min * problem.torque_scale
-    hi = robot.limits.tau_max * problem.torque_scale
+    """Per node, the route's operations as calls on the route's inputs, prepared here."""
+    jac, tau, lo, hi, cones = route_inputs(problem, robot, traj)
     method, objective = problem.polytope, problem.objective
     calls: list[list[Callable[[], object]]] = []
     if objective in ("gD", "gE"):
@@ -51,7 +47,7 @@ def _node_calls(problem: PlanningProblem, robot: Robot, traj: Trajectory
             torque = t if objective == "gE" else None
             calls.append([functools.partial(largest_ball_lp, J, torque, lo, hi, method)])
         return calls
-    for J, t, cone in zip(jac, tau, problem.cone.cones(len(traj.q)), strict=True):
+    for J, t, cone in zip(jac, tau, cones, strict=True):
         both = cone_intersection(residual_force_polytope(J, t, lo, hi, method), cone)
         calls.append([functools.partial(residual_force_polytope, J, t, lo, hi, method),
                       functools.partial(_volume, both.A, both.b)])

@@ -88,14 +88,13 @@ def _inputs(case: NodeCase, method: str, lo: np.ndarray, hi: np.ndarray) -> dict
 
 
 def time_operations(cases: Sequence[NodeCase], lo: np.ndarray, hi: np.ndarray,
-                    repeats: int, methods: Sequence[str] = METHODS,
-                    operations: Sequence[str] = OPERATIONS) -> list[OperationTiming]:
-    """Each of ``operations`` × ``methods`` on every node, ``repeats`` calls each [µs]."""
+                    repeats: int, methods: Sequence[str] = METHODS) -> list[OperationTiming]:
+    """Every operation × method on every node, ``repeats`` calls each [µs]."""
     out = []
     for method in methods:
         calls = _calls(method, lo, hi)
         prepared = [_inputs(c, method, lo, hi) for c in cases]
-        for name in operations:
+        for name in OPERATIONS:
             samples, cpu, errors = [], [], 0
             for inputs in prepared:
                 for _ in range(repeats):

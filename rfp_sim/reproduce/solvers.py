@@ -154,10 +154,14 @@ def _cpu(run: Run) -> str:
     return "—" if t is None else f"{t.cpu_median_s:.3g} s ({t.cpu_min_s:.3g}–{t.cpu_max_s:.3g})"
 
 
+def _ip_run(runs: Sequence[Run], kg: float, objective: str) -> Run | None:
+    """The converged interior-point run of ``objective`` at ``kg``, if any."""
+    return next((r for r in runs if r.payload_kg == kg and r.solver == "ipopt"
+                 and r.objective == objective and r.success), None)
+
+
 def _ip_median(runs: Sequence[Run], kg: float, objective: str) -> float | None:
-    run = next((r for r in runs if r.payload_kg == kg and r.solver == "ipopt"
-                and r.objective == objective and r.success), None)
-    return cpu_median(run)
+    return cpu_median(_ip_run(runs, kg, objective))
 
 
 def _ran(runs: Sequence[Run], kg: float, objectives: Sequence[str]) -> list[str]:
@@ -210,8 +214,7 @@ def timing_spread(runs: Sequence[Run]) -> float | None:
 
 def _single(runs: Sequence[Run], kg: float, objective: str) -> bool:
     """The interior-point solve of ``objective`` at ``kg`` was timed once."""
-    run = next((r for r in runs if r.payload_kg == kg and r.solver == "ipopt"
-                and r.objective == objective and r.success), None)
+    run = _ip_run(runs, kg, objective)
     return run is not None and run.timing is not None and run.timing.samples < 2
 
 

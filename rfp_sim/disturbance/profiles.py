@@ -180,14 +180,10 @@ class RandomPushes(Disturbance):
         return mag @ self.directions  # (K, 3)
 
 
-def _butterworth(cutoff_hz: float, sample_rate_hz: float) -> np.ndarray:
-    """Second-order low-pass Butterworth sections, a fresh copy of the design made once per
-    cutoff and rate (a study draws many episodes with the same filter)."""
-    return _butterworth_design(cutoff_hz, sample_rate_hz).copy()
-
-
 @functools.lru_cache(maxsize=16)
-def _butterworth_design(cutoff_hz: float, sample_rate_hz: float) -> np.ndarray:
+def _butterworth(cutoff_hz: float, sample_rate_hz: float) -> np.ndarray:
+    """Second-order low-pass Butterworth sections, designed once per cutoff and rate (a study
+    draws many episodes with the same filter); shared, so callers filter with a copy."""
     from scipy.signal import butter
 
     return np.asarray(butter(2, cutoff_hz, fs=sample_rate_hz, output="sos"))
@@ -211,7 +207,7 @@ class Noise(Disturbance):
             raise RfpSimError(f"noise cutoff must be in (0, {sample_rate_hz / 2}) Hz, "
                               f"got {cutoff_hz}")
         count = int(np.ceil(duration_s * sample_rate_hz)) + 1
-        sos = _butterworth(float(cutoff_hz), float(sample_rate_hz))
+        sos = _butterworth(float(cutoff_hz), float(sample_rate_hz)).copy()
         warm_up = 2000  # samples run through the filter first, then discarded
         white = rng.normal(size=(count + warm_up, 3))
         colored = sosfilt(sos, white, axis=0)[warm_up:]

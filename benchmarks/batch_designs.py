@@ -43,7 +43,7 @@ from mujoco import batch as mj_batch
 from one_arm_loop import min_jerk_plan
 from timing import interleaved_cpu
 
-from rfp_sim.controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
@@ -53,10 +53,6 @@ from rfp_sim.sim.batch import Arm, BatchLoop
 
 STEPS = 1000
 VEL = int(mujoco.mjtStage.mjSTAGE_VEL)
-
-
-def _controller(robot: Robot) -> ComputedTorque:
-    return ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
 
 
 class BatchPrototype:
@@ -83,7 +79,7 @@ class BatchPrototype:
         self.f_ext = np.stack([r.f_ext for r in rows])  # (K, rows, 3) [N]
         self.lo = np.stack([a.controller.saturation.tau_min for a in reference.arms])
         self.hi = np.stack([a.controller.saturation.tau_max for a in reference.arms])
-        self.controllers = [_controller(robot) for _ in range(k)]
+        self.controllers = [default_controller(robot) for _ in range(k)]
         self.laws = arm_controllers(self.controllers)
         self.state, self.ref, self.tau = np.zeros((k, 2, n)), np.zeros((k, 3, n)), \
             np.zeros((k, n))
@@ -160,7 +156,7 @@ class BatchPrototype:
 def measure(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str, object]:
     model = robot.mj_model
     pushes = [Impulse(360.0 * i / arms, 100.0 + 100.0 * i / arms) for i in range(arms)]
-    loop = BatchLoop([Arm(robot, traj, _controller(robot), push) for push in pushes])
+    loop = BatchLoop([Arm(robot, traj, default_controller(robot), push) for push in pushes])
     loop.reset()
     loop.step(STEPS)
     q_loop = np.stack([loop.run(i).q[:STEPS + 1] for i in range(arms)])

@@ -1,7 +1,7 @@
 """CPU cost per physics step of the one-arm ClosedLoop, for comparing two checkouts.
 
 Uses only the API the loop has had on every branch (``ClosedLoop``, ``SimConfig``,
-``Impulse``, ``ComputedTorque``), so ``PYTHONPATH=<other checkout> python
+``Impulse``, ``default_controller``), so ``PYTHONPATH=<other checkout> python
 benchmarks/one_arm_loop.py ROUNDS`` times that checkout's loop on the same runs; it prints one
 JSON object: per case the best CPU time (``process_time``) over ROUNDS interleaved rounds, in
 µs per physics step. :mod:`simulation` (``--compare-with``) runs it alternately under both
@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from rfp_sim.controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
@@ -48,7 +48,7 @@ def min_jerk_plan(robot: Robot) -> Trajectory:
 def cases(robot: Robot, traj: Trajectory) -> dict[str, Callable[[], None]]:
     """One function per case (module docstring), each a whole run from reset."""
     def loop(margins: bool, push: bool) -> ClosedLoop:
-        controller = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
+        controller = default_controller(robot)
         return ClosedLoop(robot, traj, controller, SimConfig(compute_margins=margins),
                           disturbance=Impulse(30.0, 120.0) if push else None)
 

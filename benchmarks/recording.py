@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from one_arm_loop import min_jerk_plan
 
-from rfp_sim.controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
@@ -63,7 +63,7 @@ def main() -> None:
         parser.error(f"--repeat must be >= 1, got {args.repeat}")
     load_before = os.getloadavg()
     robot = Robot.load(args.robot)
-    controller = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
+    controller = default_controller(robot)
     one = min_jerk_plan(robot)
     runs = {"1s": one, "10s": _slowed(robot, one, 10.0)}
     push = Impulse(0.0)

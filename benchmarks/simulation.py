@@ -42,7 +42,7 @@ import numpy as np
 from one_arm_loop import min_jerk_plan
 from timing import best_of, interleaved_cpu
 
-from rfp_sim.controllers import ComputedTorque, design_gains
+from rfp_sim.controllers import default_controller
 from rfp_sim.disturbance.profiles import Impulse
 from rfp_sim.model.compose import DEFAULT_ROBOT
 from rfp_sim.model.robot import Robot
@@ -58,9 +58,6 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
     """Per arm-step CPU cost of the one-arm loop and of a batch of ``arms`` (module doc)."""
     model = robot.mj_model
 
-    def controller() -> ComputedTorque:
-        return ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
-
     def bare() -> None:
         data = mujoco.MjData(model)
         data.qpos[:] = traj.q[0]
@@ -68,8 +65,8 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
             mujoco.mj_step(model, data)
 
     pushes = [Impulse(360.0 * i / arms, 100.0 + 100.0 * i / arms) for i in range(arms)]
-    one = ClosedLoop(robot, traj, controller(), disturbance=pushes[0])
-    batch = BatchLoop([Arm(robot, traj, controller(), push) for push in pushes])
+    one = ClosedLoop(robot, traj, default_controller(robot), disturbance=pushes[0])
+    batch = BatchLoop([Arm(robot, traj, default_controller(robot), push) for push in pushes])
 
     def one_step() -> None:
         one.reset()
@@ -208,7 +205,7 @@ def main() -> None:
 
     robot = Robot.load(args.robot)
     traj = min_jerk_plan(robot)
-    controller = ComputedTorque(robot, design_gains(50.0, 1.0, robot.nq, integral=True))
+    controller = default_controller(robot)
     model = robot.mj_model
 
     def bare() -> None:

@@ -22,7 +22,7 @@ def summary_rows(s: RunSummary) -> list[tuple[str, object]]:
     rows: list[tuple[str, object]] = [
         ("steps completed", f"{s.steps_completed}/{s.steps_planned}"),
         ("diverged", s.diverged),
-        ("thrown off its path", s.thrown_off),
+        ("stopped by a runaway", s.thrown_off),  # the verdict line says if it left its path
         ("max joint error [rad]", s.max_err_joint_rad),
         ("RMS joint error [rad]", s.rms_err_joint_rad),
         ("max EE error [mm]", None if s.max_err_ee_m is None else 1e3 * s.max_err_ee_m),

@@ -125,7 +125,8 @@ def run_batch(batch: EpisodeBatch) -> list[dict[str, Any]]:
     if len(tasks) == 1:
         return [run_episode(tasks[0])]
     try:
-        parts = episode._parts_for(tasks[0])  # the slot's: every task of a batch shares it
+        # each task's parts, looked up as run_episode does (one object: they share a slot)
+        parts, *_ = [episode._parts_for(t) for t in tasks]
         loop = _loop_for(batch, parts)
         loop.reset([t.seed for t in tasks])
         loop.step(int(loop.steps_planned.max()))

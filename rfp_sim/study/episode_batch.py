@@ -125,7 +125,8 @@ def run_batch(batch: EpisodeBatch) -> list[dict[str, Any]]:
     if len(tasks) == 1:
         return [run_episode(tasks[0])]
     try:
-        # each task's parts, looked up as run_episode does (one object: they share a slot)
+        # each task's parts, looked up as run_episode does (one object: they share a slot),
+        # so a task whose parts cannot be built sends the batch to the one-by-one fallback
         parts, *_ = [episode._parts_for(t) for t in tasks]
         loop = _loop_for(batch, parts)
         loop.reset([t.seed for t in tasks])

@@ -47,7 +47,8 @@ from scipy.optimize import minimize_scalar
 
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
-from rfp_sim.polytope import Ball, directional_margin, largest_ball, residual_balls
+from rfp_sim.polytope import Ball, largest_ball
+from rfp_sim.polytope.residual_margins import residual_margins
 
 #: Grid points per interval (odd, for Simpson's rule) of the margins along the motion.
 GRID_POINTS = 17
@@ -179,20 +180,16 @@ def motion_margins(traj: Trajectory, robot: Robot, t: np.ndarray, method: str = 
 def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
                   f_world: np.ndarray, *, directional: bool = True) -> StateMargins:
     """Margins of K states: jac_full (K, 3, n) EE point Jacobians, τ_req (K, n) [N m],
-    f_world (K, 3) [N]; one ``residual_balls`` call (inputs validated once), then one
-    ``directional_margin`` call per method (skipped with ``directional=False``: NaN)."""
+    f_world (K, 3) [N]; one :func:`~rfp_sim.polytope.residual_margins.residual_margins` call
+    (each method's rows built once for the balls and the directional margins; those are
+    skipped with ``directional=False``: NaN)."""
     lim = robot.limits
     axes = list(robot.task_axes)
     J = jac_full[:, axes, :]  # (K, m, n)
     if J.shape[0] == 0:
         return StateMargins.undefined(0)
-    force = f_world[:, axes]  # (K, m)
-    balls = residual_balls(J, tau_required, lim.tau_min, lim.tau_max, force)
-    along = {method: np.full(J.shape[0], np.nan) for method in ("exact", "pinv")}
-    pushed = (force != 0.0).any(axis=1)  # (K,) the direction of f is defined
-    if directional and pushed.any():
-        for method, values in along.items():
-            values[pushed] = directional_margin(J[pushed], tau_required[pushed], lim.tau_min,
-                                                lim.tau_max, force[pushed], method)
+    found = residual_margins(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes],
+                             directional=directional)
+    balls = found.balls
     return StateMargins(np.asarray(balls.exact.radius_n), np.asarray(balls.pinv.radius_n),
-                        np.asarray(balls.admissible), along["exact"], along["pinv"])
+                        np.asarray(balls.admissible), found.along_exact_n, found.along_pinv_n)

@@ -42,8 +42,8 @@ from rfp_sim.polytope.halfspaces import (
     row_norms,
     violated_zero_rows,
 )
-from rfp_sim.polytope.pinv_ball import minors_ball
-from rfp_sim.polytope.zonotope import frame_ball
+from rfp_sim.polytope.pinv_ball import MinorsRows, minors_ball, rows_ball
+from rfp_sim.polytope.zonotope import Halfspaces, frame_ball
 
 
 class Ball(NamedTuple):
@@ -82,14 +82,22 @@ def largest_ball(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarray,
 
 
 def largest_ball_unchecked(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
-                           tau_max: np.ndarray, method: str) -> Ball:
-    """:func:`largest_ball` of inputs already validated (``check_inputs``; tau not None)."""
+                           tau_max: np.ndarray, method: str, *,
+                           rows: Halfspaces | MinorsRows | None = None) -> Ball:
+    """:func:`largest_ball` of inputs already validated (``check_inputs``; tau not None).
+
+    ``rows``: the point's rows if the caller built them already — the exact
+    :func:`~rfp_sim.polytope.force.exact_halfspaces`, or the pinv
+    :func:`~rfp_sim.polytope.pinv_ball.minors_rows` of the batch J (M, m, n).
+    """
     if method == "exact":
-        return halfspace_ball(*exact_halfspaces(J, tau, tau_min, tau_max))
+        exact_rows = exact_halfspaces(J, tau, tau_min, tau_max) if rows is None else rows
+        return halfspace_ball(*exact_rows)
     single = J.ndim == 2
     batch_j = J.reshape(-1, *J.shape[-2:])  # (M, m, n)
     batch_tau = tau.reshape(batch_j.shape[0], -1)  # (M, n)
-    fast = minors_ball(batch_j, batch_tau, tau_min, tau_max)
+    fast = minors_ball(batch_j, batch_tau, tau_min, tau_max) if rows is None else \
+        rows_ball(rows)  # type: ignore[arg-type]
     radius, direction = fast.radius_n, fast.direction
     if not fast.ok.all():  # near-singular J Jᵀ: the spectral path handles flat zonotopes
         bad = ~fast.ok

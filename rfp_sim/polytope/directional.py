@@ -34,7 +34,7 @@ from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope._checks import check_force, check_inputs, check_method
 from rfp_sim.polytope.force import METHODS, exact_halfspaces, pinv_frame
 from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL, row_norms
-from rfp_sim.polytope.pinv_ball import minors_rows
+from rfp_sim.polytope.pinv_ball import MinorsRows, minors_rows
 from rfp_sim.polytope.zonotope import frame_halfspaces
 
 
@@ -54,7 +54,7 @@ def ray_exit(A: np.ndarray, b: np.ndarray, used: np.ndarray, u: np.ndarray) -> n
     return np.min(value, axis=-1) if value.shape[-1] else np.full(value.shape[:-1], np.inf)
 
 
-def _unit(direction: np.ndarray) -> np.ndarray:
+def unit_direction(direction: np.ndarray) -> np.ndarray:
     """``direction`` / ‖direction‖ per row, defined for every row with a nonzero entry: the row
     is first divided by its largest magnitude, so a force whose squares underflow (the far
     tail of a Gaussian impulse, 1e-162 N) still has its direction."""
@@ -67,14 +67,16 @@ def _unit(direction: np.ndarray) -> np.ndarray:
     return scaled / np.linalg.norm(scaled, axis=-1, keepdims=True)
 
 
-def _pinv_exit(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-               u: np.ndarray) -> np.ndarray:
-    """Batched pinv exit distance; J (M, m, n), tau (M, n), u (M, m) unit → (M,).
+def pinv_exit(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+              u: np.ndarray, rows: MinorsRows | None = None) -> np.ndarray:
+    """Batched pinv exit distance; J (M, m, n), tau (M, n), u (M, m) unit → (M,); ``rows``
+    the points' :func:`~rfp_sim.polytope.pinv_ball.minors_rows` if already built.
 
     Each facet pair ±u_p is one :func:`ray_exit` pair of rows written out: the row with
     sign(u_p · û) bounds the ray, the other only matters when its offset is negative.
     """
-    rows = minors_rows(J, tau, lower, upper)
+    if rows is None:
+        rows = minors_rows(J, tau, lower, upper)
     d = (rows.normals @ u[:, :, None])[..., 0]  # (M, P): u_p · û
     opens = np.abs(d) > ZERO_ROW_RTOL * np.sqrt(np.sum(rows.normals**2, axis=-1))
     sign = np.sign(d)
@@ -101,7 +103,7 @@ def directional_margin(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarra
     """
     check_method(method, METHODS)
     jacobian, torque, lower, upper = check_inputs(J, tau, tau_min, tau_max)
-    u = _unit(check_force(direction, jacobian))
+    u = unit_direction(check_force(direction, jacobian))
     single = jacobian.ndim == 2
     batch_j = jacobian.reshape(-1, *jacobian.shape[-2:])  # (K, m, n)
     batch_tau = torque.reshape(batch_j.shape[0], -1)  # (K, n)
@@ -110,5 +112,5 @@ def directional_margin(J: np.ndarray, tau: np.ndarray | None, tau_min: np.ndarra
         A, b = exact_halfspaces(batch_j, batch_tau, lower, upper)  # (K, 2n, m), (K, 2n)
         value = ray_exit(A, b, row_norms(A)[1], batch_u)
     else:
-        value = _pinv_exit(batch_j, batch_tau, lower, upper, batch_u)
+        value = pinv_exit(batch_j, batch_tau, lower, upper, batch_u)
     return float(value[0]) if single else value

@@ -114,7 +114,13 @@ def minors_rows(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
 def minors_ball(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
                 tau_max: np.ndarray) -> MinorsBall:
     """Batched pinv ball; J (M, m, n), tau (M, n), limits (n,). Inputs already validated."""
-    u, spread, shift, facet, ok = minors_rows(J, tau, tau_min, tau_max)
+    return rows_ball(minors_rows(J, tau, tau_min, tau_max))
+
+
+def rows_ball(rows: MinorsRows) -> MinorsBall:
+    """The pinv ball of facet rows already built (:func:`minors_rows`), so a caller that also
+    needs the rows for a directional margin builds them once."""
+    u, spread, shift, facet, ok = rows
     u_norm = _norm(u)  # (M, P)
     with np.errstate(divide="ignore", invalid="ignore"):
         value = np.where(facet, (spread - np.abs(shift)) / u_norm, np.inf)  # (M, P)

@@ -117,3 +117,33 @@ def test_step_before_reset_and_wrong_batch_are_refused():
     with pytest.raises(RfpSimError, match="2 actions"):
         native.step(actions[:1])
     native.close()
+
+
+@pytest.mark.parametrize("period_s", [0.02, 0.03])
+def test_planar_arm_to_the_plan_end_steps_as_sync_vector_env(planar, period_s):
+    """A planar arm (force actions on its two task axes) under mild pushes runs its episodes to
+    the plan's end: with 0.02 s periods the last one ends on the plan's last step (the
+    truncation among the sub-environments stepped together), with 0.03 s the plan ends inside
+    a period (a sub-environment whose loop ran part of it)."""
+    from helpers.trajectories import min_jerk
+
+    q0, q1 = np.array([0.3, -0.6, 0.4]), np.array([0.6, -0.3, 0.1])
+    settings = {"trajectory": min_jerk(planar, q0, q1, duration_s=0.5),
+                "action_period_s": period_s, "disturbance": "random", "f_max_n": 5.0,
+                "disturbance_params": {"peak_min": 1.0, "peak_max": 5.0}}
+    native = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point",
+                                **settings)
+    sync = gymnasium.make_vec(ENV_ID, num_envs=3, vectorization_mode="sync", **settings)
+    assert native.single_action_space.shape == (2,)
+    _same(native.reset(seed=2), sync.reset(seed=2), "reset")
+    horizon = native.unwrapped.envs[0].horizon_steps
+    rng = np.random.default_rng(1)
+    truncations = 0
+    for step in range(2 * horizon + 1):
+        actions = rng.uniform(-1.0, 1.0, (3, 2)).astype(np.float32)
+        a, b = native.step(actions), sync.step(actions)
+        _same(a, b, f"step {step}")
+        truncations += int(a[3].sum())
+    assert truncations == 6  # every sub-environment reached the plan's end twice
+    native.close()
+    sync.close()

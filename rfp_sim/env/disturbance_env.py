@@ -112,6 +112,11 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         return self._steps_per_action
 
     @property
+    def action_map(self) -> ActionMap:
+        """How this environment's actions become forces or torques."""
+        return self._actions
+
+    @property
     def horizon_steps(self) -> int:
         """Steps from the start to the plan's end, where an episode is truncated."""
         return math.ceil(self.parts.loop.steps_planned / self._steps_per_action)
@@ -170,22 +175,36 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             failure = stopped_failure(k1, run.reason, run.thrown_off)
         terminated = failure is not None
         truncated = not terminated and k1 >= loop.steps_planned
-        self._f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
+        f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
         row = k1 if not stopped else max(k1 - 1, 0)
-        obs, info = self._observe(row, self._f_last, np.logical_or.reduce(sat, axis=0), diverged)
-        self._steps += 1
-        terms = reward_terms(self.settings, a, err, sat, terminated,
-                             self.horizon_steps - self._steps)
+        obs, info = self._observe(row, f_last, np.logical_or.reduce(sat, axis=0), diverged)
+        steps_left = self.finish_step(f_last, terminated or truncated)
+        terms = reward_terms(self.settings, a, err, sat, terminated, steps_left)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
                     failure_step=failure.step if failure else -1,
                     saturation_share=terms["saturation"],
                     err_ee_max_m=float(np.maximum.reduce(err)) if err.size else 0.0)
-        if terminated or truncated:
-            self._ended = True
-            self._record()
         if self.render_mode == "human":
             self.render()
         return obs, total_reward(self.settings, terms), terminated, truncated, info
+
+    @property
+    def monitor(self) -> FailureMonitor:
+        """The failure monitor of the current episode (set by :meth:`reset`)."""
+        if self._monitor is None:
+            raise RfpSimError("the environment has not been reset; call reset() first")
+        return self._monitor
+
+    def finish_step(self, f_last: np.ndarray, ended: bool) -> int:
+        """Count a step whose last physics step applied ``f_last`` (3,) [N] (rendered with the
+        next frame); if the episode ``ended``, close it (and write its recording). Returns
+        the environment steps left to the plan's end after this one."""
+        self._f_last = f_last
+        self._steps += 1
+        if ended:
+            self._ended = True
+            self._record()
+        return self.horizon_steps - self._steps
 
     def _observe(self, row: int, f_last: np.ndarray, saturated: np.ndarray, diverged: bool
                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

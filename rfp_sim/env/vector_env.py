@@ -33,6 +33,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from rfp_sim.env.disturbance_env import DisturbanceEnv
+from rfp_sim.env.vector_outcome import VectorOutcome, add_group_infos
 from rfp_sim.errors import RfpSimError
 from rfp_sim.sim import ClosedLoop
 from rfp_sim.sim.batch import Arm, BatchLoop
@@ -91,6 +92,7 @@ class DisturbanceVectorEnv(VectorEnv):
         for i, env in enumerate(self.envs):
             env.parts = dataclasses.replace(env.parts, loop=ClosedLoop.arm_of(self.batch, i))
         self._steps_per_action = self.envs[0].steps_per_action
+        self._outcome = VectorOutcome(self.envs[0], self.batch.buffers)
 
     # ------------------------------------------------------------------ episodes
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -137,8 +139,10 @@ class DisturbanceVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray,
                                                 np.ndarray, np.ndarray, dict[str, Any]]:
         """One action period of every sub-environment; the ones that ended on the previous
-        step are reset instead (NEXT_STEP autoreset)."""
-        big, n = self.num_envs, self.batch.n
+        step are reset instead (NEXT_STEP autoreset). The sub-environments whose loop ran the
+        whole period get their outcome in one batched pass (:mod:`rfp_sim.env.vector_outcome`),
+        the others (stopped, at the plan's end) each its own."""
+        big = self.num_envs
         actions = np.asarray(actions)
         if actions.shape[0] != big:
             raise RfpSimError(f"step() needs {big} actions, got an array of shape "
@@ -146,45 +150,71 @@ class DisturbanceVectorEnv(VectorEnv):
         if np.any(self._ended & ~self._autoreset):
             raise RfpSimError("call reset() before step()")
         stepping = ~self._autoreset
-        loads: dict[int, tuple[np.ndarray, np.ndarray | None, np.ndarray | None]] = {}
-        for i in np.flatnonzero(stepping).tolist():
-            loads[i] = self.envs[i].action_loads(actions[i])
-        forces = torques = None
-        if any(f is not None for _, f, _ in loads.values()):
-            forces = np.zeros((big, 3))
-            for i, (_, f, _) in loads.items():
-                if f is not None:
-                    forces[i] = f
-        if any(t is not None for _, _, t in loads.values()):
-            torques = np.zeros((big, n))
-            for i, (_, _, t) in loads.items():
-                if t is not None:
-                    torques[i] = t
-        k0 = [run.k for run in self.batch.runs]
-        if loads:
-            self.batch.step(self._steps_per_action, forces, torques, arms=stepping)
-        obs: list[dict[str, np.ndarray]] = []
+        moving = np.flatnonzero(stepping)
+        checked = self._checked(actions, moving)  # (K, dim), rows of `moving` set
+        forces, torques = self._loads(checked, moving)
+        k0 = np.array([run.k for run in self.batch.runs])
+        ran = self.batch.step(self._steps_per_action, forces, torques, arms=stepping) \
+            if moving.size else np.zeros(big, dtype=np.int64)
+        whole = np.array([ran[i] == self._steps_per_action and not run.stopped
+                          for i, run in enumerate(self.batch.runs)]) & stepping
+        group = np.flatnonzero(whole)
         rewards = np.zeros(big)
         terminated, truncated = np.zeros(big, dtype=bool), np.zeros(big, dtype=bool)
         infos: dict[str, Any] = {}
-        for i, env in enumerate(self.envs):
-            if i in loads:
-                env_obs, reward, term, trunc, info = env.step_outcome(loads[i][0], k0[i])
-                self._elapsed[i] += 1
-                if self.max_episode_steps is not None and \
-                        self._elapsed[i] >= self.max_episode_steps:
-                    trunc = True  # as gymnasium's TimeLimit
+        observations = {key: value.copy() for key, value in self._observations.items()}
+        if group.size:
+            outcome = self._outcome([self.envs[i] for i in group.tolist()], group, k0[group],
+                                    self._steps_per_action, checked[group])
+            rewards[group] = outcome.rewards
+            terminated[group], truncated[group] = outcome.terminated, outcome.truncated
+            for key, value in observations.items():
+                value[group] = outcome.flat_obs[:, self._outcome.slices[key]]
+            infos = add_group_infos(infos, outcome, group, big)
+        for i in np.flatnonzero(~whole).tolist():
+            env = self.envs[i]
+            if stepping[i]:
+                env_obs, reward, term, trunc, info = env.step_outcome(checked[i], int(k0[i]))
                 rewards[i], terminated[i], truncated[i] = reward, term, trunc
-                self._ended[i] = term or trunc
             else:
                 env_obs, info = env.reset()
-                self._elapsed[i], self._ended[i] = 0, False
-            obs.append(env_obs)
+            for key, value in observations.items():
+                value[i] = env_obs[key]
             infos = self._add_info(infos, info, i)
+        self._elapsed[stepping] += 1
+        self._elapsed[~stepping] = 0
+        if self.max_episode_steps is not None:  # as gymnasium's TimeLimit
+            truncated |= stepping & (self._elapsed >= self.max_episode_steps)
+        self._ended = np.where(stepping, terminated | truncated, False)
         self._autoreset = terminated | truncated
-        self._observations = cast(dict[str, np.ndarray], concatenate(
-            self.single_observation_space, obs, self._observations))
-        return _copied(self._observations), rewards, terminated, truncated, infos
+        self._observations = observations
+        return _copied(observations), rewards, terminated, truncated, infos
+
+    def _checked(self, actions: np.ndarray, moving: np.ndarray) -> np.ndarray:
+        """The actions of the sub-environments in ``moving`` as float64 (K, dim), clipped to
+        [−1, 1] (other rows are zero: an autoreset ignores its action); a wrong shape or a
+        non-finite entry is the single environment's :class:`~rfp_sim.env.reward.ActionError`."""
+        checked = np.zeros((self.num_envs, self.envs[0].action_map.scale.shape[0]))
+        a = np.asarray(actions[moving], dtype=float)
+        if a.shape[1:] != checked.shape[1:] or not np.isfinite(a).all():
+            for i in moving.tolist():  # the sub-environment's own error
+                checked[i] = self.envs[i].action_map.checked(actions[i])
+            return checked
+        checked[moving] = np.minimum(np.maximum(a, -1.0), 1.0)
+        return checked
+
+    def _loads(self, checked: np.ndarray, moving: np.ndarray
+               ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The extra EE forces (K, 3) [N] or joint torques (K, n) [N·m] of the checked
+        actions (None where the mode has none); zero for sub-environments not in ``moving``."""
+        actions_map = self.envs[0].action_map
+        loads = np.zeros((self.num_envs, 3 if actions_map.mode == "force" else self.batch.n))
+        if actions_map.mode == "force":
+            axes = np.asarray(actions_map.axes)
+            loads[np.ix_(moving, axes)] = actions_map.scale * checked[moving]
+            return loads, None
+        loads[moving] = actions_map.scale * checked[moving]
+        return None, loads
 
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:

@@ -125,6 +125,27 @@ class _Layout(NamedTuple):
         return 4 + 8 * self.n
 
 
+class BatchBuffers(NamedTuple):
+    """Every arm's rows at once: (K, rows, ·) views of the batch's logs, arm i's rows 0..its
+    planned steps being its :class:`~rfp_sim.sim.buffers.RunBuffers` (rows beyond them are
+    unused); for code that reads the same rows of many arms in one operation (a vector
+    environment's observations)."""
+
+    t: np.ndarray  # (K, rows) [s]
+    q_ref: np.ndarray  # (K, rows, n) [rad]
+    v_ref: np.ndarray  # (K, rows, n) [rad/s]
+    f_ext: np.ndarray  # (K, rows, 3) [N] world
+    q: np.ndarray  # (K, rows, n) [rad]
+    v: np.ndarray  # (K, rows, n) [rad/s]
+    tau_cmd: np.ndarray  # (K, rows, n) [N·m]
+    jac: np.ndarray  # (K, rows, 3, n) EE point Jacobian
+    m_a: np.ndarray  # (K, rows, n) [N·m] M(q) a_ref
+    bias: np.ndarray  # (K, rows, n) [N·m] h(q, v)
+    ee: np.ndarray  # (K, rows, 3) [m] EE site position
+    tau_lo: np.ndarray  # (K, n) [N·m]
+    tau_hi: np.ndarray  # (K, n) [N·m]
+
+
 class _Observe(NamedTuple):
     """What one arm's step 1 takes, bound once: live MjData views and views of the arm's row
     in the (K, ·) buffers."""
@@ -267,6 +288,13 @@ class BatchLoop:
                                           cfg.runaway_speed_rad_s)
         self._speed_bound_rows = self.speed_bound_rad_s[:, None, :]  # (K, 1, n)
         self.runs = [self._views(i) for i in range(big)]
+        out, inp = self._out, self._inp
+        #: every arm's rows as (K, rows, ·) views (:class:`BatchBuffers`)
+        self.buffers = BatchBuffers(
+            t=self._t, q_ref=inp[:, :, :n], v_ref=self._v_ref, f_ext=inp[:, :, 3 * n:],
+            q=out[:, :, 1:1 + n], v=out[:, :, 1 + n:1 + 2 * n], tau_cmd=out[:, :, lay.tau],
+            jac=_reshaped(out[:, :, lay.jac], (big, rows, 3, n)), m_a=out[:, :, lay.m_a],
+            bias=out[:, :, lay.bias], ee=out[:, :, lay.ee], tau_lo=lo, tau_hi=hi)
         self._push_rows: list[list[bool]] = [[False] * rows for _ in range(big)]
         self._pushed_last = [False] * big  # qfrc_applied holds the last step's push
         self._row_offset = [0] * big  # in a segment: arm's row - the first arm's row
@@ -576,18 +604,26 @@ class BatchLoop:
         (every ``check_every`` steps of each arm and at its last step); the arms that ended
         here. Arms at one row are first tested at once, on the block of rows since the last
         check (``one_row``: all ``rows`` are known to be equal)."""
-        k = rows[0]
+        k, every, n = rows[0], self.config.check_every, self.n
+        block: np.ndarray | None = None
         if one_row or all(r == k for r in rows):
-            n, monitors = self.n, self._monitors
-            start = k - k % self.config.check_every
+            start = k - k % every
             idx: slice | list[int] = slice(None) if len(arms) == self.num_arms else arms
             block = self._out[idx, start:k + 1, 1 + n:1 + 2 * n]  # (R, B, n) v [rad/s]
-            if np.count_nonzero(np.abs(block) <= self._speed_bound_rows[idx]) == block.size:
-                for i in arms:
-                    if monitors[i].unstable():  # type: ignore[union-attr]
-                        break
-                else:
-                    return set()
+            bound = self._speed_bound_rows[idx]
+        elif all(r % every == every - 1 for r in rows):  # whole blocks at different rows
+            at = np.asarray(arms)
+            span = np.asarray(rows)[:, None] + np.arange(1 - every, 1)  # (R, B)
+            block = self._out[at[:, None], span, 1 + n:1 + 2 * n]  # (R, B, n) v [rad/s]
+            bound = self._speed_bound_rows[at]
+        if block is not None and \
+                np.count_nonzero(np.abs(block) <= bound) == block.size:
+            monitors = self._monitors
+            for i in arms:
+                if monitors[i].unstable():  # type: ignore[union-attr]
+                    break
+            else:
+                return set()
         return {i for i, k in zip(arms, rows, strict=True) if self._check_arm(i, k)}
 
     def _check_arm(self, i: int, k: int) -> bool:

@@ -106,6 +106,13 @@ class FailureMonitor:
             self._streak = int(run[-1])
         return Failure(offset + first, reason, kind) if reason else None
 
+    def update_clean(self, steps: int) -> None:
+        """:meth:`update` of a block of ``steps`` steps known to have no EE error above the
+        bound and no saturation: no failure, and any saturation streak ends."""
+        self._offset += steps
+        if steps > 0 and math.isfinite(self._streak_limit):
+            self._streak = 0
+
     def check(self, log: SimLog) -> Failure | None:
         """The first failure of a whole log (a runaway last: it ends the log)."""
         found = self.update(log.err_ee_m, np.any(log.saturated, axis=1))

@@ -1,0 +1,175 @@
+r"""The outcome of one vector-environment step for many sub-environments at once.
+
+:meth:`~rfp_sim.env.DisturbanceEnv.step_outcome` computes one sub-environment's observation,
+reward, flags and info from its loop's rows; :class:`VectorOutcome` computes the same values
+for a group of sub-environments in one pass over the batched loop's (K, rows, ·) arrays
+(:class:`~rfp_sim.sim.batch.BatchBuffers`): the EE errors and saturation flags of every
+physics step of the action period, the failure checks, the state's margins (one batched
+:func:`~rfp_sim.polytope.residual_balls` call: the closed forms the single environment
+evaluates state by state), the clipped float32 observation and the reward terms
+(:mod:`rfp_sim.env.reward`). It serves the sub-environments whose loop ran the whole action
+period without stopping; the others (a runaway, the plan's end inside the period) take the
+single environment's path, which handles how their rows end.
+
+The values are the single environment's up to rounding (the same formulas; reductions over
+the same axes, some as batched products), which the vector environment's tests hold to 1e-12.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, cast
+
+import gymnasium
+import numpy as np
+
+from rfp_sim.env.disturbance_env import DisturbanceEnv
+from rfp_sim.env.observation import KEYS
+from rfp_sim.env.reward import STEP_PAY_BOUND
+from rfp_sim.polytope import residual_balls
+from rfp_sim.sim.batch import BatchBuffers
+
+
+class GroupStep(NamedTuple):
+    """One step of a group of G sub-environments: the flat observations before splitting
+    (G, D) float32, rewards, flags (G,), and info values per key (G, ...)."""
+
+    flat_obs: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    info: dict[str, np.ndarray]
+    reward_terms: dict[str, np.ndarray]
+
+
+class VectorOutcome:
+    """Outcomes of sub-environments of one setting (``envs[0]``'s spaces, criteria and reward
+    weights) from the batch's ``buffers``; ``ee_planned`` (rows, 3) [m] is their common planned
+    EE path."""
+
+    def __init__(self, first: DisturbanceEnv, buffers: BatchBuffers) -> None:
+        parts, settings = first.parts, first.settings
+        robot = parts.robot
+        self.buffers = buffers
+        self.ee_planned = parts.ee_planned  # (rows, 3) [m]
+        self.dt_s = parts.loop.config.dt_s
+        self.steps_planned = parts.loop.steps_planned
+        self.duration_s = max(self.steps_planned * self.dt_s, 1e-12)
+        self.horizon = first.horizon_steps
+        self.bound_m = parts.criteria.max_err_ee_m
+        self.tau_min, self.tau_max = robot.limits.tau_min, robot.limits.tau_max
+        self.axes = list(robot.task_axes)
+        boxes = [cast(gymnasium.spaces.Box, cast(gymnasium.spaces.Dict,
+                                                 first.observation_space)[k]) for k in KEYS]
+        self.low = np.concatenate([np.ravel(b.low) for b in boxes]).astype(float)  # (D,)
+        self.high = np.concatenate([np.ravel(b.high) for b in boxes]).astype(float)  # (D,)
+        sizes = [int(np.prod(b.shape)) for b in boxes]
+        ends = np.cumsum(sizes)
+        self.slices = {k: slice(int(e - z), int(e)) for k, e, z in zip(KEYS, ends, sizes,
+                                                                        strict=True)}
+        self.sign = 1.0 if settings.action_mode == "force" else -1.0
+        self.w_fail, self.w_effort = settings.failure_weight, settings.effort_weight
+
+    def __call__(self, envs: list[DisturbanceEnv], arms: np.ndarray, k0: np.ndarray,
+                 steps: int, actions: np.ndarray) -> GroupStep:
+        """The step of sub-environments ``envs`` (arms ``arms`` (G,) of the batch) whose loops
+        ran ``steps`` physics steps from rows ``k0`` (G,) under the checked ``actions``
+        (G, dim) without stopping."""
+        buf, big = self.buffers, len(arms)
+        rows = k0[:, None] + np.arange(steps)  # (G, B)
+        at = arms[:, None]
+        k1 = k0 + steps  # (G,) the observed rows
+        diff = self.ee_planned[rows] - buf.ee[at, rows]  # (G, B, 3) [m]
+        err = np.sqrt(np.add.reduce(diff * diff, axis=2))  # (G, B) [m]
+        tau = buf.tau_cmd[at, rows]  # (G, B, n)
+        sat = (tau < buf.tau_lo[arms][:, None]) | (tau > buf.tau_hi[arms][:, None])
+        sat_step = np.logical_or.reduce(sat, axis=2)  # (G, B)
+        err_max = np.maximum.reduce(err, axis=1)  # (G,) NaN if one is
+        clean = (err_max <= self.bound_m) & ~np.logical_or.reduce(sat_step, axis=1)
+        reasons: list[str] = [""] * big
+        failed_at = np.full(big, -1, dtype=np.int64)
+        for j in np.flatnonzero(~clean).tolist() if not clean.all() else []:
+            failure = envs[j].monitor.update(err[j], sat_step[j])
+            if failure is not None:
+                reasons[j], failed_at[j] = failure.reason, failure.step
+        for j in np.flatnonzero(clean).tolist():
+            envs[j].monitor.update_clean(steps)
+        terminated = failed_at >= 0
+        truncated = ~terminated & (k1 >= self.steps_planned)
+        f_last = buf.f_ext[arms, k1 - 1]  # (G, 3) [N] a copy (fancy indexing)
+        margins = residual_balls(buf.jac[arms, k1][:, self.axes],
+                                 buf.m_a[arms, k1] + buf.bias[arms, k1], self.tau_min,
+                                 self.tau_max, f_last[:, self.axes])
+        exact = np.asarray(margins.exact.radius_n)
+        pinv = np.asarray(margins.pinv.radius_n)
+        q, v = buf.q[arms, k1], buf.v[arms, k1]
+        q_ref, v_ref = buf.q_ref[arms, k1], buf.v_ref[arms, k1]
+        ee_error = self.ee_planned[k1] - buf.ee[arms, k1]  # (G, 3) [m]
+        phase = np.minimum(k1 * self.dt_s / self.duration_s, 1.0)
+        flat = np.concatenate([q, v, q_ref, v_ref, phase[:, None], ee_error, exact[:, None],
+                               pinv[:, None], f_last], axis=1)  # (G, D)
+        if not np.isfinite(flat).all():
+            flat = np.where(np.isnan(flat), 0.0, flat)
+        flat_obs = np.minimum(np.maximum(flat, self.low), self.high).astype(np.float32)
+        steps_left = np.array([env.finish_step(f, bool(end)) for env, f, end in
+                               zip(envs, f_last, terminated | truncated, strict=True)])
+        terms = self._reward_terms(actions, err, sat, terminated, steps_left)
+        pay = terms["tracking"] + terms["saturation"] + terms["failure"] * (
+            self.w_fail + STEP_PAY_BOUND * terms["steps_forfeited"])
+        rewards = self.sign * pay - self.w_effort * terms["effort"]
+        info = {"t_s": buf.t[arms, k1] - buf.t[arms, 0], "margin_exact_n": exact,
+                "margin_pinv_n": pinv, "inside_exact": np.asarray(margins.admissible),
+                "saturated": np.logical_or.reduce(sat, axis=1),
+                "err_ee_m": np.sqrt(np.einsum("gi,gi->g", ee_error, ee_error)),
+                "err_joint_rad": _norms(q_ref - q), "f_ext_n": f_last,
+                "diverged": np.zeros(big, dtype=bool),
+                "failure_reason": np.array(reasons, dtype=object),
+                "failure_step": failed_at, "saturation_share": terms["saturation"],
+                "err_ee_max_m": err_max if steps else np.zeros(big)}
+        return GroupStep(flat_obs, rewards, terminated, truncated, info, terms)
+
+    def _reward_terms(self, actions: np.ndarray, err: np.ndarray, sat: np.ndarray,
+                      terminated: np.ndarray, steps_left: np.ndarray) -> dict[str, np.ndarray]:
+        """:func:`~rfp_sim.env.reward.reward_terms` of each sub-environment (G,) each."""
+        total = np.add.reduce(err, axis=1)  # (G,)
+        for j in np.flatnonzero(~np.isfinite(total)).tolist():  # NaN counts as a failure's
+            total[j] = np.add.reduce(np.nan_to_num(err[j], nan=self.bound_m))
+        steps, cells = err.shape[1], sat.shape[1] * sat.shape[2]
+        return {"tracking": total / steps / self.bound_m if steps else np.zeros(len(err)),
+                "saturation": np.count_nonzero(sat, axis=(1, 2)) / cells if cells else
+                np.zeros(len(err)),
+                "effort": np.einsum("gi,gi->g", actions, actions) / actions.shape[1],
+                "failure": terminated.astype(float),
+                "steps_forfeited": np.where(terminated, np.maximum(steps_left, 0), 0).astype(
+                    float)}
+
+
+def _norms(x: np.ndarray) -> np.ndarray:
+    """Euclidean norms of the rows of ``x`` (G, d)."""
+    return np.sqrt(np.einsum("gi,gi->g", x, x))
+
+
+def add_group_infos(infos: dict[str, Any], group: GroupStep, arms: np.ndarray,
+                    num_envs: int) -> dict[str, Any]:
+    """``infos`` (gymnasium's vector infos: each key an array over the sub-environments and a
+    ``_key`` mask) with the group's values at ``arms``, as ``VectorEnv._add_info`` adds one
+    sub-environment's info: numbers and bools in arrays of their type, strings in object
+    arrays (None elsewhere), ``reward_terms`` a nested dict of the same form."""
+    def put(target: dict[str, Any], key: str, values: np.ndarray) -> None:
+        if key not in target:
+            if values.dtype == object:
+                target[key] = np.full(num_envs, None, dtype=object)
+            else:
+                target[key] = np.zeros((num_envs, *values.shape[1:]), dtype=values.dtype)
+            target[f"_{key}"] = np.zeros(num_envs, dtype=np.bool_)
+        target[key][arms] = values
+        target[f"_{key}"][arms] = True
+
+    for key, values in group.info.items():
+        put(infos, key, values)
+    terms = infos.setdefault("reward_terms", {})
+    for key, values in group.reward_terms.items():
+        put(terms, key, values)
+    mask = infos.setdefault("_reward_terms", np.zeros(num_envs, dtype=np.bool_))
+    mask[arms] = True
+    return infos
+

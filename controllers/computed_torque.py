@@ -34,6 +34,7 @@ from rfp_sim.controllers.saturation import TorqueSaturation
 from rfp_sim.errors import RfpSimError
 from rfp_sim.model.robot import Robot
 from rfp_sim.sim.controller import PlantInverseDynamics
+from rfp_sim.sim.kernel import CompiledLaw
 
 
 def feedback_acceleration(gains: tuple[np.ndarray, np.ndarray, np.ndarray | None],
@@ -174,6 +175,12 @@ class ComputedTorqueArms:
         self._from_plant = [bool(r) and c.model is p for c, p, r in
                             zip(self.controllers, plants, rigid, strict=True)]
         self._bind_rows()
+
+    def compiled_law(self) -> CompiledLaw:
+        """The law's gains, error sums and flags for the compiled loop
+        (:mod:`rfp_sim.sim.kernel`), which evaluates the same arithmetic in C."""
+        return CompiledLaw(self._gains, self._error_sum, tuple(self._integrates),
+                           tuple(self._from_plant))
 
     def reset(self, arm: int) -> None:
         """Take arm ``arm``'s gains at its controller's current period; clear its Σe."""

@@ -60,6 +60,8 @@ from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHook, StepHooks
 from rfp_sim.sim.initial_state import checked_q0, checked_v0
+from rfp_sim.sim.kernel import ArmArrays, CompiledLaw, Kernel
+from rfp_sim.sim.kernel import enabled as kernel_enabled
 from rfp_sim.sim.log import SimLog
 from rfp_sim.sim.plant_dynamics import PlantDynamics, rigid_body_plant
 
@@ -242,10 +244,43 @@ class BatchLoop:
         self.scripted: list[Disturbance | None] = [
             a.disturbance if isinstance(a.disturbance, Disturbance) else None for a in arms]
         self._monitors: list[DivergenceMonitor | None] = [None] * self.num_arms
+        self._kernel = self._compiled()
         self._started = [False] * self.num_arms
         self._ee_planned: list[np.ndarray | None] = [None] * self.num_arms
 
     # ------------------------------------------------------------------ set-up
+    def _compiled(self) -> Kernel | None:
+        """The compiled segment of these arms (:mod:`rfp_sim.sim.kernel`) where it is built and
+        every arm allows it: a computed-torque law on the plant's own dynamics, no hooks."""
+        law_of = getattr(self._controllers, "compiled_law", None)
+        law: CompiledLaw | None = None if law_of is None else law_of()
+        if law is None or not all(law.from_plant) or not kernel_enabled() or any(
+                a.hooks is not None and (a.hooks.before_step or a.hooks.after_step)
+                for a in self.arms):
+            return None
+        lay, n = self._layout, self.n
+        arrays = []
+        for i, arm in enumerate(self.arms):
+            act = np.asarray(arm.robot.actuator_ids, dtype=np.int64)
+            arrays.append(ArmArrays(
+                model=self.models[i], data=self.datas[i], now=self._now[i],
+                inp_now=self._inp_now[i], out=self._out[i], inp=self._inp[i], act=act,
+                gear=np.ascontiguousarray(self.models[i].actuator_gear[act, 0], dtype=float),
+                push_jac=self._integrate_calls[i].push_jac, push_rows=self._push_mask[i],
+                gains=law.gains[i], error_sum=law.error_sum[i], integrates=law.integrates[i],
+                lo=self._tau_lo[i], hi=self._tau_hi[i], speed_bound=self.speed_bound_rad_s[i],
+                site=arm.robot.mj_site_id, last=self._planned[i] - 1))
+        self._pushed_mask = np.zeros(self.num_arms, dtype=np.uint8)
+        return Kernel(arrays, n=n, width=lay.width, columns=(
+            lay.ee.start, lay.m_a.start, lay.bias.start, lay.jac.start, lay.tau.start),
+            margins=self.config.compute_margins, control_every=self.config.control_every,
+            check_every=self.config.check_every, pushed_last=self._pushed_mask)
+
+    @property
+    def compiled(self) -> bool:
+        """The physics steps run in the compiled kernel (:mod:`rfp_sim.sim.kernel`)."""
+        return self._kernel is not None
+
     def _allocate(self) -> None:
         """The logs with their per-arm views, the reference of every row (the same in every
         run of an arm), and the (K, ·) buffers of the current rows with per-arm views.
@@ -296,6 +331,7 @@ class BatchLoop:
             jac=_reshaped(out[:, :, lay.jac], (big, rows, 3, n)), m_a=out[:, :, lay.m_a],
             bias=out[:, :, lay.bias], ee=out[:, :, lay.ee], tau_lo=lo, tau_hi=hi)
         self._push_rows: list[list[bool]] = [[False] * rows for _ in range(big)]
+        self._push_mask = np.zeros((big, rows), dtype=np.uint8)  # _push_rows, for the kernel
         self._pushed_last = [False] * big  # qfrc_applied holds the last step's push
         self._row_offset = [0] * big  # in a segment: arm's row - the first arm's row
         self._plans: dict[tuple, _SegmentPlan] = {}
@@ -409,8 +445,12 @@ class BatchLoop:
         spec.controller.reset(self.config.dt_s * self.config.control_every)
         self._controllers.reset(i)
         self._monitors[i] = DivergenceMonitor(data, self.speed_bound_rad_s[i])
+        if self._kernel is not None:
+            self._kernel.rebase(i)
         run.f_ext[:] = f_ext
-        self._push_rows[i][:steps + 1] = np.any(f_ext != 0.0, axis=1).tolist()
+        pushed = np.any(f_ext != 0.0, axis=1)
+        self._push_rows[i][:steps + 1] = pushed.tolist()
+        self._push_mask[i, :steps + 1] = pushed
         self._pushed_last[i] = False  # mj_resetData cleared qfrc_applied
         self._now[i] = 0.0
         run.restart()
@@ -445,10 +485,13 @@ class BatchLoop:
             for i, k, end in zip(moving, rows, ends, strict=True):
                 f_ext = runs[i].f_ext
                 f_ext[k:end] += force[i]
-                self._push_rows[i][k:end] = np.any(f_ext[k:end] != 0.0, axis=1).tolist()
+                pushed = np.any(f_ext[k:end] != 0.0, axis=1)
+                self._push_rows[i][k:end] = pushed.tolist()
+                self._push_mask[i, k:end] = pushed
                 self._inp_now[i, 3 * self.n:] = f_ext[k]
         self._extra_torque = None if extra_torque is None else \
-            np.broadcast_to(np.asarray(extra_torque, dtype=float), (big, self.n))
+            np.ascontiguousarray(np.broadcast_to(np.asarray(extra_torque, dtype=float),
+                                                 (big, self.n)))
         if len(moving) == big:
             self._advance(moving, rows, ends)
         elif moving:
@@ -494,6 +537,8 @@ class BatchLoop:
         site point); hooks and ``mj_step2``; the checks; then step 1 of the next row (kinematics,
         [t, q, v], EE position, and with margins J, M a_ref and h) into ``_now``.
         """
+        if self._kernel is not None:
+            return self._compiled_segment(arms, ks, count, observe_first)
         big, margins = self.num_arms, self.config.compute_margins
         k_first, offset = ks[0], self._row_offset  # arm i's row: k_first + j + offset[i]
         one_row = True
@@ -568,6 +613,34 @@ class BatchLoop:
                     return j + 1, stopped
         out[sel, base + count] = now if full else now[sel]
         return count, set()
+
+    def _compiled_segment(self, arms: list[int], ks: list[int], count: int,
+                          observe_first: bool) -> tuple[int, set[int]]:
+        """:meth:`_segment` in the compiled kernel: it stops after a step whose check flagged
+        an arm, and the check itself (:meth:`_check`) runs here."""
+        kernel, every, planned = self._kernel, self.config.check_every, self._planned
+        assert kernel is not None
+        pushed, pushed_last = self._pushed_mask, self._pushed_last
+        for i in arms:
+            pushed[i] = pushed_last[i]
+        done, rows, first = 0, list(ks), observe_first
+        try:
+            while True:
+                ran, flagged = kernel.segment(arms, rows, count - done, first,
+                                              self._extra_torque)
+                done += ran
+                if not flagged:
+                    return done, set()
+                last = [r + ran - 1 for r in rows]
+                due = [(i, r) for i, r in zip(arms, last, strict=True)
+                       if (r + 1) % every == 0 or r == planned[i] - 1]
+                stopped = self._check([i for i, _ in due], [r for _, r in due], False)
+                if stopped:
+                    return done, stopped
+                rows, first = [r + ran for r in rows], True
+        finally:
+            for i in arms:
+                pushed_last[i] = bool(pushed[i])
 
     def _plan(self, arms: list[int], ks: list[int], count: int, one_row: bool
               ) -> _SegmentPlan:

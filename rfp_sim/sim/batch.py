@@ -53,7 +53,7 @@ from rfp_sim.plan.margins import StateMargins, state_margins
 from rfp_sim.plan.node_times import snap_to_nodes
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim.arm_controllers import arm_controllers
-from rfp_sim.sim.buffers import RunBuffers, planned_ee
+from rfp_sim.sim.buffers import RunBuffers, planned_ee_of
 from rfp_sim.sim.config import SimConfig
 from rfp_sim.sim.controller import Controller
 from rfp_sim.sim.divergence import DivergenceMonitor
@@ -743,7 +743,8 @@ class BatchLoop:
         """FK of arm ``arm``'s reference at every row (rows, 3) [m], computed once."""
         cached = self._ee_planned[arm]
         if cached is None:
-            cached = planned_ee(self.arms[arm].robot, self.runs[arm].q_ref)
+            cached = planned_ee_of(self.arms[arm].robot, self.arms[arm].trajectory,
+                                   self.config.dt_s, self.runs[arm].q_ref)
             for i, other in enumerate(self.arms):  # arms with the same plant and plan share it
                 if other.robot is self.arms[arm].robot and \
                         other.trajectory is self.arms[arm].trajectory:

@@ -8,6 +8,7 @@ adds the batched, derived arrays: saturation flags, the planned EE path and the 
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,7 @@ import pinocchio as pin
 
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.margins import StateMargins, state_margins
+from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.sim.log import SimLog
 
 
@@ -109,6 +111,37 @@ class RunBuffers:
             return StateMargins.undefined(self.k)
         return state_margins(robot, self.jac[s][:, :, :robot.nq], self.tau_required(s),
                              self.f_ext[s])
+
+
+#: planned EE paths by (plan, plant, dt, rows), with a weak reference to the plant that makes
+#: them; a plan's entries leave with it (weakref.finalize), so an id is never reused for them
+_PLANNED_EE: dict[tuple[int, int, float, int], tuple[weakref.ref[Robot], np.ndarray]] = {}
+_WATCHED: set[int] = set()
+
+
+def planned_ee_of(robot: Robot, trajectory: Trajectory, dt_s: float,
+                  q_ref: np.ndarray) -> np.ndarray:
+    """:func:`planned_ee` of ``q_ref`` (rows, n), the rows of ``trajectory`` sampled every
+    ``dt_s`` [s], computed once per plan, plant, step and row count while the plan lives (a
+    recorded or repeated run of a plan needs it each time); read-only."""
+    key = (id(trajectory), id(robot), float(dt_s), int(q_ref.shape[0]))
+    found = _PLANNED_EE.get(key)
+    if found is not None and found[0]() is robot:
+        return found[1]
+    path = planned_ee(robot, q_ref)
+    path.flags.writeable = False
+    if key[0] not in _WATCHED:
+        weakref.finalize(trajectory, _forget, key[0])
+        _WATCHED.add(key[0])
+    _PLANNED_EE[key] = (weakref.ref(robot), path)
+    return path
+
+
+def _forget(plan_id: int) -> None:
+    """Drop the entries of a plan that is gone."""
+    _WATCHED.discard(plan_id)
+    for key in [k for k in _PLANNED_EE if k[0] == plan_id]:
+        del _PLANNED_EE[key]
 
 
 def planned_ee(robot: Robot, q_ref: np.ndarray) -> np.ndarray:

@@ -20,7 +20,9 @@ rounds, with wall time beside it and the load average before and after), per arm
 margins and a push on every step (the paper's impulse, a different direction and peak per
 arm): bare ``mj_step``; the one-arm :class:`~rfp_sim.sim.ClosedLoop`; a
 :class:`~rfp_sim.sim.batch.BatchLoop` of ``--arms`` arms, stepping only and with its logs
-(margins of every row); and each target with ``met``.
+(margins of every row), and the same batch stepping on the Python loop (``RFP_SIM_KERNEL=0``;
+``compiled`` says whether the others ran the compiled physics steps); and each target with
+``met``.
 
     python benchmarks/simulation.py --json [--compare-with /path/to/main]
 """
@@ -67,6 +69,12 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
     pushes = [Impulse(360.0 * i / arms, 100.0 + 100.0 * i / arms) for i in range(arms)]
     one = ClosedLoop(robot, traj, default_controller(robot), disturbance=pushes[0])
     batch = BatchLoop([Arm(robot, traj, default_controller(robot), push) for push in pushes])
+    os.environ["RFP_SIM_KERNEL"] = "0"  # the same batch on the Python loop, for the ratio
+    try:
+        python_batch = BatchLoop([Arm(robot, traj, default_controller(robot), push)
+                                  for push in pushes])
+    finally:
+        del os.environ["RFP_SIM_KERNEL"]
 
     def one_step() -> None:
         one.reset()
@@ -84,10 +92,16 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
         batch_step()
         batch.logs()
 
+    def python_step() -> None:
+        python_batch.reset()
+        python_batch.step(STEPS)
+
     fns = {"bare_mj_step": bare, "k1_step": one_step, "k1_with_log": one_log,
-           f"k{arms}_step": batch_step, f"k{arms}_with_logs": batch_log}
+           f"k{arms}_step": batch_step, f"k{arms}_with_logs": batch_log,
+           f"k{arms}_step_python_loop": python_step}
     arm_steps = {"bare_mj_step": STEPS, "k1_step": STEPS, "k1_with_log": STEPS,
-                 f"k{arms}_step": STEPS * arms, f"k{arms}_with_logs": STEPS * arms}
+                 f"k{arms}_step": STEPS * arms, f"k{arms}_with_logs": STEPS * arms,
+                 f"k{arms}_step_python_loop": STEPS * arms}
     batch_log()
     one_log()  # warm-up
     load_before = os.getloadavg()
@@ -99,7 +113,8 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
     step_cost = rows[f"k{arms}_step"]["cost_vs_bare_mj_step"]
     log_cost = rows[f"k{arms}_with_logs"]["cost_vs_bare_mj_step"]
     return {
-        "arms": arms, "rounds": rounds, "load_average_before": load_before,
+        "arms": arms, "rounds": rounds, "compiled": batch.compiled and one.batch.compiled,
+        "load_average_before": load_before,
         "load_average_after": os.getloadavg(), "per_arm_step": rows,
         "targets": {
             f"k{arms}_step_cost_vs_bare_max": {"target": 2.0, "value": step_cost,
@@ -109,7 +124,9 @@ def _batched(robot: Robot, traj: Trajectory, arms: int, rounds: int) -> dict[str
         },
         "notes": "CPU time, best of `rounds` interleaved rounds; margins on, the paper's "
                  "impulse (non-zero at every step) on every arm; *_with_logs adds the SimLogs "
-                 "with the margins of every row; the K = 1 rows are the one-arm ClosedLoop",
+                 "with the margins of every row; the K = 1 rows are the one-arm ClosedLoop; "
+                 "`compiled`: the loops ran the compiled physics steps, and *_python_loop is "
+                 "the same batch on the Python loop (RFP_SIM_KERNEL=0)",
     }
 
 

@@ -86,6 +86,7 @@ typedef struct {
 } Arm;
 
 #define MAX_JOINTS 64
+#define MAX_ARMS 4096
 
 static void observe(const Api *api, const Layout *lay, Arm *a, int r) {
     const int n = lay->n;
@@ -147,22 +148,30 @@ static int flagged(const Layout *lay, const Arm *a, int r) {
            a->warnings[s * lay->warn_qacc] != a->warn_base[2];
 }
 
-/* `count` steps of `num_arms` arms (step 1 of their first rows first if `observe_first`).
- * Returns the steps done; *stopped_for_check is 1 if a check flagged an arm after the last
- * of them (then the rows after it are not observed). */
-int rfp_segment(const Api *api, const Layout *lay, Arm *arms, int num_arms, int count,
-                int observe_first, int *stopped_for_check) {
+/* `count` steps of the `num_arms` arms all_arms[which[i]] from their rows first_rows[i]
+ * (step 1 of those rows first if `observe_first`); `extra` (arms, n) extra torques or NULL.
+ * Returns the steps done, or -1 for a layout beyond the limits; *stopped_for_check is 1 if
+ * a check flagged an arm after the last of them (then the rows after it are not observed). */
+int rfp_segment(const Api *api, const Layout *lay, Arm *all_arms, const int *which,
+                const int *first_rows, int num_arms, int count, int observe_first,
+                const double *extra, int *stopped_for_check) {
     const int n = lay->n, width = lay->width;
+    Arm *arms[MAX_ARMS];
     *stopped_for_check = 0;
-    if (n > MAX_JOINTS) return -1;
+    if (n > MAX_JOINTS || num_arms > MAX_ARMS) return -1;
+    for (int i = 0; i < num_arms; ++i) {
+        Arm *a = arms[i] = &all_arms[which[i]];
+        a->row = first_rows[i];
+        a->extra = extra ? extra + (size_t)which[i] * n : NULL;
+    }
     for (int j = 0; j <= count; ++j) {
         if (j || observe_first) {
-            for (int i = 0; i < num_arms; ++i) observe(api, lay, &arms[i], arms[i].row + j);
+            for (int i = 0; i < num_arms; ++i) observe(api, lay, arms[i], arms[i]->row + j);
         }
         if (j == count) break;
         int stop = 0;
         for (int i = 0; i < num_arms; ++i) {
-            Arm *a = &arms[i];
+            Arm *a = arms[i];
             const int r = a->row + j;
             if (r % lay->control_every == 0) control(api, lay, a);
             memcpy(a->out + (size_t)r * width, a->now, sizeof(double) * width);
@@ -183,7 +192,7 @@ int rfp_segment(const Api *api, const Layout *lay, Arm *arms, int num_arms, int 
         }
     }
     for (int i = 0; i < num_arms; ++i) {
-        memcpy(arms[i].out + (size_t)(arms[i].row + count) * width, arms[i].now,
+        memcpy(arms[i]->out + (size_t)(arms[i]->row + count) * width, arms[i]->now,
                sizeof(double) * width);
     }
     return count;

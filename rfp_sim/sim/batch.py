@@ -60,7 +60,7 @@ from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHook, StepHooks
 from rfp_sim.sim.initial_state import checked_q0, checked_v0
-from rfp_sim.sim.kernel import ArmArrays, CompiledLaw, Kernel
+from rfp_sim.sim.kernel import MAX_ARMS, ArmArrays, CompiledLaw, Kernel
 from rfp_sim.sim.kernel import enabled as kernel_enabled
 from rfp_sim.sim.log import SimLog
 from rfp_sim.sim.plant_dynamics import PlantDynamics, rigid_body_plant
@@ -254,7 +254,8 @@ class BatchLoop:
         every arm allows it: a computed-torque law on the plant's own dynamics, no hooks."""
         law_of = getattr(self._controllers, "compiled_law", None)
         law: CompiledLaw | None = None if law_of is None else law_of()
-        if law is None or not all(law.from_plant) or not kernel_enabled() or any(
+        if law is None or not all(law.from_plant) or self.num_arms > MAX_ARMS or \
+                not kernel_enabled() or any(
                 a.hooks is not None and (a.hooks.before_step or a.hooks.after_step)
                 for a in self.arms):
             return None
@@ -480,15 +481,9 @@ class BatchLoop:
                 moving.append(i)
                 rows.append(k)
                 ends.append(min(k + steps, planned_i))
-        if extra_force is not None:
-            force = np.broadcast_to(np.asarray(extra_force, dtype=float), (big, 3))
-            for i, k, end in zip(moving, rows, ends, strict=True):
-                f_ext = runs[i].f_ext
-                f_ext[k:end] += force[i]
-                pushed = np.any(f_ext[k:end] != 0.0, axis=1)
-                self._push_rows[i][k:end] = pushed.tolist()
-                self._push_mask[i, k:end] = pushed
-                self._inp_now[i, 3 * self.n:] = f_ext[k]
+        if extra_force is not None and moving:
+            self._add_force(np.broadcast_to(np.asarray(extra_force, dtype=float), (big, 3)),
+                            moving, rows, ends)
         self._extra_torque = None if extra_torque is None else \
             np.ascontiguousarray(np.broadcast_to(np.asarray(extra_torque, dtype=float),
                                                  (big, self.n)))
@@ -498,6 +493,29 @@ class BatchLoop:
             with np.errstate(invalid="ignore", over="ignore"):  # rows of other arms: unused
                 self._advance(moving, rows, ends)
         return np.array([r.k - k for r, k in zip(runs, k0, strict=True)])
+
+    def _add_force(self, force: np.ndarray, arms: list[int], rows: list[int],
+                   ends: list[int]) -> None:
+        """Add ``force`` (K, 3) [N] to the f_ext rows ``rows[j]:ends[j]`` of each arm of
+        ``arms`` and mark which of them push; one operation over the arms when they all
+        move the same number of steps."""
+        n, f_ext = self.n, self.buffers.f_ext
+        steps = ends[0] - rows[0]
+        if any(e - r != steps for r, e in zip(rows, ends, strict=True)):
+            for i, k, end in zip(arms, rows, ends, strict=True):
+                self._add_force(force, [i], [k], [end])
+            return
+        at = np.asarray(arms)[:, None]  # (M, 1)
+        span = np.asarray(rows)[:, None] + np.arange(steps)  # (M, B)
+        block = f_ext[at, span]  # (M, B, 3) a copy
+        block += force[at[:, 0]][:, None, :]
+        f_ext[at, span] = block
+        pushed = np.logical_or.reduce(block != 0.0, axis=2)  # (M, B)
+        self._push_mask[at, span] = pushed
+        if self._kernel is None:  # the Python loop reads lists
+            for j, (i, k, end) in enumerate(zip(arms, rows, ends, strict=True)):
+                self._push_rows[i][k:end] = pushed[j].tolist()
+        self._inp_now[at[:, 0], 3 * n:] = block[:, 0]
 
     def _advance(self, arms: list[int], rows: list[int], ends: list[int]) -> None:
         """Physics steps of ``arms`` from their ``rows`` to their ``ends``, in segments of the

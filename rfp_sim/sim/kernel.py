@@ -31,7 +31,10 @@ import numpy as np
 
 from rfp_sim.errors import SimulationError
 
-_c_int, _c_double_p = ctypes.c_int, ctypes.POINTER(ctypes.c_double)
+_c_int = ctypes.c_int
+
+#: The most arms one compiled segment takes (a batch of more runs in Python).
+MAX_ARMS = 4096
 
 
 class _Api(ctypes.Structure):
@@ -92,8 +95,8 @@ def _library() -> tuple[ctypes.CDLL, _Api] | None:
     lib, mj = ctypes.CDLL(_kernel.__file__), ctypes.CDLL(found[0])
     lib.rfp_segment.restype = _c_int
     lib.rfp_segment.argtypes = [ctypes.POINTER(_Api), ctypes.POINTER(_Layout),
-                                ctypes.POINTER(_Arm), _c_int, _c_int, _c_int,
-                                ctypes.POINTER(_c_int)]
+                                ctypes.POINTER(_Arm), ctypes.c_void_p, ctypes.c_void_p, _c_int,
+                                _c_int, _c_int, ctypes.c_void_p, ctypes.POINTER(_c_int)]
     spec = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
                | mujoco.mjtState.mjSTATE_QVEL)
     api = _Api(*(ctypes.cast(getattr(mj, name), ctypes.c_void_p).value for name in (
@@ -164,8 +167,12 @@ class Kernel:
             c.lo, c.hi, c.speed_bound = _address(a.lo), _address(a.hi), _address(a.speed_bound)
             c.warnings = _address(a.data.warning.number)
             c.site, c.last = a.site, a.last
-        self._selected: dict[tuple[int, ...], ctypes.Array[_Arm]] = {}
         self._stopped = _c_int(0)
+        self._which = np.zeros(len(arms), dtype=np.intc)  # the arms of a segment
+        self._rows = np.zeros(len(arms), dtype=np.intc)  # and their first rows
+        self._which_address, self._rows_address = _address(self._which), _address(self._rows)
+        self._call = functools.partial(self._lib.rfp_segment, ctypes.byref(self._api),
+                                       ctypes.byref(self._layout), self._arms)
 
     def rebase(self, arm: int) -> None:
         """Take arm ``arm``'s current instability counters as its base (at a reset)."""
@@ -173,26 +180,19 @@ class Kernel:
         warn = mujoco.mjtWarning
         self._arms[arm].warn_base[:] = [int(numbers[int(w)]) for w in (
             warn.mjWARN_BADQPOS, warn.mjWARN_BADQVEL, warn.mjWARN_BADQACC)]
-        self._selected.clear()
 
     def segment(self, arms: list[int], rows: list[int], count: int, observe_first: bool,
                 extra: np.ndarray | None) -> tuple[int, bool]:
         """``count`` steps of ``arms`` from ``rows``; ``extra`` (K, n) C-contiguous extra
         torques or None. Returns the steps done and whether a check flagged an arm after
         the last of them."""
-        key = tuple(arms)
-        chosen = self._selected.get(key)
-        if chosen is None:
-            if len(self._selected) > 64:
-                self._selected.clear()
-            chosen = self._selected[key] = (_Arm * len(arms))(*(self._arms[i] for i in arms))
-        for c, i, r in zip(chosen, arms, rows, strict=True):
-            c.row = r
-            c.extra = None if extra is None else _address(extra[i])
-        done = self._lib.rfp_segment(ctypes.byref(self._api), ctypes.byref(self._layout),
-                                     chosen, len(arms), count, int(observe_first),
-                                     ctypes.byref(self._stopped))
+        count_arms = len(arms)
+        self._which[:count_arms] = arms
+        self._rows[:count_arms] = rows
+        done = self._call(self._which_address, self._rows_address, count_arms, count,
+                          int(observe_first), None if extra is None else _address(extra),
+                          ctypes.byref(self._stopped))
         if done < 0:
             raise SimulationError(f"the compiled segment refused its layout ({self._layout.n} "
-                                  "joints: at most 64)")
+                                  f"joints, {len(arms)} arms: at most 64 and 4096)")
         return done, bool(self._stopped.value)

@@ -1,5 +1,6 @@
-"""The compiled physics steps (rfp_sim/sim/_kernel.c): built with the package where a C compiler
-is present; optional, so an install without one goes on and the loop runs in Python."""
+"""The compiled physics steps (rfp_sim/sim/_kernel.c) and state margins
+(rfp_sim/polytope/_margins.c): built with the package where a C compiler is present; optional,
+so an install without one goes on and those run in Python."""
 
 import sys
 
@@ -9,5 +10,7 @@ from setuptools import Extension, setup
 # multiply-adds (GCC and Clang may contract a * b + c by default; MSVC does not by default).
 FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
 
-setup(ext_modules=[Extension("rfp_sim.sim._kernel", ["rfp_sim/sim/_kernel.c"],
-                             extra_compile_args=FLAGS, optional=True)])
+setup(ext_modules=[Extension(name, [path], extra_compile_args=FLAGS, optional=True)
+                   for name, path in (("rfp_sim.sim._kernel", "rfp_sim/sim/_kernel.c"),
+                                      ("rfp_sim.polytope._margins",
+                                       "rfp_sim/polytope/_margins.c"))])

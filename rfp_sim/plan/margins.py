@@ -48,7 +48,7 @@ from scipy.optimize import minimize_scalar
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import Ball, largest_ball
-from rfp_sim.polytope.residual_margins import residual_margins
+from rfp_sim.polytope.compiled_margins import state_margin_arrays
 
 #: Grid points per interval (odd, for Simpson's rule) of the margins along the motion.
 GRID_POINTS = 17
@@ -180,16 +180,14 @@ def motion_margins(traj: Trajectory, robot: Robot, t: np.ndarray, method: str = 
 def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
                   f_world: np.ndarray, *, directional: bool = True) -> StateMargins:
     """Margins of K states: jac_full (K, 3, n) EE point Jacobians, τ_req (K, n) [N m],
-    f_world (K, 3) [N]; one :func:`~rfp_sim.polytope.residual_margins.residual_margins` call
-    (each method's rows built once for the balls and the directional margins; those are
+    f_world (K, 3) [N]; one :func:`~rfp_sim.polytope.compiled_margins.state_margin_arrays`
+    call (compiled where built, each method's rows built once; the directional margins are
     skipped with ``directional=False``: NaN)."""
     lim = robot.limits
     axes = list(robot.task_axes)
     J = jac_full[:, axes, :]  # (K, m, n)
     if J.shape[0] == 0:
         return StateMargins.undefined(0)
-    found = residual_margins(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes],
-                             directional=directional)
-    balls = found.balls
-    return StateMargins(np.asarray(balls.exact.radius_n), np.asarray(balls.pinv.radius_n),
-                        np.asarray(balls.admissible), found.along_exact_n, found.along_pinv_n)
+    found = state_margin_arrays(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes],
+                                directional=directional)
+    return StateMargins(*found)

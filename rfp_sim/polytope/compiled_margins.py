@@ -1,0 +1,100 @@
+"""The margins of many states in compiled code where it is built, else (and off its generic
+path) :func:`~rfp_sim.polytope.residual_margins.residual_margins`.
+
+``_margins.c`` evaluates, state by state, the closed forms of the NumPy routines (both balls,
+admissibility, both directional margins) for a task space of m = 3; states off their generic
+path — a negligible Jacobian column, a near-singular J Jᵀ, a pinv radius that is not finite —
+and every planar (m = 2) batch are left to the NumPy routines, which hold the rules for them.
+The values agree with the NumPy routines' to rounding (the same formulas, sums in another
+order; ``tests/test_polytope_compiled_margins.py``). ``pip install .`` builds the module where a
+C compiler is present; ``RFP_SIM_KERNEL=0`` in the environment keeps every call in NumPy.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from rfp_sim.polytope._checks import check_force, check_inputs
+from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL
+from rfp_sim.polytope.pinv_ball import GRAM_RTOL
+from rfp_sim.polytope.residual_margins import residual_margins
+from rfp_sim.polytope.zonotope import PARALLEL_RTOL
+
+_MAX_JOINTS = 64
+
+
+class _Tolerances(ctypes.Structure):
+    _fields_ = [("zero_row_rtol", ctypes.c_double), ("parallel_rtol", ctypes.c_double),
+                ("gram_rtol", ctypes.c_double), ("tol", ctypes.c_double)]
+
+
+class MarginArrays(NamedTuple):
+    """Per state (M,): both radii [N], admissibility, both directional margins [N] (NaN where
+    the force is zero or they were not asked for)."""
+
+    margin_exact_n: np.ndarray
+    margin_pinv_n: np.ndarray
+    inside_exact: np.ndarray
+    along_exact_n: np.ndarray
+    along_pinv_n: np.ndarray
+
+
+@functools.cache
+def _function() -> Callable[..., int] | None:
+    try:
+        from rfp_sim.polytope import _margins  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    fn = ctypes.CDLL(_margins.__file__).rfp_state_margins
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_int, ctypes.c_int, *[ctypes.c_void_p] * 5, ctypes.c_int,
+                   ctypes.POINTER(_Tolerances), *[ctypes.c_void_p] * 6]
+    return fn
+
+
+def compiled() -> bool:
+    """The compiled margins are built and not switched off (``RFP_SIM_KERNEL=0``)."""
+    return os.environ.get("RFP_SIM_KERNEL", "1") != "0" and _function() is not None
+
+
+def state_margin_arrays(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
+                        tau_max: np.ndarray, force: np.ndarray, *, tol: float = 1e-9,
+                        directional: bool = True) -> MarginArrays:
+    """The margins of M states: J (M, m, n), τ (M, n) [N·m], limits (n,) [N·m], force (M, m)
+    [N] (see the module docstring); inputs checked as the NumPy routines check them."""
+    jacobian, torque, lower, upper = check_inputs(J, tau, tau_min, tau_max)
+    f = check_force(force, jacobian)
+    fn = _function() if compiled() else None
+    rows, m, n = jacobian.shape if jacobian.ndim == 3 else (0, 0, 0)
+    if fn is None or m != 3 or n > _MAX_JOINTS or rows == 0:
+        return _numpy(jacobian, torque, lower, upper, f, tol, directional)
+    jac, tq, fc = (np.ascontiguousarray(x, dtype=float) for x in (jacobian, torque, f))
+    lo, hi = np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float)
+    out = MarginArrays(np.empty(rows), np.empty(rows), np.zeros(rows, dtype=bool),
+                       np.empty(rows), np.empty(rows))
+    fallback = np.zeros(rows, dtype=np.uint8)
+    tolerances = _Tolerances(ZERO_ROW_RTOL, PARALLEL_RTOL, GRAM_RTOL, float(tol))
+    left = fn(rows, n, *(x.ctypes.data for x in (jac, tq, lo, hi, fc)), int(directional),
+              ctypes.byref(tolerances), *(x.ctypes.data for x in (*out, fallback)))
+    if left:
+        bad = fallback.astype(bool)
+        rest = _numpy(jac[bad], tq[bad], lo, hi, fc[bad], tol, directional)
+        for target, values in zip(out, rest, strict=True):
+            target[bad] = values
+    return out
+
+
+def _numpy(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+           f: np.ndarray, tol: float, directional: bool) -> MarginArrays:
+    found = residual_margins(J, tau, lower, upper, f, tol=tol, directional=directional)
+    balls = found.balls
+    return MarginArrays(np.asarray(balls.exact.radius_n, dtype=float),
+                        np.asarray(balls.pinv.radius_n, dtype=float),
+                        np.asarray(balls.admissible, dtype=bool), found.along_exact_n,
+                        found.along_pinv_n)

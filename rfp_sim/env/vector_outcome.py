@@ -5,8 +5,8 @@ reward, flags and info from its loop's rows; :class:`VectorOutcome` computes the
 for a group of sub-environments in one pass over the batched loop's (K, rows, ·) arrays
 (:class:`~rfp_sim.sim.batch.BatchBuffers`): the EE errors and saturation flags of every
 physics step of the action period, the failure checks, the state's margins (one batched
-:func:`~rfp_sim.polytope.residual_balls` call: the closed forms the single environment
-evaluates state by state), the clipped float32 observation and the reward terms
+:func:`~rfp_sim.polytope.compiled_margins.state_margin_arrays` call: the closed forms the
+single environment evaluates state by state), the clipped float32 observation and the reward terms
 (:mod:`rfp_sim.env.reward`). It serves the sub-environments whose loop ran the whole action
 period without stopping; the others (a runaway, the plan's end inside the period) take the
 single environment's path, which handles how their rows end.
@@ -25,7 +25,7 @@ import numpy as np
 from rfp_sim.env.disturbance_env import DisturbanceEnv
 from rfp_sim.env.observation import KEYS
 from rfp_sim.env.reward import STEP_PAY_BOUND
-from rfp_sim.polytope import residual_balls
+from rfp_sim.polytope.compiled_margins import state_margin_arrays
 from rfp_sim.sim.batch import BatchBuffers
 
 
@@ -96,11 +96,10 @@ class VectorOutcome:
         terminated = failed_at >= 0
         truncated = ~terminated & (k1 >= self.steps_planned)
         f_last = buf.f_ext[arms, k1 - 1]  # (G, 3) [N] a copy (fancy indexing)
-        margins = residual_balls(buf.jac[arms, k1][:, self.axes],
-                                 buf.m_a[arms, k1] + buf.bias[arms, k1], self.tau_min,
-                                 self.tau_max, f_last[:, self.axes])
-        exact = np.asarray(margins.exact.radius_n)
-        pinv = np.asarray(margins.pinv.radius_n)
+        margins = state_margin_arrays(buf.jac[arms, k1][:, self.axes],
+                                      buf.m_a[arms, k1] + buf.bias[arms, k1], self.tau_min,
+                                      self.tau_max, f_last[:, self.axes], directional=False)
+        exact, pinv = margins.margin_exact_n, margins.margin_pinv_n
         q, v = buf.q[arms, k1], buf.v[arms, k1]
         q_ref, v_ref = buf.q_ref[arms, k1], buf.v_ref[arms, k1]
         ee_error = self.ee_planned[k1] - buf.ee[arms, k1]  # (G, 3) [m]
@@ -117,7 +116,7 @@ class VectorOutcome:
             self.w_fail + STEP_PAY_BOUND * terms["steps_forfeited"])
         rewards = self.sign * pay - self.w_effort * terms["effort"]
         info = {"t_s": buf.t[arms, k1] - buf.t[arms, 0], "margin_exact_n": exact,
-                "margin_pinv_n": pinv, "inside_exact": np.asarray(margins.admissible),
+                "margin_pinv_n": pinv, "inside_exact": margins.inside_exact,
                 "saturated": np.logical_or.reduce(sat, axis=1),
                 "err_ee_m": np.sqrt(np.einsum("gi,gi->g", ee_error, ee_error)),
                 "err_joint_rad": _norms(q_ref - q), "f_ext_n": f_last,

@@ -33,6 +33,13 @@ a subset of the arms (``arms``), and :meth:`reset_arm` restarts one, so arms can
 different steps (a vector environment's autoreset); rows are then stored by fancy indexing,
 and each control step and check falls on the arms whose row is due.
 All arms need the same number of joints n, with nq = nv = n.
+
+Compiled. Where the package was built with a C compiler and every arm runs
+:class:`~rfp_sim.controllers.ComputedTorque` on its plant's own dynamics without hooks, each
+segment of physics steps runs in :mod:`rfp_sim.sim.kernel` instead (:attr:`BatchLoop.compiled`):
+the same MuJoCo calls and arithmetic on the same buffers, per arm; the checks that find
+something hand back to :meth:`_check` here. ``RFP_SIM_KERNEL=0`` keeps the Python loop, the
+reference the tests compare it with.
 """
 
 from __future__ import annotations
@@ -60,7 +67,7 @@ from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHook, StepHooks
 from rfp_sim.sim.initial_state import checked_q0, checked_v0
-from rfp_sim.sim.kernel import MAX_ARMS, ArmArrays, CompiledLaw, Kernel
+from rfp_sim.sim.kernel import MAX_ARMS, MAX_JOINTS, ArmArrays, CompiledLaw, Kernel
 from rfp_sim.sim.kernel import enabled as kernel_enabled
 from rfp_sim.sim.log import SimLog
 from rfp_sim.sim.plant_dynamics import PlantDynamics, rigid_body_plant
@@ -255,6 +262,7 @@ class BatchLoop:
         law_of = getattr(self._controllers, "compiled_law", None)
         law: CompiledLaw | None = None if law_of is None else law_of()
         if law is None or not all(law.from_plant) or self.num_arms > MAX_ARMS or \
+                self.n > MAX_JOINTS or \
                 not kernel_enabled() or any(
                 a.hooks is not None and (a.hooks.before_step or a.hooks.after_step)
                 for a in self.arms):

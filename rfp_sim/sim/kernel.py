@@ -33,8 +33,9 @@ from rfp_sim.errors import SimulationError
 
 _c_int = ctypes.c_int
 
-#: The most arms one compiled segment takes (a batch of more runs in Python).
-MAX_ARMS = 4096
+#: The most arms one compiled segment takes and the most joints of an arm (a batch beyond
+#: either runs in Python).
+MAX_ARMS, MAX_JOINTS = 4096, 64
 
 
 class _Api(ctypes.Structure):

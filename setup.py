@@ -2,15 +2,23 @@
 (rfp_sim/polytope/_margins.c): built with the package where a C compiler is present; optional,
 so an install without one goes on and those run in Python."""
 
-import sys
-
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
-# The kernel repeats the Python loop's floating-point operations in their order: no fused
-# multiply-adds (GCC and Clang may contract a * b + c by default; MSVC does not by default).
-FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
 
-setup(ext_modules=[Extension(name, [path], extra_compile_args=FLAGS, optional=True)
+class BuildWithoutContraction(build_ext):
+    """The kernels repeat the Python code's floating-point operations in their order: no fused
+    multiply-adds (GCC and Clang may contract a * b + c by default; MSVC does not unless asked
+    with /fp:contract), whatever the platform's compiler."""
+
+    def build_extension(self, ext: Extension) -> None:
+        if self.compiler.compiler_type != "msvc":
+            ext.extra_compile_args = ["-O2", "-ffp-contract=off"]
+        super().build_extension(ext)
+
+
+setup(ext_modules=[Extension(name, [path], optional=True)
                    for name, path in (("rfp_sim.sim._kernel", "rfp_sim/sim/_kernel.c"),
                                       ("rfp_sim.polytope._margins",
-                                       "rfp_sim/polytope/_margins.c"))])
+                                       "rfp_sim/polytope/_margins.c"))],
+      cmdclass={"build_ext": BuildWithoutContraction})

@@ -6,6 +6,7 @@ another test module returns the same :class:`Trajectory` instead of solving agai
 
 from __future__ import annotations
 
+import os
 import signal
 from collections.abc import Callable
 
@@ -18,6 +19,13 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     # A shell starts a background job with SIGINT ignored, and Python then leaves it so: give
     # the suite (and the processes it starts) the interactive default the signal tests assume.
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+# The processes the tests start (``python -m rfp_sim.cli ...`` from the checkout) import the
+# package this process imported: without this, ``-m`` puts the working directory first on
+# their path, and the checkout's rfp_sim has no compiled modules unless they were built in
+# place, so a subprocess would run the Python loop while this process runs the compiled one,
+# and the rows the tests compare would differ by rounding.
+os.environ["PYTHONSAFEPATH"] = "1"
 
 PAYLOAD_KG = 2.0  # the paper's payload
 

@@ -103,3 +103,101 @@ def test_kernel_reports_what_mujoco_rejects_as_python_does(monkeypatch, lwr, iiw
         _same_logs(compiled, python)
         if robot is lwr:
             assert compiled[0].diverged and "BADQACC" in compiled[0].divergence_reason
+
+
+def _geared_planar(tmp_path):
+    """The planar arm with its motors in reverse joint order and gears 2, 4, 3 (the kernel
+    maps τ to ctrl[act] = τ / gear)."""
+    from pathlib import Path
+
+    from rfp_sim.mjcf import __file__ as mjcf_init
+
+    xml = (Path(mjcf_init).parent / "planar_3dof.xml").read_text()
+    motors = ('    <motor name="j1" joint="j1" ctrlrange="-60 60"/>\n'
+              '    <motor name="j2" joint="j2" ctrlrange="-40 40"/>\n'
+              '    <motor name="j3" joint="j3" ctrlrange="-20 20"/>\n')
+    assert motors in xml
+    geared = ('    <motor name="j3" joint="j3" ctrlrange="-10 10" gear="2"/>\n'
+              '    <motor name="j2" joint="j2" ctrlrange="-10 10" gear="4"/>\n'
+              '    <motor name="j1" joint="j1" ctrlrange="-20 20" gear="3"/>\n')
+    path = tmp_path / "planar_geared.xml"
+    path.write_text(xml.replace(motors, geared))
+    from rfp_sim.model.robot import Robot
+
+    return Robot.load(str(path))
+
+
+def test_kernel_maps_torques_to_geared_actuators_in_any_order(monkeypatch, tmp_path):
+    robot = _geared_planar(tmp_path)
+    assert robot.actuator_ids.tolist() != [0, 1, 2]
+    traj = min_jerk(robot, np.array([0.3, -0.6, 0.4]), np.array([0.6, -0.3, 0.1]))
+    for arms in (1, 2):  # one arm alone, and two
+        def build(arms=arms):
+            return BatchLoop([Arm(robot, traj, default_controller(robot), Impulse(0.0, 40.0))
+                              for _ in range(arms)])
+
+        def drive(batch, arms=arms):
+            batch.reset()
+            for _ in range(30):
+                batch.step(17, None, np.full((arms, 3), 0.3))
+
+        _same_logs(*_both(monkeypatch, build, drive))
+
+
+@pytest.mark.parametrize(("check_every", "dt_s", "control_period_s"),
+                         [(1, 1e-3, None), (7, 1e-3, 0.003), (10, 2e-3, 0.004)])
+def test_kernel_with_other_periods_and_steps(monkeypatch, lwr, iiwa, check_every, dt_s,
+                                             control_period_s):
+    """Checks every step or every 7, a step other than the model's (a private model copy),
+    lwr and iiwa in one batch, and one controller object serving two arms."""
+    config = SimConfig(dt_s=dt_s, control_period_s=control_period_s, check_every=check_every)
+    plans = {r.name: min_jerk(r) for r in (lwr, iiwa)}
+
+    def build():
+        shared = default_controller(lwr)
+        return BatchLoop([Arm(lwr, plans[lwr.name], shared, Impulse(0.0, 300.0)),
+                          Arm(lwr, plans[lwr.name], shared, Impulse(180.0, 900.0)),
+                          Arm(iiwa, plans[iiwa.name], default_controller(iiwa), None)], config)
+
+    _same_logs(*_both(monkeypatch, build, lambda b: (b.reset(), b.step(10**6))))
+
+
+def test_kernel_in_short_calls_and_with_a_nan_torque(monkeypatch, lwr):
+    """Segments cut into calls of a few arm-steps (as a long one is, so that a signal is
+    handled between calls), and a NaN extra torque (a divergence)."""
+    import rfp_sim.sim.batch as batch_module
+
+    monkeypatch.setattr(batch_module, "STEPS_PER_CALL", 7)
+    traj = min_jerk(lwr)
+
+    def build():
+        return BatchLoop([Arm(lwr, traj, default_controller(lwr), Impulse(0.0, 300.0 * i))
+                          for i in range(3)])
+
+    def drive(batch):
+        batch.reset()
+        batch.step(400)
+        torque = np.zeros((3, lwr.nq))
+        torque[1, 2] = np.nan
+        batch.step(50, None, torque)
+        batch.step(10**6)
+
+    compiled, python = _both(monkeypatch, build, drive)
+    assert compiled[1].diverged and not compiled[0].diverged
+    _same_logs(compiled, python)
+
+
+def test_batches_the_kernel_cannot_run_take_the_python_loop(lwr, lwr_payload):
+    from rfp_sim.controllers.feedforward_pd import FeedforwardPD
+    from rfp_sim.controllers.gains import design_gains
+    from rfp_sim.sim.hooks import StepHooks
+
+    traj = min_jerk(lwr)
+    assert BatchLoop([Arm(lwr, traj, default_controller(lwr))]).compiled
+    hooked = Arm(lwr, traj, default_controller(lwr),
+                 hooks=StepHooks(before_step=[lambda k, data: None]))
+    unknown_payload = Arm(lwr_payload, min_jerk(lwr_payload),
+                          default_controller(lwr_payload, model=lwr))
+    pd = Arm(lwr, traj, FeedforwardPD(lwr, design_gains(50.0, 1.0, lwr.nq)))
+    for arm in (hooked, unknown_payload, pd):
+        assert not BatchLoop([arm]).compiled

@@ -21,6 +21,12 @@
 #include <Python.h>
 #include <math.h>
 
+#if defined(_WIN32)
+#define RFP_EXPORT __declspec(dllexport)
+#else
+#define RFP_EXPORT __attribute__((visibility("default")))
+#endif
+
 #define MAX_JOINTS 64
 
 typedef struct {
@@ -164,10 +170,11 @@ static int one_state(int n, const double *J, const double *tau, const double *lo
 
 /* The margins of `rows` states; fallback[r] = 1 marks a state left to the NumPy routines
  * (its outputs are not written). Returns the number of such states, or -1 if n is too big. */
-int rfp_state_margins(int rows, int n, const double *J, const double *tau, const double *lo,
-                      const double *hi, const double *f, int directional, const Tolerances *t,
-                      double *exact, double *pinv, unsigned char *inside, double *along_exact,
-                      double *along_pinv, unsigned char *fallback) {
+RFP_EXPORT int rfp_state_margins(int rows, int n, const double *J, const double *tau,
+                                 const double *lo, const double *hi, const double *f,
+                                 int directional, const Tolerances *t, double *exact,
+                                 double *pinv, unsigned char *inside, double *along_exact,
+                                 double *along_pinv, unsigned char *fallback) {
     if (n > MAX_JOINTS) return -1;
     int left = 0;
     for (int r = 0; r < rows; ++r) {
@@ -178,6 +185,15 @@ int rfp_state_margins(int rows, int n, const double *J, const double *tau, const
         left += !done;
     }
     return left;
+}
+
+
+/* The sizes of the structs the binding builds, checked before the first call: a module
+ * compiled from another version of this file is not used. */
+RFP_EXPORT int rfp_state_margins_abi(int *sizes) {
+    const int found[] = {(int)sizeof(Tolerances)};
+    for (int i = 0; i < (int)(sizeof(found) / sizeof(found[0])); ++i) sizes[i] = found[i];
+    return (int)(sizeof(found) / sizeof(found[0]));
 }
 
 static struct PyModuleDef margins_module = {

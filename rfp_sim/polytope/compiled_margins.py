@@ -15,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
+import warnings
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -51,7 +52,17 @@ def _function() -> Callable[..., int] | None:
         from rfp_sim.polytope import _margins  # type: ignore[attr-defined]
     except ImportError:
         return None
-    fn = ctypes.CDLL(_margins.__file__).rfp_state_margins
+    try:
+        lib = ctypes.CDLL(_margins.__file__)
+        fn = lib.rfp_state_margins
+        sizes = (ctypes.c_int * 4)()
+        if lib.rfp_state_margins_abi(sizes) != 1 or sizes[0] != ctypes.sizeof(_Tolerances):
+            warnings.warn(f"{_margins.__file__} was built from another version of _margins.c; "
+                          "the margins are computed in NumPy (reinstall the package to rebuild "
+                          "it)", RuntimeWarning, stacklevel=2)
+            return None
+    except (OSError, AttributeError):  # a library that does not load or export the names
+        return None
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.c_int, ctypes.c_int, *[ctypes.c_void_p] * 5, ctypes.c_int,
                    ctypes.POINTER(_Tolerances), *[ctypes.c_void_p] * 6]

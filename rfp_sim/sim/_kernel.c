@@ -23,6 +23,12 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+
+#if defined(_WIN32)
+#define RFP_EXPORT __declspec(dllexport)
+#else
+#define RFP_EXPORT __attribute__((visibility("default")))
+#endif
 #include <string.h>
 
 typedef void (*step_fn)(const void *model, void *data);
@@ -152,9 +158,9 @@ static int flagged(const Layout *lay, const Arm *a, int r) {
  * (step 1 of those rows first if `observe_first`); `extra` (arms, n) extra torques or NULL.
  * Returns the steps done, or -1 for a layout beyond the limits; *stopped_for_check is 1 if
  * a check flagged an arm after the last of them (then the rows after it are not observed). */
-int rfp_segment(const Api *api, const Layout *lay, Arm *all_arms, const int *which,
-                const int *first_rows, int num_arms, int count, int observe_first,
-                const double *extra, int *stopped_for_check) {
+RFP_EXPORT int rfp_segment(const Api *api, const Layout *lay, Arm *all_arms,
+                           const int *which, const int *first_rows, int num_arms, int count,
+                           int observe_first, const double *extra, int *stopped_for_check) {
     const int n = lay->n, width = lay->width;
     Arm *arms[MAX_ARMS];
     *stopped_for_check = 0;
@@ -196,6 +202,15 @@ int rfp_segment(const Api *api, const Layout *lay, Arm *all_arms, const int *whi
                sizeof(double) * width);
     }
     return count;
+}
+
+
+/* The sizes of the structs the binding builds, checked before the first call: a module
+ * compiled from another version of this file is not used. */
+RFP_EXPORT int rfp_segment_abi(int *sizes) {
+    const int found[] = {(int)sizeof(Api), (int)sizeof(Layout), (int)sizeof(Arm)};
+    for (int i = 0; i < (int)(sizeof(found) / sizeof(found[0])); ++i) sizes[i] = found[i];
+    return (int)(sizeof(found) / sizeof(found[0]));
 }
 
 static struct PyModuleDef kernel_module = {

@@ -67,7 +67,15 @@ from rfp_sim.sim.divergence import DivergenceMonitor
 from rfp_sim.sim.energy import energy_balance
 from rfp_sim.sim.hooks import StepHook, StepHooks
 from rfp_sim.sim.initial_state import checked_q0, checked_v0
-from rfp_sim.sim.kernel import MAX_ARMS, MAX_JOINTS, ArmArrays, CompiledLaw, Kernel
+from rfp_sim.sim.kernel import (
+    MAX_ARMS,
+    MAX_JOINTS,
+    MAX_PERIOD,
+    STEPS_PER_CALL,
+    ArmArrays,
+    CompiledLaw,
+    Kernel,
+)
 from rfp_sim.sim.kernel import enabled as kernel_enabled
 from rfp_sim.sim.log import SimLog
 from rfp_sim.sim.plant_dynamics import PlantDynamics, rigid_body_plant
@@ -261,8 +269,9 @@ class BatchLoop:
         every arm allows it: a computed-torque law on the plant's own dynamics, no hooks."""
         law_of = getattr(self._controllers, "compiled_law", None)
         law: CompiledLaw | None = None if law_of is None else law_of()
+        cfg = self.config
         if law is None or not all(law.from_plant) or self.num_arms > MAX_ARMS or \
-                self.n > MAX_JOINTS or \
+                self.n > MAX_JOINTS or max(cfg.control_every, cfg.check_every) > MAX_PERIOD or \
                 not kernel_enabled() or any(
                 a.hooks is not None and (a.hooks.before_step or a.hooks.after_step)
                 for a in self.arms):
@@ -284,6 +293,13 @@ class BatchLoop:
             lay.ee.start, lay.m_a.start, lay.bias.start, lay.jac.start, lay.tau.start),
             margins=self.config.compute_margins, control_every=self.config.control_every,
             check_every=self.config.check_every, pushed_last=self._pushed_mask)
+
+    def __getstate__(self) -> dict[str, object]:
+        """Refused: the batch's buffers are views of one another and of MuJoCo's data, which a
+        copy would cut apart (and the compiled segment holds their addresses)."""
+        raise SimulationError("a batched closed loop cannot be pickled or copied (its buffers "
+                              "are views of MuJoCo's data); build one in the process that "
+                              "runs it")
 
     @property
     def compiled(self) -> bool:
@@ -455,7 +471,7 @@ class BatchLoop:
         self._controllers.reset(i)
         self._monitors[i] = DivergenceMonitor(data, self.speed_bound_rad_s[i])
         if self._kernel is not None:
-            self._kernel.rebase(i)
+            self._kernel.rebase(i, self._monitors[i].base)  # type: ignore[union-attr]
         run.f_ext[:] = f_ext
         pushed = np.any(f_ext != 0.0, axis=1)
         self._push_rows[i][:steps + 1] = pushed.tolist()
@@ -650,20 +666,25 @@ class BatchLoop:
         for i in arms:
             pushed[i] = pushed_last[i]
         done, rows, first = 0, list(ks), observe_first
+        chunk = max(1, STEPS_PER_CALL // len(arms))  # a signal waits for one call at most
         try:
             while True:
-                ran, flagged = kernel.segment(arms, rows, count - done, first,
-                                              self._extra_torque)
+                part = min(count - done, chunk)
+                ran, flagged = kernel.segment(arms, rows, part, first, self._extra_torque)
                 done += ran
-                if not flagged:
+                rows = [r + ran for r in rows]
+                if flagged:
+                    last = [r - 1 for r in rows]
+                    due = [(i, r) for i, r in zip(arms, last, strict=True)
+                           if (r + 1) % every == 0 or r == planned[i] - 1]
+                    stopped = self._check([i for i, _ in due], [r for _, r in due], False)
+                    if stopped:
+                        return done, stopped
+                    first = True  # the next rows' step 1 is still to run
+                elif done == count:
                     return done, set()
-                last = [r + ran - 1 for r in rows]
-                due = [(i, r) for i, r in zip(arms, last, strict=True)
-                       if (r + 1) % every == 0 or r == planned[i] - 1]
-                stopped = self._check([i for i, _ in due], [r for _, r in due], False)
-                if stopped:
-                    return done, stopped
-                rows, first = [r + ran for r in rows], True
+                else:
+                    first = False  # the call ended with the next rows' step 1
         finally:
             for i in arms:
                 pushed_last[i] = bool(pushed[i])
@@ -756,7 +777,10 @@ class BatchLoop:
         balance = energy_balance(self.models[i], run.site, run.q[rows], run.v[rows],
                                  np.clip(run.tau_cmd[rows], run.tau_lo, run.tau_hi),
                                  run.f_ext[rows], self.config.dt_s)
-        if balance.numerical:
+        if balance.numerical and not math.isfinite(balance.created_j + balance.scale_j):
+            run.reason = (f"{reason}, with an energy balance that is not a number (a torque or "
+                          "force that is NaN or infinite)")
+        elif balance.numerical:
             run.reason = (f"{reason}, with {balance.created_j:.3g} J of energy that neither the "
                           f"initial state, the motors nor the push supplied (energy scale "
                           f"{balance.scale_j:.3g} J)")

@@ -29,6 +29,11 @@ class DivergenceMonitor:
         self._base = tuple(int(self._start[i]) for i in _UNSTABLE)
         self.speed_bound_rad_s = np.asarray(speed_bound_rad_s, dtype=float)
 
+    @property
+    def base(self) -> tuple[int, int, int]:
+        """MuJoCo's qpos, qvel and qacc instability counters when the monitor started."""
+        return self._base  # type: ignore[return-value]
+
     def unstable(self) -> bool:
         """Cheap per-step test: did MuJoCo count a qpos, qvel or qacc instability?"""
         c, (i, j, k), (a, b, d) = self._counts, _UNSTABLE, self._base

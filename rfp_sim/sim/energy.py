@@ -22,6 +22,7 @@ initial state's, the motors' and the push's) was thrown: an outcome of the exper
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import mujoco
@@ -48,7 +49,10 @@ class EnergyBalance(NamedTuple):
 
     @property
     def numerical(self) -> bool:
-        """True if the run gained energy nothing supplied (the module's rule)."""
+        """True if the run gained energy nothing supplied (the module's rule), or if the
+        balance is not a number (a NaN or infinite torque, force or energy: no physics)."""
+        if not (math.isfinite(self.created_j) and math.isfinite(self.scale_j)):
+            return True
         return self.created_j > CREATED_RTOL * self.scale_j + CREATED_ATOL_J
 
 

@@ -23,6 +23,7 @@ import ctypes
 import functools
 import glob
 import os
+import warnings
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -33,9 +34,12 @@ from rfp_sim.errors import SimulationError
 
 _c_int = ctypes.c_int
 
-#: The most arms one compiled segment takes and the most joints of an arm (a batch beyond
-#: either runs in Python).
-MAX_ARMS, MAX_JOINTS = 4096, 64
+#: The most arms one compiled segment takes, the most joints of an arm and the longest control
+#: or check period in steps (a batch beyond any of them runs in Python).
+MAX_ARMS, MAX_JOINTS, MAX_PERIOD = 4096, 64, 2**31 - 1
+
+#: Arm-steps of one call (about 0.2 s): a signal (Ctrl-C) is handled between calls.
+STEPS_PER_CALL = 50_000
 
 
 class _Api(ctypes.Structure):
@@ -80,30 +84,54 @@ def _address(a: np.ndarray) -> int:
     return int(a.ctypes.data)
 
 
-@functools.cache
-def _library() -> tuple[ctypes.CDLL, _Api] | None:
-    """The compiled module and MuJoCo's function pointers, or None where either is missing."""
-    try:
-        from rfp_sim.sim import _kernel  # type: ignore[attr-defined]
-    except ImportError:
-        return None
+def abi_matches(lib: ctypes.CDLL, name: str, structs: Sequence[type[ctypes.Structure]]) -> bool:
+    """The compiled module's ``<name>_abi`` reports the sizes of ``structs`` as ctypes lays
+    them out (a module built from another version of its C file is not used)."""
+    sizes = (_c_int * 8)()
+    count = getattr(lib, f"{name}_abi")(sizes)
+    return count == len(structs) and list(sizes[:count]) == [ctypes.sizeof(s) for s in structs]
+
+
+def _mujoco_library() -> str | None:
+    """The shared library of the installed ``mujoco`` package (the one of its version first)."""
     here = os.path.dirname(mujoco.__file__)
     found = sorted(glob.glob(os.path.join(here, "libmujoco.so*")) +
                    glob.glob(os.path.join(here, "libmujoco*.dylib")) +
                    glob.glob(os.path.join(here, "mujoco.dll")))
-    if not found:
+    same = [path for path in found if mujoco.__version__ in os.path.basename(path)]
+    return (same or found)[0] if found else None
+
+
+@functools.cache
+def _library() -> tuple[ctypes.CDLL, _Api] | None:
+    """The compiled module and MuJoCo's function pointers, or None where either is missing,
+    cannot be loaded or does not match this binding (then the loop runs in Python)."""
+    try:
+        from rfp_sim.sim import _kernel  # type: ignore[attr-defined]
+    except ImportError:
         return None
-    lib, mj = ctypes.CDLL(_kernel.__file__), ctypes.CDLL(found[0])
-    lib.rfp_segment.restype = _c_int
-    lib.rfp_segment.argtypes = [ctypes.POINTER(_Api), ctypes.POINTER(_Layout),
-                                ctypes.POINTER(_Arm), ctypes.c_void_p, ctypes.c_void_p, _c_int,
-                                _c_int, _c_int, ctypes.c_void_p, ctypes.POINTER(_c_int)]
+    path = _mujoco_library()
+    if path is None:
+        return None
+    try:
+        lib, mj = ctypes.CDLL(_kernel.__file__), ctypes.CDLL(path)
+        if not abi_matches(lib, "rfp_segment", (_Api, _Layout, _Arm)):
+            warnings.warn(f"{_kernel.__file__} was built from another version of _kernel.c; "
+                          "the closed loop runs in Python (reinstall the package to rebuild "
+                          "it)", RuntimeWarning, stacklevel=2)
+            return None
+        segment = lib.rfp_segment
+        pointers = [ctypes.cast(getattr(mj, name), ctypes.c_void_p).value for name in (
+            "mj_step1", "mj_step2", "mj_getState", "mj_jacSite", "mj_mulM", "mju_mulMatTVec")]
+    except (OSError, AttributeError):  # a library that does not load or export the names
+        return None
+    segment.restype = _c_int
+    segment.argtypes = [ctypes.POINTER(_Api), ctypes.POINTER(_Layout), ctypes.POINTER(_Arm),
+                        ctypes.c_void_p, ctypes.c_void_p, _c_int, _c_int, _c_int,
+                        ctypes.c_void_p, ctypes.POINTER(_c_int)]
     spec = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
                | mujoco.mjtState.mjSTATE_QVEL)
-    api = _Api(*(ctypes.cast(getattr(mj, name), ctypes.c_void_p).value for name in (
-        "mj_step1", "mj_step2", "mj_getState", "mj_jacSite", "mj_mulM", "mju_mulMatTVec")),
-        spec)
-    return lib, api
+    return lib, _Api(*pointers, spec)
 
 
 def enabled() -> bool:
@@ -175,12 +203,10 @@ class Kernel:
         self._call = functools.partial(self._lib.rfp_segment, ctypes.byref(self._api),
                                        ctypes.byref(self._layout), self._arms)
 
-    def rebase(self, arm: int) -> None:
-        """Take arm ``arm``'s current instability counters as its base (at a reset)."""
-        numbers = self._keep[0][arm].data.warning.number
-        warn = mujoco.mjtWarning
-        self._arms[arm].warn_base[:] = [int(numbers[int(w)]) for w in (
-            warn.mjWARN_BADQPOS, warn.mjWARN_BADQVEL, warn.mjWARN_BADQACC)]
+    def rebase(self, arm: int, base: tuple[int, int, int]) -> None:
+        """Take ``base``, MuJoCo's qpos, qvel and qacc instability counters at arm ``arm``'s
+        reset (its :class:`~rfp_sim.sim.divergence.DivergenceMonitor`'s), as its base."""
+        self._arms[arm].warn_base[:] = list(base)
 
     def segment(self, arms: list[int], rows: list[int], count: int, observe_first: bool,
                 extra: np.ndarray | None) -> tuple[int, bool]:

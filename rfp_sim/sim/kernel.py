@@ -13,6 +13,10 @@ MuJoCo's functions are taken from the shared library the ``mujoco`` package load
 arms' MjData arrays are passed as the addresses of the package's persistent NumPy views, so
 the kernel follows the installed MuJoCo without a header or a rebuild.
 
+A MuJoCo fatal error (``mju_error``) inside a compiled call ends the process: the bindings
+turn it into ``mujoco.FatalError`` only around their own calls (the Python loop raises it).
+A signal is handled between calls, each of at most :data:`STEPS_PER_CALL` arm-steps.
+
 ctypes, the compiled module and MuJoCo's library are loaded when the first batch asks for the
 kernel, not at import.
 """

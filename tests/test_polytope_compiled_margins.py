@@ -86,3 +86,21 @@ def test_switched_off_it_is_the_numpy_routines(monkeypatch):
     reference = residual_margins(J, tau, lo, hi, force, directional=False)
     np.testing.assert_array_equal(found.margin_pinv_n, reference.balls.pinv.radius_n)
     assert np.isnan(found.along_exact_n).all()
+
+
+def test_one_state_at_a_time_equals_the_single_state_closed_forms():
+    """OneStateMargins (an observation's margins) against StateBalls, state by state, to 1e-10
+    of the value (sums in another order); a state off the generic path gives None."""
+    from rfp_sim.polytope.state_balls import StateBalls
+
+    J, tau, lo, hi, force = _states(5)
+    one, balls = cm.OneStateMargins(lo, hi), StateBalls(lo, hi, 3)
+    for k in range(len(J)):
+        found = one(J[k], tau[k], force[k])
+        if k == 1:  # J Jᵀ singular
+            assert found is None
+            continue
+        assert found is not None
+        expected = balls(J[k], tau[k], force[k])
+        assert found[:2] == pytest.approx(expected[:2], rel=1e-10, abs=1e-10)
+        assert found[2] == expected.admissible

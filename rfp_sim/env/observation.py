@@ -30,6 +30,8 @@ import gymnasium
 import numpy as np
 
 from rfp_sim.model.robot import Robot
+from rfp_sim.polytope.compiled_margins import OneStateMargins
+from rfp_sim.polytope.compiled_margins import compiled as compiled_margins
 from rfp_sim.polytope.state_balls import StateBall, StateBalls
 from rfp_sim.sim import ClosedLoop
 
@@ -65,9 +67,10 @@ def observation_space(robot: Robot, speed_bound_rad_s: np.ndarray) -> gymnasium.
 
 class CurrentMargins:
     """Exact and pinv margins [N] of one state of a loop and whether a force is in its exact
-    admissible set: :func:`rfp_sim.plan.margins.state_margins` of that row (the same closed forms,
-    :class:`~rfp_sim.polytope.state_balls.StateBalls`), from the Jacobian and τ_req the loop
-    stored."""
+    admissible set: :func:`rfp_sim.plan.margins.state_margins` of that row (the same closed forms:
+    compiled where built, :class:`~rfp_sim.polytope.compiled_margins.OneStateMargins`, else and
+    off its generic path :class:`~rfp_sim.polytope.state_balls.StateBalls`), from the Jacobian
+    and τ_req the loop stored."""
 
     def __init__(self, robot: Robot) -> None:
         lim = robot.limits
@@ -75,6 +78,9 @@ class CurrentMargins:
         self._n = robot.nq
         axes = list(robot.task_axes)
         self._axes = None if axes == [0, 1, 2] else axes
+        #: the compiled closed forms for a 3-D task space (None: StateBalls alone)
+        self._compiled = OneStateMargins(lim.tau_min, lim.tau_max) \
+            if self._axes is None and compiled_margins() else None
 
     def __call__(self, loop: ClosedLoop, row: int, f_world: np.ndarray) -> StateBall:
         """The state at ``row`` of the loop's buffers under ``f_world`` (3,) [N]."""
@@ -83,7 +89,8 @@ class CurrentMargins:
         tau = run.m_a[row] + run.bias[row] if run.with_margins else \
             run.tau_required(slice(row, row + 1))[0]  # (n,) [N·m] τ_req (NaN without margins)
         if axes is None:
-            return self._balls(jac, tau, f_world)
+            found = None if self._compiled is None else self._compiled(jac, tau, f_world)
+            return self._balls(jac, tau, f_world) if found is None else StateBall(*found)
         return self._balls(jac[axes], tau, f_world[axes])
 
 

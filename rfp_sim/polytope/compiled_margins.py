@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rfp_sim.errors import PolytopeError
 from rfp_sim.polytope._checks import check_force, check_inputs
 from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL
 from rfp_sim.polytope.pinv_ball import GRAM_RTOL
@@ -109,3 +110,39 @@ def _numpy(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                         np.asarray(balls.pinv.radius_n, dtype=float),
                         np.asarray(balls.admissible, dtype=bool), found.along_exact_n,
                         found.along_pinv_n)
+
+
+class OneStateMargins:
+    """Both radii [N] and admissibility of one state at a time for fixed limits (n,) [N·m],
+    in the compiled code with its buffers bound once (an environment's observation needs one
+    state per step, where the checks and allocations of :func:`state_margin_arrays` cost more
+    than the closed forms). :meth:`__call__` returns None where the state is off the compiled
+    generic path; the caller then takes the NumPy routines."""
+
+    def __init__(self, tau_min: np.ndarray, tau_max: np.ndarray, tol: float = 1e-9) -> None:
+        fn = _function()
+        if fn is None:
+            raise PolytopeError("the compiled margins are not built")  # callers check compiled()
+        n = int(np.size(tau_min))
+        self._jac, self._tau, self._force = np.zeros((3, n)), np.zeros(n), np.zeros(3)
+        self._lo = np.ascontiguousarray(tau_min, dtype=float)
+        self._hi = np.ascontiguousarray(tau_max, dtype=float)
+        self._out = np.zeros(4)  # exact, pinv, and the two (unused) directional margins
+        self._flags = np.zeros(2, dtype=np.uint8)  # inside, fallback
+        self._tolerances = _Tolerances(ZERO_ROW_RTOL, PARALLEL_RTOL, GRAM_RTOL, float(tol))
+        out, flags = self._out.ctypes.data, self._flags.ctypes.data
+        self._call = functools.partial(
+            fn, 1, n, self._jac.ctypes.data, self._tau.ctypes.data, self._lo.ctypes.data,
+            self._hi.ctypes.data, self._force.ctypes.data, 0, ctypes.byref(self._tolerances),
+            out, out + 8, flags, out + 16, out + 24, flags + 1)
+
+    def __call__(self, J: np.ndarray, tau: np.ndarray, force: np.ndarray
+                 ) -> tuple[float, float, bool] | None:
+        """(r_exact [N], r_pinv [N], f admissible) of J (3, n), τ (n,) [N·m], f (3,) [N]."""
+        self._jac[...] = J
+        self._tau[...] = tau
+        self._force[...] = force
+        if self._call():
+            return None
+        exact, pinv = self._out[:2].tolist()
+        return exact, pinv, bool(self._flags[0])

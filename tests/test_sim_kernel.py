@@ -6,8 +6,10 @@ calls and the same floating-point operations in the same order (compiled without
 multiply-adds), so the runs agree to rounding: 1e-12 of each array's scale; how each run
 ended (its step count and reasons) compares exactly. The cases cover what the kernel does
 itself (control at a period, integral and no integral term, margins on and off, extra torques
-and forces, arms at different rows, an arm thrown off its path, a state MuJoCo rejects) and
-robots with other actuators (iiwa) and joints (a planar arm).
+and forces, arms at different rows and with plans of different lengths, check periods, short
+calls, an arm thrown off its path, a state MuJoCo rejects, a NaN torque) and robots with other
+actuators (iiwa, geared motors in another order) and joints (a planar arm); the batches it
+cannot run are shown to take the Python loop.
 """
 
 from __future__ import annotations
@@ -149,14 +151,17 @@ def test_kernel_maps_torques_to_geared_actuators_in_any_order(monkeypatch, tmp_p
 def test_kernel_with_other_periods_and_steps(monkeypatch, lwr, iiwa, check_every, dt_s,
                                              control_period_s):
     """Checks every step or every 7, a step other than the model's (a private model copy),
-    lwr and iiwa in one batch, and one controller object serving two arms."""
+    lwr and iiwa in one batch, plans of different lengths (arms that end at different steps),
+    and one controller object serving two arms."""
     config = SimConfig(dt_s=dt_s, control_period_s=control_period_s, check_every=check_every)
     plans = {r.name: min_jerk(r) for r in (lwr, iiwa)}
+    short = min_jerk(lwr, duration_s=0.613)
 
     def build():
         shared = default_controller(lwr)
         return BatchLoop([Arm(lwr, plans[lwr.name], shared, Impulse(0.0, 300.0)),
                           Arm(lwr, plans[lwr.name], shared, Impulse(180.0, 900.0)),
+                          Arm(lwr, short, default_controller(lwr), Impulse(90.0, 200.0, 0.3)),
                           Arm(iiwa, plans[iiwa.name], default_controller(iiwa), None)], config)
 
     _same_logs(*_both(monkeypatch, build, lambda b: (b.reset(), b.step(10**6))))

@@ -49,7 +49,8 @@ def test_compiled_margins_equal_lps_and_numpy(seed):
     reference = residual_margins(J, tau, lo, hi, force)
     numpy_values = [reference.balls.exact.radius_n, reference.balls.pinv.radius_n,
                     reference.along_exact_n, reference.along_pinv_n]
-    ours = [found.margin_exact_n, found.margin_pinv_n, found.along_exact_n, found.along_pinv_n]
+    ours = [found.margin_exact_n, found.margin_pinv_n, found.directional_margin_exact_n,
+            found.directional_margin_pinv_n]
     for x, y in zip(ours, numpy_values, strict=True):
         finite = np.isfinite(y)
         np.testing.assert_array_equal(np.isnan(x), np.isnan(y))
@@ -69,8 +70,8 @@ def test_compiled_margins_equal_lps_and_numpy(seed):
         if force[k].any():
             u = force[k] / np.linalg.norm(force[k])
             for method, along, radius in (
-                    ("exact", found.along_exact_n, found.margin_exact_n),
-                    ("pinv", found.along_pinv_n, found.margin_pinv_n)):
+                    ("exact", found.directional_margin_exact_n, found.margin_exact_n),
+                    ("pinv", found.directional_margin_pinv_n, found.margin_pinv_n)):
                 if radius[k] < 0.0:  # the origin is outside: no segment along u is
                     assert along[k] <= 0.0  # admissible (the LP's max s means another thing)
                     continue
@@ -85,7 +86,7 @@ def test_switched_off_it_is_the_numpy_routines(monkeypatch):
     found = cm.state_margin_arrays(J, tau, lo, hi, force, directional=False)
     reference = residual_margins(J, tau, lo, hi, force, directional=False)
     np.testing.assert_array_equal(found.margin_pinv_n, reference.balls.pinv.radius_n)
-    assert np.isnan(found.along_exact_n).all()
+    assert np.isnan(found.directional_margin_exact_n).all()
 
 
 def test_one_state_at_a_time_equals_the_single_state_closed_forms():

@@ -48,6 +48,7 @@ from scipy.optimize import minimize_scalar
 from rfp_sim.model.robot import Robot
 from rfp_sim.plan.trajectory import Trajectory
 from rfp_sim.polytope import Ball, largest_ball
+from rfp_sim.polytope.compiled_margins import StateMargins as StateMargins
 from rfp_sim.polytope.compiled_margins import state_margin_arrays
 
 #: Grid points per interval (odd, for Simpson's rule) of the margins along the motion.
@@ -82,23 +83,6 @@ class NodeMargins(NamedTuple):
     def area_n_s(self) -> float:
         """Area under the margin curve over the motion [N s]: time-mean times duration."""
         return self.motion_mean_n * float(self.t[-1] - self.t[0])
-
-
-class StateMargins(NamedTuple):
-    """Each (K,): margins [N] of both methods, whether the force is admissible (exact), and
-    the directional margins along the force [N] (NaN where the force is zero)."""
-
-    margin_exact_n: np.ndarray
-    margin_pinv_n: np.ndarray
-    inside_exact: np.ndarray
-    directional_margin_exact_n: np.ndarray
-    directional_margin_pinv_n: np.ndarray
-
-    @classmethod
-    def undefined(cls, k: int) -> StateMargins:
-        """K states without margins: NaN margins, ``inside_exact`` False."""
-        nan = np.full(k, np.nan)
-        return cls(nan, nan.copy(), np.zeros(k, dtype=bool), nan.copy(), nan.copy())
 
 
 def stack_node_torques(tau: np.ndarray, q_end: np.ndarray, robot: Robot) -> np.ndarray:
@@ -190,4 +174,4 @@ def state_margins(robot: Robot, jac_full: np.ndarray, tau_required: np.ndarray,
         return StateMargins.undefined(0)
     found = state_margin_arrays(J, tau_required, lim.tau_min, lim.tau_max, f_world[:, axes],
                                 directional=directional)
-    return StateMargins(*found)
+    return found

@@ -36,15 +36,22 @@ class _Tolerances(ctypes.Structure):
                 ("gram_rtol", ctypes.c_double), ("tol", ctypes.c_double)]
 
 
-class MarginArrays(NamedTuple):
-    """Per state (M,): both radii [N], admissibility, both directional margins [N] (NaN where
-    the force is zero or they were not asked for)."""
+class StateMargins(NamedTuple):
+    """Each (K,): margins [N] of both methods, whether the force is admissible (exact), and
+    the directional margins along the force [N] (NaN where the force is zero or they were
+    not asked for)."""
 
     margin_exact_n: np.ndarray
     margin_pinv_n: np.ndarray
     inside_exact: np.ndarray
-    along_exact_n: np.ndarray
-    along_pinv_n: np.ndarray
+    directional_margin_exact_n: np.ndarray
+    directional_margin_pinv_n: np.ndarray
+
+    @classmethod
+    def undefined(cls, k: int) -> StateMargins:
+        """K states without margins: NaN margins, ``inside_exact`` False."""
+        nan = np.full(k, np.nan)
+        return cls(nan, nan.copy(), np.zeros(k, dtype=bool), nan.copy(), nan.copy())
 
 
 @functools.cache
@@ -77,7 +84,7 @@ def compiled() -> bool:
 
 def state_margin_arrays(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
                         tau_max: np.ndarray, force: np.ndarray, *, tol: float = 1e-9,
-                        directional: bool = True) -> MarginArrays:
+                        directional: bool = True) -> StateMargins:
     """The margins of M states: J (M, m, n), τ (M, n) [N·m], limits (n,) [N·m], force (M, m)
     [N] (see the module docstring); inputs checked as the NumPy routines check them."""
     jacobian, torque, lower, upper = check_inputs(J, tau, tau_min, tau_max)
@@ -88,7 +95,7 @@ def state_margin_arrays(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
         return _numpy(jacobian, torque, lower, upper, f, tol, directional)
     jac, tq, fc = (np.ascontiguousarray(x, dtype=float) for x in (jacobian, torque, f))
     lo, hi = np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float)
-    out = MarginArrays(np.empty(rows), np.empty(rows), np.zeros(rows, dtype=bool),
+    out = StateMargins(np.empty(rows), np.empty(rows), np.zeros(rows, dtype=bool),
                        np.empty(rows), np.empty(rows))
     fallback = np.zeros(rows, dtype=np.uint8)
     tolerances = _Tolerances(ZERO_ROW_RTOL, PARALLEL_RTOL, GRAM_RTOL, float(tol))
@@ -103,10 +110,10 @@ def state_margin_arrays(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
 
 
 def _numpy(J: np.ndarray, tau: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-           f: np.ndarray, tol: float, directional: bool) -> MarginArrays:
+           f: np.ndarray, tol: float, directional: bool) -> StateMargins:
     found = residual_margins(J, tau, lower, upper, f, tol=tol, directional=directional)
     balls = found.balls
-    return MarginArrays(np.asarray(balls.exact.radius_n, dtype=float),
+    return StateMargins(np.asarray(balls.exact.radius_n, dtype=float),
                         np.asarray(balls.pinv.radius_n, dtype=float),
                         np.asarray(balls.admissible, dtype=bool), found.along_exact_n,
                         found.along_pinv_n)

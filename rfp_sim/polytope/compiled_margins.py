@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import os
-import warnings
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -27,6 +25,7 @@ from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL
 from rfp_sim.polytope.pinv_ball import GRAM_RTOL
 from rfp_sim.polytope.residual_margins import residual_margins
 from rfp_sim.polytope.zonotope import PARALLEL_RTOL
+from rfp_sim.process.compiled import compiled_allowed, load_compiled
 
 _MAX_JOINTS = 64
 
@@ -56,20 +55,8 @@ class StateMargins(NamedTuple):
 
 @functools.cache
 def _function() -> Callable[..., int] | None:
-    try:
-        from rfp_sim.polytope import _margins  # type: ignore[attr-defined]
-    except ImportError:
-        return None
-    try:
-        lib = ctypes.CDLL(_margins.__file__)
-        fn = lib.rfp_state_margins
-        sizes = (ctypes.c_int * 4)()
-        if lib.rfp_state_margins_abi(sizes) != 1 or sizes[0] != ctypes.sizeof(_Tolerances):
-            warnings.warn(f"{_margins.__file__} was built from another version of _margins.c; "
-                          "the margins are computed in NumPy (reinstall the package to rebuild "
-                          "it)", RuntimeWarning, stacklevel=2)
-            return None
-    except (OSError, AttributeError):  # a library that does not load or export the names
+    fn = load_compiled("rfp_sim.polytope._margins", "rfp_state_margins", (_Tolerances,))
+    if fn is None:
         return None
     fn.restype = ctypes.c_int
     fn.argtypes = [ctypes.c_int, ctypes.c_int, *[ctypes.c_void_p] * 5, ctypes.c_int,
@@ -79,7 +66,7 @@ def _function() -> Callable[..., int] | None:
 
 def compiled() -> bool:
     """The compiled margins are built and not switched off (``RFP_SIM_KERNEL=0``)."""
-    return os.environ.get("RFP_SIM_KERNEL", "1") != "0" and _function() is not None
+    return compiled_allowed() and _function() is not None
 
 
 def state_margin_arrays(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,

@@ -27,14 +27,14 @@ import ctypes
 import functools
 import glob
 import os
-import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from rfp_sim.errors import SimulationError
+from rfp_sim.process.compiled import compiled_allowed, load_compiled
 
 _c_int = ctypes.c_int
 
@@ -88,14 +88,6 @@ def _address(a: np.ndarray) -> int:
     return int(a.ctypes.data)
 
 
-def abi_matches(lib: ctypes.CDLL, name: str, structs: Sequence[type[ctypes.Structure]]) -> bool:
-    """The compiled module's ``<name>_abi`` reports the sizes of ``structs`` as ctypes lays
-    them out (a module built from another version of its C file is not used)."""
-    sizes = (_c_int * 8)()
-    count = getattr(lib, f"{name}_abi")(sizes)
-    return count == len(structs) and list(sizes[:count]) == [ctypes.sizeof(s) for s in structs]
-
-
 def _mujoco_library() -> str | None:
     """The shared library of the installed ``mujoco`` package (the one of its version first)."""
     here = os.path.dirname(mujoco.__file__)
@@ -107,24 +99,15 @@ def _mujoco_library() -> str | None:
 
 
 @functools.cache
-def _library() -> tuple[ctypes.CDLL, _Api] | None:
-    """The compiled module and MuJoCo's function pointers, or None where either is missing,
+def _library() -> tuple[Callable[..., int], _Api] | None:
+    """The compiled segment and MuJoCo's function pointers, or None where either is missing,
     cannot be loaded or does not match this binding (then the loop runs in Python)."""
-    try:
-        from rfp_sim.sim import _kernel  # type: ignore[attr-defined]
-    except ImportError:
-        return None
+    segment = load_compiled("rfp_sim.sim._kernel", "rfp_segment", (_Api, _Layout, _Arm))
     path = _mujoco_library()
-    if path is None:
+    if segment is None or path is None:
         return None
     try:
-        lib, mj = ctypes.CDLL(_kernel.__file__), ctypes.CDLL(path)
-        if not abi_matches(lib, "rfp_segment", (_Api, _Layout, _Arm)):
-            warnings.warn(f"{_kernel.__file__} was built from another version of _kernel.c; "
-                          "the closed loop runs in Python (reinstall the package to rebuild "
-                          "it)", RuntimeWarning, stacklevel=2)
-            return None
-        segment = lib.rfp_segment
+        mj = ctypes.CDLL(path)
         pointers = [ctypes.cast(getattr(mj, name), ctypes.c_void_p).value for name in (
             "mj_step1", "mj_step2", "mj_getState", "mj_jacSite", "mj_mulM", "mju_mulMatTVec")]
     except (OSError, AttributeError):  # a library that does not load or export the names
@@ -135,12 +118,12 @@ def _library() -> tuple[ctypes.CDLL, _Api] | None:
                         ctypes.c_void_p, ctypes.POINTER(_c_int)]
     spec = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
                | mujoco.mjtState.mjSTATE_QVEL)
-    return lib, _Api(*pointers, spec)
+    return segment, _Api(*pointers, spec)
 
 
 def enabled() -> bool:
     """The kernel is built and not switched off (``RFP_SIM_KERNEL=0``)."""
-    return os.environ.get("RFP_SIM_KERNEL", "1") != "0" and _library() is not None
+    return compiled_allowed() and _library() is not None
 
 
 class ArmArrays(NamedTuple):
@@ -174,7 +157,7 @@ class Kernel:
                  check_every: int, pushed_last: np.ndarray) -> None:
         found = _library()
         assert found is not None  # callers check enabled()
-        self._lib, self._api = found
+        segment, self._api = found
         warn, counters = mujoco.mjtWarning, arms[0].data.warning.number  # a strided view
         if counters.dtype.itemsize != ctypes.sizeof(_c_int) or \
                 counters.strides[0] % counters.dtype.itemsize:
@@ -204,7 +187,7 @@ class Kernel:
         self._which = np.zeros(len(arms), dtype=np.intc)  # the arms of a segment
         self._rows = np.zeros(len(arms), dtype=np.intc)  # and their first rows
         self._which_address, self._rows_address = _address(self._which), _address(self._rows)
-        self._call = functools.partial(self._lib.rfp_segment, ctypes.byref(self._api),
+        self._call = functools.partial(segment, ctypes.byref(self._api),
                                        ctypes.byref(self._layout), self._arms)
 
     def rebase(self, arm: int, base: tuple[int, int, int]) -> None:

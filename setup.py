@@ -17,7 +17,7 @@ class BuildWithoutContraction(build_ext):
         super().build_extension(ext)
 
 
-setup(ext_modules=[Extension(name, [path], optional=True)
+setup(ext_modules=[Extension(name, [path], depends=["rfp_sim/_compiled.h"], optional=True)
                    for name, path in (("rfp_sim.sim._kernel", "rfp_sim/sim/_kernel.c"),
                                       ("rfp_sim.polytope._margins",
                                        "rfp_sim/polytope/_margins.c"))],

@@ -17,17 +17,10 @@
  * (|J_i| <= ZERO_ROW_RTOL max_j |J_j|: a joint axis through the EE point) follows the NumPy
  * routines' zero-row rule. Compiled without fused multiply-adds (setup.py).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_compiled.h"
+
 #include <math.h>
 
-#if defined(_WIN32)
-#define RFP_EXPORT __declspec(dllexport)
-#else
-#define RFP_EXPORT __attribute__((visibility("default")))
-#endif
-
-#define MAX_JOINTS 64
 
 typedef struct {
     double zero_row_rtol;  /* halfspaces.ZERO_ROW_RTOL */
@@ -47,8 +40,8 @@ static int one_state(int n, const double *J, const double *tau, const double *lo
                      const double *hi, const double *f, int directional, const Tolerances *t,
                      double *exact, double *pinv, unsigned char *inside, double *along_exact,
                      double *along_pinv) {
-    double col[MAX_JOINTS][3], norms[MAX_JOINTS], half[MAX_JOINTS];
-    int used[MAX_JOINTS];
+    double col[RFP_MAX_JOINTS][3], norms[RFP_MAX_JOINTS], half[RFP_MAX_JOINTS];
+    int used[RFP_MAX_JOINTS];
     double largest = 0.0, jd[3] = {0.0, 0.0, 0.0}, gram[3][3];
     for (int k = 0; k < n; ++k) {
         col[k][0] = J[k];
@@ -175,7 +168,7 @@ RFP_EXPORT int rfp_state_margins(int rows, int n, const double *J, const double 
                                  int directional, const Tolerances *t, double *exact,
                                  double *pinv, unsigned char *inside, double *along_exact,
                                  double *along_pinv, unsigned char *fallback) {
-    if (n > MAX_JOINTS) return -1;
+    if (n > RFP_MAX_JOINTS) return -1;
     int left = 0;
     for (int r = 0; r < rows; ++r) {
         const int done = one_state(n, J + (size_t)r * 3 * n, tau + (size_t)r * n, lo, hi,
@@ -187,19 +180,8 @@ RFP_EXPORT int rfp_state_margins(int rows, int n, const double *J, const double 
     return left;
 }
 
+/* The sizes of the structs the binding builds, checked before the first call. */
+RFP_ABI(rfp_state_margins, (int)sizeof(Tolerances))
 
-/* The sizes of the structs the binding builds, checked before the first call: a module
- * compiled from another version of this file is not used. */
-RFP_EXPORT int rfp_state_margins_abi(int *sizes) {
-    const int found[] = {(int)sizeof(Tolerances)};
-    for (int i = 0; i < (int)(sizeof(found) / sizeof(found[0])); ++i) sizes[i] = found[i];
-    return (int)(sizeof(found) / sizeof(found[0]));
-}
-
-static struct PyModuleDef margins_module = {
-    PyModuleDef_HEAD_INIT, "_margins",
-    "The compiled margins of rfp_sim.polytope.residual_margins (through ctypes: see "
-    "compiled_margins.py).",
-    -1, NULL, NULL, NULL, NULL, NULL};
-
-PyMODINIT_FUNC PyInit__margins(void) { return PyModule_Create(&margins_module); }
+RFP_PYTHON_MODULE(_margins, "The compiled margins of rfp_sim.polytope.residual_margins "
+                            "(through ctypes: see compiled_margins.py).")

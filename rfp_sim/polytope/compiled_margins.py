@@ -25,9 +25,7 @@ from rfp_sim.polytope.halfspaces import ZERO_ROW_RTOL
 from rfp_sim.polytope.pinv_ball import GRAM_RTOL
 from rfp_sim.polytope.residual_margins import residual_margins
 from rfp_sim.polytope.zonotope import PARALLEL_RTOL
-from rfp_sim.process.compiled import compiled_allowed, load_compiled
-
-_MAX_JOINTS = 64
+from rfp_sim.process.compiled import MAX_JOINTS, compiled_allowed, load_compiled
 
 
 class _Tolerances(ctypes.Structure):
@@ -78,7 +76,7 @@ def state_margin_arrays(J: np.ndarray, tau: np.ndarray, tau_min: np.ndarray,
     f = check_force(force, jacobian)
     fn = _function() if compiled() else None
     rows, m, n = jacobian.shape if jacobian.ndim == 3 else (0, 0, 0)
-    if fn is None or m != 3 or n > _MAX_JOINTS or rows == 0:
+    if fn is None or m != 3 or n > MAX_JOINTS or rows == 0:
         return _numpy(jacobian, torque, lower, upper, f, tol, directional)
     jac, tq, fc = (np.ascontiguousarray(x, dtype=float) for x in (jacobian, torque, f))
     lo, hi = np.ascontiguousarray(lower, dtype=float), np.ascontiguousarray(upper, dtype=float)

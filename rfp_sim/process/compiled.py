@@ -18,6 +18,10 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
+#: The most joints of an arm the compiled modules take (``RFP_MAX_JOINTS`` of
+#: ``rfp_sim/_compiled.h``); callers send more to their Python code.
+MAX_JOINTS = 64
+
 
 def compiled_allowed() -> bool:
     """The compiled code may run (``RFP_SIM_KERNEL`` is not ``0``)."""

@@ -20,15 +20,9 @@
  * M a_ref and h. A check that finds anything ends the segment after that step for every arm
  * (the caller runs the full check in Python).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-#include <math.h>
+#include "../_compiled.h"
 
-#if defined(_WIN32)
-#define RFP_EXPORT __declspec(dllexport)
-#else
-#define RFP_EXPORT __attribute__((visibility("default")))
-#endif
+#include <math.h>
 #include <string.h>
 
 typedef void (*step_fn)(const void *model, void *data);
@@ -91,7 +85,6 @@ typedef struct {
     int last;                 /* the row of the arm's last planned step */
 } Arm;
 
-#define MAX_JOINTS 64
 #define MAX_ARMS 4096
 
 static void observe(const Api *api, const Layout *lay, Arm *a, int r) {
@@ -113,7 +106,7 @@ static void control(const Api *api, const Layout *lay, Arm *a) {
     const double *q = a->now + 1, *v = a->now + 1 + n;
     const double *q_ref = a->inp_now, *v_ctrl = a->inp_now + n, *a_ref = a->inp_now + 2 * n;
     const double *kp = a->gains, *kd = a->gains + n, *ki_dt = a->gains + 2 * n;
-    double a_cmd[MAX_JOINTS];
+    double a_cmd[RFP_MAX_JOINTS];
     double *tau = a->now + lay->tau;
     for (int c = 0; c < n; ++c) {
         const double e = q_ref[c] - q[c];
@@ -164,7 +157,7 @@ RFP_EXPORT int rfp_segment(const Api *api, const Layout *lay, Arm *all_arms,
     const int n = lay->n, width = lay->width;
     Arm *arms[MAX_ARMS];
     *stopped_for_check = 0;
-    if (n > MAX_JOINTS || num_arms > MAX_ARMS) return -1;
+    if (n > RFP_MAX_JOINTS || num_arms > MAX_ARMS) return -1;
     for (int i = 0; i < num_arms; ++i) {
         Arm *a = arms[i] = &all_arms[which[i]];
         a->row = first_rows[i];
@@ -204,18 +197,8 @@ RFP_EXPORT int rfp_segment(const Api *api, const Layout *lay, Arm *all_arms,
     return count;
 }
 
+/* The sizes of the structs the binding builds, checked before the first call. */
+RFP_ABI(rfp_segment, (int)sizeof(Api), (int)sizeof(Layout), (int)sizeof(Arm))
 
-/* The sizes of the structs the binding builds, checked before the first call: a module
- * compiled from another version of this file is not used. */
-RFP_EXPORT int rfp_segment_abi(int *sizes) {
-    const int found[] = {(int)sizeof(Api), (int)sizeof(Layout), (int)sizeof(Arm)};
-    for (int i = 0; i < (int)(sizeof(found) / sizeof(found[0])); ++i) sizes[i] = found[i];
-    return (int)(sizeof(found) / sizeof(found[0]));
-}
-
-static struct PyModuleDef kernel_module = {
-    PyModuleDef_HEAD_INIT, "_kernel",
-    "The compiled physics steps of rfp_sim.sim.batch (called through ctypes: see kernel.py).",
-    -1, NULL, NULL, NULL, NULL, NULL};
-
-PyMODINIT_FUNC PyInit__kernel(void) { return PyModule_Create(&kernel_module); }
+RFP_PYTHON_MODULE(_kernel, "The compiled physics steps of rfp_sim.sim.batch (called through "
+                           "ctypes: see kernel.py).")

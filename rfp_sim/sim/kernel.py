@@ -34,13 +34,15 @@ import mujoco
 import numpy as np
 
 from rfp_sim.errors import SimulationError
+from rfp_sim.process.compiled import MAX_JOINTS as MAX_JOINTS
 from rfp_sim.process.compiled import compiled_allowed, load_compiled
 
 _c_int = ctypes.c_int
 
-#: The most arms one compiled segment takes, the most joints of an arm and the longest control
-#: or check period in steps (a batch beyond any of them runs in Python).
-MAX_ARMS, MAX_JOINTS, MAX_PERIOD = 4096, 64, 2**31 - 1
+#: The most arms one compiled segment takes (``MAX_ARMS`` of ``_kernel.c``) and the longest
+#: control or check period in steps (a batch beyond either, or beyond
+#: :data:`~rfp_sim.process.compiled.MAX_JOINTS`, runs in Python).
+MAX_ARMS, MAX_PERIOD = 4096, 2**31 - 1
 
 #: Arm-steps of one call (about 0.2 s): a signal (Ctrl-C) is handled between calls.
 STEPS_PER_CALL = 50_000

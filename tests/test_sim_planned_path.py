@@ -29,15 +29,15 @@ def test_planned_path_is_fk_of_the_reference_and_made_once_per_plan(lwr):
         np.testing.assert_allclose(first.ee_planned[k], data.site_xpos[lwr.mj_site_id],
                                    atol=1e-10)
     rows = first.steps_completed + 1
-    key = (id(traj), id(lwr), 1e-3, rows)
-    path = buffers._PLANNED_EE[key][1]
+    key = (id(lwr), 1e-3, rows)
+    path = buffers._PLANNED_EE[id(traj)][key][1]
     simulate(lwr, traj, default_controller(lwr))
-    assert buffers._PLANNED_EE[key][1] is path  # the second run reused it
+    assert buffers._PLANNED_EE[id(traj)][key][1] is path  # the second run reused it
     assert not path.flags.writeable
     other = Robot.load(lwr.name)  # another plant object (of the same model)
     simulate(other, traj, default_controller(other))
-    assert (id(traj), id(other), 1e-3, rows) in buffers._PLANNED_EE  # its own entry
+    assert (id(other), 1e-3, rows) in buffers._PLANNED_EE[id(traj)]  # its own entry
     plan_id = id(traj)
     del traj
     gc.collect()
-    assert not any(k[0] == plan_id for k in buffers._PLANNED_EE)
+    assert plan_id not in buffers._PLANNED_EE

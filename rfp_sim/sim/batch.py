@@ -777,7 +777,7 @@ class BatchLoop:
         balance = energy_balance(self.models[i], run.site, run.q[rows], run.v[rows],
                                  np.clip(run.tau_cmd[rows], run.tau_lo, run.tau_hi),
                                  run.f_ext[rows], self.config.dt_s)
-        if balance.numerical and not math.isfinite(balance.created_j + balance.scale_j):
+        if not balance.finite:
             run.reason = (f"{reason}, with an energy balance that is not a number (a torque or "
                           "force that is NaN or infinite)")
         elif balance.numerical:

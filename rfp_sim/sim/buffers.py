@@ -113,10 +113,9 @@ class RunBuffers:
                              self.f_ext[s])
 
 
-#: planned EE paths by (plan, plant, dt, rows), with a weak reference to the plant that makes
-#: them; a plan's entries leave with it (weakref.finalize), so an id is never reused for them
-_PLANNED_EE: dict[tuple[int, int, float, int], tuple[weakref.ref[Robot], np.ndarray]] = {}
-_WATCHED: set[int] = set()
+#: planned EE paths by plan, then by (plant, dt, rows) with a weak reference to the plant that
+#: made them; a plan's entries leave with it (weakref.finalize), so its id is never reused
+_PLANNED_EE: dict[int, dict[tuple[int, float, int], tuple[weakref.ref[Robot], np.ndarray]]] = {}
 
 
 def planned_ee_of(robot: Robot, trajectory: Trajectory, dt_s: float,
@@ -124,24 +123,19 @@ def planned_ee_of(robot: Robot, trajectory: Trajectory, dt_s: float,
     """:func:`planned_ee` of ``q_ref`` (rows, n), the rows of ``trajectory`` sampled every
     ``dt_s`` [s], computed once per plan, plant, step and row count while the plan lives (a
     recorded or repeated run of a plan needs it each time); read-only."""
-    key = (id(trajectory), id(robot), float(dt_s), int(q_ref.shape[0]))
-    found = _PLANNED_EE.get(key)
+    plan_id = id(trajectory)
+    paths = _PLANNED_EE.get(plan_id)
+    if paths is None:
+        paths = _PLANNED_EE[plan_id] = {}
+        weakref.finalize(trajectory, _PLANNED_EE.pop, plan_id, None)
+    key = (id(robot), float(dt_s), int(q_ref.shape[0]))
+    found = paths.get(key)
     if found is not None and found[0]() is robot:
         return found[1]
     path = planned_ee(robot, q_ref)
     path.flags.writeable = False
-    if key[0] not in _WATCHED:
-        weakref.finalize(trajectory, _forget, key[0])
-        _WATCHED.add(key[0])
-    _PLANNED_EE[key] = (weakref.ref(robot), path)
+    paths[key] = (weakref.ref(robot), path)
     return path
-
-
-def _forget(plan_id: int) -> None:
-    """Drop the entries of a plan that is gone."""
-    _WATCHED.discard(plan_id)
-    for key in [k for k in _PLANNED_EE if k[0] == plan_id]:
-        del _PLANNED_EE[key]
 
 
 def planned_ee(robot: Robot, q_ref: np.ndarray) -> np.ndarray:

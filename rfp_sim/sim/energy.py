@@ -48,12 +48,15 @@ class EnergyBalance(NamedTuple):
         return self.exchanged_j + self.peak_kinetic_j
 
     @property
+    def finite(self) -> bool:
+        """The balance is a number (no NaN or infinite torque, force or energy in it)."""
+        return math.isfinite(self.created_j) and math.isfinite(self.scale_j)
+
+    @property
     def numerical(self) -> bool:
         """True if the run gained energy nothing supplied (the module's rule), or if the
-        balance is not a number (a NaN or infinite torque, force or energy: no physics)."""
-        if not (math.isfinite(self.created_j) and math.isfinite(self.scale_j)):
-            return True
-        return self.created_j > CREATED_RTOL * self.scale_j + CREATED_ATOL_J
+        balance is not :attr:`finite` (no physics)."""
+        return not self.finite or self.created_j > CREATED_RTOL * self.scale_j + CREATED_ATOL_J
 
 
 def mechanical_energy(model: mujoco.MjModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -112,6 +112,11 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         return self._steps_per_action
 
     @property
+    def observer(self) -> Observer:
+        """How this environment builds its observations (their bounds and flat layout)."""
+        return self._observer
+
+    @property
     def action_map(self) -> ActionMap:
         """How this environment's actions become forces or torques."""
         return self._actions

@@ -105,8 +105,10 @@ class Observer:
         high = [np.ravel(b.high) for b in boxes]  # type: ignore[attr-defined]
         ends = np.cumsum([x.size for x in low])
         self._slices = [slice(int(e - x.size), int(e)) for e, x in zip(ends, low, strict=True)]
-        self._low = np.concatenate(low).astype(float)  # (D,)
-        self._high = np.concatenate(high).astype(float)  # (D,)
+        #: each key's slice of the flat observation
+        self.slices = dict(zip(KEYS, self._slices, strict=True))
+        self.low = np.concatenate(low).astype(float)  # (D,) bounds of the flat observation
+        self.high = np.concatenate(high).astype(float)  # (D,)
         self._flat = np.empty(int(ends[-1]))
         self._ones = np.ones(int(ends[-1]))
 
@@ -120,11 +122,18 @@ class Observer:
         flat[sl[4].start] = min(row * loop.config.dt_s / duration, 1.0)
         np.subtract(ee_planned[row], run.ee[row], out=flat[sl[5]])
         flat[sl[6].start], flat[sl[7].start], flat[sl[8]] = margins[0], margins[1], f_last
-        if math.isnan(flat.dot(self._ones)):  # a NaN (or inf − inf) somewhere: NaN → 0
-            flat = np.where(np.isnan(flat), 0.0, flat)
-        values = np.empty(flat.shape[0], dtype=np.float32)  # clipped in float64, then rounded
-        np.minimum(np.maximum(flat, self._low), self._high, out=values)
+        values = self.clipped(flat)
         return {key: values[s] for key, s in zip(KEYS, sl, strict=True)}
+
+    def clipped(self, flat: np.ndarray) -> np.ndarray:
+        """Flat observations (D,) or (G, D) as the space holds them: NaN → 0, clipped into
+        the bounds in float64, then rounded to float32."""
+        total = flat.dot(self._ones)  # NaN if a NaN (or inf − inf) is somewhere
+        if math.isnan(total) if flat.ndim == 1 else np.isnan(total).any():
+            flat = np.where(np.isnan(flat), 0.0, flat)
+        values = np.empty(flat.shape, dtype=np.float32)
+        np.minimum(np.maximum(flat, self.low), self.high, out=values)
+        return values
 
     @property
     def ee_error_m(self) -> np.ndarray:

@@ -40,6 +40,8 @@ an adversary that keeps the arm just short of failing can out-earn one that make
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import TypeVar
 
 import gymnasium
 import numpy as np
@@ -81,17 +83,19 @@ class ActionMap:
         return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def force_world(self, a: np.ndarray) -> np.ndarray | None:
-        """The EE force (3,) [N] of a ``force`` action (None in ``torque`` mode)."""
+        """The EE force (3,) [N] of a checked ``force`` action (dim,), or (K, 3) of K actions
+        (K, dim) (None in ``torque`` mode)."""
         if self.mode != "force":
             return None
         if self._all_axes:
             return self.scale * a
-        f = np.zeros(3)
-        f[self.axes] = self.scale * a
+        f = np.zeros((*a.shape[:-1], 3))
+        f[..., self.axes] = self.scale * a
         return f
 
     def torque(self, a: np.ndarray) -> np.ndarray | None:
-        """The residual joint torque (n,) [N·m] of a ``torque`` action (None in ``force``)."""
+        """The residual joint torque (n,) [N·m] of a checked ``torque`` action, or (K, n) of K
+        actions (None in ``force`` mode)."""
         return self.scale * a if self.mode == "torque" else None
 
 
@@ -118,8 +122,11 @@ def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
             "steps_forfeited": float(max(steps_left, 0)) if terminated else 0.0}
 
 
-def total_reward(settings: EpisodeSettings, terms: dict[str, float]) -> float:
-    """r from its terms (module docstring)."""
+Term = TypeVar("Term", float, np.ndarray)
+
+
+def total_reward(settings: EpisodeSettings, terms: Mapping[str, Term]) -> Term:
+    """r from its terms (module docstring): one step's floats, or (G,) arrays of G steps."""
     sign = 1.0 if settings.action_mode == "force" else -1.0
     failure = terms["failure"] * (settings.failure_weight +
                                   STEP_PAY_BOUND * terms["steps_forfeited"])

@@ -151,8 +151,9 @@ class DisturbanceVectorEnv(VectorEnv):
             raise RfpSimError("call reset() before step()")
         stepping = ~self._autoreset
         moving = np.flatnonzero(stepping)
-        checked = self._checked(actions, moving)  # (K, dim), rows of `moving` set
-        forces, torques = self._loads(checked, moving)
+        checked = self._checked(actions, moving)  # (K, dim), rows of `moving` set, others 0
+        action_map = self.envs[0].action_map  # the settings of every sub-environment
+        forces, torques = action_map.force_world(checked), action_map.torque(checked)
         k0 = np.array([run.k for run in self.batch.runs])
         ran = self.batch.step(self._steps_per_action, forces, torques, arms=stepping) \
             if moving.size else np.zeros(big, dtype=np.int64)
@@ -202,19 +203,6 @@ class DisturbanceVectorEnv(VectorEnv):
             return checked
         checked[moving] = np.minimum(np.maximum(a, -1.0), 1.0)
         return checked
-
-    def _loads(self, checked: np.ndarray, moving: np.ndarray
-               ) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """The extra EE forces (K, 3) [N] or joint torques (K, n) [N·m] of the checked
-        actions (None where the mode has none); zero for sub-environments not in ``moving``."""
-        actions_map = self.envs[0].action_map
-        loads = np.zeros((self.num_envs, 3 if actions_map.mode == "force" else self.batch.n))
-        if actions_map.mode == "force":
-            axes = np.asarray(actions_map.axes)
-            loads[np.ix_(moving, axes)] = actions_map.scale * checked[moving]
-            return loads, None
-        loads[moving] = actions_map.scale * checked[moving]
-        return None, loads
 
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:

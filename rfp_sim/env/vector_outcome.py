@@ -17,14 +17,12 @@ the same axes, some as batched products), which the vector environment's tests h
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple, cast
+from typing import Any, NamedTuple
 
-import gymnasium
 import numpy as np
 
 from rfp_sim.env.disturbance_env import DisturbanceEnv
-from rfp_sim.env.observation import KEYS
-from rfp_sim.env.reward import STEP_PAY_BOUND
+from rfp_sim.env.reward import total_reward
 from rfp_sim.polytope.compiled_margins import state_margin_arrays
 from rfp_sim.sim.batch import BatchBuffers
 
@@ -58,16 +56,9 @@ class VectorOutcome:
         self.bound_m = parts.criteria.max_err_ee_m
         self.tau_min, self.tau_max = robot.limits.tau_min, robot.limits.tau_max
         self.axes = list(robot.task_axes)
-        boxes = [cast(gymnasium.spaces.Box, cast(gymnasium.spaces.Dict,
-                                                 first.observation_space)[k]) for k in KEYS]
-        self.low = np.concatenate([np.ravel(b.low) for b in boxes]).astype(float)  # (D,)
-        self.high = np.concatenate([np.ravel(b.high) for b in boxes]).astype(float)  # (D,)
-        sizes = [int(np.prod(b.shape)) for b in boxes]
-        ends = np.cumsum(sizes)
-        self.slices = {k: slice(int(e - z), int(e)) for k, e, z in zip(KEYS, ends, sizes,
-                                                                        strict=True)}
-        self.sign = 1.0 if settings.action_mode == "force" else -1.0
-        self.w_fail, self.w_effort = settings.failure_weight, settings.effort_weight
+        self.observer = first.observer
+        self.slices = self.observer.slices  # each key's slice of the flat observation
+        self.settings = settings
 
     def __call__(self, envs: list[DisturbanceEnv], arms: np.ndarray, k0: np.ndarray,
                  steps: int, actions: np.ndarray) -> GroupStep:
@@ -106,15 +97,11 @@ class VectorOutcome:
         phase = np.minimum(k1 * self.dt_s / self.duration_s, 1.0)
         flat = np.concatenate([q, v, q_ref, v_ref, phase[:, None], ee_error, exact[:, None],
                                pinv[:, None], f_last], axis=1)  # (G, D)
-        if not np.isfinite(flat).all():
-            flat = np.where(np.isnan(flat), 0.0, flat)
-        flat_obs = np.minimum(np.maximum(flat, self.low), self.high).astype(np.float32)
+        flat_obs = self.observer.clipped(flat)
         steps_left = np.array([env.finish_step(f, bool(end)) for env, f, end in
                                zip(envs, f_last, terminated | truncated, strict=True)])
         terms = self._reward_terms(actions, err, sat, terminated, steps_left)
-        pay = terms["tracking"] + terms["saturation"] + terms["failure"] * (
-            self.w_fail + STEP_PAY_BOUND * terms["steps_forfeited"])
-        rewards = self.sign * pay - self.w_effort * terms["effort"]
+        rewards = total_reward(self.settings, terms)  # the same formula on (G,) terms
         info = {"t_s": buf.t[arms, k1] - buf.t[arms, 0], "margin_exact_n": exact,
                 "margin_pinv_n": pinv, "inside_exact": margins.inside_exact,
                 "saturated": np.logical_or.reduce(sat, axis=1),

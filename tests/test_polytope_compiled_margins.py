@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers.polytope_cases import SEEDS, random_case
+from helpers.polytope_cases import SEEDS, state_batch
 from hypothesis import given, settings
 from test_polytope_directional import lp_exit
 
@@ -26,19 +26,9 @@ from rfp_sim.polytope.residual_margins import residual_margins
 pytestmark = pytest.mark.skipif(not cm.compiled(), reason="the compiled margins are not built")
 
 
-def _states(seed: int, count: int = 8):
-    _, _, lo, hi = random_case(3, 7, seed)
-    rng = np.random.default_rng(seed)
-    J = np.stack([random_case(3, 7, seed + 1 + i)[0] for i in range(count)])  # (S, 3, 7)
-    J[1, 2] = 2.0 * J[1, 1]  # J Jᵀ singular: the NumPy routines' spectral path
-    J[2, :, 6] = 0.0  # a zero column
-    J[3, :, 6] *= 1e-14  # a negligible one
-    mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo)
-    tau = mid + half * rng.uniform(-1.0, 1.0, (count, 7)) * np.where(
-        np.arange(count)[:, None] % 4 == 3, 1.2, 0.9)  # some τ beyond a limit
-    force = rng.normal(size=(count, 3)) * rng.uniform(1.0, 300.0, (count, 1))
-    force[[4, 5]] = 0.0
-    return J, tau, lo, hi, force
+def _states(seed: int):
+    """Eight states with the degenerate cases of the module docstring, forces zero at 4, 5."""
+    return state_batch(seed, 8, zero_forces=(4, 5), degenerate=True)
 
 
 @settings(max_examples=30, deadline=None)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers.polytope_cases import SEEDS, random_case
+from helpers.polytope_cases import SEEDS, state_batch
 from hypothesis import given, settings
 from test_polytope_directional import lp_exit
 
@@ -15,19 +15,9 @@ from rfp_sim.polytope import METHODS, largest_ball_lp
 from rfp_sim.polytope.residual_margins import residual_margins
 
 
-def _batch(seed: int, states: int = 6):
-    """States of one arm's limits: random J and τ, one with J Jᵀ near-singular (two parallel
-    task rows: the spectral path), forces of random size and direction, two of them zero."""
-    _, _, lo, hi = random_case(3, 7, seed)
-    rng = np.random.default_rng(seed)
-    cases = [random_case(3, 7, seed + 1 + i) for i in range(states)]
-    J = np.stack([c[0] for c in cases])  # (S, 3, 7)
-    J[1, 2] = 2.0 * J[1, 1]  # rank 2
-    mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo)
-    tau = mid + 0.9 * half * rng.uniform(-1.0, 1.0, (states, 7))  # (S, 7) inside the box
-    force = rng.normal(size=(states, 3)) * rng.uniform(1.0, 300.0, (states, 1))  # [N]
-    force[[2, 4]] = 0.0
-    return J, tau, lo, hi, force
+def _batch(seed: int):
+    """Six states of one arm's limits, state 1's J Jᵀ near-singular, forces zero at 2 and 4."""
+    return state_batch(seed, 6, zero_forces=(2, 4))
 
 
 @settings(max_examples=25, deadline=None)

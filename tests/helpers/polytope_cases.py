@@ -27,3 +27,28 @@ def random_case(m: int, n: int, seed: int, inside: float = 0.9, max_cond: float 
     mid, half = 0.5 * (tau_max + tau_min), 0.5 * (tau_max - tau_min)
     tau = mid + inside * half * rng.uniform(-1.0, 1.0, n)
     return J, tau, tau_min, tau_max
+
+
+def state_batch(seed: int, count: int, *, zero_forces: tuple[int, ...],
+                degenerate: bool = False
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``count`` states of one arm's limits (those of ``random_case(3, 7, seed)``) for the
+    batched routines: random J (3, 7) and τ at 0.9 × the box's half-width around its middle,
+    state 1's J Jᵀ singular (two parallel task rows: the spectral path), forces [N] of random
+    size and direction, zero at the states ``zero_forces``. ``degenerate`` adds a zero column
+    of J at state 2, a negligible one (a joint axis through the EE point) at state 3, and τ
+    beyond a limit (1.2 ×) at states 3, 7, .... Returns J, τ, τ_min, τ_max, f."""
+    _, _, lo, hi = random_case(3, 7, seed)
+    rng = np.random.default_rng(seed)
+    J = np.stack([random_case(3, 7, seed + 1 + i)[0] for i in range(count)])  # (S, 3, 7)
+    J[1, 2] = 2.0 * J[1, 1]  # rank 2
+    beyond = np.zeros((count, 1), dtype=bool)
+    if degenerate:
+        J[2, :, 6] = 0.0
+        J[3, :, 6] *= 1e-14
+        beyond = np.arange(count)[:, None] % 4 == 3
+    mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo)
+    tau = mid + half * rng.uniform(-1.0, 1.0, (count, 7)) * np.where(beyond, 1.2, 0.9)
+    force = rng.normal(size=(count, 3)) * rng.uniform(1.0, 300.0, (count, 1))
+    force[list(zero_forces)] = 0.0
+    return J, tau, lo, hi, force

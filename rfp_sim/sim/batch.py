@@ -146,12 +146,15 @@ class BatchBuffers(NamedTuple):
     """Every arm's rows at once: (K, rows, ·) views of the batch's logs, arm i's rows 0..its
     planned steps being its :class:`~rfp_sim.sim.buffers.RunBuffers` (rows beyond them are
     unused); for code that reads the same rows of many arms in one operation (a vector
-    environment's observations)."""
+    environment's observations), and what each arm's own views are cut from."""
 
     t: np.ndarray  # (K, rows) [s]
     q_ref: np.ndarray  # (K, rows, n) [rad]
     v_ref: np.ndarray  # (K, rows, n) [rad/s]
+    v_ctrl: np.ndarray  # (K, rows, n) [rad/s] the reference the controller sees
+    a_ref: np.ndarray  # (K, rows, n) [rad/s²]
     f_ext: np.ndarray  # (K, rows, 3) [N] world
+    clock: np.ndarray  # (K, rows) [s] MuJoCo's data.time
     q: np.ndarray  # (K, rows, n) [rad]
     v: np.ndarray  # (K, rows, n) [rad/s]
     tau_cmd: np.ndarray  # (K, rows, n) [N·m]
@@ -347,14 +350,15 @@ class BatchLoop:
         self.speed_bound_rad_s = np.where(np.isfinite(v_max), cfg.runaway_speed_factor * v_max,
                                           cfg.runaway_speed_rad_s)
         self._speed_bound_rows = self.speed_bound_rad_s[:, None, :]  # (K, 1, n)
-        self.runs = [self._views(i) for i in range(big)]
         out, inp = self._out, self._inp
         #: every arm's rows as (K, rows, ·) views (:class:`BatchBuffers`)
         self.buffers = BatchBuffers(
-            t=self._t, q_ref=inp[:, :, :n], v_ref=self._v_ref, f_ext=inp[:, :, 3 * n:],
+            t=self._t, q_ref=inp[:, :, :n], v_ref=self._v_ref, v_ctrl=inp[:, :, n:2 * n],
+            a_ref=inp[:, :, 2 * n:3 * n], f_ext=inp[:, :, 3 * n:], clock=out[:, :, 0],
             q=out[:, :, 1:1 + n], v=out[:, :, 1 + n:1 + 2 * n], tau_cmd=out[:, :, lay.tau],
             jac=_reshaped(out[:, :, lay.jac], (big, rows, 3, n)), m_a=out[:, :, lay.m_a],
             bias=out[:, :, lay.bias], ee=out[:, :, lay.ee], tau_lo=lo, tau_hi=hi)
+        self.runs = [self._views(i) for i in range(big)]
         self._push_rows: list[list[bool]] = [[False] * rows for _ in range(big)]
         self._push_mask = np.zeros((big, rows), dtype=np.uint8)  # _push_rows, for the kernel
         self._pushed_last = [False] * big  # qfrc_applied holds the last step's push
@@ -373,16 +377,14 @@ class BatchLoop:
         self._integrate_calls = tuple(c[1] for c in calls)
 
     def _views(self, i: int) -> RunBuffers:
-        """Arm i's rows of the logs as a :class:`RunBuffers`."""
-        n, rows, lay = self.n, int(self.steps_planned[i]) + 1, self._layout
-        out, inp = self._out[i, :rows], self._inp[i, :rows]
+        """Arm i's rows of the logs as a :class:`RunBuffers` (its rows of :attr:`buffers`)."""
+        rows, b = int(self.steps_planned[i]) + 1, self.buffers
         return RunBuffers(
-            t=self._t[i, :rows], q_ref=inp[:, :n], v_ref=self._v_ref[i, :rows],
-            v_ctrl=inp[:, n:2 * n], a_ref=inp[:, 2 * n:3 * n], f_ext=inp[:, 3 * n:],
-            clock=out[:, 0], q=out[:, 1:1 + n], v=out[:, 1 + n:1 + 2 * n],
-            tau_cmd=out[:, lay.tau], jac=_reshaped(out[:, lay.jac], (rows, 3, n)),
-            m_a=out[:, lay.m_a], bias=out[:, lay.bias], ee=out[:, lay.ee],
-            tau_lo=self._tau_lo[i], tau_hi=self._tau_hi[i],
+            t=b.t[i, :rows], q_ref=b.q_ref[i, :rows], v_ref=b.v_ref[i, :rows],
+            v_ctrl=b.v_ctrl[i, :rows], a_ref=b.a_ref[i, :rows], f_ext=b.f_ext[i, :rows],
+            clock=b.clock[i, :rows], q=b.q[i, :rows], v=b.v[i, :rows],
+            tau_cmd=b.tau_cmd[i, :rows], jac=b.jac[i, :rows], m_a=b.m_a[i, :rows],
+            bias=b.bias[i, :rows], ee=b.ee[i, :rows], tau_lo=b.tau_lo[i], tau_hi=b.tau_hi[i],
             site=self.arms[i].robot.mj_site_id, with_margins=self.config.compute_margins)
 
     def _arm_calls(self, i: int) -> tuple[_Observe, _Integrate]:

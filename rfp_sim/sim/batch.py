@@ -508,8 +508,10 @@ class BatchLoop:
                 rows.append(k)
                 ends.append(min(k + steps, planned_i))
         if extra_force is not None and moving:
-            self._add_force(np.broadcast_to(np.asarray(extra_force, dtype=float), (big, 3)),
-                            moving, rows, ends)
+            force = np.asarray(extra_force, dtype=float)
+            if force.shape != (big, 3) and force.shape != (3,):
+                force = np.broadcast_to(force, (big, 3))
+            self._add_force(force, moving, rows, ends)
         self._extra_torque = None if extra_torque is None else \
             np.ascontiguousarray(np.broadcast_to(np.asarray(extra_torque, dtype=float),
                                                  (big, self.n)))
@@ -522,10 +524,23 @@ class BatchLoop:
 
     def _add_force(self, force: np.ndarray, arms: list[int], rows: list[int],
                    ends: list[int]) -> None:
-        """Add ``force`` (K, 3) [N] to the f_ext rows ``rows[j]:ends[j]`` of each arm of
-        ``arms`` and mark which of them push; one operation over the arms when they all
-        move the same number of steps."""
+        """Add ``force`` (K, 3) [N] (or one (3,) for all) to the f_ext rows
+        ``rows[j]:ends[j]`` of each arm of ``arms`` and mark which of them push; one
+        operation over the arms when they all move the same number of steps, slices for one
+        arm."""
         n, f_ext = self.n, self.buffers.f_ext
+        if len(arms) == 1:
+            i, k, end = arms[0], rows[0], ends[0]
+            rows_i = f_ext[i, k:end]  # (B, 3) a view
+            rows_i += force if force.ndim == 1 else force[i]
+            pushed_i = np.logical_or.reduce(rows_i != 0.0, axis=1)  # (B,)
+            self._push_mask[i, k:end] = pushed_i
+            if self._kernel is None:
+                self._push_rows[i][k:end] = pushed_i.tolist()
+            self._inp_now[i, 3 * n:] = rows_i[0]
+            return
+        if force.ndim == 1:
+            force = np.broadcast_to(force, (self.num_arms, 3))
         steps = ends[0] - rows[0]
         if any(e - r != steps for r, e in zip(rows, ends, strict=True)):
             for i, k, end in zip(arms, rows, ends, strict=True):

@@ -1,6 +1,7 @@
-"""The compiled physics steps (rfp_sim/sim/_kernel.c) and state margins
-(rfp_sim/polytope/_margins.c): built with the package where a C compiler is present; optional,
-so an install without one goes on and those run in Python."""
+"""The compiled physics steps (rfp_sim/sim/_kernel.c), state margins
+(rfp_sim/polytope/_margins.c) and environment step summary (rfp_sim/env/_step_summary.c):
+built with the package where a C compiler is present; optional, so an install without one goes
+on and those run in Python."""
 
 from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
@@ -20,5 +21,7 @@ class BuildWithoutContraction(build_ext):
 setup(ext_modules=[Extension(name, [path], depends=["rfp_sim/_compiled.h"], optional=True)
                    for name, path in (("rfp_sim.sim._kernel", "rfp_sim/sim/_kernel.c"),
                                       ("rfp_sim.polytope._margins",
-                                       "rfp_sim/polytope/_margins.c"))],
+                                       "rfp_sim/polytope/_margins.c"),
+                                      ("rfp_sim.env._step_summary",
+                                       "rfp_sim/env/_step_summary.c"))],
       cmdclass={"build_ext": BuildWithoutContraction})

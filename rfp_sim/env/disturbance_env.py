@@ -43,20 +43,17 @@ import numpy as np
 
 from rfp_sim.env.observation import CurrentMargins, Observer, observation_space
 from rfp_sim.env.render import FrameRenderer, Viewer
-from rfp_sim.env.reward import ActionMap, reward_terms, total_reward
+from rfp_sim.env.reward import ActionMap, step_terms, total_reward
 from rfp_sim.env.settings import EpisodeSettings
 from rfp_sim.env.setup import build
+from rfp_sim.env.step_summary import CompiledStepRows, NumpyStepRows, StepSummary, step_rows
 from rfp_sim.errors import RfpSimError
+from rfp_sim.polytope.state_balls import StateBall
 from rfp_sim.process.files import check_output_folder
 from rfp_sim.sim.failure import FailureMonitor, stopped_failure
 
 _SEED_HIGH = 2**63 - 1
 _EPISODE_ONLY = ("q0", "v0")
-
-
-def _norm(x: np.ndarray) -> float:
-    """Euclidean norm of a vector."""
-    return math.sqrt(float(x.dot(x)))
 
 
 class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
@@ -97,6 +94,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self.observation_space = obs_space
         self._observer = Observer(obs_space)
         self._margins = CurrentMargins(parts.robot)
+        self._rows: NumpyStepRows | CompiledStepRows | None = None  # bound to a run's rows
         self._steps_per_action = settings.control_steps_per_action * \
             parts.loop.config.control_every
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / settings.action_period_s}
@@ -140,8 +138,9 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         self._ended = False
         self._steps = 0  # environment steps of this episode
         self._f_last = np.zeros(3)
-        obs, info = self._observe(0, np.zeros(3), np.zeros(self.parts.robot.nq, dtype=bool),
-                                  False)
+        f_zero = np.zeros(3)
+        summary, margins = self._summary(0, 0, 0, f_zero)
+        obs, info = self._observation(summary, margins, 0, f_zero, False)
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -167,28 +166,29 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
     def step_outcome(self, a: np.ndarray, k0: int
                      ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """:meth:`step`'s result once the loop ran the action ``a`` from row ``k0``."""
-        parts = self.parts
-        loop, run = parts.loop, parts.loop.current()
-        k1, diverged, stopped = run.k, run.diverged, run.stopped
-        diff = parts.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
-        err = np.sqrt(np.add.reduce(diff * diff, axis=1))  # (B,) [m]
-        tau = run.tau_cmd[k0:k1]  # (B, n)
-        sat = (tau < run.tau_lo) | (tau > run.tau_hi)  # (B, n)
+        loop, run = self.parts.loop, self.parts.loop.current()
+        k1, stopped = run.k, run.stopped
+        row = k1 if not stopped else max(k1 - 1, 0)
+        f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
+        summary, margins = self._summary(k0, k1, row, f_last)
         assert self._monitor is not None  # action_loads checked it
-        failure = self._monitor.update(err, np.logical_or.reduce(sat, axis=1))
+        if summary.first_over < 0 and summary.saturated_cells == 0:
+            self._monitor.update_clean(k1 - k0)
+            failure = None
+        else:
+            failure = self._monitor.update(summary.err_ee_m, summary.saturated_step)
         if failure is None and stopped:
             failure = stopped_failure(k1, run.reason, run.thrown_off)
         terminated = failure is not None
         truncated = not terminated and k1 >= loop.steps_planned
-        f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
-        row = k1 if not stopped else max(k1 - 1, 0)
-        obs, info = self._observe(row, f_last, np.logical_or.reduce(sat, axis=0), diverged)
+        obs, info = self._observation(summary, margins, row, f_last, run.diverged)
         steps_left = self.finish_step(f_last, terminated or truncated)
-        terms = reward_terms(self.settings, a, err, sat, terminated, steps_left)
+        terms = step_terms(self.settings, a, summary.err_ee_m, summary.err_sum_m,
+                           summary.saturated_cells, (k1 - k0) * run.q.shape[1], terminated,
+                           steps_left)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
                     failure_step=failure.step if failure else -1,
-                    saturation_share=terms["saturation"],
-                    err_ee_max_m=float(np.maximum.reduce(err)) if err.size else 0.0)
+                    saturation_share=terms["saturation"], err_ee_max_m=summary.err_max_m)
         if self.render_mode == "human":
             self.render()
         return obs, total_reward(self.settings, terms), terminated, truncated, info
@@ -211,19 +211,32 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
             self._record()
         return self.horizon_steps - self._steps
 
-    def _observe(self, row: int, f_last: np.ndarray, saturated: np.ndarray, diverged: bool
-                 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Observation and info of the state at ``row``; ``saturated`` (n,) is a new array."""
+    def _summary(self, k0: int, k1: int, row: int, f_last: np.ndarray
+                 ) -> tuple[StepSummary, StateBall]:
+        """The rows ``k0:k1`` and the observation at ``row`` (:mod:`rfp_sim.env.step_summary`)
+        with the state's margins under ``f_last`` (3,) [N] (row k1 − 1's force)."""
         parts = self.parts
         loop, run = parts.loop, parts.loop.current()
-        exact, pinv, inside = self._margins(loop, row, f_last)
-        obs = self._observer(loop, row, parts.ee_planned, (exact, pinv), f_last)
-        info = {"t_s": float(run.t[row] - run.t[0]), "margin_exact_n": exact,
-                "margin_pinv_n": pinv, "inside_exact": inside, "saturated": saturated,
-                "err_ee_m": _norm(self._observer.ee_error_m),
-                "err_joint_rad": _norm(run.q_ref[row] - run.q[row]),
+        rows = self._rows
+        if rows is None or rows.run is not run or rows.ee_planned is not parts.ee_planned:
+            rows = self._rows = step_rows(run, parts.ee_planned, self._observer,
+                                          parts.criteria.max_err_ee_m)
+        margins = self._margins(loop, row, f_last)
+        phase = min(row * loop.config.dt_s / max(loop.steps_planned * loop.config.dt_s, 1e-12),
+                    1.0)
+        return rows(k0, k1, row, f_last, phase, margins[0], margins[1]), margins
+
+    def _observation(self, summary: StepSummary, margins: StateBall, row: int,
+                     f_last: np.ndarray, diverged: bool
+                     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Observation and info of the state at ``row``."""
+        run = self.parts.loop.current()
+        info = {"t_s": float(run.t[row] - run.t[0]), "margin_exact_n": margins[0],
+                "margin_pinv_n": margins[1], "inside_exact": margins[2],
+                "saturated": summary.saturated_joint.copy(),
+                "err_ee_m": summary.err_ee_norm_m, "err_joint_rad": summary.err_joint_rad,
                 "f_ext_n": f_last.copy(), "diverged": diverged}
-        return obs, info
+        return self._observer.split(summary.values), info
 
     def _record(self) -> None:
         self._episodes += 1

@@ -95,7 +95,9 @@ class CurrentMargins:
 
 
 class Observer:
-    """Builds observations of one space: every value clipped at once in a flat buffer."""
+    """The flat layout of one space's observations (the table's order), its bounds, and how
+    a flat vector becomes an observation: every value clipped at once, then split by key
+    (:mod:`rfp_sim.env.step_summary` builds the vector)."""
 
     def __init__(self, space: gymnasium.spaces.Dict) -> None:
         self.space = space
@@ -109,21 +111,11 @@ class Observer:
         self.slices = dict(zip(KEYS, self._slices, strict=True))
         self.low = np.concatenate(low).astype(float)  # (D,) bounds of the flat observation
         self.high = np.concatenate(high).astype(float)  # (D,)
-        self._flat = np.empty(int(ends[-1]))
         self._ones = np.ones(int(ends[-1]))
 
-    def __call__(self, loop: ClosedLoop, row: int, ee_planned: np.ndarray,
-                 margins: tuple[float, float], f_last: np.ndarray) -> dict[str, np.ndarray]:
-        """The observation of the state at ``row`` of the loop's buffers (table above)."""
-        run, flat, sl = loop.current(), self._flat, self._slices
-        duration = max(loop.steps_planned * loop.config.dt_s, 1e-12)
-        np.concatenate((run.q[row], run.v[row], run.q_ref[row], run.v_ref[row]),
-                       out=flat[:sl[4].start])
-        flat[sl[4].start] = min(row * loop.config.dt_s / duration, 1.0)
-        np.subtract(ee_planned[row], run.ee[row], out=flat[sl[5]])
-        flat[sl[6].start], flat[sl[7].start], flat[sl[8]] = margins[0], margins[1], f_last
-        values = self.clipped(flat)
-        return {key: values[s] for key, s in zip(KEYS, sl, strict=True)}
+    def split(self, values: np.ndarray) -> dict[str, np.ndarray]:
+        """The observation (a dict of views) of a clipped flat vector ``values`` (D,)."""
+        return {key: values[s] for key, s in zip(KEYS, self._slices, strict=True)}
 
     def clipped(self, flat: np.ndarray) -> np.ndarray:
         """Flat observations (D,) or (G, D) as the space holds them: NaN → 0, clipped into
@@ -134,8 +126,3 @@ class Observer:
         values = np.empty(flat.shape, dtype=np.float32)
         np.minimum(np.maximum(flat, self.low), self.high, out=values)
         return values
-
-    @property
-    def ee_error_m(self) -> np.ndarray:
-        """The EE error (3,) [m] of the last observation before clipping (a view)."""
-        return self._flat[self._slices[5]]

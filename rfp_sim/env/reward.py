@@ -103,20 +103,19 @@ class ActionMap:
 STEP_PAY_BOUND = 2.0
 
 
-def reward_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
-                 saturated: np.ndarray, terminated: bool, steps_left: int) -> dict[str, float]:
-    """The terms of one step: EE errors (B,) [m] and saturation flags (B, n) of its physics
-    steps, the checked action, whether the episode failed and how many environment steps
-    were left to the plan's end after this one."""
-    total = float(np.add.reduce(err_ee_m))  # non-finite if an error is (or on overflow)
-    err = err_ee_m if math.isfinite(total) else \
-        np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)  # NaN counts as a failure's error
-    if err is not err_ee_m:
-        total = float(np.add.reduce(err))
-    tracking = total / err.size / settings.max_err_ee_m if err.size else 0.0
+def step_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
+               err_sum_m: float, saturated_cells: int, cells: int, terminated: bool,
+               steps_left: int) -> dict[str, float]:
+    """The terms of one step: the EE errors (B,) [m] of its physics steps and their sum
+    ``err_sum_m`` [m] (as ``np.add.reduce`` sums them), the count of saturated (step, joint)
+    cells among ``cells``, the checked action ``a``, whether the episode failed and how many
+    environment steps were left to the plan's end after this one."""
+    total = err_sum_m  # non-finite if an error is (or on overflow)
+    if not math.isfinite(total):  # NaN counts as a failure's error
+        total = float(np.add.reduce(np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)))
+    tracking = total / err_ee_m.size / settings.max_err_ee_m if err_ee_m.size else 0.0
     return {"tracking": tracking,
-            "saturation": int(np.add.reduce(saturated, axis=None)) / saturated.size
-            if saturated.size else 0.0,
+            "saturation": saturated_cells / cells if cells else 0.0,
             "effort": float(a.dot(a)) / a.size,
             "failure": float(terminated),
             "steps_forfeited": float(max(steps_left, 0)) if terminated else 0.0}

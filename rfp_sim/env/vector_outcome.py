@@ -115,7 +115,7 @@ class VectorOutcome:
 
     def _reward_terms(self, actions: np.ndarray, err: np.ndarray, sat: np.ndarray,
                       terminated: np.ndarray, steps_left: np.ndarray) -> dict[str, np.ndarray]:
-        """:func:`~rfp_sim.env.reward.reward_terms` of each sub-environment (G,) each."""
+        """:func:`~rfp_sim.env.reward.step_terms` of each sub-environment (G,) each."""
         total = np.add.reduce(err, axis=1)  # (G,)
         for j in np.flatnonzero(~np.isfinite(total)).tolist():  # NaN counts as a failure's
             total[j] = np.add.reduce(np.nan_to_num(err[j], nan=self.bound_m))

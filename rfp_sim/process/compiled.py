@@ -1,4 +1,5 @@
-"""Loading the package's compiled modules (``_kernel.c``, ``_margins.c``) through ctypes.
+"""Loading the package's compiled modules (``_kernel.c``, ``_margins.c``,
+``_step_summary.c``) through ctypes.
 
 Each is an optional extension module that ``pip install .`` builds where a C compiler is
 present; it exports a plain C entry point and ``<entry>_abi``, which reports the sizes of the

@@ -1,0 +1,151 @@
+/*
+ * One environment step's summary of its loop's rows, compiled (bound by
+ * rfp_sim/env/step_summary.py, which holds the NumPy reference of the same values):
+ *
+ *   - over the block of physics rows k0 .. k1 - 1: the EE error of each row
+ *     e_k = ||p_planned,k - p_k|| [m], whether any joint's command left [tau_lo, tau_hi] at
+ *     each row and at each joint, the count of saturated (row, joint) cells, the sum of the
+ *     errors (NumPy's pairwise order, so it rounds as np.add.reduce does), their maximum
+ *     (NaN if one is) and the first row whose error is not <= the failure bound;
+ *   - at the observed row: the flat observation [q, v, q_ref, v_ref, phase, p_planned - p,
+ *     r_exact, r_pinv, f_last] (rfp_sim/env/observation.py's table), and as float32 with NaN
+ *     replaced by 0 and clipped into the space's bounds; the norms of its EE error and of
+ *     q_ref - q.
+ *
+ * Every operation is the NumPy code's in its order (built without contraction), so the values
+ * are the same up to the two norms, whose dot products NumPy leaves to BLAS.
+ */
+#include <math.h>
+#include <stdint.h>
+
+#include "../_compiled.h"
+
+typedef struct {
+    const double *ee_planned; /* (rows, 3) C-contiguous [m] */
+    const double *ee;         /* rows of 3 [m], ee_stride doubles apart */
+    const double *tau;        /* rows of n [N m] commanded */
+    const double *q, *v, *q_ref, *v_ref; /* rows of n */
+    const double *f_ext;      /* rows of 3 [N] */
+    const double *tau_lo, *tau_hi; /* (n,) [N m] */
+    const double *low, *high; /* (dim,) the flat observation's bounds */
+    double *err;              /* (rows,) the block's EE errors, from index 0 */
+    uint8_t *sat_row;         /* (rows,) any joint saturated at each row of the block */
+    uint8_t *sat_joint;       /* (n,) a joint saturated at some row of the block */
+    double *flat;             /* (dim,) */
+    float *values;            /* (dim,) */
+    double *out;              /* (6,): sum, max, first over, saturated cells, two norms */
+    long long ee_stride, tau_stride, q_stride, v_stride, q_ref_stride, v_ref_stride,
+        f_ext_stride;
+    int n;
+    int dim;
+    double bound_m;
+} RfpStepRows;
+
+/* np.add.reduce of a contiguous float64 array: NumPy's pairwise summation. */
+static double pairwise_sum(const double *a, long long count) {
+    if (count < 8) {
+        double res = 0.;
+        for (long long i = 0; i < count; ++i) res += a[i];
+        return res;
+    }
+    if (count <= 128) {
+        double r[8];
+        long long i;
+        for (int j = 0; j < 8; ++j) r[j] = a[j];
+        for (i = 8; i < count - (count % 8); i += 8)
+            for (int j = 0; j < 8; ++j) r[j] += a[i + j];
+        double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < count; ++i) res += a[i];
+        return res;
+    }
+    long long half = count / 2;
+    half -= half % 8;
+    return pairwise_sum(a, half) + pairwise_sum(a + half, count - half);
+}
+
+static void block(const RfpStepRows *r, int k0, int k1) {
+    const int n = r->n;
+    const long long count = k1 - k0;
+    long long first = -1, cells = 0;
+    double top = 0.;
+    for (int i = 0; i < n; ++i) r->sat_joint[i] = 0;
+    for (long long j = 0; j < count; ++j) {
+        const long long k = k0 + j;
+        const double *planned = r->ee_planned + 3 * k, *at = r->ee + k * r->ee_stride;
+        const double dx = planned[0] - at[0], dy = planned[1] - at[1], dz = planned[2] - at[2];
+        const double e = sqrt((dx * dx + dy * dy) + dz * dz);
+        r->err[j] = e;
+        if (first < 0 && !(e <= r->bound_m)) first = j;
+        /* np.maximum.reduce: NaN once one is */
+        top = j == 0 ? e : (isnan(top) || isnan(e) ? NAN : (e > top ? e : top));
+        const double *tau = r->tau + k * r->tau_stride;
+        uint8_t any = 0;
+        for (int i = 0; i < n; ++i) {
+            const uint8_t s = (uint8_t)((tau[i] < r->tau_lo[i]) | (tau[i] > r->tau_hi[i]));
+            any |= s;
+            r->sat_joint[i] |= s;
+            cells += s;
+        }
+        r->sat_row[j] = any;
+    }
+    r->out[0] = pairwise_sum(r->err, count);
+    r->out[1] = top;
+    r->out[2] = (double)first;
+    r->out[3] = (double)cells;
+}
+
+static double clipped(double x, double lo, double hi) {
+    if (isnan(x)) x = 0.;
+    if (x < lo) x = lo; /* np.maximum, then np.minimum: x is not NaN here */
+    if (x > hi) x = hi;
+    return x;
+}
+
+static void observe(const RfpStepRows *r, int row, int f_row, double phase, double exact,
+                    double pinv) {
+    const int n = r->n;
+    double *flat = r->flat;
+    const double *parts[4] = {r->q + row * r->q_stride, r->v + row * r->v_stride,
+                              r->q_ref + row * r->q_ref_stride,
+                              r->v_ref + row * r->v_ref_stride};
+    for (int p = 0; p < 4; ++p)
+        for (int i = 0; i < n; ++i) flat[p * n + i] = parts[p][i];
+    double *tail = flat + 4 * n;
+    tail[0] = phase;
+    const double *planned = r->ee_planned + 3 * (long long)row, *at = r->ee + row * r->ee_stride;
+    for (int i = 0; i < 3; ++i) tail[1 + i] = planned[i] - at[i];
+    tail[4] = exact;
+    tail[5] = pinv;
+    const double *f = f_row >= 0 ? r->f_ext + f_row * r->f_ext_stride : 0;
+    for (int i = 0; i < 3; ++i) tail[6 + i] = f ? f[i] : 0.;
+    for (int i = 0; i < r->dim; ++i)
+        r->values[i] = (float)clipped(flat[i], r->low[i], r->high[i]);
+    const double ex = tail[1], ey = tail[2], ez = tail[3];
+    r->out[4] = sqrt((ex * ex + ey * ey) + ez * ez);
+    double joints = 0.;
+    for (int i = 0; i < n; ++i) {
+        const double d = parts[2][i] - parts[0][i];
+        joints += d * d;
+    }
+    r->out[5] = sqrt(joints);
+}
+
+/* The block k0 .. k1 - 1 (none when k1 <= k0) and the observation at `row` under the force
+ * of row `f_row` (-1: zero); 0, or -1 for a layout it does not take. */
+RFP_EXPORT int rfp_step_summary(const RfpStepRows *r, int k0, int k1, int row, int f_row,
+                                double phase, double exact, double pinv) {
+    if (r->n < 1 || r->n > RFP_MAX_JOINTS || r->dim != 4 * r->n + 9) return -1;
+    if (k1 > k0) {
+        block(r, k0, k1);
+    } else {
+        for (int i = 0; i < r->n; ++i) r->sat_joint[i] = 0;
+        r->out[0] = r->out[1] = r->out[3] = 0.;
+        r->out[2] = -1.;
+    }
+    observe(r, row, f_row, phase, exact, pinv);
+    return 0;
+}
+
+RFP_ABI(rfp_step_summary, (int)sizeof(RfpStepRows))
+
+RFP_PYTHON_MODULE(_step_summary, "The compiled summary of an environment step's rows.")

@@ -1,0 +1,169 @@
+"""The compiled step summary (rfp_sim/env/_step_summary.c) against its NumPy reference.
+
+Both summarise the same rows of a real episode's loop: blocks of every length at every phase
+of the run, with saturated joints, a row whose EE error is NaN and values beyond the
+observation's bounds written into the rows. The compiled code repeats NumPy's operations in
+its order (its sum in NumPy's pairwise order), so every value compares exactly, except the two
+norms: NumPy takes their dot products from BLAS, which may sum in another order or fuse
+multiply-adds, so they agree to a few units in the last place (RTOL_NORM). How a whole episode
+goes — observations, rewards, flags, infos — is compared between the compiled and the NumPy
+environment the same way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers.trajectories import min_jerk
+
+from rfp_sim.env import DisturbanceEnv
+from rfp_sim.env.step_summary import (
+    CompiledStepRows,
+    NumpyStepRows,
+    StepSummary,
+    _function,
+    step_rows,
+)
+
+pytestmark = pytest.mark.skipif(_function() is None,
+                                reason="the compiled step summary is not built (no C compiler)")
+RTOL_NORM = 1e-14  # sqrt of a sum of <= 7 squares in another order: a few ulps (docstring)
+NORMS = ("err_ee_norm_m", "err_joint_rad")
+
+
+def _same(compiled: StepSummary, numpy: StepSummary) -> None:
+    for name in StepSummary._fields:
+        a, b = getattr(compiled, name), getattr(numpy, name)
+        if name in NORMS:
+            assert a == pytest.approx(b, rel=RTOL_NORM, abs=1e-300, nan_ok=True), name
+        elif isinstance(b, np.ndarray):
+            assert a.dtype == b.dtype and a.shape == b.shape, name
+            np.testing.assert_array_equal(a, b, err_msg=name)  # NaN equals NaN here
+        else:
+            assert a == b or (np.isnan(a) and np.isnan(b)), (name, a, b)
+
+
+def _ran_episode(env: DisturbanceEnv, seed: int) -> None:
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    while True:
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-1.0, 1.0, env.action_space.shape))
+        if terminated or truncated:
+            return
+
+
+def _both(env: DisturbanceEnv) -> tuple[CompiledStepRows, NumpyStepRows]:
+    parts, run = env.parts, env.parts.loop.current()
+    args = (run, parts.ee_planned, env.observer, parts.criteria.max_err_ee_m)
+    return CompiledStepRows(*args), NumpyStepRows(*args)
+
+
+def _compare_blocks(env: DisturbanceEnv, rng: np.random.Generator, blocks: int) -> None:
+    compiled, numpy = _both(env)
+    run = env.parts.loop.current()
+    for _ in range(blocks):
+        k0 = int(rng.integers(0, run.k))
+        k1 = int(rng.integers(k0, min(run.k, k0 + 40) + 1))
+        row = int(rng.integers(0, run.k + 1))
+        f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
+        margins = (float(rng.uniform(-50.0, 300.0)), float(rng.uniform(-50.0, 300.0)))
+        phase = float(rng.uniform(0.0, 1.0))
+        _same(compiled(k0, k1, row, f_last, phase, *margins),
+              numpy(k0, k1, row, f_last, phase, *margins))
+
+
+def test_compiled_summary_equals_numpy_on_an_episode_with_saturation(lwr):
+    """Hard pushes: saturated joints in many blocks, so the flags and counts are exercised."""
+    env = DisturbanceEnv(trajectory=min_jerk(lwr, duration_s=1.0),
+                         action_period_s=0.01, disturbance="random", f_max_n=300.0,
+                         max_err_ee_m=10.0)
+    _ran_episode(env, 3)
+    run = env.parts.loop.current()
+    sat = (run.tau_cmd[:run.k] < run.tau_lo) | (run.tau_cmd[:run.k] > run.tau_hi)
+    assert sat.any() and not sat.all()  # both kinds of rows are compared
+    _compare_blocks(env, np.random.default_rng(0), 300)
+
+
+def test_compiled_summary_equals_numpy_on_nan_and_out_of_bound_rows(lwr):
+    """A NaN EE position (its error is NaN: the maximum, the sum and the first row over the
+    bound say so), a NaN and a huge joint position (the observation holds 0 and the bound)."""
+    env = DisturbanceEnv(trajectory=min_jerk(lwr, duration_s=0.5),
+                         action_period_s=0.01, max_err_ee_m=10.0)
+    _ran_episode(env, 1)
+    run = env.parts.loop.current()
+    run.ee[17, 1] = np.nan
+    run.q[30, 2], run.q[31, 4], run.v[31, 0] = np.nan, 1e9, -np.inf
+    compiled, numpy = _both(env)
+    for k0, k1, row in [(10, 20, 30), (17, 18, 31), (0, 17, 17), (18, 40, 31), (5, 5, 0)]:
+        f_last = run.f_ext[k1 - 1].copy() if k1 > k0 else np.zeros(3)
+        _same(compiled(k0, k1, row, f_last, 0.5, 1.0, 2.0),
+              numpy(k0, k1, row, f_last, 0.5, 1.0, 2.0))
+    found = compiled(10, 20, 31, run.f_ext[19].copy(), 0.5, 1.0, 2.0)
+    assert np.isnan(found.err_max_m) and np.isnan(found.err_sum_m) and found.first_over == 7
+    values = env.observer.split(found.values)
+    assert values["q"][4] == env.observation_space["q"].high[4]
+    assert values["v"][0] == env.observation_space["v"].low[0]
+
+
+def test_compiled_summary_equals_numpy_for_a_planar_arm(planar):
+    q0, q1 = np.array([0.3, -0.6, 0.4]), np.array([0.6, -0.3, 0.1])
+    env = DisturbanceEnv(trajectory=min_jerk(planar, q0, q1, duration_s=0.5),
+                         action_period_s=0.02, disturbance="random", f_max_n=5.0)
+    _ran_episode(env, 2)
+    assert isinstance(env._rows, CompiledStepRows)
+    _compare_blocks(env, np.random.default_rng(1), 100)
+
+
+#: settings whose episodes end each way: a saturation streak, an EE error, the plan's end
+ENDINGS = [{"f_max_n": 250.0, "max_saturated_s": 0.004},
+           {"f_max_n": 250.0, "max_err_ee_m": 0.005, "max_saturated_s": 10.0},
+           {"f_max_n": 5.0}]
+
+
+def test_environment_steps_alike_with_the_compiled_and_the_numpy_summary(monkeypatch, lwr):
+    """Whole episodes: each step's observation, reward and flags equal; the infos too, but
+    for the norms (RTOL_NORM). The compiled margins stay on in both runs."""
+    import rfp_sim.env.disturbance_env as module
+
+    def episodes(summariser) -> list[tuple]:
+        monkeypatch.setattr(module, "step_rows", summariser)
+        out = []
+        for settings in ENDINGS:
+            env = DisturbanceEnv(trajectory=min_jerk(lwr, duration_s=0.6), action_period_s=0.01,
+                                 disturbance="random", **settings)
+            rng = np.random.default_rng(5)
+            for seed in range(2):
+                out.append(env.reset(seed=seed))
+                while not (len(out[-1]) == 5 and (out[-1][2] or out[-1][3])):
+                    out.append(env.step(rng.uniform(-1.0, 1.0, 3)))
+        return out
+
+    compiled, numpy = episodes(step_rows), episodes(lambda *a: NumpyStepRows(*a))
+    assert len(compiled) == len(numpy)
+    ends = {(step[2], step[3], step[4]["failure_reason"][:10]) for step in numpy
+            if len(step) == 5 and (step[2] or step[3])}
+    assert ends == {(True, False, "torque sat"), (True, False, "EE trackin"),
+                    (False, True, "")}  # the three endings are compared
+    for a, b in zip(compiled, numpy, strict=True):
+        for key in b[0]:
+            np.testing.assert_array_equal(a[0][key], b[0][key])
+        assert a[1:-1] == b[1:-1]  # reward, terminated, truncated (reset: none)
+        info_a, info_b = a[-1], b[-1]
+        assert info_a.keys() == info_b.keys()
+        for key, value in info_b.items():
+            if key in ("err_ee_m", "err_joint_rad"):
+                assert info_a[key] == pytest.approx(value, rel=RTOL_NORM, abs=1e-300)
+            elif isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(info_a[key], value)
+            else:
+                assert info_a[key] == value, key
+
+
+def test_numpy_summary_when_the_compiled_code_is_off(monkeypatch, lwr):
+    env = DisturbanceEnv(trajectory=min_jerk(lwr, duration_s=0.5))
+    env.reset(seed=0)
+    parts = env.parts
+    args = (parts.loop.current(), parts.ee_planned, env.observer, 1.0)
+    assert isinstance(step_rows(*args), CompiledStepRows)
+    monkeypatch.setenv("RFP_SIM_KERNEL", "0")
+    assert isinstance(step_rows(*args), NumpyStepRows)

@@ -36,6 +36,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -135,10 +136,22 @@ def _vector_env(traj: Trajectory, envs: int, rounds: int, steps: int = 100
     """Environment steps per CPU second of ``gymnasium.make_vec`` with the native vector
     environment and with SyncVectorEnv over ``envs`` single environments (same settings:
     this plan, random pushes, force actions; ``steps`` steps of random actions after a
-    seeded reset, autoresets included)."""
+    seeded reset, autoresets included), and what bounds their ratio, in the same rounds:
+
+    - ``physics``: the native environment's batched loop alone stepping the same forces
+      (no observation, reward, reset or bookkeeping), per sub-environment step that ran —
+      the cost no native design avoids, so sync / physics is the largest ratio any native
+      vector environment can reach (``native_vs_sync_ceiling``);
+    - ``single``: ``envs`` single environments' own ``step`` calls in a Python loop (resets
+      untimed), and ``single_bare``: their loops' ``ClosedLoop.step`` with the same forces,
+      per step; sync − single is SyncVectorEnv's own cost per step. With the single step at
+      1.5 × its bare step (``benchmarks/study.py``'s ``env_over_bare`` target) sync would
+      cost sync − single + 1.5 · bare, and the ceiling would be that over physics
+      (``native_vs_sync_ceiling_at_env_over_bare_1_5``)."""
     import gymnasium
 
     import rfp_sim  # noqa: F401  (registers the environment)
+    from rfp_sim.env import DisturbanceEnv
 
     settings = {"trajectory": traj, "action_period_s": 0.01, "disturbance": "random"}
     made = {mode: gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs=envs,
@@ -153,23 +166,77 @@ def _vector_env(traj: Trajectory, envs: int, rounds: int, steps: int = 100
                 env.step(a * env.single_action_space.high)
         return run
 
+    native = made["vector_entry_point"].unwrapped
+    action_map = native.envs[0].action_map
+    forces = [action_map.force_world(np.clip(a.astype(float), -1.0, 1.0)) for a in actions]
+    per_action = native.envs[0].steps_per_action
+    singles = [DisturbanceEnv(**settings) for _ in range(envs)]
+    ran: dict[str, int] = {}
+
+    def physics() -> float:
+        native.reset(seed=0)
+        start, count = time.process_time(), 0
+        for f in forces:
+            count += int(np.sum(native.batch.step(per_action, f, None)))
+        ran["physics"] = count
+        return time.process_time() - start
+
+    def single(bare: bool) -> float:
+        spent, count = 0.0, 0
+        for i, env in enumerate(singles):
+            env.reset(seed=i)
+            loop = env.parts.loop
+            for a, f in zip(actions[:, i], forces, strict=True):
+                start = time.process_time()
+                if bare:
+                    loop.step(f[i], None, per_action)
+                    done = loop.current().stopped or loop.k >= loop.steps_planned
+                else:
+                    _, _, terminated, truncated, _ = env.step(a)
+                    done = terminated or truncated
+                spent += time.process_time() - start
+                count += 1
+                if done:
+                    break
+        ran["single_bare" if bare else "single"] = count
+        return spent
+
     fns = {"native": rollout(made["vector_entry_point"]), "sync": rollout(made["sync"])}
-    for fn in fns.values():
+    own = {"physics": physics, "single": lambda: single(False),
+           "single_bare": lambda: single(True)}
+    for fn in [*fns.values(), *own.values()]:
         fn()  # warm-up
     load_before = os.getloadavg()
-    best = interleaved_cpu(fns, rounds)
+    best = {name: {"cpu_s": np.inf, "wall_s": np.inf} for name in fns}
+    best_own = dict.fromkeys(own, np.inf)
+    for _ in range(rounds):  # interleaved: a change of load falls on every case
+        for name, row in interleaved_cpu(fns, 1).items():
+            best[name] = {k: min(best[name][k], v) for k, v in row.items()}
+        for name, fn in own.items():
+            best_own[name] = min(best_own[name], fn())
     rate = {name: envs * steps / row["cpu_s"] for name, row in best.items()}
+    us = {name: 1e6 / r for name, r in rate.items()}  # CPU µs per sub-environment step
+    us["physics"] = 1e6 * best_own["physics"] / (ran["physics"] / per_action)
+    us["single"] = 1e6 * best_own["single"] / ran["single"]
+    us["single_bare"] = 1e6 * best_own["single_bare"] / ran["single_bare"]
     speedup = rate["native"] / rate["sync"]
+    sync_at_target = us["sync"] - us["single"] + 1.5 * us["single_bare"]
     for env in made.values():
         env.close()
     return {
         "num_envs": envs, "steps": steps, "rounds": rounds, "load_average_before": load_before,
         "load_average_after": os.getloadavg(), "cpu_s": best,
         "env_steps_per_cpu_s": rate, "native_vs_sync": speedup,
+        "cpu_us_per_env_step": us,
+        "native_over_physics": us["native"] / us["physics"],
+        "native_vs_sync_ceiling": us["sync"] / us["physics"],
+        "native_vs_sync_ceiling_at_env_over_bare_1_5": sync_at_target / us["physics"],
         "targets": {"native_vs_sync_min": {"target": 5.0, "value": speedup,
                                            "met": speedup >= 5.0}},
         "notes": "CPU time, best of `rounds` interleaved rounds; an env step is one sub-env "
-                 "step (10 physics steps)",
+                 "step (10 physics steps); cpu_us_per_env_step: physics is the native "
+                 "batch's stepping alone, single and single_bare a single environment's step "
+                 "and its loop's (see the function's docstring for the ceilings)",
     }
 
 
@@ -303,6 +370,10 @@ def main() -> None:
     print(f"vector env, {vector['num_envs']} envs: native "  # type: ignore[index]
           f"{vector['env_steps_per_cpu_s']['native']:.0f} env steps per CPU s, sync "  # type: ignore[index]
           f"{vector['env_steps_per_cpu_s']['sync']:.0f} ({vector['native_vs_sync']:.2f}x)")  # type: ignore[index]
+    print(f"  physics alone {vector['cpu_us_per_env_step']['physics']:.1f} us per env step: "  # type: ignore[index]
+          f"no native design exceeds {vector['native_vs_sync_ceiling']:.2f}x, "
+          f"{vector['native_vs_sync_ceiling_at_env_over_bare_1_5']:.2f}x with env_over_bare "
+          "at 1.5")
     for name, row in result["batched"]["per_arm_step"].items():  # type: ignore[index]
         print(f"{name:<26} {row['cpu_us_per_arm_step']:7.2f} us CPU per arm-step  "
               f"{row['cost_vs_bare_mj_step']:5.2f}x bare mj_step")

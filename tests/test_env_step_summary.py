@@ -167,3 +167,44 @@ def test_numpy_summary_when_the_compiled_code_is_off(monkeypatch, lwr):
     assert isinstance(step_rows(*args), CompiledStepRows)
     monkeypatch.setenv("RFP_SIM_KERNEL", "0")
     assert isinstance(step_rows(*args), NumpyStepRows)
+
+
+def test_compiled_group_summary_equals_numpy(lwr):
+    """Groups of a vector environment's sub-environments at different rows (saturated and
+    clean ones), against the NumPy group summary of the same batch's arrays."""
+    import gymnasium
+
+    from rfp_sim.env.group_summary import CompiledGroupRows, GroupSummary, NumpyGroupRows
+
+    vector = gymnasium.make_vec("rfp_sim/Disturbance-v0", num_envs=5,
+                                vectorization_mode="vector_entry_point",
+                                trajectory=min_jerk(lwr, duration_s=0.6), action_period_s=0.01,
+                                disturbance="random", f_max_n=200.0, max_err_ee_m=10.0,
+                                max_saturated_s=10.0).unwrapped
+    vector.reset(seed=4)
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        vector.step(rng.uniform(-1.0, 1.0, (5, 3)))
+    first, batch = vector.envs[0], vector.batch
+    args = (first.parts.ee_planned, first.observer, first.parts.criteria.max_err_ee_m)
+    compiled = CompiledGroupRows(batch.runs, *args)
+    numpy = NumpyGroupRows(batch.buffers, *args)
+    long_runs = np.flatnonzero([run.k >= 100 for run in batch.runs])  # not just reset
+    assert long_runs.size >= 3  # these pushes throw few arms off their paths
+    done = min(batch.runs[i].k for i in long_runs)
+    saturated = 0
+    for _ in range(60):
+        arms = rng.permutation(long_runs)[:int(rng.integers(1, long_runs.size + 1))]
+        steps = int(rng.integers(1, 12))
+        k0 = rng.integers(0, done - steps, size=len(arms))
+        inputs = [rng.uniform(-1.0, 300.0, len(arms)) for _ in range(3)]
+        a, b = compiled(arms, k0, steps, *inputs), numpy(arms, k0, steps, *inputs)
+        saturated += int(np.count_nonzero(b.saturated_cells))
+        for name in GroupSummary._fields:
+            x, y = getattr(a, name), getattr(b, name)
+            if name in NORMS:
+                np.testing.assert_allclose(x, y, rtol=RTOL_NORM, err_msg=name)
+            else:
+                assert x.shape == y.shape, name
+                np.testing.assert_array_equal(x, y, err_msg=name)
+    assert saturated  # groups with saturated rows were compared

@@ -1,5 +1,5 @@
 /*
- * One environment step's summary of its loop's rows, compiled (bound by
+ * Environment steps' summaries of their loops' rows, compiled (bound by
  * rfp_sim/env/step_summary.py, which holds the NumPy reference of the same values):
  *
  *   - over the block of physics rows k0 .. k1 - 1: the EE error of each row
@@ -11,6 +11,9 @@
  *     r_exact, r_pinv, f_last] (rfp_sim/env/observation.py's table), and as float32 with NaN
  *     replaced by 0 and clipped into the space's bounds; the norms of its EE error and of
  *     q_ref - q.
+ *
+ * rfp_step_summary does this for one environment's step, rfp_group_summary for a group of a
+ * vector environment's sub-environments that each ran a whole action period.
  *
  * Every operation is the NumPy code's in its order (built without contraction), so the values
  * are the same up to the two norms, whose dot products NumPy leaves to BLAS.
@@ -63,18 +66,19 @@ static double pairwise_sum(const double *a, long long count) {
     return pairwise_sum(a, half) + pairwise_sum(a + half, count - half);
 }
 
-static void block(const RfpStepRows *r, int k0, int k1) {
+static void block(const RfpStepRows *r, int k0, int k1, double *err, uint8_t *sat_row,
+                  uint8_t *sat_joint, double *out) {
     const int n = r->n;
     const long long count = k1 - k0;
     long long first = -1, cells = 0;
     double top = 0.;
-    for (int i = 0; i < n; ++i) r->sat_joint[i] = 0;
+    for (int i = 0; i < n; ++i) sat_joint[i] = 0;
     for (long long j = 0; j < count; ++j) {
         const long long k = k0 + j;
         const double *planned = r->ee_planned + 3 * k, *at = r->ee + k * r->ee_stride;
         const double dx = planned[0] - at[0], dy = planned[1] - at[1], dz = planned[2] - at[2];
         const double e = sqrt((dx * dx + dy * dy) + dz * dz);
-        r->err[j] = e;
+        err[j] = e;
         if (first < 0 && !(e <= r->bound_m)) first = j;
         /* np.maximum.reduce: NaN once one is */
         top = j == 0 ? e : (isnan(top) || isnan(e) ? NAN : (e > top ? e : top));
@@ -83,15 +87,15 @@ static void block(const RfpStepRows *r, int k0, int k1) {
         for (int i = 0; i < n; ++i) {
             const uint8_t s = (uint8_t)((tau[i] < r->tau_lo[i]) | (tau[i] > r->tau_hi[i]));
             any |= s;
-            r->sat_joint[i] |= s;
+            sat_joint[i] |= s;
             cells += s;
         }
-        r->sat_row[j] = any;
+        sat_row[j] = any;
     }
-    r->out[0] = pairwise_sum(r->err, count);
-    r->out[1] = top;
-    r->out[2] = (double)first;
-    r->out[3] = (double)cells;
+    out[0] = pairwise_sum(err, count);
+    out[1] = top;
+    out[2] = (double)first;
+    out[3] = (double)cells;
 }
 
 static double clipped(double x, double lo, double hi) {
@@ -102,9 +106,8 @@ static double clipped(double x, double lo, double hi) {
 }
 
 static void observe(const RfpStepRows *r, int row, int f_row, double phase, double exact,
-                    double pinv) {
+                    double pinv, double *flat, float *values, double *out) {
     const int n = r->n;
-    double *flat = r->flat;
     const double *parts[4] = {r->q + row * r->q_stride, r->v + row * r->v_stride,
                               r->q_ref + row * r->q_ref_stride,
                               r->v_ref + row * r->v_ref_stride};
@@ -119,33 +122,65 @@ static void observe(const RfpStepRows *r, int row, int f_row, double phase, doub
     const double *f = f_row >= 0 ? r->f_ext + f_row * r->f_ext_stride : 0;
     for (int i = 0; i < 3; ++i) tail[6 + i] = f ? f[i] : 0.;
     for (int i = 0; i < r->dim; ++i)
-        r->values[i] = (float)clipped(flat[i], r->low[i], r->high[i]);
+        values[i] = (float)clipped(flat[i], r->low[i], r->high[i]);
     const double ex = tail[1], ey = tail[2], ez = tail[3];
-    r->out[4] = sqrt((ex * ex + ey * ey) + ez * ez);
+    out[4] = sqrt((ex * ex + ey * ey) + ez * ez);
     double joints = 0.;
     for (int i = 0; i < n; ++i) {
         const double d = parts[2][i] - parts[0][i];
         joints += d * d;
     }
-    r->out[5] = sqrt(joints);
+    out[5] = sqrt(joints);
+}
+
+static int refused(const RfpStepRows *r) {
+    return r->n < 1 || r->n > RFP_MAX_JOINTS || r->dim != 4 * r->n + 9;
 }
 
 /* The block k0 .. k1 - 1 (none when k1 <= k0) and the observation at `row` under the force
- * of row `f_row` (-1: zero); 0, or -1 for a layout it does not take. */
+ * of row `f_row` (-1: zero), into r's own buffers; 0, or -1 for a layout it does not take. */
 RFP_EXPORT int rfp_step_summary(const RfpStepRows *r, int k0, int k1, int row, int f_row,
                                 double phase, double exact, double pinv) {
-    if (r->n < 1 || r->n > RFP_MAX_JOINTS || r->dim != 4 * r->n + 9) return -1;
+    if (refused(r)) return -1;
     if (k1 > k0) {
-        block(r, k0, k1);
+        block(r, k0, k1, r->err, r->sat_row, r->sat_joint, r->out);
     } else {
         for (int i = 0; i < r->n; ++i) r->sat_joint[i] = 0;
         r->out[0] = r->out[1] = r->out[3] = 0.;
         r->out[2] = -1.;
     }
-    observe(r, row, f_row, phase, exact, pinv);
+    observe(r, row, f_row, phase, exact, pinv, r->flat, r->values, r->out);
+    return 0;
+}
+
+/* rfp_step_summary of G sub-environments `rows[which[g]]` (one layout: n, dim) that each ran
+ * the `steps` >= 1 rows from k0[g], observed at k0[g] + steps under the force of the last
+ * row, into row g of err (G, steps), sat_row (G, steps), sat_joint (G, n), out (G, 6) and
+ * values (G, dim); 0, or -1 for a layout it does not take. */
+RFP_EXPORT int rfp_group_summary(const RfpStepRows *const *rows, const int *which,
+                                 const int *k0, int count, int steps, const double *phase,
+                                 const double *exact, const double *pinv, double *err,
+                                 uint8_t *sat_row, uint8_t *sat_joint, double *out,
+                                 float *values) {
+    double flat[4 * RFP_MAX_JOINTS + 9];
+    if (count < 1 || steps < 1) return -1;
+    const int n = rows[which[0]]->n, dim = rows[which[0]]->dim;
+    for (int g = 0; g < count; ++g) {
+        const RfpStepRows *r = rows[which[g]];
+        if (refused(r) || r->n != n || r->dim != dim) return -1;
+    }
+    for (int g = 0; g < count; ++g) {
+        const RfpStepRows *r = rows[which[g]];
+        const int k1 = k0[g] + steps;
+        block(r, k0[g], k1, err + (long long)g * steps, sat_row + (long long)g * steps,
+              sat_joint + (long long)g * n, out + 6LL * g);
+        observe(r, k1, k1 - 1, phase[g], exact[g], pinv[g], flat, values + (long long)g * dim,
+                out + 6LL * g);
+    }
     return 0;
 }
 
 RFP_ABI(rfp_step_summary, (int)sizeof(RfpStepRows))
+RFP_ABI(rfp_group_summary, (int)sizeof(RfpStepRows))
 
 RFP_PYTHON_MODULE(_step_summary, "The compiled summary of an environment step's rows.")

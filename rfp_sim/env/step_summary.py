@@ -11,6 +11,7 @@ bounds as float32) with the norms of its EE error and of :math:`q_{ref} - q`.
 :class:`NumpyStepRows` computes them with NumPy (the reference); :class:`CompiledStepRows`
 in ``_step_summary.c`` (built with the package where a C compiler is present; ``RFP_SIM_KERNEL=0``
 keeps NumPy), where one step's dozen NumPy calls on 10-row arrays cost more than the arithmetic.
+:mod:`rfp_sim.env.group_summary` does the same for a vector environment's sub-environments.
 Their values are equal (the same operations in the same order; tested), except the two norms,
 which NumPy leaves to BLAS's dot product and may round in the last bit.
 """
@@ -155,6 +156,11 @@ class CompiledStepRows:
         c.n, c.dim, c.bound_m = n, self._flat.shape[0], float(bound_m)
         self._call = functools.partial(fn, ctypes.addressof(c))
 
+    @property
+    def address(self) -> int:
+        """The address of the bound rows (the C struct ``RfpStepRows``)."""
+        return ctypes.addressof(self._c)
+
     def __call__(self, k0: int, k1: int, row: int, f_last: np.ndarray, phase: float,
                  exact: float, pinv: float) -> StepSummary:
         """:meth:`NumpyStepRows.__call__`; ``f_last`` must be row k1 − 1 of the run's f_ext
@@ -168,16 +174,22 @@ class CompiledStepRows:
                            ee_norm, joint_norm)
 
 
-def step_rows(run: RunBuffers, ee_planned: np.ndarray, observer: Observer,
-              bound_m: float) -> NumpyStepRows | CompiledStepRows:
-    """The compiled summariser of ``run``'s rows where it is built and takes their layout
-    (rows of contiguous float64, n ≤ 64 joints), else the NumPy one."""
+def compiled_layout(run: RunBuffers, ee_planned: np.ndarray, observer: Observer) -> bool:
+    """The compiled summary takes ``run``'s rows: rows of contiguous float64, n ≤ 64 joints,
+    the observation's layout for n, a planned EE path for every row."""
     n = run.q.shape[1]
-    compiled = compiled_allowed() and _function() is not None and n <= MAX_JOINTS and \
-        observer.low.shape[0] == 4 * n + 9 and ee_planned.ndim == 2 and \
-        ee_planned.shape[1] == 3 and ee_planned.shape[0] >= run.q.shape[0] and \
+    return n <= MAX_JOINTS and observer.low.shape[0] == 4 * n + 9 and ee_planned.ndim == 2 \
+        and ee_planned.shape[1] == 3 and ee_planned.shape[0] >= run.q.shape[0] and \
         all(_rows_of(getattr(run, a), w) is not None for a, w in (
             ("ee", 3), ("tau_cmd", n), ("q", n), ("v", n), ("q_ref", n), ("v_ref", n),
             ("f_ext", 3)))
+
+
+def step_rows(run: RunBuffers, ee_planned: np.ndarray, observer: Observer,
+              bound_m: float) -> NumpyStepRows | CompiledStepRows:
+    """The compiled summariser of ``run``'s rows where it is built and takes their layout
+    (:func:`compiled_layout`), else the NumPy one."""
+    compiled = compiled_allowed() and _function() is not None and \
+        compiled_layout(run, ee_planned, observer)
     return (CompiledStepRows if compiled else NumpyStepRows)(run, ee_planned, observer,
                                                              bound_m)

@@ -92,7 +92,7 @@ class DisturbanceVectorEnv(VectorEnv):
         for i, env in enumerate(self.envs):
             env.parts = dataclasses.replace(env.parts, loop=ClosedLoop.arm_of(self.batch, i))
         self._steps_per_action = self.envs[0].steps_per_action
-        self._outcome = VectorOutcome(self.envs[0], self.batch.buffers)
+        self._outcome = VectorOutcome(self.envs[0], self.batch.buffers, self.batch.runs)
 
     # ------------------------------------------------------------------ episodes
     def reset(self, *, seed: int | list[int | None] | None = None,

@@ -17,14 +17,17 @@ the same axes, some as batched products), which the vector environment's tests h
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from rfp_sim.env.disturbance_env import DisturbanceEnv
+from rfp_sim.env.group_summary import GroupSummary, group_rows
 from rfp_sim.env.reward import total_reward
 from rfp_sim.polytope.compiled_margins import state_margin_arrays
 from rfp_sim.sim.batch import BatchBuffers
+from rfp_sim.sim.buffers import RunBuffers
 
 
 class GroupStep(NamedTuple):
@@ -41,97 +44,76 @@ class GroupStep(NamedTuple):
 
 class VectorOutcome:
     """Outcomes of sub-environments of one setting (``envs[0]``'s spaces, criteria and reward
-    weights) from the batch's ``buffers``; ``ee_planned`` (rows, 3) [m] is their common planned
-    EE path."""
+    weights) from the batch's ``buffers``; ``runs`` are the sub-environments' rows in it, and
+    their common planned EE path is ``first``'s."""
 
-    def __init__(self, first: DisturbanceEnv, buffers: BatchBuffers) -> None:
+    def __init__(self, first: DisturbanceEnv, buffers: BatchBuffers,
+                 runs: Sequence[RunBuffers]) -> None:
         parts, settings = first.parts, first.settings
         robot = parts.robot
         self.buffers = buffers
-        self.ee_planned = parts.ee_planned  # (rows, 3) [m]
         self.dt_s = parts.loop.config.dt_s
         self.steps_planned = parts.loop.steps_planned
         self.duration_s = max(self.steps_planned * self.dt_s, 1e-12)
-        self.horizon = first.horizon_steps
         self.bound_m = parts.criteria.max_err_ee_m
         self.tau_min, self.tau_max = robot.limits.tau_min, robot.limits.tau_max
         self.axes = list(robot.task_axes)
-        self.observer = first.observer
-        self.slices = self.observer.slices  # each key's slice of the flat observation
+        self.slices = first.observer.slices  # each key's slice of the flat observation
         self.settings = settings
+        self.rows = group_rows(buffers, runs, parts.ee_planned, first.observer, self.bound_m)
 
     def __call__(self, envs: list[DisturbanceEnv], arms: np.ndarray, k0: np.ndarray,
                  steps: int, actions: np.ndarray) -> GroupStep:
         """The step of sub-environments ``envs`` (arms ``arms`` (G,) of the batch) whose loops
-        ran ``steps`` physics steps from rows ``k0`` (G,) under the checked ``actions``
+        ran ``steps`` ≥ 1 physics steps from rows ``k0`` (G,) under the checked ``actions``
         (G, dim) without stopping."""
         buf, big = self.buffers, len(arms)
-        rows = k0[:, None] + np.arange(steps)  # (G, B)
-        at = arms[:, None]
         k1 = k0 + steps  # (G,) the observed rows
-        diff = self.ee_planned[rows] - buf.ee[at, rows]  # (G, B, 3) [m]
-        err = np.sqrt(np.add.reduce(diff * diff, axis=2))  # (G, B) [m]
-        tau = buf.tau_cmd[at, rows]  # (G, B, n)
-        sat = (tau < buf.tau_lo[arms][:, None]) | (tau > buf.tau_hi[arms][:, None])
-        sat_step = np.logical_or.reduce(sat, axis=2)  # (G, B)
-        err_max = np.maximum.reduce(err, axis=1)  # (G,) NaN if one is
-        clean = (err_max <= self.bound_m) & ~np.logical_or.reduce(sat_step, axis=1)
+        f_last = buf.f_ext[arms, k1 - 1]  # (G, 3) [N] a copy (fancy indexing)
+        margins = state_margin_arrays(buf.jac[arms, k1][:, self.axes],
+                                      buf.m_a[arms, k1] + buf.bias[arms, k1], self.tau_min,
+                                      self.tau_max, f_last[:, self.axes], directional=False)
+        exact, pinv = margins.margin_exact_n, margins.margin_pinv_n
+        phase = np.minimum(k1 * self.dt_s / self.duration_s, 1.0)
+        rows = self.rows(arms, k0, steps, phase, exact, pinv)
+        clean = (rows.first_over < 0) & (rows.saturated_cells == 0)
         reasons: list[str] = [""] * big
         failed_at = np.full(big, -1, dtype=np.int64)
         for j in np.flatnonzero(~clean).tolist() if not clean.all() else []:
-            failure = envs[j].monitor.update(err[j], sat_step[j])
+            failure = envs[j].monitor.update(rows.err_ee_m[j], rows.saturated_step[j])
             if failure is not None:
                 reasons[j], failed_at[j] = failure.reason, failure.step
         for j in np.flatnonzero(clean).tolist():
             envs[j].monitor.update_clean(steps)
         terminated = failed_at >= 0
         truncated = ~terminated & (k1 >= self.steps_planned)
-        f_last = buf.f_ext[arms, k1 - 1]  # (G, 3) [N] a copy (fancy indexing)
-        margins = state_margin_arrays(buf.jac[arms, k1][:, self.axes],
-                                      buf.m_a[arms, k1] + buf.bias[arms, k1], self.tau_min,
-                                      self.tau_max, f_last[:, self.axes], directional=False)
-        exact, pinv = margins.margin_exact_n, margins.margin_pinv_n
-        q, v = buf.q[arms, k1], buf.v[arms, k1]
-        q_ref, v_ref = buf.q_ref[arms, k1], buf.v_ref[arms, k1]
-        ee_error = self.ee_planned[k1] - buf.ee[arms, k1]  # (G, 3) [m]
-        phase = np.minimum(k1 * self.dt_s / self.duration_s, 1.0)
-        flat = np.concatenate([q, v, q_ref, v_ref, phase[:, None], ee_error, exact[:, None],
-                               pinv[:, None], f_last], axis=1)  # (G, D)
-        flat_obs = self.observer.clipped(flat)
         steps_left = np.array([env.finish_step(f, bool(end)) for env, f, end in
                                zip(envs, f_last, terminated | truncated, strict=True)])
-        terms = self._reward_terms(actions, err, sat, terminated, steps_left)
+        terms = self._reward_terms(actions, rows, terminated, steps_left)
         rewards = total_reward(self.settings, terms)  # the same formula on (G,) terms
         info = {"t_s": buf.t[arms, k1] - buf.t[arms, 0], "margin_exact_n": exact,
                 "margin_pinv_n": pinv, "inside_exact": margins.inside_exact,
-                "saturated": np.logical_or.reduce(sat, axis=1),
-                "err_ee_m": np.sqrt(np.einsum("gi,gi->g", ee_error, ee_error)),
-                "err_joint_rad": _norms(q_ref - q), "f_ext_n": f_last,
+                "saturated": rows.saturated_joint, "err_ee_m": rows.err_ee_norm_m,
+                "err_joint_rad": rows.err_joint_rad, "f_ext_n": f_last,
                 "diverged": np.zeros(big, dtype=bool),
                 "failure_reason": np.array(reasons, dtype=object),
                 "failure_step": failed_at, "saturation_share": terms["saturation"],
-                "err_ee_max_m": err_max if steps else np.zeros(big)}
-        return GroupStep(flat_obs, rewards, terminated, truncated, info, terms)
+                "err_ee_max_m": rows.err_max_m}
+        return GroupStep(rows.values, rewards, terminated, truncated, info, terms)
 
-    def _reward_terms(self, actions: np.ndarray, err: np.ndarray, sat: np.ndarray,
-                      terminated: np.ndarray, steps_left: np.ndarray) -> dict[str, np.ndarray]:
+    def _reward_terms(self, actions: np.ndarray, rows: GroupSummary, terminated: np.ndarray,
+                      steps_left: np.ndarray) -> dict[str, np.ndarray]:
         """:func:`~rfp_sim.env.reward.step_terms` of each sub-environment (G,) each."""
-        total = np.add.reduce(err, axis=1)  # (G,)
+        total = rows.err_sum_m.copy()  # (G,)
         for j in np.flatnonzero(~np.isfinite(total)).tolist():  # NaN counts as a failure's
-            total[j] = np.add.reduce(np.nan_to_num(err[j], nan=self.bound_m))
-        steps, cells = err.shape[1], sat.shape[1] * sat.shape[2]
-        return {"tracking": total / steps / self.bound_m if steps else np.zeros(len(err)),
-                "saturation": np.count_nonzero(sat, axis=(1, 2)) / cells if cells else
-                np.zeros(len(err)),
+            total[j] = np.add.reduce(np.nan_to_num(rows.err_ee_m[j], nan=self.bound_m))
+        steps, n = rows.err_ee_m.shape[1], rows.saturated_joint.shape[1]
+        return {"tracking": total / steps / self.bound_m,
+                "saturation": rows.saturated_cells / (steps * n),
                 "effort": np.einsum("gi,gi->g", actions, actions) / actions.shape[1],
                 "failure": terminated.astype(float),
                 "steps_forfeited": np.where(terminated, np.maximum(steps_left, 0), 0).astype(
                     float)}
-
-
-def _norms(x: np.ndarray) -> np.ndarray:
-    """Euclidean norms of the rows of ``x`` (G, d)."""
-    return np.sqrt(np.einsum("gi,gi->g", x, x))
 
 
 def add_group_infos(infos: dict[str, Any], group: GroupStep, arms: np.ndarray,

@@ -1,0 +1,131 @@
+""":mod:`rfp_sim.env.step_summary` for a group of a vector environment's sub-environments.
+
+The G sub-environments of a group each ran the same B ≥ 1 physics rows of one action period
+from their own row k0 and are observed at k1 = k0 + B under the last row's force. The summary
+holds, per sub-environment, what :class:`~rfp_sim.env.step_summary.StepSummary` holds for one,
+as (G, ·) arrays. :class:`NumpyGroupRows` reads them off the batch's (K, rows, ·) arrays with
+NumPy (the reference); :class:`CompiledGroupRows` runs ``rfp_group_summary`` of
+``_step_summary.c`` over the sub-environments' bound rows in one call. The values are equal
+but for the two norms (as for one step).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from rfp_sim.env.observation import Observer
+from rfp_sim.env.step_summary import CompiledStepRows, _Rows, compiled_layout
+from rfp_sim.process.compiled import compiled_allowed, load_compiled
+from rfp_sim.sim.batch import BatchBuffers
+from rfp_sim.sim.buffers import RunBuffers
+
+
+class GroupSummary(NamedTuple):
+    """G sub-environments' steps of B rows each (module docstring); new arrays."""
+
+    err_ee_m: np.ndarray  # (G, B) [m]
+    saturated_step: np.ndarray  # (G, B) bool
+    saturated_joint: np.ndarray  # (G, n) bool
+    err_sum_m: np.ndarray  # (G,) [m] Σ e_k, as np.add.reduce sums each row
+    err_max_m: np.ndarray  # (G,) [m] NaN where an error is
+    first_over: np.ndarray  # (G,) int, -1 where no error is over the bound
+    saturated_cells: np.ndarray  # (G,) int
+    values: np.ndarray  # (G, D) float32 flat observations
+    err_ee_norm_m: np.ndarray  # (G,) [m]
+    err_joint_rad: np.ndarray  # (G,) [rad]
+
+
+class NumpyGroupRows:
+    """:class:`GroupSummary` from the batch's ``buffers`` with NumPy; ``ee_planned`` (rows, 3)
+    [m] is the sub-environments' common planned EE path."""
+
+    def __init__(self, buffers: BatchBuffers, ee_planned: np.ndarray, observer: Observer,
+                 bound_m: float) -> None:
+        self.buffers, self.ee_planned, self.observer, self.bound_m = buffers, ee_planned, \
+            observer, bound_m
+
+    def __call__(self, arms: np.ndarray, k0: np.ndarray, steps: int, phase: np.ndarray,
+                 exact: np.ndarray, pinv: np.ndarray) -> GroupSummary:
+        """Arms ``arms`` (G,) of the batch from rows ``k0`` (G,), ``steps`` rows each, with the
+        phases t / T and margins [N] (G,) of their observed states."""
+        buf = self.buffers
+        rows = k0[:, None] + np.arange(steps)  # (G, B)
+        at = arms[:, None]
+        k1 = k0 + steps  # (G,) the observed rows
+        diff = self.ee_planned[rows] - buf.ee[at, rows]  # (G, B, 3) [m]
+        err = np.sqrt(np.add.reduce(diff * diff, axis=2))  # (G, B) [m]
+        tau = buf.tau_cmd[at, rows]  # (G, B, n)
+        sat = (tau < buf.tau_lo[arms][:, None]) | (tau > buf.tau_hi[arms][:, None])
+        over = ~(err <= self.bound_m)  # NaN is over
+        first = np.where(np.logical_or.reduce(over, axis=1), np.argmax(over, axis=1), -1)
+        q, q_ref = buf.q[arms, k1], buf.q_ref[arms, k1]
+        ee_error = self.ee_planned[k1] - buf.ee[arms, k1]  # (G, 3) [m]
+        flat = np.concatenate([q, buf.v[arms, k1], q_ref, buf.v_ref[arms, k1], phase[:, None],
+                               ee_error, exact[:, None], pinv[:, None], buf.f_ext[arms, k1 - 1]],
+                              axis=1)  # (G, D)
+        return GroupSummary(
+            err, np.logical_or.reduce(sat, axis=2), np.logical_or.reduce(sat, axis=1),
+            np.add.reduce(err, axis=1), np.maximum.reduce(err, axis=1), first,
+            np.count_nonzero(sat, axis=(1, 2)), self.observer.clipped(flat),
+            _norms(ee_error), _norms(q_ref - q))
+
+
+def _norms(x: np.ndarray) -> np.ndarray:
+    """Euclidean norms of the rows of ``x`` (G, d)."""
+    return np.sqrt(np.einsum("gi,gi->g", x, x))
+
+
+@functools.cache
+def _function() -> Any:
+    fn = load_compiled("rfp_sim.env._step_summary", "rfp_group_summary", (_Rows,))
+    if fn is not None:
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
+                       ctypes.c_int, *[ctypes.c_void_p] * 8]
+    return fn
+
+
+class CompiledGroupRows:
+    """:class:`NumpyGroupRows` in the compiled code: each sub-environment's ``runs[i]`` bound
+    once (:class:`~rfp_sim.env.step_summary.CompiledStepRows`)."""
+
+    def __init__(self, runs: Sequence[RunBuffers], ee_planned: np.ndarray, observer: Observer,
+                 bound_m: float) -> None:
+        self._fn = _function()
+        assert self._fn is not None  # group_rows checked it
+        self._bound = [CompiledStepRows(run, ee_planned, observer, bound_m) for run in runs]
+        self._addresses = np.array([b.address for b in self._bound],
+                                   dtype=np.uintp)
+        self._n, self._dim = runs[0].q.shape[1], observer.low.shape[0]
+
+    def __call__(self, arms: np.ndarray, k0: np.ndarray, steps: int, phase: np.ndarray,
+                 exact: np.ndarray, pinv: np.ndarray) -> GroupSummary:
+        """:meth:`NumpyGroupRows.__call__`."""
+        big = len(arms)
+        which, first = (np.ascontiguousarray(x, dtype=np.intc) for x in (arms, k0))
+        inputs = [np.ascontiguousarray(x, dtype=float) for x in (phase, exact, pinv)]
+        err, sat_row = np.empty((big, steps)), np.empty((big, steps), dtype=bool)
+        sat_joint, out = np.empty((big, self._n), dtype=bool), np.empty((big, 6))
+        values = np.empty((big, self._dim), dtype=np.float32)
+        if self._fn(self._addresses.ctypes.data, which.ctypes.data, first.ctypes.data, big,
+                    steps, *(x.ctypes.data for x in (*inputs, err, sat_row, sat_joint, out,
+                                                     values))):
+            raise AssertionError("the compiled group summary refused its layout")  # checked
+        return GroupSummary(err, sat_row, sat_joint, out[:, 0], out[:, 1],
+                            out[:, 2].astype(np.int64), out[:, 3].astype(np.int64), values,
+                            out[:, 4], out[:, 5])
+
+
+def group_rows(buffers: BatchBuffers, runs: Sequence[RunBuffers], ee_planned: np.ndarray,
+               observer: Observer, bound_m: float) -> NumpyGroupRows | CompiledGroupRows:
+    """The compiled group summariser of the sub-environments' ``runs`` (the arms of the
+    batch's ``buffers``) where it is built and takes every run's layout, else NumPy's."""
+    if compiled_allowed() and _function() is not None and \
+            all(compiled_layout(run, ee_planned, observer) for run in runs):
+        return CompiledGroupRows(runs, ee_planned, observer, bound_m)
+    return NumpyGroupRows(buffers, ee_planned, observer, bound_m)

@@ -2,14 +2,15 @@ r"""The outcome of one vector-environment step for many sub-environments at once
 
 :meth:`~rfp_sim.env.DisturbanceEnv.step_outcome` computes one sub-environment's observation,
 reward, flags and info from its loop's rows; :class:`VectorOutcome` computes the same values
-for a group of sub-environments in one pass over the batched loop's (K, rows, ·) arrays
-(:class:`~rfp_sim.sim.batch.BatchBuffers`): the EE errors and saturation flags of every
-physics step of the action period, the failure checks, the state's margins (one batched
-:func:`~rfp_sim.polytope.compiled_margins.state_margin_arrays` call: the closed forms the
-single environment evaluates state by state), the clipped float32 observation and the reward terms
-(:mod:`rfp_sim.env.reward`). It serves the sub-environments whose loop ran the whole action
-period without stopping; the others (a runaway, the plan's end inside the period) take the
-single environment's path, which handles how their rows end.
+for a group of sub-environments at once from the batched loop's (K, rows, ·) arrays
+(:class:`~rfp_sim.sim.batch.BatchBuffers`): the states' margins in one batched
+:func:`~rfp_sim.polytope.compiled_margins.state_margin_arrays` call (the closed forms the
+single environment evaluates state by state), the EE errors and saturation flags of every
+physics step of the action period and the clipped float32 observations in one group summary
+(:mod:`rfp_sim.env.group_summary`), then the failure checks, the reward terms
+(:mod:`rfp_sim.env.reward`) and the infos as (G,) arrays. It serves the sub-environments whose
+loop ran the whole action period without stopping; the others (a runaway, the plan's end
+inside the period) take the single environment's path, which handles how their rows end.
 
 The values are the single environment's up to rounding (the same formulas; reductions over
 the same axes, some as batched products), which the vector environment's tests hold to 1e-12.

@@ -2,10 +2,11 @@
 
 (1) episodes per second and CPU seconds per episode of one study (a g_E plan under random
 pushes, recording off; 64 episodes by default, in batches of ``--batch``) with 1 and 2 local
-worker processes and on a 2-worker Dask ``LocalCluster`` (wall time including the pool or
-cluster start, and for Dask also from its first to its last row), and the speed-up 1 → 2
-workers; (2) episodes per CPU second of the same study in this process for batch sizes 1 (each
-episode alone on its one-arm loop: the study before batches), 8, 16 and 32, in interleaved
+worker processes (the fastest of ``--repeat`` runs each, alternating) and on a 2-worker Dask
+``LocalCluster`` (wall time including the pool or cluster start, and for Dask also from its
+first to its last row), and the speed-up 1 → 2 workers; (2) episodes per CPU second of the
+same study in this process for batch sizes 1 (each episode alone on its one-arm loop: the
+study before batches), 8, 16 and 32, in interleaved
 rounds (best and median of ``--repeat``), and of batch size 1 on the Python loop
 (``RFP_SIM_KERNEL=0``: the study before batches and compiled steps), and the batched
 throughput over both unbatched ones (the target is over the Python loop's);
@@ -105,6 +106,22 @@ def _batch_sizes(sizes: list[int], episodes: int, repeat: int) -> dict[str, dict
         for (size, python), t in times.items()}
 
 
+def _one_and_two_workers(batch: int, episodes: int, rounds: int
+                         ) -> tuple[dict[str, float], dict[str, float]]:
+    """The study's rates with 1 and with 2 local workers, each the fastest (in wall time) of
+    ``rounds`` runs taken in alternating order, so a change of the machine's load or a
+    preempted pool falls on both; ``runs`` in each says how many were taken."""
+    best: dict[int, dict[str, float]] = {}
+    for r in range(rounds):
+        for workers in (1, 2) if r % 2 == 0 else (2, 1):
+            rate = _study_rate(LocalBackend(workers, batch), episodes, 1)
+            if workers not in best or rate["wall_s"] < best[workers]["wall_s"]:
+                best[workers] = rate
+    for rate in best.values():
+        rate["runs"] = rounds
+    return best[1], best[2]
+
+
 def _max_rss_mb() -> dict[str, float]:
     """Peak resident memory [MB] of this process and of its largest finished child."""
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -172,8 +189,7 @@ def main() -> None:
     env = _env_overhead(args.repeat)
     _study_rate(LocalBackend(1, args.batch), 4, 0)  # warm-up: first-use costs in this process
     # (imports, the loop's build) would otherwise count against the one-worker case only
-    one = _study_rate(LocalBackend(1, args.batch), args.episodes, 1)
-    two = _study_rate(LocalBackend(2, args.batch), args.episodes, 1)
+    one, two = _one_and_two_workers(args.batch, args.episodes, args.repeat)
     dask = _study_rate(DaskBackend(local_workers=2, batch_size=args.batch), args.episodes, 1)
     sizes = sorted({1, 8, 16, 32, args.batch})
     rates = _batch_sizes(sizes, args.episodes, args.repeat)

@@ -1,9 +1,10 @@
 /*
  * What the package's compiled modules (rfp_sim/sim/_kernel.c, rfp_sim/polytope/_margins.c,
- * rfp_sim/env/_step_summary.c) share: an exported C entry point that rfp_sim/process/compiled.py loads through ctypes, the
- * `<entry>_abi` function that reports the sizes of the structs the entry point takes (checked
- * before the first call, so a module built from another version of its source is not used),
- * the Python module stub setuptools builds them as, and the most joints they take.
+ * rfp_sim/env/_step_summary.c) share: an exported C entry point that
+ * rfp_sim/process/compiled.py loads through ctypes, the `<entry>_abi` function that reports the
+ * sizes of the structs the entry point takes (checked before the first call, so a module built
+ * from another version of its source is not used), the Python module stub setuptools builds
+ * them as, and the most joints they take.
  */
 #ifndef RFP_COMPILED_H
 #define RFP_COMPILED_H

@@ -106,10 +106,10 @@ def test_simulate_is_the_one_arm_batch(lwr):
 
 @pytest.mark.parametrize("control_period_s", [None, 0.004])
 def test_arms_out_of_phase_with_extra_forces_and_torques(lwr, control_period_s):
-    """Arms stepped in blocks with their own extra force/torque, one restarted mid-run and
-    one held back (so with a control period of 4 steps their control steps fall on different
-    physics steps), one without an integral term: each matches a ClosedLoop given the same
-    blocks."""
+    """Arms stepped in blocks with their own extra force/torque (or one (3,) force for all),
+    one restarted mid-run and one held back (so with a control period of 4 steps their control
+    steps fall on different physics steps), one moving alone, one without an integral term:
+    each matches a ClosedLoop given the same blocks."""
     plan = min_jerk(lwr)
     rng = np.random.default_rng(3)
     k = 3
@@ -129,11 +129,15 @@ def test_arms_out_of_phase_with_extra_forces_and_torques(lwr, control_period_s):
         force = rng.uniform(-40.0, 40.0, (k, 3))
         torque = rng.uniform(-2.0, 2.0, (k, lwr.nq))
         moving = np.array([True, block % 3 != 0, True])  # arm 1 skips every third block
+        if block == 25:  # arm 1 alone
+            moving = np.array([False, True, False])
+        if block >= 30:  # one force for every arm
+            force = np.broadcast_to(force[0], (k, 3))
         if block == 17:  # arm 2 restarts, the others go on
             batch.reset_arm(2)
             alone[2].reset()
         steps = 10 if block % 2 else 7  # blocks of 7 and 10 steps: phases move apart
-        ran = batch.step(steps, force, torque, arms=moving)
+        ran = batch.step(steps, force[0] if block >= 30 else force, torque, arms=moving)
         for i, loop in enumerate(alone):
             expected = loop.step(force[i], torque[i], steps=steps) if moving[i] else 0
             assert ran[i] == expected

@@ -23,6 +23,9 @@
 
 #include "../_compiled.h"
 
+/* The summary's numbers per step: sum, max, first row over, saturated cells, two norms. */
+#define RFP_SUMMARY_WIDTH 6
+
 typedef struct {
     const double *ee_planned; /* (rows, 3) C-contiguous [m] */
     const double *ee;         /* rows of 3 [m], ee_stride doubles apart */
@@ -36,9 +39,10 @@ typedef struct {
     uint8_t *sat_joint;       /* (n,) a joint saturated at some row of the block */
     double *flat;             /* (dim,) */
     float *values;            /* (dim,) */
-    double *out;              /* (6,): sum, max, first over, saturated cells, two norms */
+    double *out;              /* (RFP_SUMMARY_WIDTH,) */
     long long ee_stride, tau_stride, q_stride, v_stride, q_ref_stride, v_ref_stride,
         f_ext_stride;
+    int rows;                 /* rows of each run array and of err, sat_row */
     int n;
     int dim;
     double bound_m;
@@ -66,8 +70,8 @@ static double pairwise_sum(const double *a, long long count) {
     return pairwise_sum(a, half) + pairwise_sum(a + half, count - half);
 }
 
-static void block(const RfpStepRows *r, int k0, int k1, double *err, uint8_t *sat_row,
-                  uint8_t *sat_joint, double *out) {
+static void summarise_block(const RfpStepRows *r, int k0, int k1, double *err,
+                            uint8_t *sat_row, uint8_t *sat_joint, double *out) {
     const int n = r->n;
     const long long count = k1 - k0;
     long long first = -1, cells = 0;
@@ -105,7 +109,7 @@ static double clipped(double x, double lo, double hi) {
     return x;
 }
 
-static void observe(const RfpStepRows *r, int row, int f_row, double phase, double exact,
+static void observe_row(const RfpStepRows *r, int row, int f_row, double phase, double exact,
                     double pinv, double *flat, float *values, double *out) {
     const int n = r->n;
     const double *parts[4] = {r->q + row * r->q_stride, r->v + row * r->v_stride,
@@ -138,44 +142,53 @@ static int refused(const RfpStepRows *r) {
 }
 
 /* The block k0 .. k1 - 1 (none when k1 <= k0) and the observation at `row` under the force
- * of row `f_row` (-1: zero), into r's own buffers; 0, or -1 for a layout it does not take. */
+ * of row `f_row` (-1: zero), into r's own buffers; 0, -1 for a layout it does not take, -2
+ * for rows outside the run's. */
 RFP_EXPORT int rfp_step_summary(const RfpStepRows *r, int k0, int k1, int row, int f_row,
                                 double phase, double exact, double pinv) {
     if (refused(r)) return -1;
+    if (k0 < 0 || k1 > r->rows || row < 0 || row >= r->rows || f_row < -1 ||
+        f_row >= r->rows)
+        return -2;
     if (k1 > k0) {
-        block(r, k0, k1, r->err, r->sat_row, r->sat_joint, r->out);
+        summarise_block(r, k0, k1, r->err, r->sat_row, r->sat_joint, r->out);
     } else {
         for (int i = 0; i < r->n; ++i) r->sat_joint[i] = 0;
         r->out[0] = r->out[1] = r->out[3] = 0.;
         r->out[2] = -1.;
     }
-    observe(r, row, f_row, phase, exact, pinv, r->flat, r->values, r->out);
+    observe_row(r, row, f_row, phase, exact, pinv, r->flat, r->values, r->out);
     return 0;
 }
 
-/* rfp_step_summary of G sub-environments `rows[which[g]]` (one layout: n, dim) that each ran
- * the `steps` >= 1 rows from k0[g], observed at k0[g] + steps under the force of the last
- * row, into row g of err (G, steps), sat_row (G, steps), sat_joint (G, n), out (G, 6) and
- * values (G, dim); 0, or -1 for a layout it does not take. */
-RFP_EXPORT int rfp_group_summary(const RfpStepRows *const *rows, const int *which,
+/* rfp_step_summary of G sub-environments `rows[which[g]]` (one layout: n, dim; which[g] <
+ * envs) that each ran the `steps` >= 1 rows from k0[g], observed at k0[g] + steps under the
+ * force of the last row, into row g of err (G, steps), sat_row (G, steps), sat_joint (G, n),
+ * out (G, RFP_SUMMARY_WIDTH) and values (G, dim); 0, -1 for a layout it does not take, -2
+ * for rows or sub-environments out of range (nothing is written then). */
+RFP_EXPORT int rfp_group_summary(const RfpStepRows *const *rows, int envs, const int *which,
                                  const int *k0, int count, int steps, const double *phase,
                                  const double *exact, const double *pinv, double *err,
                                  uint8_t *sat_row, uint8_t *sat_joint, double *out,
                                  float *values) {
     double flat[4 * RFP_MAX_JOINTS + 9];
-    if (count < 1 || steps < 1) return -1;
+    if (count < 1 || steps < 1) return -2;
+    for (int g = 0; g < count; ++g)
+        if (which[g] < 0 || which[g] >= envs) return -2;
     const int n = rows[which[0]]->n, dim = rows[which[0]]->dim;
     for (int g = 0; g < count; ++g) {
         const RfpStepRows *r = rows[which[g]];
         if (refused(r) || r->n != n || r->dim != dim) return -1;
+        if (k0[g] < 0 || (long long)k0[g] + steps >= r->rows) return -2;
     }
     for (int g = 0; g < count; ++g) {
         const RfpStepRows *r = rows[which[g]];
         const int k1 = k0[g] + steps;
-        block(r, k0[g], k1, err + (long long)g * steps, sat_row + (long long)g * steps,
-              sat_joint + (long long)g * n, out + 6LL * g);
-        observe(r, k1, k1 - 1, phase[g], exact[g], pinv[g], flat, values + (long long)g * dim,
-                out + 6LL * g);
+        summarise_block(r, k0[g], k1, err + (long long)g * steps,
+                        sat_row + (long long)g * steps, sat_joint + (long long)g * n,
+                        out + (long long)RFP_SUMMARY_WIDTH * g);
+        observe_row(r, k1, k1 - 1, phase[g], exact[g], pinv[g], flat,
+                    values + (long long)g * dim, out + (long long)RFP_SUMMARY_WIDTH * g);
     }
     return 0;
 }

@@ -184,8 +184,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         obs, info = self._observation(summary, margins, row, f_last, run.diverged)
         steps_left = self.finish_step(f_last, terminated or truncated)
         terms = step_terms(self.settings, a, summary.err_ee_m, summary.err_sum_m,
-                           summary.saturated_cells, (k1 - k0) * run.q.shape[1], terminated,
-                           steps_left)
+                           summary.saturated_cells, summary.cells, terminated, steps_left)
         info.update(reward_terms=terms, failure_reason=failure.reason if failure else "",
                     failure_step=failure.step if failure else -1,
                     saturation_share=terms["saturation"], err_ee_max_m=summary.err_max_m)
@@ -214,7 +213,8 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
     def _summary(self, k0: int, k1: int, row: int, f_last: np.ndarray
                  ) -> tuple[StepSummary, StateBall]:
         """The rows ``k0:k1`` and the observation at ``row`` (:mod:`rfp_sim.env.step_summary`)
-        with the state's margins under ``f_last`` (3,) [N] (row k1 − 1's force)."""
+        with the state's margins under ``f_last`` (3,) [N], row k1 − 1's force (zero when
+        k1 = k0), which the observation holds."""
         parts = self.parts
         loop, run = parts.loop, parts.loop.current()
         rows = self._rows
@@ -224,7 +224,7 @@ class DisturbanceEnv(gymnasium.Env[dict[str, Any], np.ndarray]):
         margins = self._margins(loop, row, f_last)
         phase = min(row * loop.config.dt_s / max(loop.steps_planned * loop.config.dt_s, 1e-12),
                     1.0)
-        return rows(k0, k1, row, f_last, phase, margins[0], margins[1]), margins
+        return rows(k0, k1, row, phase, margins[0], margins[1]), margins
 
     def _observation(self, summary: StepSummary, margins: StateBall, row: int,
                      f_last: np.ndarray, diverged: bool

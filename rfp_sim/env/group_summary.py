@@ -13,14 +13,20 @@ from __future__ import annotations
 
 import ctypes
 import functools
-from collections.abc import Sequence
-from typing import Any, NamedTuple
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from rfp_sim.env.observation import Observer
-from rfp_sim.env.step_summary import CompiledStepRows, _Rows, compiled_layout
-from rfp_sim.process.compiled import compiled_allowed, load_compiled
+from rfp_sim.env.step_summary import (
+    SUMMARY_WIDTH,
+    CompiledStepRows,
+    SummaryError,
+    compiled,
+    compiled_layout,
+    load_summary,
+)
 from rfp_sim.sim.batch import BatchBuffers
 from rfp_sim.sim.buffers import RunBuffers
 
@@ -40,20 +46,29 @@ class GroupSummary(NamedTuple):
     err_joint_rad: np.ndarray  # (G,) [rad]
 
 
+def _check_group(arms: np.ndarray, k0: np.ndarray, steps: int, envs: int, rows: int) -> None:
+    if not (steps >= 1 and arms.size and arms.shape == k0.shape and arms.min() >= 0 and
+            arms.max() < envs and k0.min() >= 0 and k0.max() + steps < rows):
+        raise SummaryError(f"a group of sub-environments {arms.tolist()} of {envs} stepping "
+                           f"{steps} rows from {k0.tolist()} is not within runs of {rows} "
+                           "rows")
+
+
 class NumpyGroupRows:
     """:class:`GroupSummary` from the batch's ``buffers`` with NumPy; ``ee_planned`` (rows, 3)
     [m] is the sub-environments' common planned EE path."""
 
     def __init__(self, buffers: BatchBuffers, ee_planned: np.ndarray, observer: Observer,
                  bound_m: float) -> None:
-        self.buffers, self.ee_planned, self.observer, self.bound_m = buffers, ee_planned, \
-            observer, bound_m
+        self.buffers, self.ee_planned, self.observer = buffers, ee_planned, observer
+        self.bound_m = bound_m
 
     def __call__(self, arms: np.ndarray, k0: np.ndarray, steps: int, phase: np.ndarray,
                  exact: np.ndarray, pinv: np.ndarray) -> GroupSummary:
-        """Arms ``arms`` (G,) of the batch from rows ``k0`` (G,), ``steps`` rows each, with the
-        phases t / T and margins [N] (G,) of their observed states."""
+        """Arms ``arms`` (G,) of the batch from rows ``k0`` (G,), ``steps`` ≥ 1 rows each, with
+        the phases t / T and margins [N] (G,) of their observed states."""
         buf = self.buffers
+        _check_group(arms, k0, steps, buf.q.shape[0], buf.q.shape[1])
         rows = k0[:, None] + np.arange(steps)  # (G, B)
         at = arms[:, None]
         k1 = k0 + steps  # (G,) the observed rows
@@ -81,13 +96,10 @@ def _norms(x: np.ndarray) -> np.ndarray:
 
 
 @functools.cache
-def _function() -> Any:
-    fn = load_compiled("rfp_sim.env._step_summary", "rfp_group_summary", (_Rows,))
-    if fn is not None:
-        fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
-                       ctypes.c_int, *[ctypes.c_void_p] * 8]
-    return fn
+def _function() -> Callable[..., int] | None:
+    return load_summary("rfp_group_summary",
+                        [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
+                         ctypes.c_int, ctypes.c_int, *[ctypes.c_void_p] * 8])
 
 
 class CompiledGroupRows:
@@ -96,26 +108,36 @@ class CompiledGroupRows:
 
     def __init__(self, runs: Sequence[RunBuffers], ee_planned: np.ndarray, observer: Observer,
                  bound_m: float) -> None:
-        self._fn = _function()
-        assert self._fn is not None  # group_rows checked it
+        fn = _function()
+        if fn is None:
+            raise SummaryError("the compiled group summary is not built; use group_rows(), "
+                               "which falls back to NumPy")
+        self._fn = fn
         self._bound = [CompiledStepRows(run, ee_planned, observer, bound_m) for run in runs]
-        self._addresses = np.array([b.address for b in self._bound],
-                                   dtype=np.uintp)
+        self._addresses = np.array([b.address for b in self._bound], dtype=np.uintp)
         self._n, self._dim = runs[0].q.shape[1], observer.low.shape[0]
+        self._rows = runs[0].q.shape[0]
 
     def __call__(self, arms: np.ndarray, k0: np.ndarray, steps: int, phase: np.ndarray,
                  exact: np.ndarray, pinv: np.ndarray) -> GroupSummary:
         """:meth:`NumpyGroupRows.__call__`."""
         big = len(arms)
-        which, first = (np.ascontiguousarray(x, dtype=np.intc) for x in (arms, k0))
+        which, starts = (np.ascontiguousarray(x, dtype=np.intc) for x in (arms, k0))
         inputs = [np.ascontiguousarray(x, dtype=float) for x in (phase, exact, pinv)]
+        if not (which.shape == starts.shape == (big,) and
+                all(x.shape == (big,) for x in inputs)):
+            raise SummaryError(f"a group of {big} sub-environments needs (G,) rows, phases and "
+                               "margins")
         err, sat_row = np.empty((big, steps)), np.empty((big, steps), dtype=bool)
-        sat_joint, out = np.empty((big, self._n), dtype=bool), np.empty((big, 6))
+        sat_joint, out = np.empty((big, self._n), dtype=bool), np.empty((big, SUMMARY_WIDTH))
         values = np.empty((big, self._dim), dtype=np.float32)
-        if self._fn(self._addresses.ctypes.data, which.ctypes.data, first.ctypes.data, big,
-                    steps, *(x.ctypes.data for x in (*inputs, err, sat_row, sat_joint, out,
-                                                     values))):
-            raise AssertionError("the compiled group summary refused its layout")  # checked
+        status = self._fn(self._addresses.ctypes.data, len(self._bound), which.ctypes.data,
+                          starts.ctypes.data, big, steps,
+                          *(x.ctypes.data for x in (*inputs, err, sat_row, sat_joint, out,
+                                                    values)))
+        if status:
+            _check_group(np.asarray(arms), np.asarray(k0), steps, len(self._bound), self._rows)
+            raise SummaryError(f"the compiled group summary refused its layout ({status})")
         return GroupSummary(err, sat_row, sat_joint, out[:, 0], out[:, 1],
                             out[:, 2].astype(np.int64), out[:, 3].astype(np.int64), values,
                             out[:, 4], out[:, 5])
@@ -125,7 +147,7 @@ def group_rows(buffers: BatchBuffers, runs: Sequence[RunBuffers], ee_planned: np
                observer: Observer, bound_m: float) -> NumpyGroupRows | CompiledGroupRows:
     """The compiled group summariser of the sub-environments' ``runs`` (the arms of the
     batch's ``buffers``) where it is built and takes every run's layout, else NumPy's."""
-    if compiled_allowed() and _function() is not None and \
+    if compiled() and _function() is not None and \
             all(compiled_layout(run, ee_planned, observer) for run in runs):
         return CompiledGroupRows(runs, ee_planned, observer, bound_m)
     return NumpyGroupRows(buffers, ee_planned, observer, bound_m)

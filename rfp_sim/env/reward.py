@@ -110,9 +110,9 @@ def step_terms(settings: EpisodeSettings, a: np.ndarray, err_ee_m: np.ndarray,
     ``err_sum_m`` [m] (as ``np.add.reduce`` sums them), the count of saturated (step, joint)
     cells among ``cells``, the checked action ``a``, whether the episode failed and how many
     environment steps were left to the plan's end after this one."""
-    total = err_sum_m  # non-finite if an error is (or on overflow)
-    if not math.isfinite(total):  # NaN counts as a failure's error
-        total = float(np.add.reduce(np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)))
+    # a NaN error counts as a failure's (the sum is also not finite on overflow)
+    total = err_sum_m if math.isfinite(err_sum_m) else \
+        float(np.add.reduce(np.nan_to_num(err_ee_m, nan=settings.max_err_ee_m)))
     tracking = total / err_ee_m.size / settings.max_err_ee_m if err_ee_m.size else 0.0
     return {"tracking": tracking,
             "saturation": saturated_cells / cells if cells else 0.0,

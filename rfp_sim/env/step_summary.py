@@ -21,15 +21,24 @@ from __future__ import annotations
 import ctypes
 import functools
 import math
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from rfp_sim.env.observation import Observer
+from rfp_sim.errors import RfpSimError
 from rfp_sim.process.compiled import MAX_JOINTS, compiled_allowed, load_compiled
 from rfp_sim.sim.buffers import RunBuffers
 
-_OUT = 6  # sum, max, first over, saturated cells, EE error norm, joint error norm
+#: the summary's numbers per step (RFP_SUMMARY_WIDTH in C): the errors' sum and maximum, the
+#: first row over the bound, the saturated cells, the EE error norm and the joint error norm
+SUMMARY_WIDTH = 6
+
+
+class SummaryError(RfpSimError):
+    """Rows a summary cannot read: outside the run's, or a layout the compiled code does not
+    take."""
 
 
 class StepSummary(NamedTuple):
@@ -44,27 +53,36 @@ class StepSummary(NamedTuple):
     first_over: int  # first row of the block with e_k not <= the bound, -1 if none
     saturated_cells: int  # (row, joint) pairs saturated
     values: np.ndarray  # (D,) float32, the observation's flat vector
-    ee_error_m: np.ndarray  # (3,) [m] FK(q_ref) − p_EE at the observed row, not clipped
-    err_ee_norm_m: float  # ‖ee_error_m‖ [m]
+    err_ee_norm_m: float  # ‖FK(q_ref) − p_EE‖ at the observed row [m]
     err_joint_rad: float  # ‖q_ref − q‖ at the observed row [rad]
+
+    @property
+    def cells(self) -> int:
+        """The (row, joint) pairs of the block."""
+        return self.saturated_step.shape[0] * self.saturated_joint.shape[0]
+
+
+def _check_rows(rows: int, k0: int, k1: int, row: int) -> None:
+    if not (0 <= k0 <= k1 <= rows and 0 <= row < rows):
+        raise SummaryError(f"rows {k0}:{k1} observed at {row} are not rows of a run of {rows}")
 
 
 class NumpyStepRows:
-    """:class:`StepSummary` of ``run``'s rows with NumPy; ``ee_planned`` (rows, 3) [m],
+    """:class:`StepSummary` of ``run``'s rows with NumPy; ``ee_planned`` (≥ rows, 3) [m],
     ``bound_m`` the EE error that fails."""
 
     def __init__(self, run: RunBuffers, ee_planned: np.ndarray, observer: Observer,
                  bound_m: float) -> None:
-        self.run, self.ee_planned, self.observer, self.bound_m = run, ee_planned, observer, \
-            bound_m
+        self.run, self.ee_planned, self.observer = run, ee_planned, observer
+        self.bound_m = bound_m
         self._flat = np.empty(observer.low.shape[0])
-        self._sl = list(observer.slices.values())
 
-    def __call__(self, k0: int, k1: int, row: int, f_last: np.ndarray, phase: float,
-                 exact: float, pinv: float) -> StepSummary:
-        """The block ``k0:k1``, the observation at ``row`` under ``f_last`` (3,) [N] with the
-        margins ``exact``, ``pinv`` [N] at the ``phase`` t / T."""
+    def __call__(self, k0: int, k1: int, row: int, phase: float, exact: float, pinv: float
+                 ) -> StepSummary:
+        """The block ``k0:k1``, and the observation at ``row`` under row k1 − 1's force (zero
+        when k1 = k0) with the margins ``exact``, ``pinv`` [N] at the ``phase`` t / T."""
         run, flat, sl = self.run, self._flat, self.observer.slices
+        _check_rows(run.q.shape[0], k0, k1, row)
         diff = self.ee_planned[k0:k1] - run.ee[k0:k1]  # (B, 3) [m]
         err = np.sqrt(np.add.reduce(diff * diff, axis=1))  # (B,) [m]
         tau = run.tau_cmd[k0:k1]  # (B, n)
@@ -75,13 +93,12 @@ class NumpyStepRows:
         flat[sl["phase"].start] = phase
         np.subtract(self.ee_planned[row], run.ee[row], out=flat[sl["ee_error_m"]])
         flat[sl["margin_exact_n"].start], flat[sl["margin_pinv_n"].start] = exact, pinv
-        flat[sl["f_ext_n"]] = f_last
-        ee_error = flat[sl["ee_error_m"]]
+        flat[sl["f_ext_n"]] = run.f_ext[k1 - 1] if k1 > k0 else 0.0
         return StepSummary(
             err, np.logical_or.reduce(sat, axis=1), np.logical_or.reduce(sat, axis=0),
             float(np.add.reduce(err)), float(np.maximum.reduce(err)) if err.size else 0.0,
             int(over[0]) if over.size else -1, int(np.count_nonzero(sat)),
-            self.observer.clipped(flat), ee_error, _norm(ee_error),
+            self.observer.clipped(flat), _norm(flat[sl["ee_error_m"]]),
             _norm(run.q_ref[row] - run.q[row]))
 
 
@@ -92,26 +109,43 @@ def _norm(x: np.ndarray) -> float:
 
 _POINTERS = ("ee_planned", "ee", "tau", "q", "v", "q_ref", "v_ref", "f_ext", "tau_lo", "tau_hi",
              "low", "high", "err", "sat_row", "sat_joint", "flat", "values", "out")
-_STRIDES = ("ee_stride", "tau_stride", "q_stride", "v_stride", "q_ref_stride", "v_ref_stride",
-            "f_ext_stride")
+#: the run's arrays of rows the C code reads, by its name for their stride, and their width
+_RUN_ROWS = {"ee_stride": ("ee", 3), "tau_stride": ("tau_cmd", 0), "q_stride": ("q", 0),
+             "v_stride": ("v", 0), "q_ref_stride": ("q_ref", 0), "v_ref_stride": ("v_ref", 0),
+             "f_ext_stride": ("f_ext", 3)}  # width 0: n
 
 
-class _Rows(ctypes.Structure):
+class StepRowsStruct(ctypes.Structure):
+    """``RfpStepRows`` of ``_step_summary.c``: a run's rows and the summary's buffers."""
+
     _fields_ = [*((name, ctypes.c_void_p) for name in _POINTERS),
-                *((name, ctypes.c_longlong) for name in _STRIDES),
-                ("n", ctypes.c_int), ("dim", ctypes.c_int), ("bound_m", ctypes.c_double)]
+                *((name, ctypes.c_longlong) for name in _RUN_ROWS),
+                ("rows", ctypes.c_int), ("n", ctypes.c_int), ("dim", ctypes.c_int),
+                ("bound_m", ctypes.c_double)]
 
 
-@functools.cache
-def _function() -> Any:
-    fn = load_compiled("rfp_sim.env._step_summary", "rfp_step_summary", (_Rows,))
+def load_summary(entry: str, argtypes: list[Any]) -> Callable[..., int] | None:
+    """The compiled function ``entry`` of ``_step_summary.c`` with its ``argtypes`` set (it
+    returns an int status), or None where the module is not built or is stale."""
+    fn = load_compiled("rfp_sim.env._step_summary", entry, (StepRowsStruct,))
     if fn is not None:
         fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_void_p, *[ctypes.c_int] * 4, *[ctypes.c_double] * 3]
+        fn.argtypes = argtypes
     return fn
 
 
-def _rows_of(x: np.ndarray, width: int) -> int | None:
+@functools.cache
+def _function() -> Callable[..., int] | None:
+    return load_summary("rfp_step_summary",
+                        [ctypes.c_void_p, *[ctypes.c_int] * 4, *[ctypes.c_double] * 3])
+
+
+def compiled() -> bool:
+    """The compiled summaries are built and not switched off (``RFP_SIM_KERNEL=0``)."""
+    return compiled_allowed() and _function() is not None
+
+
+def _row_stride(x: np.ndarray, width: int) -> int | None:
     """The row stride of ``x`` (rows, width) float64 in doubles, or None where its rows are
     not contiguous."""
     if x.dtype != np.float64 or x.ndim != 2 or x.shape[1] != width or \
@@ -120,40 +154,53 @@ def _rows_of(x: np.ndarray, width: int) -> int | None:
     return x.strides[0] // 8
 
 
+def compiled_layout(run: RunBuffers, ee_planned: np.ndarray, observer: Observer) -> bool:
+    """The compiled summary takes ``run``'s rows: rows of contiguous float64, n ≤ 64 joints,
+    the observation's layout for n, a planned EE path for every row."""
+    n = run.q.shape[1]
+    return n <= MAX_JOINTS and observer.low.shape[0] == 4 * n + 9 and \
+        ee_planned.ndim == 2 and ee_planned.shape[1] == 3 and \
+        ee_planned.shape[0] >= run.q.shape[0] and \
+        all(_row_stride(getattr(run, name), width or n) is not None
+            for name, width in _RUN_ROWS.values())
+
+
 class CompiledStepRows:
-    """:class:`NumpyStepRows` in the compiled code, ``run``'s arrays bound once."""
+    """:class:`NumpyStepRows` in the compiled code, ``run``'s arrays bound once (they are
+    kept here, so the addresses stay valid)."""
 
     def __init__(self, run: RunBuffers, ee_planned: np.ndarray, observer: Observer,
                  bound_m: float) -> None:
         fn = _function()
-        assert fn is not None  # step_rows checked it
+        if fn is None or not compiled_layout(run, ee_planned, observer):
+            raise SummaryError("the compiled step summary is not built or does not take these "
+                               "rows; use step_rows(), which falls back to NumPy")
         n, rows = run.q.shape[1], run.q.shape[0]
         self.run, self.ee_planned, self.observer = run, ee_planned, observer
-        self._planned = np.ascontiguousarray(ee_planned, dtype=float)
-        self._bounds = (np.ascontiguousarray(observer.low), np.ascontiguousarray(observer.high),
-                        np.ascontiguousarray(run.tau_lo, dtype=float),
-                        np.ascontiguousarray(run.tau_hi, dtype=float))
-        self._err = np.zeros(rows)
-        self._sat_row = np.zeros(rows, dtype=bool)
+        read = {name: getattr(run, attr) for name, (attr, _) in _RUN_ROWS.items()}
+        planned = np.ascontiguousarray(ee_planned, dtype=float)
+        bounds = [np.ascontiguousarray(x, dtype=float) for x in (
+            observer.low, observer.high, run.tau_lo, run.tau_hi)]
+        self._err, self._sat_row = np.zeros(rows), np.zeros(rows, dtype=bool)
         self._sat_joint = np.zeros(n, dtype=bool)
         self._flat = np.zeros(observer.low.shape[0])
         self._values = np.zeros(observer.low.shape[0], dtype=np.float32)
-        self._out = np.zeros(_OUT)
-        self._ee_error = self._flat[observer.slices["ee_error_m"]]
-        strides = {name: _rows_of(getattr(run, attr), width) for name, attr, width in (
-            ("ee_stride", "ee", 3), ("tau_stride", "tau_cmd", n), ("q_stride", "q", n),
-            ("v_stride", "v", n), ("q_ref_stride", "q_ref", n), ("v_ref_stride", "v_ref", n),
-            ("f_ext_stride", "f_ext", 3))}
-        c = self._c = _Rows(**{k: int(v) for k, v in strides.items() if v is not None})
-        c.ee_planned = self._planned.ctypes.data
-        c.ee, c.tau, c.q, c.v = (x.ctypes.data for x in (run.ee, run.tau_cmd, run.q, run.v))
-        c.q_ref, c.v_ref, c.f_ext = (x.ctypes.data for x in (run.q_ref, run.v_ref, run.f_ext))
-        c.low, c.high, c.tau_lo, c.tau_hi = (x.ctypes.data for x in self._bounds)
+        self._out = np.zeros(SUMMARY_WIDTH)
+        self._keep = (read, planned, bounds)  # every array whose address the struct holds
+        c = self._c = StepRowsStruct(**{name: _row_stride(x, x.shape[1]) for name, x in
+                                        read.items()})
+        c.ee_planned = planned.ctypes.data
+        c.ee, c.tau, c.q, c.v = (read[k].ctypes.data for k in ("ee_stride", "tau_stride",
+                                                                "q_stride", "v_stride"))
+        c.q_ref, c.v_ref, c.f_ext = (read[k].ctypes.data for k in ("q_ref_stride",
+                                                                   "v_ref_stride",
+                                                                   "f_ext_stride"))
+        c.low, c.high, c.tau_lo, c.tau_hi = (x.ctypes.data for x in bounds)
         c.err, c.sat_row, c.sat_joint = (x.ctypes.data for x in (self._err, self._sat_row,
                                                                    self._sat_joint))
         c.flat, c.values, c.out = (x.ctypes.data for x in (self._flat, self._values,
                                                             self._out))
-        c.n, c.dim, c.bound_m = n, self._flat.shape[0], float(bound_m)
+        c.rows, c.n, c.dim, c.bound_m = rows, n, self._flat.shape[0], float(bound_m)
         self._call = functools.partial(fn, ctypes.addressof(c))
 
     @property
@@ -161,35 +208,24 @@ class CompiledStepRows:
         """The address of the bound rows (the C struct ``RfpStepRows``)."""
         return ctypes.addressof(self._c)
 
-    def __call__(self, k0: int, k1: int, row: int, f_last: np.ndarray, phase: float,
-                 exact: float, pinv: float) -> StepSummary:
-        """:meth:`NumpyStepRows.__call__`; ``f_last`` must be row k1 − 1 of the run's f_ext
-        (zero when k1 = k0)."""
-        if self._call(k0, k1, row, k1 - 1 if k1 > k0 else -1, phase, exact, pinv):
-            raise AssertionError("the compiled step summary refused its layout")  # checked
+    def __call__(self, k0: int, k1: int, row: int, phase: float, exact: float, pinv: float
+                 ) -> StepSummary:
+        """:meth:`NumpyStepRows.__call__`."""
+        status = self._call(k0, k1, row, k1 - 1 if k1 > k0 else -1, phase, exact, pinv)
+        if status or k1 < k0:
+            _check_rows(self._c.rows, k0, k1, row)  # raises for rows outside the run's
+            raise SummaryError(f"the compiled step summary refused its layout ({status})")
         count = k1 - k0
         total, top, first, cells, ee_norm, joint_norm = self._out.tolist()
         return StepSummary(self._err[:count], self._sat_row[:count], self._sat_joint, total,
-                           top, int(first), int(cells), self._values.copy(), self._ee_error,
-                           ee_norm, joint_norm)
-
-
-def compiled_layout(run: RunBuffers, ee_planned: np.ndarray, observer: Observer) -> bool:
-    """The compiled summary takes ``run``'s rows: rows of contiguous float64, n ≤ 64 joints,
-    the observation's layout for n, a planned EE path for every row."""
-    n = run.q.shape[1]
-    return n <= MAX_JOINTS and observer.low.shape[0] == 4 * n + 9 and ee_planned.ndim == 2 \
-        and ee_planned.shape[1] == 3 and ee_planned.shape[0] >= run.q.shape[0] and \
-        all(_rows_of(getattr(run, a), w) is not None for a, w in (
-            ("ee", 3), ("tau_cmd", n), ("q", n), ("v", n), ("q_ref", n), ("v_ref", n),
-            ("f_ext", 3)))
+                           top, int(first), int(cells), self._values.copy(), ee_norm,
+                           joint_norm)
 
 
 def step_rows(run: RunBuffers, ee_planned: np.ndarray, observer: Observer,
               bound_m: float) -> NumpyStepRows | CompiledStepRows:
     """The compiled summariser of ``run``'s rows where it is built and takes their layout
     (:func:`compiled_layout`), else the NumPy one."""
-    compiled = compiled_allowed() and _function() is not None and \
-        compiled_layout(run, ee_planned, observer)
-    return (CompiledStepRows if compiled else NumpyStepRows)(run, ee_planned, observer,
-                                                             bound_m)
+    if compiled() and compiled_layout(run, ee_planned, observer):
+        return CompiledStepRows(run, ee_planned, observer, bound_m)
+    return NumpyStepRows(run, ee_planned, observer, bound_m)

@@ -61,7 +61,8 @@ class VectorOutcome:
         self.axes = list(robot.task_axes)
         self.slices = first.observer.slices  # each key's slice of the flat observation
         self.settings = settings
-        self.rows = group_rows(buffers, runs, parts.ee_planned, first.observer, self.bound_m)
+        self.summary = group_rows(buffers, runs, parts.ee_planned, first.observer,
+                                  self.bound_m)
 
     def __call__(self, envs: list[DisturbanceEnv], arms: np.ndarray, k0: np.ndarray,
                  steps: int, actions: np.ndarray) -> GroupStep:
@@ -76,7 +77,7 @@ class VectorOutcome:
                                       self.tau_max, f_last[:, self.axes], directional=False)
         exact, pinv = margins.margin_exact_n, margins.margin_pinv_n
         phase = np.minimum(k1 * self.dt_s / self.duration_s, 1.0)
-        rows = self.rows(arms, k0, steps, phase, exact, pinv)
+        rows = self.summary(arms, k0, steps, phase, exact, pinv)
         clean = (rows.first_over < 0) & (rows.saturated_cells == 0)
         reasons: list[str] = [""] * big
         failed_at = np.full(big, -1, dtype=np.int64)
@@ -108,7 +109,7 @@ class VectorOutcome:
         total = rows.err_sum_m.copy()  # (G,)
         for j in np.flatnonzero(~np.isfinite(total)).tolist():  # NaN counts as a failure's
             total[j] = np.add.reduce(np.nan_to_num(rows.err_ee_m[j], nan=self.bound_m))
-        steps, n = rows.err_ee_m.shape[1], rows.saturated_joint.shape[1]
+        steps, n = rows.err_ee_m.shape[1], rows.saturated_joint.shape[1]  # B >= 1
         return {"tracking": total / steps / self.bound_m,
                 "saturation": rows.saturated_cells / (steps * n),
                 "effort": np.einsum("gi,gi->g", actions, actions) / actions.shape[1],

@@ -492,9 +492,10 @@ class BatchLoop:
         physics steps; returns how many each ran (K,) (fewer at its end, on divergence or when
         thrown off its path, 0 once done or not moved).
 
-        ``extra_force`` (K, 3) [N, world] is added to each arm's scripted disturbance on these
-        steps; ``extra_torque`` (K, n) [N·m] is added to each arm's command before saturation
-        at each control step among them (and is part of the logged τ_cmd).
+        ``extra_force`` (K, 3) [N, world] (or one (3,) for every arm) is added to each arm's
+        scripted disturbance on these steps; ``extra_torque`` (K, n) [N·m] is added to each
+        arm's command before saturation at each control step among them (and is part of the
+        logged τ_cmd).
         """
         runs, big, planned = self.runs, self.num_arms, self._planned
         if not all(self._started):

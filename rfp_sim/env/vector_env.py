@@ -163,14 +163,20 @@ class DisturbanceVectorEnv(VectorEnv):
         rewards = np.zeros(big)
         terminated, truncated = np.zeros(big, dtype=bool), np.zeros(big, dtype=bool)
         infos: dict[str, Any] = {}
-        observations = {key: value.copy() for key, value in self._observations.items()}
+        slices = self._outcome.slices
+        observations = {key: value.copy() for key, value in self._observations.items()} \
+            if group.size < big else {}
         if group.size:
             outcome = self._outcome([self.envs[i] for i in group.tolist()], group, k0[group],
                                     self._steps_per_action, checked[group])
             rewards[group] = outcome.rewards
             terminated[group], truncated[group] = outcome.terminated, outcome.truncated
-            for key, value in observations.items():
-                value[group] = outcome.flat_obs[:, self._outcome.slices[key]]
+            if group.size == big:  # every sub-environment, in order: views of its rows
+                observations = {key: outcome.flat_obs[:, slices[key]]
+                                for key in self._observations}
+            else:
+                for key, value in observations.items():
+                    value[group] = outcome.flat_obs[:, slices[key]]
             infos = add_group_infos(infos, outcome, group, big)
         for i in np.flatnonzero(~whole).tolist():
             env = self.envs[i]

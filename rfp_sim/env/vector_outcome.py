@@ -123,8 +123,15 @@ def add_group_infos(infos: dict[str, Any], group: GroupStep, arms: np.ndarray,
     """``infos`` (gymnasium's vector infos: each key an array over the sub-environments and a
     ``_key`` mask) with the group's values at ``arms``, as ``VectorEnv._add_info`` adds one
     sub-environment's info: numbers and bools in arrays of their type, strings in object
-    arrays (None elsewhere), ``reward_terms`` a nested dict of the same form."""
+    arrays (None elsewhere), ``reward_terms`` a nested dict of the same form. A group of
+    every sub-environment in order fills a new key with a copy of its values."""
+    every = len(arms) == num_envs and bool(np.all(arms == np.arange(num_envs)))
+
     def put(target: dict[str, Any], key: str, values: np.ndarray) -> None:
+        if key not in target and every:
+            target[key] = values.copy()
+            target[f"_{key}"] = np.ones(num_envs, dtype=np.bool_)
+            return
         if key not in target:
             if values.dtype == object:
                 target[key] = np.full(num_envs, None, dtype=object)

@@ -264,7 +264,6 @@ class BatchLoop:
         self._monitors: list[DivergenceMonitor | None] = [None] * self.num_arms
         self._kernel = self._compiled()
         self._started = [False] * self.num_arms
-        self._ee_planned: list[np.ndarray | None] = [None] * self.num_arms
 
     # ------------------------------------------------------------------ set-up
     def _compiled(self) -> Kernel | None:
@@ -808,16 +807,12 @@ class BatchLoop:
 
     # ------------------------------------------------------------------ logs
     def ee_planned(self, arm: int) -> np.ndarray:
-        """FK of arm ``arm``'s reference at every row (rows, 3) [m], computed once."""
-        cached = self._ee_planned[arm]
-        if cached is None:
-            cached = planned_ee_of(self.arms[arm].robot, self.arms[arm].trajectory,
-                                   self.config.dt_s, self.runs[arm].q_ref)
-            for i, other in enumerate(self.arms):  # arms with the same plant and plan share it
-                if other.robot is self.arms[arm].robot and \
-                        other.trajectory is self.arms[arm].trajectory:
-                    self._ee_planned[i] = cached
-        return cached
+        """FK of arm ``arm``'s reference at every row (rows, 3) [m], computed once per plan
+        and plant (:func:`~rfp_sim.sim.buffers.planned_ee_of`: arms with the same plant and
+        plan share it)."""
+        spec = self.arms[arm]
+        return planned_ee_of(spec.robot, spec.trajectory, self.config.dt_s,
+                             self.runs[arm].q_ref)
 
     def log(self, arm: int) -> SimLog:
         """The :class:`SimLog` of arm ``arm``'s steps completed so far."""

@@ -202,7 +202,7 @@ def test_compiled_group_summary_equals_numpy(lwr):
     assert long_runs.size >= 3  # these pushes throw few arms off their paths
     run = batch.runs[int(long_runs[0])]
     run.ee[40, 0], run.q[200, 3] = np.nan, 1e9
-    compiled, numpy = CompiledGroupRows(batch.runs, *args), NumpyGroupRows(batch.buffers, *args)
+    compiled, numpy = CompiledGroupRows(batch.runs, *args), NumpyGroupRows(batch.runs, *args)
     done = min(batch.runs[i].k for i in long_runs)
     rng = np.random.default_rng(2)
     saturated = nan = 0
@@ -240,7 +240,7 @@ def test_summaries_refuse_rows_outside_the_run(lwr):
     vector, args = _vector_after_steps(lwr, 1)
     batch = vector.batch
     rows = batch.runs[0].q.shape[0]
-    for group in (CompiledGroupRows(batch.runs, *args), NumpyGroupRows(batch.buffers, *args)):
+    for group in (CompiledGroupRows(batch.runs, *args), NumpyGroupRows(batch.runs, *args)):
         for arms, k0, steps in [([5], [0], 3), ([0], [rows - 3], 3), ([0], [-1], 3),
                                 ([0], [0], 0)]:
             with pytest.raises(SummaryError, match="is not within runs"):
@@ -252,9 +252,9 @@ def test_group_summary_in_numpy_when_the_compiled_code_is_off(monkeypatch, lwr):
 
     vector, args = _vector_after_steps(lwr, 1)
     batch = vector.batch
-    assert isinstance(group_rows(batch.buffers, batch.runs, *args), CompiledGroupRows)
+    assert isinstance(group_rows(batch.runs, *args), CompiledGroupRows)
     monkeypatch.setenv("RFP_SIM_KERNEL", "0")
-    assert isinstance(group_rows(batch.buffers, batch.runs, *args), NumpyGroupRows)
+    assert isinstance(group_rows(batch.runs, *args), NumpyGroupRows)
 
 
 def test_reward_terms_and_infos_agree_with_the_log(lwr):

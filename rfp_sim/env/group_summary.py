@@ -3,10 +3,10 @@
 The G sub-environments of a group each ran the same B ≥ 1 physics rows of one action period
 from their own row k0 and are observed at k1 = k0 + B under the last row's force. The summary
 holds, per sub-environment, what :class:`~rfp_sim.env.step_summary.StepSummary` holds for one,
-as (G, ·) arrays. :class:`NumpyGroupRows` reads them off the batch's (K, rows, ·) arrays with
-NumPy (the reference); :class:`CompiledGroupRows` runs ``rfp_group_summary`` of
-``_step_summary.c`` over the sub-environments' bound rows in one call. The values are equal
-but for the two norms (as for one step).
+as (G, ·) arrays. :class:`NumpyGroupRows` stacks each sub-environment's
+:class:`~rfp_sim.env.step_summary.NumpyStepRows` (the reference); :class:`CompiledGroupRows`
+runs ``rfp_group_summary`` of ``_step_summary.c`` over the sub-environments' bound rows in one
+call. The values are equal but for the two norms (as for one step).
 """
 
 from __future__ import annotations
@@ -22,12 +22,12 @@ from rfp_sim.env.observation import Observer
 from rfp_sim.env.step_summary import (
     SUMMARY_WIDTH,
     CompiledStepRows,
+    NumpyStepRows,
     SummaryError,
     compiled,
     compiled_layout,
     load_summary,
 )
-from rfp_sim.sim.batch import BatchBuffers
 from rfp_sim.sim.buffers import RunBuffers
 
 
@@ -55,44 +55,25 @@ def _check_group(arms: np.ndarray, k0: np.ndarray, steps: int, envs: int, rows: 
 
 
 class NumpyGroupRows:
-    """:class:`GroupSummary` from the batch's ``buffers`` with NumPy; ``ee_planned`` (rows, 3)
-    [m] is the sub-environments' common planned EE path."""
+    """:class:`GroupSummary` of the sub-environments' ``runs`` with NumPy: each one's
+    :class:`~rfp_sim.env.step_summary.NumpyStepRows`, stacked; ``ee_planned`` (rows, 3) [m]
+    is their common planned EE path."""
 
-    def __init__(self, buffers: BatchBuffers, ee_planned: np.ndarray, observer: Observer,
+    def __init__(self, runs: Sequence[RunBuffers], ee_planned: np.ndarray, observer: Observer,
                  bound_m: float) -> None:
-        self.buffers, self.ee_planned, self.observer = buffers, ee_planned, observer
-        self.bound_m = bound_m
+        self._each = [NumpyStepRows(run, ee_planned, observer, bound_m) for run in runs]
+        self._rows = runs[0].q.shape[0]
 
     def __call__(self, arms: np.ndarray, k0: np.ndarray, steps: int, phase: np.ndarray,
                  exact: np.ndarray, pinv: np.ndarray) -> GroupSummary:
         """Arms ``arms`` (G,) of the batch from rows ``k0`` (G,), ``steps`` ≥ 1 rows each, with
         the phases t / T and margins [N] (G,) of their observed states."""
-        buf = self.buffers
-        _check_group(arms, k0, steps, buf.q.shape[0], buf.q.shape[1])
-        rows = k0[:, None] + np.arange(steps)  # (G, B)
-        at = arms[:, None]
-        k1 = k0 + steps  # (G,) the observed rows
-        diff = self.ee_planned[rows] - buf.ee[at, rows]  # (G, B, 3) [m]
-        err = np.sqrt(np.add.reduce(diff * diff, axis=2))  # (G, B) [m]
-        tau = buf.tau_cmd[at, rows]  # (G, B, n)
-        sat = (tau < buf.tau_lo[arms][:, None]) | (tau > buf.tau_hi[arms][:, None])
-        over = ~(err <= self.bound_m)  # NaN is over
-        first = np.where(np.logical_or.reduce(over, axis=1), np.argmax(over, axis=1), -1)
-        q, q_ref = buf.q[arms, k1], buf.q_ref[arms, k1]
-        ee_error = self.ee_planned[k1] - buf.ee[arms, k1]  # (G, 3) [m]
-        flat = np.concatenate([q, buf.v[arms, k1], q_ref, buf.v_ref[arms, k1], phase[:, None],
-                               ee_error, exact[:, None], pinv[:, None], buf.f_ext[arms, k1 - 1]],
-                              axis=1)  # (G, D)
-        return GroupSummary(
-            err, np.logical_or.reduce(sat, axis=2), np.logical_or.reduce(sat, axis=1),
-            np.add.reduce(err, axis=1), np.maximum.reduce(err, axis=1), first,
-            np.count_nonzero(sat, axis=(1, 2)), self.observer.clipped(flat),
-            _norms(ee_error), _norms(q_ref - q))
-
-
-def _norms(x: np.ndarray) -> np.ndarray:
-    """Euclidean norms of the rows of ``x`` (G, d)."""
-    return np.sqrt(np.einsum("gi,gi->g", x, x))
+        _check_group(arms, k0, steps, len(self._each), self._rows)
+        found = [self._each[i](k, k + steps, k + steps, *inputs) for i, k, *inputs in
+                 zip(arms.tolist(), k0.tolist(), phase.tolist(), exact.tolist(), pinv.tolist(),
+                     strict=True)]
+        return GroupSummary(*(np.array([getattr(one, name) for one in found])
+                              for name in GroupSummary._fields))
 
 
 @functools.cache
@@ -143,11 +124,11 @@ class CompiledGroupRows:
                             out[:, 4], out[:, 5])
 
 
-def group_rows(buffers: BatchBuffers, runs: Sequence[RunBuffers], ee_planned: np.ndarray,
-               observer: Observer, bound_m: float) -> NumpyGroupRows | CompiledGroupRows:
-    """The compiled group summariser of the sub-environments' ``runs`` (the arms of the
-    batch's ``buffers``) where it is built and takes every run's layout, else NumPy's."""
+def group_rows(runs: Sequence[RunBuffers], ee_planned: np.ndarray, observer: Observer,
+               bound_m: float) -> NumpyGroupRows | CompiledGroupRows:
+    """The compiled group summariser of the sub-environments' ``runs`` (the arms of a batch)
+    where it is built and takes every run's layout, else NumPy's."""
     if compiled() and _function() is not None and \
             all(compiled_layout(run, ee_planned, observer) for run in runs):
         return CompiledGroupRows(runs, ee_planned, observer, bound_m)
-    return NumpyGroupRows(buffers, ee_planned, observer, bound_m)
+    return NumpyGroupRows(runs, ee_planned, observer, bound_m)

@@ -61,8 +61,7 @@ class VectorOutcome:
         self.axes = list(robot.task_axes)
         self.slices = first.observer.slices  # each key's slice of the flat observation
         self.settings = settings
-        self.summary = group_rows(buffers, runs, parts.ee_planned, first.observer,
-                                  self.bound_m)
+        self.summary = group_rows(runs, parts.ee_planned, first.observer, self.bound_m)
 
     def __call__(self, envs: list[DisturbanceEnv], arms: np.ndarray, k0: np.ndarray,
                  steps: int, actions: np.ndarray) -> GroupStep:
